@@ -1,0 +1,228 @@
+//! Frame conventions, stated once for the whole project.
+//!
+//! * World frame: flat-earth **NED** (x north, y east, z down), metres.
+//! * Body frame: **FRD** (x forward, y right, z down). In the plane only x and y matter.
+//! * Heading `psi`: angle from north to the body x axis, **positive clockwise** seen
+//!   from above (a right turn has yaw rate r > 0). Heading 0 = north.
+//! * Relative bearing of the goal `b`: angle from the body x axis to the line of
+//!   sight to the goal, positive clockwise (goal on the right is b > 0), wrapped to
+//!   [-pi, pi).
+//!
+//! A body-frame displacement `(dx, dy)` made from heading `psi` moves the vehicle by
+//! `north = dx cos psi - dy sin psi`, `east = dx sin psi + dy cos psi`.
+
+use std::f64::consts::PI;
+
+/// Wraps an angle in radians to [-pi, pi).
+pub fn wrap_pi(angle_rad: f64) -> f64 {
+    let a = (angle_rad + PI).rem_euclid(2.0 * PI) - PI;
+    if a >= PI {
+        a - 2.0 * PI
+    } else {
+        a
+    }
+}
+
+/// Wraps an angle in degrees to [-180, 180).
+pub fn wrap_180(angle_deg: f64) -> f64 {
+    wrap_pi(angle_deg.to_radians()).to_degrees()
+}
+
+/// A planar pose in the world frame: NED position and heading.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    pub north_m: f64,
+    pub east_m: f64,
+    pub heading_rad: f64,
+}
+
+impl Pose {
+    pub fn new(north_m: f64, east_m: f64, heading_rad: f64) -> Self {
+        Pose {
+            north_m,
+            east_m,
+            heading_rad,
+        }
+    }
+
+    /// Applies a rigid body-frame displacement (Eqs. 1-6: the displacement is expressed
+    /// in the body frame at its start and rotated into the world).
+    pub fn apply(&self, m: &Motion) -> Pose {
+        let (s, c) = self.heading_rad.sin_cos();
+        Pose {
+            north_m: self.north_m + m.dx_m * c - m.dy_m * s,
+            east_m: self.east_m + m.dx_m * s + m.dy_m * c,
+            heading_rad: wrap_pi(self.heading_rad + m.dpsi_rad),
+        }
+    }
+
+    /// Distance to a goal and its bearing relative to the heading.
+    pub fn relative_goal(&self, goal_north_m: f64, goal_east_m: f64) -> (f64, f64) {
+        let dn = goal_north_m - self.north_m;
+        let de = goal_east_m - self.east_m;
+        let d = dn.hypot(de);
+        let b = if d > 0.0 {
+            wrap_pi(de.atan2(dn) - self.heading_rad)
+        } else {
+            0.0
+        };
+        (d, b)
+    }
+}
+
+/// A rigid planar displacement expressed in the body frame at its start.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Motion {
+    pub dx_m: f64,
+    pub dy_m: f64,
+    pub dpsi_rad: f64,
+}
+
+/// Coasting in a trim for `tau_s` (Eqs. 1-3 and 8-10): constant body velocity (u, v)
+/// and yaw rate r, integrated exactly (a circular arc when r != 0).
+///
+/// x(tau) = [u sin(r tau) - v (1 - cos(r tau))] / r,
+/// y(tau) = [u (1 - cos(r tau)) + v sin(r tau)] / r, psi(tau) = r tau;
+/// the r -> 0 limit (x = u tau, y = v tau) is taken by series below |r tau| < 1e-4.
+pub fn coast(u_m_s: f64, v_m_s: f64, r_rad_s: f64, tau_s: f64) -> Motion {
+    let th = r_rad_s * tau_s;
+    let (sinc, cosc) = if th.abs() < 1e-4 {
+        // sin(th)/th and (1 - cos th)/th to O(th^3).
+        (1.0 - th * th / 6.0, th / 2.0 - th * th * th / 24.0)
+    } else {
+        (th.sin() / th, (1.0 - th.cos()) / th)
+    };
+    let s = tau_s * sinc;
+    let c = tau_s * cosc;
+    Motion {
+        dx_m: u_m_s * s - v_m_s * c,
+        dy_m: u_m_s * c + v_m_s * s,
+        dpsi_rad: th,
+    }
+}
+
+/// Where the goal is after the vehicle made the body-frame motion `m`: the goal at
+/// body coordinates `(gx, gy)` before, returned in the body frame after the motion.
+#[inline]
+pub fn goal_after(gx: f32, gy: f32, m: &RigidF32) -> (f32, f32) {
+    let px = gx - m.dx;
+    let py = gy - m.dy;
+    (m.cos * px + m.sin * py, -m.sin * px + m.cos * py)
+}
+
+/// A body-frame motion prepared for the hot loops: displacement and the cosine and
+/// sine of the heading change, in f32.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RigidF32 {
+    pub dx: f32,
+    pub dy: f32,
+    pub cos: f32,
+    pub sin: f32,
+}
+
+impl From<Motion> for RigidF32 {
+    fn from(m: Motion) -> Self {
+        let (s, c) = m.dpsi_rad.sin_cos();
+        RigidF32 {
+            dx: m.dx_m as f32,
+            dy: m.dy_m as f32,
+            cos: c as f32,
+            sin: s as f32,
+        }
+    }
+}
+
+/// atan2 with a maximal error of about 1e-5 rad (Abramowitz & Stegun 4.4.49, the
+/// degree-9 odd polynomial for atan on [-1, 1], extended by octant symmetry). Used in
+/// the solver's inner loop, where the bearing grid step is ~0.09 rad; the error is
+/// four orders of magnitude below it. Odd in y, so mirrored inputs give mirrored output.
+#[inline]
+pub fn fast_atan2(y: f32, x: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, PI};
+    let ax = x.abs();
+    let ay = y.abs();
+    if ax == 0.0 && ay == 0.0 {
+        return 0.0;
+    }
+    let (num, den, swap) = if ay > ax {
+        (ax, ay, true)
+    } else {
+        (ay, ax, false)
+    };
+    let t = num / den;
+    let t2 = t * t;
+    let mut a = t
+        * (0.999_866
+            + t2 * (-0.330_299_5 + t2 * (0.180_141 + t2 * (-0.085_133 + t2 * 0.020_835_1))));
+    if swap {
+        a = FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    if y < 0.0 {
+        -a
+    } else {
+        a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coast_straight_and_arc() {
+        let m = coast(3.0, 0.0, 0.0, 2.0);
+        assert!((m.dx_m - 6.0).abs() < 1e-12 && m.dy_m.abs() < 1e-12);
+        // Quarter circle to the right at 1 m/s, 0.5 rad/s: radius 2 m.
+        let q = std::f64::consts::FRAC_PI_2 / 0.5;
+        let m = coast(1.0, 0.0, 0.5, q);
+        assert!((m.dx_m - 2.0).abs() < 1e-9, "{m:?}");
+        assert!((m.dy_m - 2.0).abs() < 1e-9, "{m:?}");
+        // Series and closed form agree across the switch (r differs by 2e-9 rad/s,
+        // which alone moves y by u tau^2 / 2 * 2e-9 = 2e-9 m).
+        let a = coast(2.0, 0.3, 1e-4 - 1e-9, 1.0);
+        let b = coast(2.0, 0.3, 1e-4 + 1e-9, 1.0);
+        assert!(
+            (a.dx_m - b.dx_m).abs() < 1e-8 && (a.dy_m - b.dy_m).abs() < 1e-8,
+            "{a:?} {b:?}"
+        );
+    }
+
+    #[test]
+    fn pose_apply_rotates_body_into_ned() {
+        // Heading east (90 deg): forward motion goes east, right goes south.
+        let p = Pose::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let q = p.apply(&Motion {
+            dx_m: 1.0,
+            dy_m: 2.0,
+            dpsi_rad: 0.0,
+        });
+        assert!((q.east_m - 1.0).abs() < 1e-12 && (q.north_m + 2.0).abs() < 1e-12);
+        let (d, b) = Pose::new(0.0, 0.0, 0.0).relative_goal(5.1, 24.9);
+        assert!((d - 25.417).abs() < 1e-3);
+        assert!((b.to_degrees() - 78.42).abs() < 0.01);
+    }
+
+    #[test]
+    fn fast_atan2_error_bound() {
+        let mut worst = 0.0f64;
+        for i in 0..3600 {
+            let a = (i as f64 / 10.0).to_radians() - std::f64::consts::PI;
+            for r in [1e-3f64, 1.0, 50.0] {
+                let (y, x) = ((r * a.sin()) as f32, (r * a.cos()) as f32);
+                let e = wrap_pi(fast_atan2(y, x) as f64 - (y as f64).atan2(x as f64)).abs();
+                worst = worst.max(e);
+            }
+        }
+        assert!(worst < 2e-5, "worst {worst}");
+        assert_eq!(fast_atan2(-0.3, 0.7), -fast_atan2(0.3, 0.7));
+    }
+
+    #[test]
+    fn wrap_is_half_open() {
+        assert_eq!(wrap_180(180.0), -180.0);
+        assert!((wrap_180(-190.0) - 170.0).abs() < 1e-9);
+    }
+}

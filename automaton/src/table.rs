@@ -1,0 +1,284 @@
+//! The cost-table file: a versioned, checksummed binary holding the time-to-go J(d, b, q).
+//!
+//! Layout (all integers little-endian):
+//!
+//! | bytes | content |
+//! |---|---|
+//! | 8 | magic `MATABLE\0` |
+//! | 4 | format version (u32) |
+//! | 4 | header length H (u32) |
+//! | H | header, JSON (`TableHeader`: grid, policy and weights, solver settings, library hash) |
+//! | 8 | number of values N (u64), equal to the grid's node count |
+//! | 4 N | values, f32, index (q, k, m) -> (q n_d + k) n_b + m; +inf = unreachable |
+//! | 32 | SHA-256 of every byte before it |
+//!
+//! The header holds nothing that depends on the machine or the run (no wall time, no
+//! thread count), so the same inputs give the same bytes.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::grid::{GridSpec, BIG_S, UNREACHABLE_ABOVE};
+use crate::library::Library;
+use crate::perturbation::PolicySpec;
+
+pub const MAGIC: &[u8; 8] = b"MATABLE\0";
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Solver settings recorded with the table.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolverSettings {
+    /// Convergence: stop when max |J_new - J_old| over reachable nodes is below this, s.
+    pub tolerance_s: f64,
+    pub max_sweeps: u32,
+    /// Coasting samples: step chosen so that one step moves at most this many grid
+    /// cells (distance step or bearing step).
+    pub coast_cells_per_step: f64,
+    /// Upper bound on the coasting duration considered, s.
+    pub max_coast_s: f64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings {
+            tolerance_s: 1e-3,
+            max_sweeps: 400,
+            coast_cells_per_step: 2.0,
+            max_coast_s: 40.0,
+        }
+    }
+}
+
+/// Outcome of the value iteration, recorded with the table.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Convergence {
+    pub sweeps: u32,
+    pub residual_s: f64,
+    pub converged: bool,
+    /// Nodes still unreachable at the end (should be 0 for a complete library).
+    pub unreachable_nodes: u64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TableHeader {
+    pub library_name: String,
+    /// Hex SHA-256 of the library content (`Library::content_hash`).
+    pub library_hash: String,
+    /// Trim ids in table order (the outer dimension).
+    pub trim_ids: Vec<u32>,
+    pub grid: GridSpec,
+    pub policy: PolicySpec,
+    pub solver: SolverSettings,
+    pub convergence: Convergence,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{file}: not a cost table (bad magic bytes)")]
+    BadMagic { file: PathBuf },
+    #[error("{file}: table format version {found} is not supported (this build reads version {FORMAT_VERSION}); rebuild the table")]
+    Version { file: PathBuf, found: u32 },
+    #[error("{file}: truncated: {what} needs {need} bytes, only {have} left")]
+    Truncated {
+        file: PathBuf,
+        what: &'static str,
+        need: u64,
+        have: u64,
+    },
+    #[error("{file}: checksum mismatch: the file is corrupt")]
+    Checksum { file: PathBuf },
+    #[error("{file}: bad header: {message}")]
+    Header { file: PathBuf, message: String },
+    #[error("{file}: {trailing} unexpected bytes after the checksum")]
+    Trailing { file: PathBuf, trailing: u64 },
+    #[error("{file}: built from library `{table_name}` ({table_hash}), not from the given library `{lib_name}` ({lib_hash}); rebuild the table with this library")]
+    LibraryMismatch {
+        file: PathBuf,
+        table_name: String,
+        table_hash: String,
+        lib_name: String,
+        lib_hash: String,
+    },
+}
+
+/// A cost table in memory. Unreachable values are held as `BIG_S` (finite, so
+/// interpolation never yields NaN) and written as +inf.
+#[derive(Clone, Debug)]
+pub struct CostTable {
+    pub header: TableHeader,
+    pub values: Vec<f32>,
+}
+
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl CostTable {
+    /// One trim's slab of values.
+    pub fn slab(&self, q: usize) -> &[f32] {
+        let n = self.header.grid.slab();
+        &self.values[q * n..(q + 1) * n]
+    }
+
+    /// Serializes to the file layout.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let header = serde_json::to_vec(&self.header).expect("header serializes");
+        let mut out = Vec::with_capacity(8 + 8 + header.len() + 8 + 4 * self.values.len() + 32);
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(header.len() as u32).to_le_bytes());
+        out.extend_from_slice(&header);
+        out.extend_from_slice(&(self.values.len() as u64).to_le_bytes());
+        for &v in &self.values {
+            let v = if v > UNREACHABLE_ABOVE {
+                f32::INFINITY
+            } else {
+                v
+            };
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        let sum = Sha256::digest(&out);
+        out.extend_from_slice(&sum);
+        out
+    }
+
+    /// Writes atomically (temporary file, then rename).
+    pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        let tmp = path.with_extension("tmp");
+        std::fs::write(&tmp, self.to_bytes())?;
+        std::fs::rename(&tmp, path)
+    }
+
+    pub fn load(path: &Path) -> Result<CostTable, TableError> {
+        let bytes = std::fs::read(path).map_err(|source| TableError::Io {
+            file: path.to_owned(),
+            source,
+        })?;
+        CostTable::from_bytes(&bytes, path)
+    }
+
+    /// Loads and checks that the table was built from `lib`.
+    pub fn load_for(path: &Path, lib: &Library) -> Result<CostTable, TableError> {
+        let t = CostTable::load(path)?;
+        t.check_library(lib, path)?;
+        Ok(t)
+    }
+
+    pub fn check_library(&self, lib: &Library, file: &Path) -> Result<(), TableError> {
+        let lib_hash = hex(&lib.content_hash());
+        if lib_hash != self.header.library_hash {
+            return Err(TableError::LibraryMismatch {
+                file: file.to_owned(),
+                table_name: self.header.library_name.clone(),
+                table_hash: self.header.library_hash[..12.min(self.header.library_hash.len())]
+                    .to_owned(),
+                lib_name: lib.meta.name.clone(),
+                lib_hash: lib_hash[..12].to_owned(),
+            });
+        }
+        Ok(())
+    }
+
+    pub fn from_bytes(bytes: &[u8], file: &Path) -> Result<CostTable, TableError> {
+        let f = || file.to_owned();
+        let mut r = Reader {
+            bytes,
+            pos: 0,
+            file,
+        };
+        if r.take(8, "magic")? != MAGIC {
+            return Err(TableError::BadMagic { file: f() });
+        }
+        let version = u32::from_le_bytes(r.take(4, "format version")?.try_into().unwrap());
+        if version != FORMAT_VERSION {
+            return Err(TableError::Version {
+                file: f(),
+                found: version,
+            });
+        }
+        let hlen = u32::from_le_bytes(r.take(4, "header length")?.try_into().unwrap()) as usize;
+        let header_bytes = r.take(hlen, "header")?;
+        let n = u64::from_le_bytes(r.take(8, "value count")?.try_into().unwrap());
+        let need = n.checked_mul(4).ok_or_else(|| TableError::Header {
+            file: f(),
+            message: format!("value count {n} overflows"),
+        })?;
+        let raw = r.take(usize::try_from(need).unwrap_or(usize::MAX), "values")?;
+        let body_end = r.pos;
+        let sum = r.take(32, "checksum")?;
+        if r.pos != bytes.len() {
+            return Err(TableError::Trailing {
+                file: f(),
+                trailing: (bytes.len() - r.pos) as u64,
+            });
+        }
+        if Sha256::digest(&bytes[..body_end]).as_slice() != sum {
+            return Err(TableError::Checksum { file: f() });
+        }
+        let header: TableHeader =
+            serde_json::from_slice(header_bytes).map_err(|e| TableError::Header {
+                file: f(),
+                message: e.to_string(),
+            })?;
+        let g = &header.grid;
+        if g.n_d < 2
+            || g.n_bearing < 4
+            || g.n_trims != header.trim_ids.len()
+            || !(g.dd_m > 0.0)
+            || !(g.v_ext_m_s > 0.0)
+        {
+            return Err(TableError::Header {
+                file: f(),
+                message: format!("inconsistent grid {g:?}"),
+            });
+        }
+        if g.len() as u64 != n {
+            return Err(TableError::Header {
+                file: f(),
+                message: format!("{n} values for a grid of {} nodes", g.len()),
+            });
+        }
+        let values = raw
+            .chunks_exact(4)
+            .map(|c| {
+                let v = f32::from_le_bytes(c.try_into().unwrap());
+                if v.is_finite() {
+                    v
+                } else {
+                    BIG_S
+                }
+            })
+            .collect();
+        Ok(CostTable { header, values })
+    }
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    file: &'a Path,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize, what: &'static str) -> Result<&'a [u8], TableError> {
+        let have = self.bytes.len() - self.pos;
+        if n > have {
+            return Err(TableError::Truncated {
+                file: self.file.to_owned(),
+                what,
+                need: n as u64,
+                have: have as u64,
+            });
+        }
+        let s = &self.bytes[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+}

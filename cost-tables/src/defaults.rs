@@ -1,0 +1,98 @@
+//! The default library, grid and policies, and the on-disk cache of default tables
+//! ("build on first use": a table is built the first time it is needed and reused while
+//! the library and the settings are unchanged).
+
+use std::path::{Path, PathBuf};
+
+use automaton::{CostTable, GridSpec, Library, PolicySpec, SolverSettings};
+use sha2_free::fingerprint;
+
+/// Default primitive library (relative to the repository root).
+pub const DEFAULT_LIBRARY: &str = "cost-tables/library/xcell-provisional.toml";
+pub const DEFAULT_DMAX_M: f64 = 40.0;
+pub const DEFAULT_DD_M: f64 = 0.25;
+pub const DEFAULT_BEARINGS: usize = 72;
+pub const DEFAULT_RADIUS_M: f64 = 0.5;
+
+/// The repository root (this crate's parent directory).
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("crate has a parent")
+        .to_owned()
+}
+
+/// Resolves the default library path.
+pub fn default_library_path() -> PathBuf {
+    repo_root().join(DEFAULT_LIBRARY)
+}
+
+/// Directory of cached tables: `$MA_TABLE_CACHE`, else `<repo>/target/cost-tables`.
+pub fn cache_dir() -> PathBuf {
+    std::env::var_os("MA_TABLE_CACHE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo_root().join("target/cost-tables"))
+}
+
+/// The default grid for a library.
+pub fn default_grid(lib: &Library, radius_m: f64) -> GridSpec {
+    GridSpec::new(
+        DEFAULT_DMAX_M,
+        DEFAULT_DD_M,
+        DEFAULT_BEARINGS,
+        lib.trims.len(),
+        radius_m,
+        lib.max_speed_m_s(),
+    )
+}
+
+/// Where the cached table for these inputs lives.
+pub fn cached_table_path(
+    lib: &Library,
+    grid: &GridSpec,
+    policy: &PolicySpec,
+    solver: &SolverSettings,
+) -> PathBuf {
+    let key = serde_json::to_string(&(grid, policy, solver)).expect("settings serialize");
+    let name = format!(
+        "{}-{:?}-{}.mat",
+        lib.meta.name,
+        policy.kind,
+        fingerprint(&[&lib.content_hash()[..], key.as_bytes()].concat())
+    )
+    .to_lowercase();
+    cache_dir().join(name)
+}
+
+/// Loads the cached table for these inputs, building and caching it if missing or
+/// unreadable. `build` runs the solver.
+pub fn load_or_build(
+    lib: &Library,
+    grid: GridSpec,
+    policy: PolicySpec,
+    solver: SolverSettings,
+    build: impl FnOnce() -> anyhow::Result<CostTable>,
+) -> anyhow::Result<(CostTable, PathBuf, bool)> {
+    let path = cached_table_path(lib, &grid, &policy, &solver);
+    if let Ok(t) = CostTable::load_for(&path, lib) {
+        if t.header.grid == grid && t.header.policy == policy && t.header.solver == solver {
+            return Ok((t, path, false));
+        }
+    }
+    let table = build()?;
+    std::fs::create_dir_all(cache_dir())?;
+    table.save(&path)?;
+    Ok((table, path, true))
+}
+
+mod sha2_free {
+    /// 64-bit FNV-1a, hex: a short, stable cache key (not a security hash).
+    pub fn fingerprint(bytes: &[u8]) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for &b in bytes {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        format!("{h:016x}")
+    }
+}

@@ -1,0 +1,11 @@
+//! Offline side of the maneuver automaton: the value iteration (`bellman`), the
+//! provisional library (`provisional`), the default library and table cache
+//! (`defaults`), and the figures (`figures`). The `cost-tables` binary is a thin CLI over
+//! these.
+
+pub mod bellman;
+pub mod defaults;
+pub mod figures;
+pub mod provisional;
+
+pub use bellman::{solve, SolveError, Stats};
