@@ -92,6 +92,22 @@ impl GridSpec {
         (q * self.n_d + k) * self.n_bearing + m
     }
 
+    /// Distance of the first node outside the target radius. J in hover is discontinuous
+    /// at d = radius (0 inside; outside, a whole maneuver sequence), so lookups in the
+    /// hover trim just outside the radius use this node's row instead of blending in the
+    /// goal's zeros (which would make states just outside the target look free).
+    pub fn goal_edge_m(&self) -> f64 {
+        ((self.radius_m / self.dd_m).floor() + 1.0) * self.dd_m
+    }
+
+    /// Stencil for a lookup into the hover trim outside the target radius: as
+    /// `stencil_xy`, with the distance raised to `goal_edge_m`.
+    #[inline]
+    pub fn stencil_xy_outside_goal(&self, gx: f32, gy: f32) -> Stencil {
+        let d = (gx * gx + gy * gy).sqrt().max(self.goal_edge_m() as f32);
+        self.stencil(d, fast_atan2(gy, gx))
+    }
+
     /// Interpolation stencil for a goal at body coordinates (gx forward, gy right).
     #[inline]
     pub fn stencil_xy(&self, gx: f32, gy: f32) -> (Stencil, f32) {

@@ -10,7 +10,8 @@
 //! * maneuver p: `AGG_j [T_p + j eps_T + J(m_j(s), to(p))]` (Eqs. 11-13);
 //!
 //! with J = 0 exactly when the successor is hover within the target radius, and J
-//! interpolated bilinearly otherwise. A query allocates nothing.
+//! interpolated bilinearly otherwise (in hover, not across the goal edge: see
+//! `GridSpec::goal_edge_m`). A query allocates nothing.
 
 use crate::frame::{goal_after, Motion, RigidF32};
 use crate::grid::UNREACHABLE_ABOVE;
@@ -82,10 +83,14 @@ impl Policy {
     /// J at a goal position (body coordinates) in trim q; 0 in the goal set.
     #[inline]
     fn lookup(&self, gx: f32, gy: f32, q: usize) -> f32 {
-        if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
+        let grid = &self.table.header.grid;
+        let st = if q != self.model.hover {
+            grid.stencil_xy(gx, gy).0
+        } else if gx * gx + gy * gy <= self.radius_sq {
             return 0.0;
-        }
-        let (st, _) = self.table.header.grid.stencil_xy(gx, gy);
+        } else {
+            grid.stencil_xy_outside_goal(gx, gy)
+        };
         st.apply(self.table.slab(q))
     }
 

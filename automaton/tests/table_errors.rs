@@ -1,0 +1,117 @@
+//! Table files: round trip, and every loading error is refused with a clear message.
+use std::path::Path;
+
+use automaton::grid::GridSpec;
+use automaton::table::{hex, Convergence, CostTable, TableHeader, FORMAT_VERSION};
+use automaton::{Library, PolicySpec, SolverSettings};
+
+fn samples() -> Library {
+    Library::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/paper-samples.toml"
+    ))
+    .unwrap()
+}
+
+fn table(lib: &Library) -> CostTable {
+    let grid = GridSpec::new(2.0, 0.5, 8, lib.trims.len(), 0.5, 3.0);
+    let values = (0..grid.len()).map(|i| i as f32 * 0.5).collect();
+    let header = TableHeader {
+        library_name: lib.meta.name.clone(),
+        library_hash: hex(&lib.content_hash()),
+        trim_ids: lib.trims.iter().map(|t| t.id).collect(),
+        grid,
+        policy: PolicySpec::robust(),
+        solver: SolverSettings::default(),
+        convergence: Convergence {
+            sweeps: 3,
+            residual_s: 1e-4,
+            converged: true,
+            unreachable_nodes: 0,
+        },
+    };
+    CostTable { header, values }
+}
+
+fn refuse(bytes: &[u8], needle: &str) {
+    let e = CostTable::from_bytes(bytes, Path::new("t.mat"))
+        .expect_err("must be refused")
+        .to_string();
+    assert!(
+        e.starts_with("t.mat") && e.contains(needle),
+        "`{needle}` missing in: {e}"
+    );
+}
+
+#[test]
+fn round_trip_is_exact() {
+    let lib = samples();
+    let t = table(&lib);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("x.mat");
+    t.save(&p).unwrap();
+    let back = CostTable::load_for(&p, &lib).unwrap();
+    assert_eq!(back.header, t.header);
+    assert_eq!(back.values, t.values);
+    assert_eq!(back.to_bytes(), t.to_bytes());
+}
+
+#[test]
+fn wrong_magic() {
+    let mut b = table(&samples()).to_bytes();
+    b[0] = b'X';
+    refuse(&b, "bad magic");
+}
+
+#[test]
+fn wrong_version() {
+    let mut b = table(&samples()).to_bytes();
+    b[8..12].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
+    refuse(&b, "format version 2 is not supported");
+}
+
+#[test]
+fn truncated_anywhere() {
+    let b = table(&samples()).to_bytes();
+    for cut in [0, 5, 11, 30, b.len() / 2, b.len() - 1] {
+        refuse(&b[..cut], "truncated");
+    }
+}
+
+#[test]
+fn checksum_mismatch() {
+    let mut b = table(&samples()).to_bytes();
+    let n = b.len();
+    b[n - 100] ^= 0x40; // a value byte
+    refuse(&b, "checksum mismatch");
+}
+
+#[test]
+fn trailing_bytes() {
+    let mut b = table(&samples()).to_bytes();
+    b.push(0);
+    refuse(&b, "unexpected bytes after the checksum");
+}
+
+#[test]
+fn table_from_another_library() {
+    let lib = samples();
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("x.mat");
+    table(&lib).save(&p).unwrap();
+    let mut other = lib.clone();
+    other.trims[0].eps_u += 0.01;
+    let e = CostTable::load_for(&p, &other).unwrap_err().to_string();
+    assert!(
+        e.contains("built from library") && e.contains("rebuild"),
+        "{e}"
+    );
+}
+
+#[test]
+fn missing_file() {
+    let e = CostTable::load(Path::new("/nonexistent/t.mat"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("/nonexistent/t.mat"), "{e}");
+}

@@ -1,0 +1,271 @@
+//! Properties of the value iteration: an analytic case, mirror symmetry, robust = nominal
+//! when nothing is uncertain, plan = table value, thread-count determinism, and the
+//! paper example.
+use std::path::Path;
+
+use automaton::plan::{plan, Goal};
+use automaton::{CostTable, GridSpec, Library, Policy, PolicySpec, Pose, SolverSettings};
+use cost_tables::{defaults, solve};
+
+fn build(lib: &Library, grid: GridSpec, policy: PolicySpec) -> CostTable {
+    let (t, stats) = solve(lib, grid, policy, SolverSettings::default(), &mut |_, _| {}).unwrap();
+    assert!(stats.converged, "{stats:?}");
+    t
+}
+
+fn default_lib() -> Library {
+    Library::load(defaults::default_library_path()).unwrap()
+}
+
+/// A library with hover and one forward trim at 2 m/s, no uncertainty: from hover with the
+/// goal dead ahead the optimum is accelerate (1 s, 1 m), coast, stop (1 s, 1 m), so
+/// J = 2 + (d - R - 2) / 2; from the forward trim J = 1 + (d - R - 1) / 2.
+const LINE: &str = r#"
+[meta]
+name = "line"
+complete = true
+[[trim]]
+id = 1
+u_cmd = 0.0
+v_cmd = 0.0
+r_cmd = 0.0
+u = 0.0
+v = 0.0
+r = 0.0
+eps_u = 0.0
+eps_v = 0.0
+eps_r = 0.0
+[[trim]]
+id = 2
+u_cmd = 2.0
+v_cmd = 0.0
+r_cmd = 0.0
+u = 2.0
+v = 0.0
+r = 0.0
+eps_u = 0.0
+eps_v = 0.0
+eps_r = 0.0
+[[maneuver]]
+id = 1
+from = 1
+to = 2
+duration = 1.0
+dx = 1.0
+dy = 0.0
+dpsi_deg = 0.0
+eps_duration = 0.0
+eps_dx = 0.0
+eps_dy = 0.0
+eps_dpsi_deg = 0.0
+[[maneuver]]
+id = 2
+from = 2
+to = 1
+duration = 1.0
+dx = 1.0
+dy = 0.0
+dpsi_deg = 0.0
+eps_duration = 0.0
+eps_dx = 0.0
+eps_dy = 0.0
+eps_dpsi_deg = 0.0
+"#;
+
+#[test]
+fn analytic_straight_line_case() {
+    let lib = Library::parse(LINE, Path::new("line.toml")).unwrap();
+    let (dd, r) = (0.25, 0.5);
+    let grid = GridSpec::new(30.0, dd, 36, 2, r, 2.0);
+    let t = build(&lib, grid, PolicySpec::nominal());
+    // Stated grid error: one coasting sample (2 cells at 2 m/s = 0.25 s) plus one cell of
+    // travel (0.125 s); the table can only be late, never early.
+    let bound = 2.0 * dd / 2.0 + dd / 2.0;
+    let b0 = grid.n_bearing / 2; // bearing 0
+    for d in [4.0, 7.5, 12.0, 20.0, 29.0] {
+        let k = (d / dd) as usize;
+        let d = grid.distance(k);
+        let from_hover = 2.0 + (d - r - 2.0) / 2.0;
+        let from_fwd = 1.0 + (d - r - 1.0) / 2.0;
+        let jh = t.values[grid.index(0, k, b0)] as f64;
+        let jf = t.values[grid.index(1, k, b0)] as f64;
+        assert!(
+            jh >= from_hover - 1e-4 && jh <= from_hover + bound,
+            "hover d={d}: {jh} vs {from_hover}"
+        );
+        assert!(
+            jf >= from_fwd - 1e-4 && jf <= from_fwd + bound,
+            "forward d={d}: {jf} vs {from_fwd}"
+        );
+    }
+    // With no way to turn, a goal behind is unreachable.
+    assert!(t.values[grid.index(0, 40, 0)] > 1e6);
+}
+
+#[test]
+fn mirrored_library_mirrors_the_table() {
+    let lib = default_lib();
+    let grid = GridSpec::new(12.0, 0.5, 36, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    for policy in [PolicySpec::nominal(), PolicySpec::robust()] {
+        let a = build(&lib, grid, policy);
+        let b = build(&lib.mirrored(), grid, policy);
+        let nb = grid.n_bearing;
+        let mut worst = 0.0f32;
+        for q in 0..grid.n_trims {
+            for k in 0..grid.n_d {
+                for m in 0..nb {
+                    let x = a.values[grid.index(q, k, m)];
+                    let y = b.values[grid.index(q, k, (nb - m) % nb)];
+                    worst = worst.max((x - y).abs());
+                }
+            }
+        }
+        assert!(
+            worst < 1e-3,
+            "{:?}: J(d, b) vs mirrored J(d, -b) differ by {worst} s",
+            policy.kind
+        );
+    }
+}
+
+#[test]
+fn robust_with_zero_eps_equals_nominal() {
+    let mut lib = default_lib();
+    for t in &mut lib.trims {
+        (t.eps_u, t.eps_v, t.eps_r) = (0.0, 0.0, 0.0);
+    }
+    for m in &mut lib.maneuvers {
+        (m.eps_duration, m.eps_dx, m.eps_dy, m.eps_dpsi_deg) = (0.0, 0.0, 0.0, 0.0);
+    }
+    let grid = GridSpec::new(12.0, 0.5, 36, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    let n = build(&lib, grid, PolicySpec::nominal());
+    for spec in [
+        PolicySpec::robust(),
+        PolicySpec {
+            expectation: automaton::Expectation::Axes,
+            ..PolicySpec::robust()
+        },
+        PolicySpec {
+            risk: automaton::Risk::Worst,
+            ..PolicySpec::robust()
+        },
+    ] {
+        let r = build(&lib, grid, spec);
+        let worst = n
+            .values
+            .iter()
+            .zip(&r.values)
+            .map(|(a, b)| (a - b).abs() / a.max(1.0))
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-5, "{spec:?}: relative difference {worst}");
+    }
+}
+
+#[test]
+fn same_bytes_for_one_and_two_threads() {
+    let lib = default_lib();
+    let grid = GridSpec::new(10.0, 0.5, 36, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    let run = |n| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap();
+        pool.install(|| build(&lib, grid, PolicySpec::robust()))
+            .to_bytes()
+    };
+    assert_eq!(run(1), run(2));
+}
+
+#[test]
+fn worst_case_is_slower_than_expected_and_uncertainty_costs_time() {
+    let lib = default_lib();
+    let grid = GridSpec::new(12.0, 0.5, 36, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    let n = build(&lib, grid, PolicySpec::nominal());
+    let r = build(&lib, grid, PolicySpec::robust());
+    let w = build(
+        &lib,
+        grid,
+        PolicySpec {
+            risk: automaton::Risk::Worst,
+            ..PolicySpec::robust()
+        },
+    );
+    let mean =
+        |t: &CostTable| t.values.iter().map(|&v| v as f64).sum::<f64>() / t.values.len() as f64;
+    assert!(
+        mean(&n) < mean(&r) && mean(&r) < mean(&w),
+        "{} {} {}",
+        mean(&n),
+        mean(&r),
+        mean(&w)
+    );
+}
+
+/// The paper example on the default grid: both plans reach hover within 0.5 m, the robust
+/// plan is slower, and the nominal plan's duration equals the nominal table's value at
+/// the start within the grid error. Also random starts (seeded).
+#[test]
+fn paper_example_and_plan_matches_table() {
+    let lib = default_lib();
+    let grid = defaults::default_grid(&lib, 0.5);
+    let nominal = Policy::new(build(&lib, grid, PolicySpec::nominal()), &lib, 0.01).unwrap();
+    let robust = Policy::new(build(&lib, grid, PolicySpec::robust()), &lib, 0.01).unwrap();
+    let goal = Goal {
+        north_m: 5.1,
+        east_m: 24.9,
+        radius_m: 0.5,
+    };
+    let trim4 = lib.trim_index(4).unwrap();
+    let start = Pose::new(0.0, 0.0, 0.0);
+    let pn = plan(&nominal, &lib, start, trim4, goal, 120.0);
+    let pr = plan(&robust, &lib, start, trim4, goal, 120.0);
+    for p in [&pn, &pr] {
+        let err = (p.final_pose.north_m - goal.north_m).hypot(p.final_pose.east_m - goal.east_m);
+        assert!(
+            p.reached && p.final_trim == lib.hover && err <= 0.5,
+            "{p:?}"
+        );
+    }
+    assert!(
+        pr.predicted_time_s > pn.predicted_time_s,
+        "robust {} vs nominal {}",
+        pr.predicted_time_s,
+        pn.predicted_time_s
+    );
+    assert!(
+        (pn.predicted_time_s - pn.table_time_s).abs() < 0.5,
+        "{} vs {}",
+        pn.predicted_time_s,
+        pn.table_time_s
+    );
+
+    // Random starts within the grid range. Measured: median 0.31 s, worst 1.44 s
+    // (ARCHITECTURE.md, "Grid error"); asserted with margin.
+    let mut seed: u64 = 7;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut errs = Vec::new();
+    for _ in 0..40 {
+        let (d, b) = (3.0 + next() * 30.0, (next() - 0.5) * std::f64::consts::TAU);
+        let q = (next() * lib.trims.len() as f64) as usize;
+        let g = Goal {
+            north_m: d * b.cos(),
+            east_m: d * b.sin(),
+            radius_m: 0.5,
+        };
+        let p = plan(&nominal, &lib, start, q, g, 200.0);
+        assert!(p.reached, "start trim {} goal {g:?}", lib.trims[q].id);
+        errs.push((p.predicted_time_s - p.table_time_s).abs());
+    }
+    errs.sort_by(f64::total_cmp);
+    let worst = errs[errs.len() - 1];
+    let median = errs[errs.len() / 2];
+    assert!(
+        worst < 2.0 && median < 0.5,
+        "plan vs table: worst {worst:.3} s, median {median:.3} s"
+    );
+}

@@ -1,0 +1,30 @@
+"""Shared fixtures: the release binaries that tests/run built."""
+import os
+import pathlib
+import subprocess
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+RELEASE = ROOT / "target" / "release"
+
+
+def binary(name: str) -> pathlib.Path:
+    path = RELEASE / name
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run tests/run (it builds the release binaries first)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def cost_tables():
+    exe = binary("cost-tables")
+
+    def run(*args, check=True):
+        proc = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=600,
+                              env={**os.environ, "MA_TABLE_CACHE": os.environ.get("MA_TABLE_CACHE", str(ROOT / "target" / "cost-tables"))})
+        if check and proc.returncode != 0:
+            raise AssertionError(f"cost-tables {' '.join(args)} failed ({proc.returncode}):\n{proc.stderr}")
+        return proc
+
+    return run
