@@ -65,7 +65,7 @@ pub struct Stats {
     pub sweeps: u32,
     pub residual: f64,
     pub wall_s: f64,
-    /// Node backups done, coarse levels included.
+    /// Node backups done (nodes x sweeps).
     pub backups: u64,
     pub backups_per_s: f64,
     pub converged: bool,

@@ -5,7 +5,6 @@
 use std::path::{Path, PathBuf};
 
 use automaton::{CostTable, GridSpec, Library, PolicySpec, SolverSettings};
-use sha2_free::fingerprint;
 
 /// Default primitive library (relative to the repository root).
 pub const DEFAULT_LIBRARY: &str = "cost-tables/library/xcell-provisional.toml";
@@ -85,14 +84,13 @@ pub fn load_or_build(
     Ok((table, path, true))
 }
 
-mod sha2_free {
-    /// 64-bit FNV-1a, hex: a short, stable cache key (not a security hash).
-    pub fn fingerprint(bytes: &[u8]) -> String {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for &b in bytes {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-        format!("{h:016x}")
+/// 64-bit FNV-1a as hex: a short, stable cache-file key (not a security hash; the table
+/// header's SHA-256 library hash is what guards against a wrong table).
+fn fingerprint(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
     }
+    format!("{h:016x}")
 }
