@@ -2,7 +2,7 @@
 //! parameters (Eqs. 1-6) from a start state to the goal, giving the action list, the
 //! predicted path and the predicted time (the paper's Fig. 1).
 
-use crate::frame::{wrap_pi, Pose};
+use crate::frame::Pose;
 use crate::library::Library;
 use crate::policy::{Action, Policy};
 
@@ -106,7 +106,6 @@ pub fn plan(
                 t += m.mean_duration_s;
             }
         }
-        pose.heading_rad = wrap_pi(pose.heading_rad);
         path.push((t, pose));
     }
     Plan {

@@ -225,16 +225,14 @@ impl SpecArgs {
         if !(self.radius >= 0.0 && self.radius < self.dmax) {
             bail!("--radius {}: must be >= 0 and below --dmax", self.radius);
         }
-        let mut g = default_grid(lib, self.radius);
-        g = GridSpec::new(
+        Ok(GridSpec::new(
             self.dmax,
             self.dd,
             self.bearings,
-            g.n_trims,
+            lib.trims.len(),
             self.radius,
-            g.v_ext_m_s,
-        );
-        Ok(g)
+            lib.max_speed_m_s(),
+        ))
     }
 
     fn solver(&self) -> Result<SolverSettings> {
