@@ -1,0 +1,197 @@
+//! The model against the published and derived values of xcell-model.md (section 5
+//! checklist), and the velocity control system against every trim of the library.
+
+use simulator::autopilot::{Gains, VelocityCommand, VelocityController};
+use simulator::disturbance::DisturbanceConfig;
+use simulator::model::{Inputs, Model, DT_S};
+use simulator::rotor::flap_time_constant_s;
+use simulator::sensors::{Estimate, SensorConfig, Sensors};
+use simulator::sim::Sim;
+use simulator::trim::{modes, trim, TrimSpec};
+
+fn spec(u: f64, v: f64, r: f64) -> TrimSpec {
+    TrimSpec {
+        u_m_s: u,
+        v_m_s: v,
+        r_rad_s: r,
+    }
+}
+
+#[test]
+fn hover_trim_has_the_published_torque_collective_and_roll() {
+    let m = Model::default();
+    let t = trim(&m, spec(0.0, 0.0, 0.0)).unwrap();
+    // HB: Q_mr about 6.3 N m; xcell-model.md 1.6 [D]: 6.36 N m.
+    assert!((t.q_mr_nm - 6.3).abs() < 0.2, "Q_mr {}", t.q_mr_nm);
+    assert!(
+        (t.controls.col_rad - 0.10).abs() < 0.005,
+        "collective {}",
+        t.controls.col_rad
+    );
+    assert!(
+        (t.roll_rad.to_degrees() - 5.0).abs() < 0.3,
+        "roll {}",
+        t.roll_rad.to_degrees()
+    );
+    assert!((t.throttle - 0.59).abs() < 0.02, "throttle {}", t.throttle);
+    // Thrust balances the weight plus the fuselage download (about 2 %).
+    assert!(
+        (t.thrust_n - 8.2 * 9.81).abs() / (8.2 * 9.81) < 0.03,
+        "thrust {}",
+        t.thrust_n
+    );
+}
+
+#[test]
+fn trims_match_the_table_of_section_1_12() {
+    // (u, v, r) -> roll deg, pitch deg, collective, tail cmd, throttle
+    let rows = [
+        ((0.0, 0.0, 0.0), 5.05, 0.0, 0.101, 0.153, 0.59),
+        ((1.0, 0.0, 0.0), 5.03, -0.19, 0.101, 0.153, 0.59),
+        ((3.0, 0.0, 0.0), 4.89, -0.61, 0.096, 0.151, 0.57),
+        ((0.0, 1.0, 0.0), 5.46, 0.0, 0.101, 0.143, 0.59),
+        ((0.0, 0.0, 0.2), 5.06, 0.0, 0.101, 0.154, 0.59),
+        ((0.0, 0.0, 1.2), 5.09, 0.0, 0.101, 0.163, 0.59),
+        ((3.0, 0.0, 0.2), 8.39, -0.61, 0.096, 0.153, 0.57),
+        ((3.0, 0.0, 1.2), 24.9, -0.63, 0.101, 0.171, 0.60),
+        ((10.0, 0.0, 0.0), 4.29, -4.03, 0.080, 0.093, 0.51),
+    ];
+    let m = Model::default();
+    for ((u, v, r), roll, pitch, col, tail, thr) in rows {
+        let t = trim(&m, spec(u, v, r)).unwrap_or_else(|e| panic!("{e}"));
+        let ctx = format!("trim u={u} v={v} r={r}: {t:?}");
+        assert!((t.roll_rad.to_degrees() - roll).abs() < 0.15, "roll, {ctx}");
+        assert!(
+            (t.pitch_rad.to_degrees() - pitch).abs() < 0.05,
+            "pitch, {ctx}"
+        );
+        assert!(
+            (t.controls.col_rad - col).abs() < 0.002,
+            "collective, {ctx}"
+        );
+        assert!((t.controls.tail_rad - tail).abs() < 0.002, "tail, {ctx}");
+        assert!((t.throttle - thr).abs() < 0.01, "throttle, {ctx}");
+        // Cyclics stay near zero (a few mrad) and inside the limits.
+        assert!(
+            t.controls.lat_rad.abs() < 0.02 && t.controls.lon_rad.abs() < 0.02,
+            "cyclic, {ctx}"
+        );
+    }
+}
+
+#[test]
+fn hover_rotor_body_modes_are_where_the_notes_put_them() {
+    let m = Model::default();
+    let t = trim(&m, spec(0.0, 0.0, 0.0)).unwrap();
+    let ms = modes(&m, &t);
+    let near = |re: f64, im: f64| {
+        ms.iter()
+            .any(|md| (md.re - re).abs() < 0.3 && (md.im - im).abs() < 0.4)
+    };
+    assert!(near(-4.2, 19.7), "roll rotor-body mode missing: {ms:?}");
+    assert!(near(-4.2, 14.1), "pitch rotor-body mode missing: {ms:?}");
+    // With the physical dihedral sign every hover mode is stable (the literal sign gives
+    // an unstable real lateral root near +0.12 1/s).
+    assert!(
+        ms.iter().all(|md| md.re < 0.0),
+        "unstable hover mode: {ms:?}"
+    );
+    // Flap time constant and the p/delta_lat DC gain B/tau_e.
+    let tau = flap_time_constant_s(&m.params, 167.0);
+    assert!((tau - 0.12).abs() < 0.002, "tau_e {tau}");
+    assert!((m.params.b_dlat_nom / tau - 35.0).abs() < 1.0);
+}
+
+/// Fly the velocity control system from `start` (a trim state, perturbed) with the default
+/// sensor noise and lag in the loops; returns the time after which the true heading-frame
+/// velocity stays within 0.1 m/s and the true turn rate within 0.02 rad/s of the command.
+fn settle_time_s(cmd: VelocityCommand, start: TrimSpec, offset_m_s: f64, seed: u64) -> f64 {
+    let m = Model::default();
+    let t = trim(&m, start).unwrap();
+    let mut s = t.state;
+    s.set_pos([0.0, 0.0, -cmd.h_m]);
+    let vb = s.vel_body();
+    s.set_vel_body(vb + nalgebra::Vector3::new(offset_m_s, offset_m_s, 0.0));
+    let mut sim = Sim::new(m, s, &DisturbanceConfig::default(), seed);
+    let mut sensors = Sensors::new(SensorConfig::default(), seed);
+    let mut ap = VelocityController::new(Gains::default());
+    let mut settled_at = 0.0;
+    let steps = (20.0 / DT_S) as usize;
+    for k in 0..steps {
+        let est = sensors.measure(&sim.state, DT_S);
+        let c = ap.update(&est, &cmd, DT_S);
+        sim.step(&Inputs::hover(c));
+        let (u, v) = Estimate::of(&sim.state).vel_heading();
+        let ok = (u - cmd.u_m_s).abs() <= 0.1
+            && (v - cmd.v_m_s).abs() <= 0.1
+            && (sim.state.heading_rate() - cmd.r_rad_s).abs() <= 0.02;
+        if !ok {
+            settled_at = (k + 1) as f64 * DT_S;
+        }
+    }
+    assert!(!sim.on_ground, "fell to the ground");
+    settled_at
+}
+
+fn library_trims() -> Vec<automaton::library::Trim> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../cost-tables/library/xcell-provisional.toml"
+    );
+    automaton::library::Library::load(std::path::Path::new(path))
+        .unwrap()
+        .trims
+}
+
+#[test]
+fn every_library_trim_settles_within_10_s_from_an_offset_start() {
+    for (i, tr) in library_trims().iter().enumerate() {
+        let cmd = VelocityCommand {
+            u_m_s: tr.u_cmd,
+            v_m_s: tr.v_cmd,
+            h_m: 20.0,
+            r_rad_s: tr.r_cmd,
+        };
+        let t = settle_time_s(cmd, spec(tr.u_cmd, tr.v_cmd, tr.r_cmd), 0.5, 100 + i as u64);
+        eprintln!("trim {} ({}) settles after {t:.2} s", tr.id, tr.description);
+        assert!(
+            t <= 10.0,
+            "trim {} ({}) settles after {t:.2} s",
+            tr.id,
+            tr.description
+        );
+    }
+}
+
+#[test]
+fn every_library_trim_settles_within_10_s_from_hover() {
+    for (i, tr) in library_trims().iter().enumerate() {
+        let cmd = VelocityCommand {
+            u_m_s: tr.u_cmd,
+            v_m_s: tr.v_cmd,
+            h_m: 20.0,
+            r_rad_s: tr.r_cmd,
+        };
+        let t = settle_time_s(cmd, spec(0.0, 0.0, 0.0), 0.0, 200 + i as u64);
+        eprintln!("trim {} ({}) settles after {t:.2} s", tr.id, tr.description);
+        assert!(
+            t <= 10.0,
+            "trim {} ({}) settles after {t:.2} s",
+            tr.id,
+            tr.description
+        );
+    }
+}
+
+#[test]
+fn same_seed_same_flight() {
+    let cmd = VelocityCommand {
+        u_m_s: 3.0,
+        v_m_s: 0.0,
+        h_m: 20.0,
+        r_rad_s: 0.2,
+    };
+    let a = settle_time_s(cmd, spec(0.0, 0.0, 0.0), 0.0, 7);
+    let b = settle_time_s(cmd, spec(0.0, 0.0, 0.0), 0.0, 7);
+    assert_eq!(a, b);
+}
