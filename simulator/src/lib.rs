@@ -8,7 +8,9 @@
 
 pub mod airframe;
 pub mod autopilot;
+pub mod bench;
 pub mod disturbance;
+pub mod link;
 pub mod model;
 pub mod params;
 pub mod rotor;
@@ -16,3 +18,4 @@ pub mod sensors;
 pub mod servo;
 pub mod sim;
 pub mod trim;
+pub mod vehicle;

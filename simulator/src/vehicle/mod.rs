@@ -1,0 +1,1269 @@
+//! The simulated helicopter as an ArduPilot Copter (trad heli) vehicle: modes, arming,
+//! motor interlock and rotor run-up, GUIDED set-points, missions, parameters, telemetry.
+//! Conventions follow `shared/design/mavlink.md` (checked against ArduCopter's source).
+//!
+//! Synchronous and deterministic: the I/O edge (`crate::link`) feeds it messages with
+//! [`Vehicle::handle`], calls [`Vehicle::step`] every 0.01 s of simulated time and routes
+//! what it leaves in the outbox. All times are simulated seconds.
+//!
+//! Deviations from ArduCopter, on purpose:
+//! - There is no pilot. STABILIZE and ALT_HOLD hold the current velocity at zero and the
+//!   altitude, like a pilot letting go of a well-trimmed helicopter.
+//! - AUTO (flying the stored mission on board) is not simulated: the mode change is refused
+//!   with a STATUSTEXT saying so. Missions are stored and served for the guidance agent.
+//! - Acceleration-only GUIDED targets are not simulated: the vehicle stops (with a
+//!   STATUSTEXT), as ArduCopter does for target types it does not accept.
+
+// ArduPilot still speaks the deprecated parts of MAVLink (MISSION_REQUEST, MISSION_ITEM,
+// SET_MODE, the *_INT global frames, BODY_OFFSET_NED), so a faithful vehicle uses them.
+#![allow(deprecated)]
+
+pub mod mission;
+pub mod params;
+pub mod telemetry;
+
+use crate::autopilot::{Gains, VelocityCommand, VelocityController};
+use crate::disturbance::{perturb_params, DisturbanceConfig};
+use crate::model::{ix, Inputs, Model, State, DT_S};
+use crate::params::{Controls, Params as PhysParams};
+use crate::sensors::{Estimate, SensorConfig, Sensors};
+use crate::sim::Sim;
+use crate::trim::{trim, TrimSpec};
+use automaton::frame::wrap_pi;
+use mavlink::dialects::ardupilotmega::*;
+use nalgebra::Vector3;
+
+pub use mission::Missions;
+
+/// A connection to a ground station or agent (TCP client or UDP peer).
+pub type LinkId = u32;
+
+/// Who sent a message: the link it came on and its MAVLink ids.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Peer {
+    pub link: LinkId,
+    pub system: u8,
+    pub component: u8,
+}
+
+impl Peer {
+    /// ArduPilot tells uploaders apart by system and component id.
+    pub fn same_sender(&self, other: &Peer) -> bool {
+        self.system == other.system && self.component == other.component
+    }
+}
+
+/// A message to send: to one link, or to all of them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outgoing {
+    pub link: Option<LinkId>,
+    pub msg: MavMessage,
+}
+
+impl Outgoing {
+    pub fn to(link: LinkId, msg: MavMessage) -> Self {
+        Self {
+            link: Some(link),
+            msg,
+        }
+    }
+    pub fn all(msg: MavMessage) -> Self {
+        Self { link: None, msg }
+    }
+}
+
+/// ArduCopter flight modes this vehicle knows (custom_mode numbers).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    Stabilize = 0,
+    AltHold = 2,
+    Auto = 3,
+    Guided = 4,
+    Loiter = 5,
+    Rtl = 6,
+    Land = 9,
+    Brake = 17,
+}
+
+impl Mode {
+    pub fn from_number(n: u32) -> Option<Self> {
+        Some(match n {
+            0 => Self::Stabilize,
+            2 => Self::AltHold,
+            3 => Self::Auto,
+            4 => Self::Guided,
+            5 => Self::Loiter,
+            6 => Self::Rtl,
+            9 => Self::Land,
+            17 => Self::Brake,
+            _ => return None,
+        })
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Stabilize => "STABILIZE",
+            Self::AltHold => "ALT_HOLD",
+            Self::Auto => "AUTO",
+            Self::Guided => "GUIDED",
+            Self::Loiter => "LOITER",
+            Self::Rtl => "RTL",
+            Self::Land => "LAND",
+            Self::Brake => "BRAKE",
+        }
+    }
+    /// Modes with the horizontal position controller (HEARTBEAT GUIDED_ENABLED flag).
+    fn position_controlled(self) -> bool {
+        matches!(
+            self,
+            Self::Auto | Self::Guided | Self::Loiter | Self::Rtl | Self::Brake
+        )
+    }
+    fn armable(self) -> bool {
+        !matches!(self, Self::Rtl | Self::Land | Self::Auto)
+    }
+}
+
+/// Home: the NED origin, on the ground.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Home {
+    pub lat_deg: f64,
+    pub lon_deg: f64,
+    pub alt_amsl_m: f64,
+}
+
+impl Default for Home {
+    /// ArduPilot SITL's default location (CMAC, Canberra).
+    fn default() -> Self {
+        Self {
+            lat_deg: -35.363262,
+            lon_deg: 149.165237,
+            alt_amsl_m: 584.0,
+        }
+    }
+}
+
+const EARTH_RADIUS_M: f64 = 6_378_137.0;
+
+impl Home {
+    /// Flat-earth conversion of a NED offset to latitude/longitude (deg).
+    pub fn to_geo(&self, north_m: f64, east_m: f64) -> (f64, f64) {
+        let lat = self.lat_deg + (north_m / EARTH_RADIUS_M).to_degrees();
+        let lon = self.lon_deg
+            + (east_m / (EARTH_RADIUS_M * self.lat_deg.to_radians().cos())).to_degrees();
+        (lat, lon)
+    }
+    /// Inverse of [`Home::to_geo`].
+    pub fn to_ned(&self, lat_deg: f64, lon_deg: f64) -> (f64, f64) {
+        let n = (lat_deg - self.lat_deg).to_radians() * EARTH_RADIUS_M;
+        let e = (lon_deg - self.lon_deg).to_radians()
+            * EARTH_RADIUS_M
+            * self.lat_deg.to_radians().cos();
+        (n, e)
+    }
+}
+
+/// `--airborne N,E,ALT,HEADING_DEG,SPEED`: start in trimmed forward flight.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Airborne {
+    pub north_m: f64,
+    pub east_m: f64,
+    pub alt_m: f64,
+    pub heading_deg: f64,
+    pub speed_m_s: f64,
+}
+
+/// Everything that configures a vehicle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VehicleConfig {
+    /// Trad-heli motor interlock on RC channel 8 (ArduPilot's default for helicopters).
+    pub interlock: bool,
+    pub home: Home,
+    pub sensors: SensorConfig,
+    pub disturbances: DisturbanceConfig,
+    pub seed: u64,
+    pub airborne: Option<Airborne>,
+    /// Request mission items with MISSION_REQUEST_INT instead of ArduPilot's MISSION_REQUEST.
+    pub mission_request_int: bool,
+    pub system_id: u8,
+}
+
+impl Default for VehicleConfig {
+    fn default() -> Self {
+        Self {
+            interlock: true,
+            home: Home::default(),
+            sensors: SensorConfig::default(),
+            disturbances: DisturbanceConfig::default(),
+            seed: 1,
+            airborne: None,
+            mission_request_int: false,
+            system_id: 1,
+        }
+    }
+}
+
+/// Yaw behaviour of a GUIDED target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Yaw {
+    Hold(f64),
+    Rate(f64),
+    Angle(f64),
+}
+
+/// What the guidance is doing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Nav {
+    /// On the ground, rotor at whatever the interlock says.
+    Ground,
+    Takeoff {
+        alt_m: f64,
+        north_m: f64,
+        east_m: f64,
+        yaw: f64,
+    },
+    Hold {
+        north_m: f64,
+        east_m: f64,
+        yaw: Yaw,
+    },
+    Velocity {
+        vel_ned: Vector3<f64>,
+        yaw: Yaw,
+        since_s: f64,
+    },
+    Position {
+        north_m: f64,
+        east_m: f64,
+        alt_m: f64,
+        yaw: Yaw,
+    },
+    RtlClimb {
+        alt_m: f64,
+        north_m: f64,
+        east_m: f64,
+        yaw: f64,
+    },
+    RtlReturn {
+        alt_m: f64,
+    },
+    Land {
+        north_m: f64,
+        east_m: f64,
+        yaw: f64,
+    },
+}
+
+/// Landed state as EXTENDED_SYS_STATE reports it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Landed {
+    OnGround,
+    InAir,
+    Takeoff,
+    Landing,
+}
+
+/// The vehicle.
+pub struct Vehicle {
+    pub cfg: VehicleConfig,
+    pub sim: Sim,
+    sensors: Sensors,
+    pub est: Estimate,
+    ap: VelocityController,
+    pub params: params::Params,
+    pub missions: Missions,
+    pub mode: Mode,
+    pub armed: bool,
+    /// Motor interlock (true: rotor allowed to run).
+    pub interlock_on: bool,
+    rc8_override: Option<(u16, f64)>,
+    runup: f64,
+    nav: Nav,
+    h_cmd_m: f64,
+    idle_since_s: f64,
+    pub last_command: VelocityCommand,
+    pub last_controls: Controls,
+    guided_speed_m_s: Option<f64>,
+    outbox: Vec<Outgoing>,
+    boot_unix_us: u64,
+}
+
+/// The target system of the messages the vehicle handles.
+fn target_system(msg: &MavMessage) -> Option<u8> {
+    Some(match msg {
+        MavMessage::COMMAND_LONG(m) => m.target_system,
+        MavMessage::COMMAND_INT(m) => m.target_system,
+        MavMessage::SET_MODE(m) => m.target_system,
+        MavMessage::SET_POSITION_TARGET_LOCAL_NED(m) => m.target_system,
+        MavMessage::RC_CHANNELS_OVERRIDE(m) => m.target_system,
+        MavMessage::PARAM_REQUEST_LIST(m) => m.target_system,
+        MavMessage::PARAM_REQUEST_READ(m) => m.target_system,
+        MavMessage::PARAM_SET(m) => m.target_system,
+        MavMessage::FILE_TRANSFER_PROTOCOL(m) => m.target_system,
+        MavMessage::MISSION_COUNT(m) => m.target_system,
+        MavMessage::MISSION_ITEM_INT(m) => m.target_system,
+        MavMessage::MISSION_ITEM(m) => m.target_system,
+        MavMessage::MISSION_REQUEST_LIST(m) => m.target_system,
+        MavMessage::MISSION_REQUEST_INT(m) => m.target_system,
+        MavMessage::MISSION_REQUEST(m) => m.target_system,
+        MavMessage::MISSION_CLEAR_ALL(m) => m.target_system,
+        MavMessage::MISSION_SET_CURRENT(m) => m.target_system,
+        _ => return None,
+    })
+}
+
+/// This vehicle has no MAVLink FTP server: answer every FTP request with a NAK (file not
+/// found for opens, unknown command otherwise), so ground stations that try FTP first (MAVProxy
+/// fetches parameters through `@PARAM/param.pck`) fall back to the PARAM protocol at once.
+fn ftp_refusal(f: &FILE_TRANSFER_PROTOCOL_DATA) -> Option<MavMessage> {
+    const OP_TERMINATE: u8 = 1;
+    const OP_RESET: u8 = 2;
+    const OP_OPEN_RO: u8 = 4;
+    const OP_ACK: u8 = 128;
+    const OP_NAK: u8 = 129;
+    const ERR_UNKNOWN_COMMAND: u8 = 7;
+    const ERR_FILE_NOT_FOUND: u8 = 10;
+    let req = &f.payload;
+    let opcode = req[3];
+    if opcode == OP_ACK || opcode == OP_NAK {
+        return None;
+    }
+    let seq = u16::from_le_bytes([req[0], req[1]]).wrapping_add(1);
+    let mut payload = [0u8; 251];
+    payload[0..2].copy_from_slice(&seq.to_le_bytes());
+    payload[2] = req[2];
+    payload[5] = opcode;
+    if opcode == OP_TERMINATE || opcode == OP_RESET {
+        payload[3] = OP_ACK;
+    } else {
+        payload[3] = OP_NAK;
+        payload[4] = 1;
+        payload[12] = if opcode == OP_OPEN_RO {
+            ERR_FILE_NOT_FOUND
+        } else {
+            ERR_UNKNOWN_COMMAND
+        };
+    }
+    Some(MavMessage::FILE_TRANSFER_PROTOCOL(
+        FILE_TRANSFER_PROTOCOL_DATA {
+            target_network: 0,
+            target_system: 0,
+            target_component: 0,
+            payload,
+        },
+    ))
+}
+
+/// MAV_CMD_COMPONENT_ARM_DISARM param2 that forces arming/disarming.
+const FORCE_MAGIC: f32 = 21196.0;
+/// Rotor speed that counts as run up, fraction of nominal.
+const RUNUP_OMEGA_FRACTION: f64 = 0.97;
+
+impl Vehicle {
+    pub fn new(cfg: VehicleConfig) -> Self {
+        let phys = perturb_params(
+            &PhysParams::XCELL_60,
+            cfg.disturbances.param_spread,
+            cfg.seed,
+        );
+        let model = Model::new(phys);
+        let (state, airborne) = match cfg.airborne {
+            Some(a) => {
+                let t = trim(
+                    &Model::default(),
+                    TrimSpec {
+                        u_m_s: a.speed_m_s,
+                        v_m_s: 0.0,
+                        r_rad_s: 0.0,
+                    },
+                )
+                .expect("trim in forward flight exists for the speeds the CLI accepts");
+                let mut s = t.state;
+                let (roll, pitch, _) = s.euler();
+                s.set_attitude(roll, pitch, a.heading_deg.to_radians());
+                s.set_pos([a.north_m, a.east_m, -a.alt_m]);
+                (s, true)
+            }
+            None => (State::at_rest([0.0, 0.0, 0.0], 0.0), false),
+        };
+        let mut sim = Sim::new(model, state, &cfg.disturbances, cfg.seed);
+        sim.on_ground = !airborne;
+        let mut sensors = Sensors::new(cfg.sensors, cfg.seed);
+        let est = sensors.measure(&sim.state, DT_S);
+        let mut missions = Missions::default();
+        missions.request_int = cfg.mission_request_int;
+        let boot_unix_us = 1_700_000_000_000_000;
+        let mut v = Self {
+            sim,
+            sensors,
+            est,
+            ap: VelocityController::new(Gains::default()),
+            params: params::Params::default(),
+            missions,
+            mode: if airborne {
+                Mode::Guided
+            } else {
+                Mode::Stabilize
+            },
+            armed: airborne,
+            interlock_on: airborne,
+            rc8_override: None,
+            runup: if airborne { 1.0 } else { 0.0 },
+            nav: Nav::Ground,
+            h_cmd_m: 0.0,
+            idle_since_s: 0.0,
+            last_command: VelocityCommand::default(),
+            last_controls: Controls::default(),
+            guided_speed_m_s: None,
+            outbox: Vec::new(),
+            boot_unix_us,
+            cfg,
+        };
+        v.params.set("SYSID_THISMAV", v.cfg.system_id as f32);
+        if let Some(a) = v.cfg.airborne {
+            let hdg = a.heading_deg.to_radians();
+            v.nav = Nav::Velocity {
+                vel_ned: Vector3::new(a.speed_m_s * hdg.cos(), a.speed_m_s * hdg.sin(), 0.0),
+                yaw: Yaw::Rate(0.0),
+                since_s: 0.0,
+            };
+            v.h_cmd_m = a.alt_m;
+        }
+        v
+    }
+
+    /// Set the wall-clock time of boot (for SYSTEM_TIME and the tlog).
+    pub fn set_boot_unix_us(&mut self, us: u64) {
+        self.boot_unix_us = us;
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.sim.time_s
+    }
+
+    pub fn time_boot_ms(&self) -> u32 {
+        (self.sim.time_s * 1000.0) as u32
+    }
+
+    pub fn unix_us(&self) -> u64 {
+        self.boot_unix_us + (self.sim.time_s * 1e6) as u64
+    }
+
+    /// Take what is waiting to be sent.
+    pub fn drain(&mut self) -> Vec<Outgoing> {
+        std::mem::take(&mut self.outbox)
+    }
+
+    pub fn landed(&self) -> Landed {
+        match self.nav {
+            _ if self.sim.on_ground => Landed::OnGround,
+            Nav::Takeoff { .. } => Landed::Takeoff,
+            Nav::Land { .. } => Landed::Landing,
+            _ => Landed::InAir,
+        }
+    }
+
+    /// Rotor up to speed, so a take-off is allowed.
+    pub fn runup_complete(&self) -> bool {
+        self.runup >= 1.0
+            && self.sim.state.omega()
+                >= RUNUP_OMEGA_FRACTION * self.sim.model.params.omega_nom_rad_s
+    }
+
+    fn statustext(&mut self, severity: MavSeverity, text: &str) {
+        tracing::info!(target: "vehicle", "STATUSTEXT {text}");
+        self.outbox
+            .push(Outgoing::all(MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+                severity,
+                text: text.into(),
+                id: 0,
+                chunk_seq: 0,
+            })));
+    }
+
+    fn stopping_point(&self) -> (f64, f64) {
+        let a = (self.params.get("WPNAV_ACCEL") as f64 / 100.0).max(0.1);
+        let v = self.est.vel_ned_m_s;
+        let speed = v.xy().norm();
+        let d = speed * speed / (2.0 * a);
+        let (n, e) = (self.est.pos_ned_m[0], self.est.pos_ned_m[1]);
+        if speed > 1e-3 {
+            (n + v[0] / speed * d, e + v[1] / speed * d)
+        } else {
+            (n, e)
+        }
+    }
+
+    /// Hover at the stopping point, holding the heading (ArduCopter's guided/loiter init).
+    fn hold_here(&mut self) {
+        if self.sim.on_ground {
+            self.nav = Nav::Ground;
+            return;
+        }
+        let (n, e) = self.stopping_point();
+        self.nav = Nav::Hold {
+            north_m: n,
+            east_m: e,
+            yaw: Yaw::Hold(self.est.yaw_rad),
+        };
+        self.h_cmd_m = self.est.altitude_m();
+    }
+
+    /// Change mode; Err carries the reason for the STATUSTEXT.
+    pub fn set_mode(&mut self, mode: Mode) -> Result<(), String> {
+        if mode == Mode::Auto {
+            return Err(
+                "AUTO is not simulated (the mission is flown by a guidance agent in GUIDED)".into(),
+            );
+        }
+        if mode == self.mode {
+            return Ok(());
+        }
+        self.mode = mode;
+        match mode {
+            Mode::Rtl => {
+                if self.sim.on_ground {
+                    self.nav = Nav::Ground;
+                } else {
+                    let rtl_alt = self.params.get("RTL_ALT") as f64 / 100.0;
+                    let (n, e) = self.stopping_point();
+                    self.nav = Nav::RtlClimb {
+                        alt_m: rtl_alt.max(self.est.altitude_m()),
+                        north_m: n,
+                        east_m: e,
+                        yaw: self.est.yaw_rad,
+                    };
+                }
+            }
+            Mode::Land => self.start_land(),
+            _ => self.hold_here(),
+        }
+        Ok(())
+    }
+
+    fn start_land(&mut self) {
+        if self.sim.on_ground {
+            self.nav = Nav::Ground;
+        } else {
+            let (n, e) = self.stopping_point();
+            self.nav = Nav::Land {
+                north_m: n,
+                east_m: e,
+                yaw: self.est.yaw_rad,
+            };
+        }
+    }
+
+    fn command_ack(&mut self, peer: Peer, command: MavCmd, result: MavResult) {
+        self.outbox.push(Outgoing::to(
+            peer.link,
+            MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+                command,
+                result,
+                progress: 0,
+                result_param2: 0,
+                target_system: peer.system,
+                target_component: peer.component,
+            }),
+        ));
+    }
+
+    fn addressed_to_me(&self, target_system: u8) -> bool {
+        target_system == 0 || target_system == self.cfg.system_id
+    }
+
+    /// Handle one received message.
+    pub fn handle(&mut self, peer: Peer, msg: &MavMessage) {
+        let now = self.time_s();
+        // Messages addressed to another system are not ours (0 is broadcast).
+        if let Some(t) = target_system(msg) {
+            if !self.addressed_to_me(t) {
+                return;
+            }
+        }
+        match msg {
+            MavMessage::COMMAND_LONG(c) => {
+                let p = [
+                    c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,
+                ];
+                if let Some(r) = self.command(peer, c.command, p, None) {
+                    self.command_ack(peer, c.command, r);
+                }
+            }
+            MavMessage::COMMAND_INT(c) => {
+                let p = [
+                    c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z,
+                ];
+                if let Some(r) = self.command(peer, c.command, p, Some(c)) {
+                    self.command_ack(peer, c.command, r);
+                }
+            }
+            MavMessage::SET_MODE(m) => {
+                let r = self.mode_request(m.custom_mode);
+                // ArduPilot answers SET_MODE with a COMMAND_ACK whose `command` is the message
+                // id 11, which the mavlink crate's MavCmd enum cannot carry; we answer with
+                // DO_SET_MODE (176). Clients should confirm the mode from the next HEARTBEAT.
+                self.command_ack(peer, MavCmd::MAV_CMD_DO_SET_MODE, r);
+            }
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(t) => self.position_target(t),
+            MavMessage::RC_CHANNELS_OVERRIDE(rc) => match rc.chan8_raw {
+                u16::MAX => {}
+                0 => {
+                    self.rc8_override = None;
+                    self.rc8_changed(1000);
+                }
+                pwm => {
+                    self.rc8_override = Some((pwm, now));
+                    self.rc8_changed(pwm);
+                }
+            },
+            MavMessage::PARAM_REQUEST_LIST(_) => {
+                for i in 0..self.params.len() {
+                    self.outbox
+                        .push(Outgoing::to(peer.link, self.params.value_msg(i)));
+                }
+            }
+            MavMessage::PARAM_REQUEST_READ(m) => {
+                if let Some(v) = self.params.read(m) {
+                    self.outbox.push(Outgoing::to(peer.link, v));
+                }
+            }
+            MavMessage::PARAM_SET(m) => {
+                if let Some(v) = self.params.write(m) {
+                    // ArduPilot broadcasts the new value to every link.
+                    self.outbox.push(Outgoing::all(v));
+                }
+            }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                if let Some(reply) = ftp_refusal(f) {
+                    self.outbox.push(Outgoing::to(peer.link, reply));
+                }
+            }
+            MavMessage::TIMESYNC(t) if t.tc1 == 0 => {
+                self.outbox.push(Outgoing::to(
+                    peer.link,
+                    MavMessage::TIMESYNC(TIMESYNC_DATA {
+                        tc1: (self.time_s() * 1e9) as i64,
+                        ts1: t.ts1,
+                        target_system: peer.system,
+                        target_component: peer.component,
+                    }),
+                ));
+            }
+            MavMessage::MISSION_COUNT(_)
+            | MavMessage::MISSION_ITEM_INT(_)
+            | MavMessage::MISSION_ITEM(_)
+            | MavMessage::MISSION_REQUEST_LIST(_)
+            | MavMessage::MISSION_REQUEST_INT(_)
+            | MavMessage::MISSION_REQUEST(_)
+            | MavMessage::MISSION_CLEAR_ALL(_)
+            | MavMessage::MISSION_SET_CURRENT(_) => {
+                let home = self.home_item();
+                let out = self.missions.handle(peer, msg, now, home);
+                self.outbox.extend(out);
+                if matches!(msg, MavMessage::MISSION_SET_CURRENT(_)) {
+                    let mc = self.mission_current();
+                    self.outbox.push(Outgoing::all(mc));
+                }
+            }
+            _ => {}
+        }
+    }
+
+    pub fn home_item(&self) -> mission::HomeItem {
+        mission::HomeItem {
+            lat_e7: (self.cfg.home.lat_deg * 1e7).round() as i32,
+            lon_e7: (self.cfg.home.lon_deg * 1e7).round() as i32,
+            alt_amsl_m: self.cfg.home.alt_amsl_m as f32,
+        }
+    }
+
+    fn mode_request(&mut self, custom_mode: u32) -> MavResult {
+        match Mode::from_number(custom_mode) {
+            Some(m) => match self.set_mode(m) {
+                Ok(()) => MavResult::MAV_RESULT_ACCEPTED,
+                Err(why) => {
+                    self.statustext(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        &format!("Mode change to {} failed: {why}", m.name()),
+                    );
+                    MavResult::MAV_RESULT_FAILED
+                }
+            },
+            None => {
+                self.statustext(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    &format!("Mode change to {custom_mode} failed: unknown or unsupported mode"),
+                );
+                MavResult::MAV_RESULT_FAILED
+            }
+        }
+    }
+
+    fn rc8_changed(&mut self, pwm: u16) {
+        // ArduPilot's 3-position switch: low < 1200 < middle < 1800 < high; the motor
+        // interlock is on in middle and high.
+        let on = pwm >= 1200;
+        self.set_interlock(on);
+    }
+
+    fn set_interlock(&mut self, on: bool) {
+        if on == self.interlock_on {
+            return;
+        }
+        self.interlock_on = on;
+        if self.cfg.interlock && !on && self.armed && !self.sim.on_ground {
+            self.statustext(
+                MavSeverity::MAV_SEVERITY_CRITICAL,
+                "Motor interlock disabled in flight: rotor power off",
+            );
+        }
+    }
+
+    /// COMMAND_LONG / COMMAND_INT. Returns the ACK result (None: the handler sent it).
+    fn command(
+        &mut self,
+        peer: Peer,
+        cmd: MavCmd,
+        p: [f32; 7],
+        as_int: Option<&COMMAND_INT_DATA>,
+    ) -> Option<MavResult> {
+        use MavCmd::*;
+        use MavResult::*;
+        let r = match cmd {
+            MAV_CMD_COMPONENT_ARM_DISARM => {
+                let force = p[1] == FORCE_MAGIC;
+                if p[0] == 1.0 {
+                    self.arm(force)
+                } else if p[0] == 0.0 {
+                    self.disarm(force)
+                } else {
+                    MAV_RESULT_DENIED
+                }
+            }
+            MAV_CMD_NAV_TAKEOFF => {
+                if let Some(c) = as_int {
+                    if c.frame != MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT {
+                        return Some(MAV_RESULT_DENIED);
+                    }
+                }
+                self.takeoff(p[6] as f64)
+            }
+            MAV_CMD_DO_SET_MODE => {
+                if (p[0] as u32) & 1 == 0 {
+                    self.statustext(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        "Mode change failed: custom mode flag not set",
+                    );
+                    MAV_RESULT_DENIED
+                } else {
+                    self.mode_request(p[1] as u32)
+                }
+            }
+            MAV_CMD_NAV_LAND => self.mode_request(Mode::Land as u32),
+            MAV_CMD_NAV_RETURN_TO_LAUNCH => self.mode_request(Mode::Rtl as u32),
+            MAV_CMD_NAV_LOITER_UNLIM => self.mode_request(Mode::Loiter as u32),
+            MAV_CMD_MISSION_START => {
+                if p[0] != 0.0 || p[1] != 0.0 {
+                    MAV_RESULT_DENIED
+                } else {
+                    self.mode_request(Mode::Auto as u32)
+                }
+            }
+            MAV_CMD_DO_SET_MISSION_CURRENT => {
+                if self.missions.set_current(p[0] as u16) {
+                    let mc = self.mission_current();
+                    self.outbox.push(Outgoing::all(mc));
+                    MAV_RESULT_ACCEPTED
+                } else {
+                    MAV_RESULT_DENIED
+                }
+            }
+            MAV_CMD_DO_AUX_FUNCTION => {
+                // Aux function 32 = motor interlock; switch position 0 low, 1 middle, 2 high.
+                if p[0] as u32 == 32 && (0.0..=2.0).contains(&p[1]) {
+                    self.rc8_override = None;
+                    self.set_interlock(p[1] >= 1.0);
+                    MAV_RESULT_ACCEPTED
+                } else {
+                    MAV_RESULT_UNSUPPORTED
+                }
+            }
+            MAV_CMD_CONDITION_YAW => {
+                if self.mode != Mode::Guided || self.sim.on_ground {
+                    MAV_RESULT_FAILED
+                } else {
+                    let dir = if p[2] < 0.0 { -1.0 } else { 1.0 };
+                    let angle = (p[0] as f64).to_radians();
+                    let target = if p[3] != 0.0 {
+                        self.est.yaw_rad + dir * angle
+                    } else {
+                        angle
+                    };
+                    self.set_guided_yaw(Yaw::Angle(wrap_pi(target)));
+                    MAV_RESULT_ACCEPTED
+                }
+            }
+            MAV_CMD_DO_CHANGE_SPEED => {
+                if p[1] > 0.0 && p[1].is_finite() {
+                    self.guided_speed_m_s = Some(p[1] as f64);
+                    MAV_RESULT_ACCEPTED
+                } else {
+                    MAV_RESULT_DENIED
+                }
+            }
+            MAV_CMD_GET_HOME_POSITION => {
+                let h = self.home_position();
+                self.outbox.push(Outgoing::to(peer.link, h));
+                MAV_RESULT_ACCEPTED
+            }
+            MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
+                let v = self.autopilot_version();
+                self.outbox.push(Outgoing::to(peer.link, v));
+                MAV_RESULT_ACCEPTED
+            }
+            MAV_CMD_REQUEST_MESSAGE => match self.message(p[0] as u32) {
+                Some(m) => {
+                    self.outbox.push(Outgoing::to(peer.link, m));
+                    MAV_RESULT_ACCEPTED
+                }
+                None => MAV_RESULT_UNSUPPORTED,
+            },
+            _ => MAV_RESULT_UNSUPPORTED,
+        };
+        Some(r)
+    }
+
+    fn set_guided_yaw(&mut self, yaw: Yaw) {
+        match &mut self.nav {
+            Nav::Hold { yaw: y, .. }
+            | Nav::Position { yaw: y, .. }
+            | Nav::Velocity { yaw: y, .. } => *y = yaw,
+            _ => {}
+        }
+    }
+
+    fn arm(&mut self, force: bool) -> MavResult {
+        if self.armed {
+            return MavResult::MAV_RESULT_ACCEPTED;
+        }
+        if !force {
+            if !self.mode.armable() {
+                self.statustext(MavSeverity::MAV_SEVERITY_CRITICAL, "Arm: Mode not armable");
+                return MavResult::MAV_RESULT_FAILED;
+            }
+            if self.cfg.interlock && self.interlock_on {
+                self.statustext(
+                    MavSeverity::MAV_SEVERITY_CRITICAL,
+                    "Arm: Motor Interlock Enabled",
+                );
+                return MavResult::MAV_RESULT_FAILED;
+            }
+        }
+        self.armed = true;
+        self.idle_since_s = self.time_s();
+        self.ap.reset();
+        MavResult::MAV_RESULT_ACCEPTED
+    }
+
+    fn disarm(&mut self, force: bool) -> MavResult {
+        if !self.armed {
+            return MavResult::MAV_RESULT_ACCEPTED;
+        }
+        if !self.sim.on_ground && !force {
+            self.statustext(
+                MavSeverity::MAV_SEVERITY_CRITICAL,
+                "Disarm: vehicle is flying (force with param2=21196)",
+            );
+            return MavResult::MAV_RESULT_FAILED;
+        }
+        self.armed = false;
+        MavResult::MAV_RESULT_ACCEPTED
+    }
+
+    fn takeoff(&mut self, alt_m: f64) -> MavResult {
+        let fail = |v: &mut Self, why: &str| {
+            v.statustext(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                &format!("Takeoff: {why}"),
+            );
+            MavResult::MAV_RESULT_FAILED
+        };
+        if !matches!(self.mode, Mode::Guided | Mode::Loiter) {
+            return fail(self, &format!("not supported in {}", self.mode.name()));
+        }
+        if !self.armed {
+            return fail(self, "vehicle not armed");
+        }
+        if !self.sim.on_ground {
+            return fail(self, "already flying");
+        }
+        if !self.runup_complete() {
+            return fail(self, "rotor run-up not complete");
+        }
+        if !(alt_m.is_finite() && alt_m > self.est.altitude_m() + 0.5) {
+            return fail(self, "target altitude must be above the vehicle");
+        }
+        self.ap.reset();
+        self.nav = Nav::Takeoff {
+            alt_m,
+            north_m: self.est.pos_ned_m[0],
+            east_m: self.est.pos_ned_m[1],
+            yaw: self.est.yaw_rad,
+        };
+        self.h_cmd_m = alt_m;
+        MavResult::MAV_RESULT_ACCEPTED
+    }
+
+    /// SET_POSITION_TARGET_LOCAL_NED as ArduCopter's GUIDED handles it (mavlink.md 3.2).
+    fn position_target(&mut self, t: &SET_POSITION_TARGET_LOCAL_NED_DATA) {
+        if self.mode != Mode::Guided {
+            return; // silently dropped outside guided modes
+        }
+        if self.sim.on_ground && !matches!(self.nav, Nav::Takeoff { .. }) {
+            return; // ArduCopter ignores guided targets until it has taken off
+        }
+        let bits = t.type_mask.bits();
+        let pos_ignore = bits & 0b111 != 0;
+        let vel_ignore = bits & 0b111_000 != 0;
+        let acc_ignore = bits & 0b111_000_000 != 0;
+        let force_set = bits & 512 != 0;
+        let yaw_ignore = bits & 1024 != 0;
+        let rate_ignore = bits & 2048 != 0;
+        #[allow(deprecated)]
+        let body = match t.coordinate_frame {
+            MavFrame::MAV_FRAME_LOCAL_NED | MavFrame::MAV_FRAME_LOCAL_OFFSET_NED => false,
+            MavFrame::MAV_FRAME_BODY_NED | MavFrame::MAV_FRAME_BODY_OFFSET_NED => true,
+            _ => {
+                self.hold_here();
+                return;
+            }
+        };
+        let offset = t.coordinate_frame != MavFrame::MAV_FRAME_LOCAL_NED;
+        let psi = self.est.yaw_rad;
+        let (s, c) = psi.sin_cos();
+        let rot = |x: f64, y: f64| {
+            if body {
+                (c * x - s * y, s * x + c * y)
+            } else {
+                (x, y)
+            }
+        };
+        let vel = [t.vx as f64, t.vy as f64, t.vz as f64];
+        if !vel_ignore && vel.iter().any(|v| !v.is_finite() || v.abs() > 1000.0) {
+            self.hold_here();
+            return;
+        }
+        let pos = [t.x as f64, t.y as f64, t.z as f64];
+        if !pos_ignore && pos.iter().any(|v| !v.is_finite()) {
+            self.hold_here();
+            return;
+        }
+        if force_set && !acc_ignore {
+            self.hold_here();
+            return;
+        }
+        let yaw = if !yaw_ignore && t.yaw.is_finite() {
+            let y = t.yaw as f64;
+            Yaw::Angle(wrap_pi(if body { psi + y } else { y }))
+        } else if !rate_ignore && t.yaw_rate.is_finite() {
+            Yaw::Rate(t.yaw_rate as f64)
+        } else {
+            Yaw::Hold(psi)
+        };
+        let now = self.time_s();
+        match (pos_ignore, vel_ignore) {
+            (false, _) => {
+                let (dn, de) = rot(pos[0], pos[1]);
+                let (n, e, d) = if offset {
+                    (
+                        self.est.pos_ned_m[0] + dn,
+                        self.est.pos_ned_m[1] + de,
+                        self.est.pos_ned_m[2] + pos[2],
+                    )
+                } else {
+                    (dn, de, pos[2])
+                };
+                self.nav = Nav::Position {
+                    north_m: n,
+                    east_m: e,
+                    alt_m: -d,
+                    yaw,
+                };
+            }
+            (true, false) => {
+                let (vn, ve) = rot(vel[0], vel[1]);
+                if matches!(self.nav, Nav::Takeoff { .. }) && self.sim.on_ground {
+                    return;
+                }
+                if !matches!(self.nav, Nav::Velocity { .. }) {
+                    self.h_cmd_m = self.est.altitude_m();
+                }
+                self.nav = Nav::Velocity {
+                    vel_ned: Vector3::new(vn, ve, vel[2]),
+                    yaw,
+                    since_s: now,
+                };
+            }
+            (true, true) => {
+                if !acc_ignore {
+                    self.statustext(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        "Guided: acceleration-only targets are not simulated, stopping",
+                    );
+                }
+                self.hold_here();
+            }
+        }
+    }
+
+    /// Sqrt-controller position loop (ArduPilot AC_PosControl style): speed toward the
+    /// target limited by the waypoint speed and by what the acceleration allows.
+    fn velocity_toward(&self, north_m: f64, east_m: f64) -> (f64, f64) {
+        let v_max = self
+            .guided_speed_m_s
+            .unwrap_or(self.params.get("WPNAV_SPEED") as f64 / 100.0);
+        let a = (self.params.get("WPNAV_ACCEL") as f64 / 100.0).max(0.1);
+        let dn = north_m - self.est.pos_ned_m[0];
+        let de = east_m - self.est.pos_ned_m[1];
+        let d = dn.hypot(de);
+        if d < 1e-6 {
+            return (0.0, 0.0);
+        }
+        let kp = 1.0;
+        let speed = (kp * d).min((2.0 * a * d).sqrt()).min(v_max);
+        (dn / d * speed, de / d * speed)
+    }
+
+    fn yaw_rate_for(&self, yaw: Yaw) -> f64 {
+        match yaw {
+            Yaw::Rate(r) => r,
+            Yaw::Hold(h) | Yaw::Angle(h) => (1.0 * wrap_pi(h - self.est.yaw_rad)).clamp(-0.6, 0.6),
+        }
+    }
+
+    /// The command to the velocity control system for the current guidance state.
+    fn guidance(&mut self) -> Option<VelocityCommand> {
+        let now = self.time_s();
+        let h = self.est.altitude_m();
+        let (vel_ned, r) = match self.nav {
+            Nav::Ground => return None,
+            Nav::Takeoff {
+                alt_m,
+                north_m,
+                east_m,
+                yaw,
+            } => {
+                if h >= alt_m - 0.5 {
+                    self.nav = Nav::Hold {
+                        north_m,
+                        east_m,
+                        yaw: Yaw::Hold(yaw),
+                    };
+                }
+                self.h_cmd_m = alt_m;
+                (
+                    self.velocity_toward(north_m, east_m),
+                    self.yaw_rate_for(Yaw::Hold(yaw)),
+                )
+            }
+            Nav::Hold {
+                north_m,
+                east_m,
+                yaw,
+            } => (
+                self.velocity_toward(north_m, east_m),
+                self.yaw_rate_for(yaw),
+            ),
+            Nav::Velocity {
+                vel_ned,
+                yaw,
+                since_s,
+            } => {
+                let timeout = self.params.get("GUID_TIMEOUT") as f64;
+                if now - since_s > timeout {
+                    // GUID_TIMEOUT: come to a stop and hold there.
+                    self.hold_here();
+                    return self.guidance();
+                }
+                self.h_cmd_m -= vel_ned[2] * DT_S;
+                self.h_cmd_m = self.h_cmd_m.clamp(h - 2.0, h + 2.0);
+                ((vel_ned[0], vel_ned[1]), self.yaw_rate_for(yaw))
+            }
+            Nav::Position {
+                north_m,
+                east_m,
+                alt_m,
+                yaw,
+            } => {
+                self.h_cmd_m = alt_m;
+                (
+                    self.velocity_toward(north_m, east_m),
+                    self.yaw_rate_for(yaw),
+                )
+            }
+            Nav::RtlClimb {
+                alt_m,
+                north_m,
+                east_m,
+                yaw,
+            } => {
+                self.h_cmd_m = alt_m;
+                if (h - alt_m).abs() < 0.5 {
+                    self.nav = Nav::RtlReturn { alt_m };
+                }
+                (
+                    self.velocity_toward(north_m, east_m),
+                    self.yaw_rate_for(Yaw::Hold(yaw)),
+                )
+            }
+            Nav::RtlReturn { alt_m } => {
+                self.h_cmd_m = alt_m;
+                let d = self.est.pos_ned_m.xy().norm();
+                if d < 0.5 && self.est.vel_ned_m_s.xy().norm() < 0.3 {
+                    self.start_land();
+                }
+                let bearing = (-self.est.pos_ned_m[1]).atan2(-self.est.pos_ned_m[0]);
+                let yaw = if d > 2.0 {
+                    Yaw::Angle(bearing)
+                } else {
+                    Yaw::Hold(self.est.yaw_rad)
+                };
+                (self.velocity_toward(0.0, 0.0), self.yaw_rate_for(yaw))
+            }
+            Nav::Land {
+                north_m,
+                east_m,
+                yaw,
+            } => {
+                let rate = if self.sim.height_m() > 10.0 {
+                    self.params.get("WPNAV_SPEED_DN") as f64 / 100.0
+                } else {
+                    self.params.get("LAND_SPEED") as f64 / 100.0
+                };
+                // With K_h = 1 1/s, a target `rate` metres below gives a descent at `rate`.
+                self.h_cmd_m = h - rate;
+                (
+                    self.velocity_toward(north_m, east_m),
+                    self.yaw_rate_for(Yaw::Hold(yaw)),
+                )
+            }
+        };
+        let (s, c) = self.est.yaw_rad.sin_cos();
+        Some(VelocityCommand {
+            u_m_s: c * vel_ned.0 + s * vel_ned.1,
+            v_m_s: -s * vel_ned.0 + c * vel_ned.1,
+            h_m: self.h_cmd_m,
+            r_rad_s: r,
+        })
+    }
+
+    /// Advance the vehicle by one physics step (0.01 s of simulated time).
+    pub fn step(&mut self) {
+        let now = self.time_s();
+        // RC override timeout (RC_OVERRIDE_TIME, -1 = never): channel 8 falls back low.
+        let override_time = self.params.get("RC_OVERRIDE_TIME") as f64;
+        if let Some((_, since)) = self.rc8_override {
+            if override_time >= 0.0 && now - since > override_time {
+                self.rc8_override = None;
+                self.rc8_changed(1000);
+            }
+        }
+        // Rotor: engine and governor run when armed and (with an interlock) the interlock is on.
+        let engaged = self.armed && (!self.cfg.interlock || self.interlock_on);
+        let runup_time = (self.params.get("H_RSC_RUNUP_TIME") as f64).max(DT_S);
+        let was_complete = self.runup_complete();
+        if engaged {
+            self.runup = (self.runup + DT_S / runup_time).min(1.0);
+        } else {
+            self.runup = 0.0;
+            self.sim.state.0[ix::GOV_I] = 0.0;
+        }
+        let omega_nom = self.sim.model.params.omega_nom_rad_s;
+
+        let guidance = if self.armed && engaged {
+            self.guidance()
+        } else {
+            None
+        };
+        let controls = match guidance {
+            Some(cmd) => {
+                self.last_command = cmd;
+                self.ap.update(&self.est, &cmd, DT_S)
+            }
+            None => {
+                self.ap.reset();
+                // Ground idle: flat pitch, cyclic centred, tail at its hover trim.
+                Controls {
+                    lat_rad: 0.0,
+                    lon_rad: 0.0,
+                    col_rad: 0.0,
+                    tail_rad: 0.15,
+                }
+            }
+        };
+        self.last_controls = controls;
+        let inputs = Inputs {
+            controls,
+            omega_cmd_rad_s: self.runup * omega_nom,
+            engine_on: engaged,
+        };
+        let was_on_ground = self.sim.on_ground;
+        self.sim.step(&inputs);
+        if self.sim.state.0[ix::OMEGA] < 0.0 {
+            self.sim.state.0[ix::OMEGA] = 0.0;
+        }
+        self.est = self.sensors.measure(&self.sim.state, DT_S);
+        let now = self.time_s();
+
+        if !was_complete && self.runup_complete() {
+            self.statustext(MavSeverity::MAV_SEVERITY_INFO, "RSC: run-up complete");
+            self.idle_since_s = now;
+        }
+        if !was_on_ground && self.sim.on_ground {
+            let vz = self.sim.last_touchdown_m_s.unwrap_or(0.0);
+            if vz > 2.0 {
+                self.statustext(
+                    MavSeverity::MAV_SEVERITY_CRITICAL,
+                    &format!("Hard landing at {vz:.1} m/s"),
+                );
+            }
+            self.idle_since_s = now;
+            let landing = matches!(self.nav, Nav::Land { .. });
+            self.nav = Nav::Ground;
+            if landing && self.armed {
+                self.armed = false;
+                self.statustext(MavSeverity::MAV_SEVERITY_INFO, "Land complete, disarming");
+            }
+        }
+        // Auto-disarm (DISARM_DELAY): armed on the ground with the rotor not running, or
+        // (without an interlock) run up but never taken off.
+        if self.armed && self.sim.on_ground && matches!(self.nav, Nav::Ground) {
+            let rotor_idle = self.cfg.interlock && !self.interlock_on;
+            let unused = !self.cfg.interlock && self.runup_complete();
+            let delay = self.params.get("DISARM_DELAY") as f64;
+            if !(rotor_idle || unused) {
+                self.idle_since_s = now;
+            } else if delay > 0.0 && now - self.idle_since_s >= delay {
+                self.armed = false;
+                self.statustext(
+                    MavSeverity::MAV_SEVERITY_INFO,
+                    "Auto disarm: landed and idle",
+                );
+            }
+        }
+        let out = self.missions.tick(now);
+        self.outbox.extend(out);
+    }
+
+    /// Drop a closed link's upload (the uploader is gone).
+    pub fn link_closed(&mut self, link: LinkId) {
+        if self.missions.upload_link() == Some(link) {
+            tracing::info!(target: "vehicle", "link {link} closed during a mission upload");
+        }
+    }
+
+    /// Truth, for tests and the characterization (never used by the vehicle's own loops).
+    pub fn true_state(&self) -> &State {
+        &self.sim.state
+    }
+}
