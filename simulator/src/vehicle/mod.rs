@@ -226,6 +226,11 @@ enum Nav {
         east_m: f64,
         yaw: Yaw,
     },
+    /// Decelerating to a stop at WPNAV_ACCEL; then holds where it stopped.
+    Brake {
+        vel_ne: (f64, f64),
+        yaw: f64,
+    },
     Velocity {
         vel_ned: Vector3<f64>,
         yaw: Yaw,
@@ -352,6 +357,13 @@ fn ftp_refusal(f: &FILE_TRANSFER_PROTOCOL_DATA) -> Option<MavMessage> {
         },
     ))
 }
+
+/// Above this speed "stop" means braking first, m/s.
+const BRAKE_ABOVE_M_S: f64 = 0.2;
+
+/// Position-hold gain, 1/s. The velocity control system's velocity loop closes at about
+/// 0.6 rad/s (xcell-model.md 2.2), so the position loop around it stays well below that.
+const POSITION_KP_1_S: f64 = 0.25;
 
 /// MAV_CMD_COMPONENT_ARM_DISARM param2 that forces arming/disarming.
 const FORCE_MAGIC: f32 = 21196.0;
@@ -493,17 +505,29 @@ impl Vehicle {
         }
     }
 
-    /// Hover at the stopping point, holding the heading (ArduCopter's guided/loiter init).
+    /// Come to a stop and hover there, holding the heading (ArduCopter's guided/loiter
+    /// init and GUID_TIMEOUT behaviour). A moving vehicle first brakes along a velocity ramp,
+    /// then holds the position where it stopped.
     fn hold_here(&mut self) {
         if self.sim.on_ground {
             self.nav = Nav::Ground;
             return;
         }
-        let (n, e) = self.stopping_point();
-        self.nav = Nav::Hold {
-            north_m: n,
-            east_m: e,
-            yaw: Yaw::Hold(self.est.yaw_rad),
+        if matches!(self.nav, Nav::Brake { .. } | Nav::Hold { .. }) {
+            return; // already stopping or stopped
+        }
+        let v = self.est.vel_ned_m_s;
+        self.nav = if v.xy().norm() > BRAKE_ABOVE_M_S {
+            Nav::Brake {
+                vel_ne: (v[0], v[1]),
+                yaw: self.est.yaw_rad,
+            }
+        } else {
+            Nav::Hold {
+                north_m: self.est.pos_ned_m[0],
+                east_m: self.est.pos_ned_m[1],
+                yaw: Yaw::Hold(self.est.yaw_rad),
+            }
         };
         self.h_cmd_m = self.est.altitude_m();
     }
@@ -553,18 +577,23 @@ impl Vehicle {
         }
     }
 
-    fn command_ack(&mut self, peer: Peer, command: MavCmd, result: MavResult) {
-        self.outbox.push(Outgoing::to(
-            peer.link,
-            MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-                command,
-                result,
-                progress: 0,
-                result_param2: 0,
-                target_system: peer.system,
-                target_component: peer.component,
-            }),
-        ));
+    /// Queue a COMMAND_ACK ahead of what the command itself queued from `mark` on: like
+    /// ArduPilot, the ACK goes out at once, and STATUSTEXTs and requested messages after it.
+    fn command_ack_at(&mut self, mark: usize, peer: Peer, command: MavCmd, result: MavResult) {
+        self.outbox.insert(
+            mark,
+            Outgoing::to(
+                peer.link,
+                MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+                    command,
+                    result,
+                    progress: 0,
+                    result_param2: 0,
+                    target_system: peer.system,
+                    target_component: peer.component,
+                }),
+            ),
+        );
     }
 
     fn addressed_to_me(&self, target_system: u8) -> bool {
@@ -585,24 +614,27 @@ impl Vehicle {
                 let p = [
                     c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,
                 ];
+                let mark = self.outbox.len();
                 if let Some(r) = self.command(peer, c.command, p, None) {
-                    self.command_ack(peer, c.command, r);
+                    self.command_ack_at(mark, peer, c.command, r);
                 }
             }
             MavMessage::COMMAND_INT(c) => {
                 let p = [
                     c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z,
                 ];
+                let mark = self.outbox.len();
                 if let Some(r) = self.command(peer, c.command, p, Some(c)) {
-                    self.command_ack(peer, c.command, r);
+                    self.command_ack_at(mark, peer, c.command, r);
                 }
             }
             MavMessage::SET_MODE(m) => {
+                let mark = self.outbox.len();
                 let r = self.mode_request(m.custom_mode);
                 // ArduPilot answers SET_MODE with a COMMAND_ACK whose `command` is the message
                 // id 11, which the mavlink crate's MavCmd enum cannot carry; we answer with
                 // DO_SET_MODE (176). Clients should confirm the mode from the next HEARTBEAT.
-                self.command_ack(peer, MavCmd::MAV_CMD_DO_SET_MODE, r);
+                self.command_ack_at(mark, peer, MavCmd::MAV_CMD_DO_SET_MODE, r);
             }
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(t) => self.position_target(t),
             MavMessage::RC_CHANNELS_OVERRIDE(rc) => match rc.chan8_raw {
@@ -1029,7 +1061,7 @@ impl Vehicle {
         if d < 1e-6 {
             return (0.0, 0.0);
         }
-        let kp = 1.0;
+        let kp = POSITION_KP_1_S;
         let speed = (kp * d).min((2.0 * a * d).sqrt()).min(v_max);
         (dn / d * speed, de / d * speed)
     }
@@ -1074,6 +1106,23 @@ impl Vehicle {
                 self.velocity_toward(north_m, east_m),
                 self.yaw_rate_for(yaw),
             ),
+            Nav::Brake { vel_ne, yaw } => {
+                let a = (self.params.get("WPNAV_ACCEL") as f64 / 100.0).max(0.1);
+                let speed = vel_ne.0.hypot(vel_ne.1);
+                let slower = (speed - a * DT_S).max(0.0);
+                let k = if speed > 0.0 { slower / speed } else { 0.0 };
+                let vel_ne = (vel_ne.0 * k, vel_ne.1 * k);
+                self.nav = if slower == 0.0 && self.est.vel_ned_m_s.xy().norm() < BRAKE_ABOVE_M_S {
+                    Nav::Hold {
+                        north_m: self.est.pos_ned_m[0],
+                        east_m: self.est.pos_ned_m[1],
+                        yaw: Yaw::Hold(yaw),
+                    }
+                } else {
+                    Nav::Brake { vel_ne, yaw }
+                };
+                (vel_ne, self.yaw_rate_for(Yaw::Hold(yaw)))
+            }
             Nav::Velocity {
                 vel_ned,
                 yaw,

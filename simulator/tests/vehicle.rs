@@ -1,0 +1,128 @@
+//! The vehicle's flight logic without sockets (the pymavlink tests cover the wire).
+
+use mavlink::dialects::ardupilotmega::*;
+use simulator::vehicle::{Peer, Vehicle, VehicleConfig};
+
+const GCS: Peer = Peer {
+    link: 1,
+    system: 255,
+    component: 190,
+};
+
+fn cmd(v: &mut Vehicle, command: MavCmd, p: [f32; 7]) -> MavResult {
+    v.handle(
+        GCS,
+        &MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command,
+            target_system: 1,
+            target_component: 1,
+            confirmation: 0,
+        }),
+    );
+    let out = v.drain();
+    out.iter()
+        .find_map(|o| match &o.msg {
+            MavMessage::COMMAND_ACK(a) if a.command == command => Some(a.result),
+            _ => None,
+        })
+        .expect("an ACK")
+}
+
+fn run(v: &mut Vehicle, seconds: f64, mut each: impl FnMut(&mut Vehicle, usize)) {
+    let n = (seconds / 0.01).round() as usize;
+    for k in 0..n {
+        each(v, k);
+        v.step();
+        v.drain();
+    }
+}
+
+fn airborne_hover() -> Vehicle {
+    let mut v = Vehicle::new(VehicleConfig::default());
+    v.params.set("H_RSC_RUNUP_TIME", 2.0);
+    assert_eq!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [1.0, 4.0, 0., 0., 0., 0., 0.]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0., 0., 0., 0., 0., 0.]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_DO_AUX_FUNCTION,
+            [32.0, 2.0, 0., 0., 0., 0., 0.]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    run(&mut v, 5.0, |_, _| {});
+    assert!(v.runup_complete());
+    assert_eq!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_NAV_TAKEOFF,
+            [0., 0., 0., 0., 0., 0., 10.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    run(&mut v, 15.0, |_, _| {});
+    assert!(
+        (v.est.altitude_m() - 10.0).abs() < 0.3,
+        "altitude {}",
+        v.est.altitude_m()
+    );
+    v
+}
+
+fn velocity(vx: f32, yaw_rate: f32) -> MavMessage {
+    MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+        target_system: 1,
+        target_component: 1,
+        coordinate_frame: MavFrame::MAV_FRAME_BODY_OFFSET_NED,
+        type_mask: PositionTargetTypemask::from_bits_truncate(1479),
+        vx,
+        yaw_rate,
+        ..Default::default()
+    })
+}
+
+#[test]
+fn stops_and_hovers_when_setpoints_stop() {
+    let mut v = airborne_hover();
+    run(&mut v, 10.0, |v, k| {
+        if k % 10 == 0 {
+            v.handle(GCS, &velocity(3.0, 0.1))
+        }
+    });
+    let speed = |v: &Vehicle| v.true_state().vel_ned().xy().norm();
+    assert!(speed(&v) > 2.8);
+    let mut worst_after_12 = 0.0f64;
+    run(&mut v, 20.0, |v, k| {
+        if k % 100 == 0 {
+            eprintln!("t+{:.0}s speed {:.3}", k as f64 * 0.01, speed(v));
+        }
+        if k as f64 * 0.01 > 12.0 {
+            worst_after_12 = worst_after_12.max(speed(v));
+        }
+    });
+    assert!(
+        worst_after_12 < 0.1,
+        "still moving at {worst_after_12:.3} m/s"
+    );
+}
