@@ -1,5 +1,8 @@
 //! The vehicle's flight logic without sockets (the pymavlink tests cover the wire).
 
+// ArduCopter needs BODY_OFFSET_NED (9), which MAVLink marks deprecated.
+#![allow(deprecated)]
+
 use mavlink::dialects::ardupilotmega::*;
 use simulator::vehicle::{Peer, Vehicle, VehicleConfig};
 
