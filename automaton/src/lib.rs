@@ -6,6 +6,7 @@
 //! Nothing here does I/O except loading and saving files on request, and nothing is
 //! async.
 
+pub mod catalog;
 pub mod frame;
 pub mod grid;
 pub mod library;

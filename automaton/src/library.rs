@@ -21,6 +21,9 @@ pub const MAX_RATE_RAD_S: f64 = 4.0;
 pub const MAX_DURATION_S: f64 = 60.0;
 /// Upper bound on |dx|, |dy| of a maneuver, m.
 pub const MAX_DISPLACEMENT_M: f64 = 200.0;
+/// Largest heading change of a maneuver (and of its deviation), deg: two full turns, since a
+/// maneuver into a fast turn can turn more than once before it settles.
+pub const MAX_HEADING_CHANGE_DEG: f64 = 720.0;
 
 /// Errors from reading or validating a library. Each names the file, and where it
 /// applies the entry (`trim 3`, `maneuver 17`) and the field.
@@ -415,7 +418,7 @@ fn check_maneuver(m: &Maneuver) -> Result<(), (&'static str, String)> {
         finite_in(f, x, MAX_DISPLACEMENT_M)?;
     }
     for (f, x) in [("dpsi_deg", m.dpsi_deg), ("eps_dpsi_deg", m.eps_dpsi_deg)] {
-        finite_in(f, x, 360.0)?;
+        finite_in(f, x, MAX_HEADING_CHANGE_DEG)?;
     }
     Ok(())
 }

@@ -6,6 +6,14 @@ use crate::frame::{coast, Motion, RigidF32};
 use crate::library::Library;
 use crate::perturbation::{Aggregate, PolicySpec};
 
+/// A trim slower than this, and turning slower than [`MIN_COAST_RATE_RAD_S`], is treated as
+/// stationary: coasting in it makes no progress. A characterized hover has a mean drift of
+/// a millimetre per second (measurement noise, not motion); coasting on it would let the
+/// planner "wait" for minutes on interpolation error instead of starting a maneuver.
+pub const MIN_COAST_SPEED_M_S: f64 = 0.05;
+/// See [`MIN_COAST_SPEED_M_S`].
+pub const MIN_COAST_RATE_RAD_S: f64 = 0.01;
+
 /// One perturbed execution of a maneuver: weight, time cost (T_p + j eps_T) and
 /// body-frame displacement (dx + j eps_dx, dy + j eps_dy, dpsi + j eps_dpsi).
 #[derive(Clone, Copy, Debug)]
@@ -53,7 +61,8 @@ pub struct Model {
     pub trim_points: Vec<Vec<TrimPoint>>,
     /// Per trim: the maneuvers that leave it.
     pub outgoing: Vec<Vec<usize>>,
-    /// Per trim: whether coasting in it moves the vehicle (nominal speed or rate not 0).
+    /// Per trim: whether coasting in it moves the vehicle: nominal speed at least
+    /// [`MIN_COAST_SPEED_M_S`] or turn rate at least [`MIN_COAST_RATE_RAD_S`].
     pub moves: Vec<bool>,
 }
 
@@ -110,7 +119,7 @@ impl Model {
         let moves = lib
             .trims
             .iter()
-            .map(|t| t.u.hypot(t.v) > 1e-6 || t.r.abs() > 1e-6)
+            .map(|t| t.u.hypot(t.v) >= MIN_COAST_SPEED_M_S || t.r.abs() >= MIN_COAST_RATE_RAD_S)
             .collect();
         Model {
             spec,
@@ -134,5 +143,47 @@ impl Model {
             v_m_s: t.v,
             r_rad_s: t.r,
         }
+    }
+}
+
+impl Model {
+    /// The coasting durations the solver and the policy consider in trim position q: a
+    /// step `dtau` that moves `coast_cells_per_step` grid cells (distance step at the trim's
+    /// fastest perturbed speed, or bearing step at its fastest turn rate), up to one full
+    /// turn (turning trims) or twice the grid range (straight trims), capped by
+    /// `max_coast_s`. Empty for a trim that does not move.
+    pub fn coast_taus(
+        &self,
+        lib: &Library,
+        q: usize,
+        grid: &crate::grid::GridSpec,
+        s: &crate::table::SolverSettings,
+    ) -> Vec<f64> {
+        if !self.moves[q] {
+            return Vec::new();
+        }
+        let pts = &self.trim_points[q];
+        let t = &lib.trims[q];
+        let speed = pts
+            .iter()
+            .map(|p| p.u_m_s.hypot(p.v_m_s))
+            .fold(0.0, f64::max);
+        let rate = pts.iter().map(|p| p.r_rad_s.abs()).fold(0.0, f64::max);
+        let mut dtau = f64::INFINITY;
+        if speed > 1e-9 {
+            dtau = dtau.min(grid.dd_m / speed);
+        }
+        if rate > 1e-9 {
+            dtau = dtau.min(grid.bearing_step_rad() / rate);
+        }
+        dtau *= s.coast_cells_per_step;
+        let mut tau_max = s.max_coast_s;
+        if t.r.abs() >= MIN_COAST_RATE_RAD_S {
+            tau_max = tau_max.min(2.0 * std::f64::consts::PI / t.r.abs());
+        } else {
+            tau_max = tau_max.min(2.0 * grid.d_max_m() / t.u.hypot(t.v).max(MIN_COAST_SPEED_M_S));
+        }
+        let n = (tau_max / dtau).ceil().max(1.0) as usize;
+        (1..=n).map(|k| k as f64 * dtau).collect()
     }
 }

@@ -62,50 +62,72 @@ pub fn plan(
     let mut path = vec![(0.0, start)];
     let dt = policy.dt_s;
     let mut reached = false;
+    // Maneuvers that started a round trip back to the same trim without coasting and
+    // without moving (e.g. hover -> turn on the spot -> hover, 0.16 s). Near the goal the
+    // interpolated table can value such a trip below its cost, and the policy would repeat
+    // it for ever; they are left out until the vehicle coasts or moves.
+    let mut tabu: Vec<usize> = Vec::new();
+    let dd = policy.table.header.grid.dd_m;
     while t <= max_time_s {
         let (d, b) = pose.relative_goal(goal_north_m, goal_east_m);
         if q == lib.hover && d <= radius_m {
             reached = true;
             break;
         }
-        let decision = policy.decide(d, b, q);
+        let decision = policy.decide_excluding(d, b, q, &tabu);
         if !decision.best.time_to_go_s.is_finite() {
             break;
         }
-        match decision.best.action {
-            Action::Coast { trim } => {
-                let next = pose.apply(&policy.coast_motion(lib, trim, dt));
-                match actions.last_mut() {
-                    Some(last) if last.action == decision.best.action => {
-                        last.duration_s += dt;
-                        last.end = next;
-                    }
-                    _ => actions.push(PlannedAction {
-                        action: decision.best.action,
-                        duration_s: dt,
-                        start: pose,
-                        end: next,
-                        trim_after: q,
-                    }),
-                }
-                pose = next;
-                t += dt;
+        // The action (tau, p): coast tau (drawn every decision period), then maneuver p.
+        let tau = decision.best.coast_s;
+        if tau > 0.0 {
+            let start_pose = pose;
+            let steps = (tau / dt).ceil().max(1.0) as usize;
+            for k in 1..=steps {
+                let tk = (k as f64 * dt).min(tau);
+                let next = start_pose.apply(&policy.coast_motion(lib, q, tk));
+                path.push((t + tk, next));
             }
-            Action::Maneuver { maneuver } => {
-                let m = &policy.model.maneuvers[maneuver];
-                let next = pose.apply(&m.mean);
-                actions.push(PlannedAction {
-                    action: decision.best.action,
-                    duration_s: m.mean_duration_s,
-                    start: pose,
-                    end: next,
-                    trim_after: m.to,
-                });
-                pose = next;
-                q = m.to;
-                t += m.mean_duration_s;
+            let end = start_pose.apply(&policy.coast_motion(lib, q, tau));
+            actions.push(PlannedAction {
+                action: Action::Coast { trim: q },
+                duration_s: tau,
+                start: start_pose,
+                end,
+                trim_after: q,
+            });
+            pose = end;
+            t += tau;
+        }
+        let maneuver = decision.best.maneuver;
+        let m = &policy.model.maneuvers[maneuver];
+        let next = pose.apply(&m.mean);
+        if tau > 0.0 {
+            tabu.clear();
+        }
+        if let Some(PlannedAction {
+            action: Action::Maneuver { maneuver: first },
+            start,
+            ..
+        }) = actions.last()
+        {
+            let moved = (next.north_m - start.north_m).hypot(next.east_m - start.east_m);
+            if tau == 0.0 && m.to == lib.from_of(*first) && moved < dd {
+                tabu.push(*first);
+            } else if moved >= dd {
+                tabu.clear();
             }
         }
+        actions.push(PlannedAction {
+            action: Action::Maneuver { maneuver },
+            duration_s: m.mean_duration_s,
+            start: pose,
+            end: next,
+            trim_after: m.to,
+        });
+        pose = next;
+        q = m.to;
+        t += m.mean_duration_s;
         path.push((t, pose));
     }
     Plan {

@@ -1,17 +1,21 @@
 //! The online policy: from the reduced state (distance d, relative bearing b, trim q)
-//! evaluate every available action with the table's own backup (Eq. 7 for a nominal
-//! table, Eq. 15 for a robust one) and return the best one and the runner-up.
+//! choose the paper's action (tau, p): coast tau seconds in q, then start maneuver p
+//! (from(p) = q), minimising the table's own backup (Eq. 7 for a nominal table, Eq. 15 for
+//! a robust one):
 //!
-//! Actions (paper section 2): keep coasting in q for the next decision period dt, or start
-//! a maneuver p with from(p) = q now. Values:
+//! `Q(tau, p) = tau + AGG_i AGG_j [T_p + j eps_T + J(m_j(c_i(s, tau)), to(p))]`
 //!
-//! * coast: `dt + AGG_i J(c_i(s, dt), q)`, c_i = coast dt in perturbed trim i (Eqs. 8-10);
-//!   not offered in a trim that does not move (hover), where it makes no progress;
-//! * maneuver p: `AGG_j [T_p + j eps_T + J(m_j(s), to(p))]` (Eqs. 11-13);
+//! with c_i the coast in perturbed trim i (Eqs. 8-10), m_j the perturbed maneuver (Eqs.
+//! 11-13), tau in {0} and the solver's coasting durations (`Model::coast_taus`), J = 0
+//! exactly when the successor is hover within the target radius, and J interpolated
+//! bilinearly otherwise (in hover, not across the goal edge: see `GridSpec::goal_edge_m`).
 //!
-//! with J = 0 exactly when the successor is hover within the target radius, and J
-//! interpolated bilinearly otherwise (in hover, not across the goal edge: see
-//! `GridSpec::goal_edge_m`). A query allocates nothing.
+//! Deciding (tau, p) jointly, rather than "coast one more period or start now" from the
+//! interpolated J at the coasting point, keeps the decisions consistent over time: the
+//! option "(tau - dt, p)" a period later is the same flight as "(tau, p)" now, valued at
+//! the same maneuver end points. A one-period rule compares values interpolated at
+//! different points and can keep coasting on interpolation error (in a stationary trim or a
+//! turn on the spot, for ever). A query allocates nothing.
 
 use crate::frame::{goal_after, Motion, RigidF32};
 use crate::grid::UNREACHABLE_ABOVE;
@@ -28,16 +32,34 @@ pub enum Action {
     Maneuver { maneuver: usize },
 }
 
+/// An action (tau, p) and its value.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Choice {
-    pub action: Action,
-    /// Expected time to go after choosing this action, s (+inf if unreachable).
+    /// Coast this long in the current trim first, s (0: start the maneuver now).
+    pub coast_s: f64,
+    /// Then start this maneuver (position in the library).
+    pub maneuver: usize,
+    /// Expected time to go, s (+inf if unreachable).
     pub time_to_go_s: f64,
+}
+
+impl Choice {
+    /// What to do right now in trim position q.
+    pub fn action(&self, q: usize) -> Action {
+        if self.coast_s > 0.0 {
+            Action::Coast { trim: q }
+        } else {
+            Action::Maneuver {
+                maneuver: self.maneuver,
+            }
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Decision {
     pub best: Choice,
+    /// The best choice that ends in a different maneuver.
     pub runner_up: Option<Choice>,
     /// True when the state is already a goal state (hover within the radius).
     pub at_goal: bool,
@@ -50,8 +72,10 @@ pub struct Policy {
     pub model: Model,
     /// Decision period, s.
     pub dt_s: f64,
-    /// Per trim, per trim point: the motion of coasting dt.
-    coast_dt: Vec<Vec<(f32, RigidF32)>>,
+    /// Per trim: the coasting durations considered, and per duration and trim point the
+    /// coast motion (row-major: duration, then point).
+    coast_taus: Vec<Vec<f32>>,
+    coast_motions: Vec<Vec<RigidF32>>,
     radius_sq: f32,
 }
 
@@ -61,21 +85,27 @@ impl Policy {
     pub fn new(table: CostTable, lib: &Library, dt_s: f64) -> Result<Policy, TableError> {
         table.check_library(lib, std::path::Path::new("<table>"))?;
         let model = Model::new(lib, table.header.policy);
-        let coast_dt = model
-            .trim_points
-            .iter()
-            .map(|pts| {
-                pts.iter()
-                    .map(|p| (p.w, RigidF32::from(p.coast(dt_s))))
-                    .collect()
-            })
-            .collect();
+        let (grid, settings) = (table.header.grid, table.header.solver);
+        let mut coast_taus = Vec::with_capacity(lib.trims.len());
+        let mut coast_motions = Vec::with_capacity(lib.trims.len());
+        for q in 0..lib.trims.len() {
+            let taus = model.coast_taus(lib, q, &grid, &settings);
+            let mut motions = Vec::with_capacity(taus.len() * model.trim_points[q].len());
+            for &tau in &taus {
+                for p in &model.trim_points[q] {
+                    motions.push(RigidF32::from(p.coast(tau)));
+                }
+            }
+            coast_taus.push(taus.iter().map(|&t| t as f32).collect());
+            coast_motions.push(motions);
+        }
         let r = table.header.grid.radius_m as f32;
         Ok(Policy {
             table,
             model,
             dt_s,
-            coast_dt,
+            coast_taus,
+            coast_motions,
             radius_sq: r * r,
         })
     }
@@ -112,24 +142,29 @@ impl Policy {
         acc
     }
 
-    /// Value of coasting in q for one decision period.
-    fn coast_value(&self, gx: f32, gy: f32, q: usize) -> f32 {
-        let agg = self.model.agg;
-        let mut acc = agg.init();
-        for (w, mo) in &self.coast_dt[q] {
-            let (x, y) = goal_after(gx, gy, mo);
-            acc = agg.fold(acc, *w, self.lookup(x, y, q));
-        }
-        self.dt_s as f32 + acc
+    /// Best action (tau, p) and the best one ending in another maneuver, at (d, b, q).
+    pub fn decide(&self, d_m: f64, b_rad: f64, q: usize) -> Decision {
+        self.decide_excluding(d_m, b_rad, q, &[])
     }
 
-    /// Best action and runner-up at (d, b, q).
-    pub fn decide(&self, d_m: f64, b_rad: f64, q: usize) -> Decision {
+    /// [`Policy::decide`], where the maneuvers in `not_now` may only start after some
+    /// coasting (see `plan` for why). Falls back to `decide` if that leaves no finite choice.
+    pub fn decide_excluding(&self, d_m: f64, b_rad: f64, q: usize, not_now: &[usize]) -> Decision {
+        let d = self.decide_inner(d_m, b_rad, q, not_now);
+        if not_now.is_empty() || d.best.time_to_go_s.is_finite() {
+            d
+        } else {
+            self.decide_inner(d_m, b_rad, q, &[])
+        }
+    }
+
+    fn decide_inner(&self, d_m: f64, b_rad: f64, q: usize, not_now: &[usize]) -> Decision {
         let (s, c) = b_rad.sin_cos();
         let (gx, gy) = ((d_m * c) as f32, (d_m * s) as f32);
         if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
             let best = Choice {
-                action: Action::Coast { trim: q },
+                coast_s: 0.0,
+                maneuver: usize::MAX,
                 time_to_go_s: 0.0,
             };
             return Decision {
@@ -138,31 +173,48 @@ impl Policy {
                 at_goal: true,
             };
         }
-        let mut best: Option<(Action, f32)> = None;
-        let mut second: Option<(Action, f32)> = None;
-        let mut offer = |a: Action, v: f32| {
-            if best.is_none_or(|(_, b)| v < b) {
-                second = best;
-                best = Some((a, v));
-            } else if second.is_none_or(|(_, s)| v < s) {
-                second = Some((a, v));
-            }
-        };
-        if self.model.moves[q] {
-            offer(Action::Coast { trim: q }, self.coast_value(gx, gy, q));
-        }
+        // Per maneuver: its best (tau, value).
+        let mut best: Option<(f32, usize, f32)> = None;
+        let mut second: Option<(f32, usize, f32)> = None;
+        let agg = self.model.agg;
         for &p in &self.model.outgoing[q] {
-            offer(
-                Action::Maneuver { maneuver: p },
-                self.maneuver_value(gx, gy, p),
-            );
+            let mut mine = if not_now.contains(&p) {
+                (0.0f32, f32::INFINITY)
+            } else {
+                (0.0f32, self.maneuver_value(gx, gy, p))
+            };
+            let pts = &self.model.trim_points[q];
+            for (k, &tau) in self.coast_taus[q].iter().enumerate() {
+                if tau >= mine.1 {
+                    break; // coasting longer than the best value cannot win
+                }
+                let mut acc = agg.init();
+                for (i, pt) in pts.iter().enumerate() {
+                    let mo = &self.coast_motions[q][k * pts.len() + i];
+                    let (x, y) = goal_after(gx, gy, mo);
+                    acc = agg.fold(acc, pt.w, self.maneuver_value(x, y, p));
+                }
+                let v = tau + acc;
+                if v < mine.1 {
+                    mine = (tau, v);
+                }
+            }
+            let cand = (mine.0, p, mine.1);
+            if best.is_none_or(|b| cand.2 < b.2) {
+                second = best;
+                best = Some(cand);
+            } else if second.is_none_or(|s| cand.2 < s.2) {
+                second = Some(cand);
+            }
         }
-        let to_choice = |(action, v): (Action, f32)| Choice {
-            action,
+        let to_choice = |(tau, p, v): (f32, usize, f32)| Choice {
+            coast_s: tau as f64,
+            maneuver: p,
             time_to_go_s: finite_or_inf(v),
         };
         let best = best.map(to_choice).unwrap_or(Choice {
-            action: Action::Coast { trim: q },
+            coast_s: 0.0,
+            maneuver: usize::MAX,
             time_to_go_s: f64::INFINITY,
         });
         Decision {

@@ -122,31 +122,11 @@ fn coast_samples(
             weights,
         };
     }
-    let t = &lib.trims[q];
-    let speed = pts
-        .iter()
-        .map(|p| p.u_m_s.hypot(p.v_m_s))
-        .fold(0.0, f64::max);
-    let rate = pts.iter().map(|p| p.r_rad_s.abs()).fold(0.0, f64::max);
-    let mut dtau = f64::INFINITY;
-    if speed > 1e-9 {
-        dtau = dtau.min(grid.dd_m / speed);
-    }
-    if rate > 1e-9 {
-        dtau = dtau.min(grid.bearing_step_rad() / rate);
-    }
-    dtau *= s.coast_cells_per_step;
-    let mut tau_max = s.max_coast_s;
-    if t.r.abs() > 1e-6 {
-        tau_max = tau_max.min(2.0 * std::f64::consts::PI / t.r.abs());
-    } else {
-        tau_max = tau_max.min(2.0 * grid.d_max_m() / t.u.hypot(t.v));
-    }
-    let n = (tau_max / dtau).ceil().max(1.0) as usize;
+    let tau_list = model.coast_taus(lib, q, grid, s);
+    let n = tau_list.len();
     let mut taus = Vec::with_capacity(n);
     let mut motions = Vec::with_capacity(n * pts.len());
-    for k in 1..=n {
-        let tau = k as f64 * dtau;
+    for &tau in &tau_list {
         taus.push(tau as f32);
         for p in pts {
             motions.push(RigidF32::from(p.coast(tau)));

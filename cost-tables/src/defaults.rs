@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use automaton::{CostTable, GridSpec, Library, PolicySpec, SolverSettings};
 
 /// Default primitive library (relative to the repository root).
-pub const DEFAULT_LIBRARY: &str = "cost-tables/library/xcell-provisional.toml";
+pub const DEFAULT_LIBRARY: &str = "cost-tables/library/xcell.toml";
 pub const DEFAULT_DMAX_M: f64 = 40.0;
 pub const DEFAULT_DD_M: f64 = 0.25;
 pub const DEFAULT_BEARINGS: usize = 72;

@@ -185,18 +185,21 @@ fn errors_are_clear_and_nonzero() {
     );
 }
 
+/// The provisional library stays committed as the no-simulator baseline.
+const PROVISIONAL_LIBRARY: &str = "cost-tables/library/xcell-provisional.toml";
+
 #[test]
 fn committed_provisional_library_is_what_the_generator_writes() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("lib.toml");
     let o = run(&["library", "--out", out.to_str().unwrap()]);
     assert!(o.status.success());
-    let committed = std::fs::read_to_string(cost_tables::defaults::default_library_path()).unwrap();
+    let path = cost_tables::defaults::repo_root().join(PROVISIONAL_LIBRARY);
+    let committed = std::fs::read_to_string(&path).unwrap();
     assert_eq!(
         std::fs::read_to_string(&out).unwrap(),
         committed,
-        "regenerate with `cost-tables library --out {}`",
-        cost_tables::defaults::DEFAULT_LIBRARY
+        "regenerate with `cost-tables library --out {PROVISIONAL_LIBRARY}`"
     );
 }
 

@@ -7,7 +7,7 @@
 //! feedback: it destabilises the rotor-body modes without a notch), a climb-rate PI under an
 //! altitude P loop, and a yaw-rate PI on the Euler heading rate.
 //!
-//! Three additions make every trim of the library settle, the 1.2 rad/s turns included (the
+//! Four additions make every trim of the library settle, the 1.2 rad/s turns included (the
 //! open item of section 2.2):
 //! - trim feed-forward: attitude and controls interpolated from a table of trims of the
 //!   model over (u, v, r) ([`TrimTable`]);
@@ -17,7 +17,10 @@
 //!   rotating-frame term psi_dot z x (v_h - v_cmd) to the attitude commands instead made it
 //!   diverge, because the attitude loop lags the kinematic term it tries to cancel;
 //! - conditional integration: the velocity integrators run only below
-//!   [`INTEGRATE_BELOW_M_S`] of error.
+//!   [`INTEGRATE_BELOW_M_S`] of error;
+//! - a coordinated-turn lag: in forward flight the yaw loop follows the turn-rate command
+//!   through a first-order lag of [`TURN_LAG_S`], so the heading turns as fast as the bank
+//!   (and with it the flight path) builds up, instead of leaving the velocity vector behind.
 //!
 //! The loops read the [`Estimate`] (noisy, lagged), never the true state.
 
@@ -27,6 +30,12 @@ use crate::sensors::Estimate;
 use crate::trim::{trim_from, Trim, TrimSpec};
 use serde::{Deserialize, Serialize};
 use std::sync::OnceLock;
+
+/// Time constant of the roll-attitude response (K_phi B / tau_e ~ 2 rad/s), used to lag the
+/// turn-rate reference in forward flight so the heading turns with the flight path.
+pub const TURN_LAG_S: f64 = 0.35;
+/// Forward speed from which the full lag applies (scaled down linearly to hover).
+pub const TURN_LAG_FULL_M_S: f64 = 1.0;
 
 /// The velocity integrators run only when the velocity error is below this (conditional
 /// integration): with the trim feed-forward they only trim out small model errors, and
@@ -233,6 +242,8 @@ pub struct VelocityController {
     int_v: f64,
     int_w: f64,
     int_r: f64,
+    /// Turn-rate reference after the coordination lag (see [`TURN_LAG_S`]).
+    r_ref: Option<f64>,
 }
 
 impl VelocityController {
@@ -251,6 +262,7 @@ impl VelocityController {
             int_v: 0.0,
             int_w: 0.0,
             int_r: 0.0,
+            r_ref: None,
         }
     }
 
@@ -260,6 +272,7 @@ impl VelocityController {
         self.int_v = 0.0;
         self.int_w = 0.0;
         self.int_r = 0.0;
+        self.r_ref = None;
     }
 
     /// Feed-forward for a command (the trim the loops start from).
@@ -309,7 +322,15 @@ impl VelocityController {
         }
 
         // Yaw rate -> tail pitch.
-        let e_r = cmd.r_rad_s - psi_dot;
+        // Coordinated turn: in forward flight the path bends only as fast as the bank
+        // builds up, so the heading follows the turn-rate command through the roll loop's lag.
+        let lag_s = TURN_LAG_S * (cmd.u_m_s.abs() / TURN_LAG_FULL_M_S).min(1.0);
+        let r_ref = match self.r_ref {
+            Some(r) if lag_s > 0.0 => r + (cmd.r_rad_s - r) * (dt / lag_s).min(1.0),
+            _ => cmd.r_rad_s,
+        };
+        self.r_ref = Some(r_ref);
+        let e_r = r_ref - psi_dot;
         let tail_raw = ff.controls.tail_rad + g.k_r * e_r + g.k_ri * self.int_r;
         let tail = tail_raw.clamp(-self.limits.tail_rad, self.limits.tail_rad);
         if tail == tail_raw {

@@ -9,6 +9,7 @@
 pub mod airframe;
 pub mod autopilot;
 pub mod bench;
+pub mod characterize;
 pub mod disturbance;
 pub mod link;
 pub mod model;

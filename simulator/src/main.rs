@@ -32,6 +32,9 @@ enum Command {
     Trim(TrimArgs),
     /// Physics and campaign timings.
     Bench(BenchArgs),
+    /// Fly every trim and maneuver of the catalogue many times under disturbances and write
+    /// the characterized library (mean and maximal deviation of each primitive).
+    Characterize(CharacterizeArgs),
 }
 
 #[derive(Args, Debug)]
@@ -101,6 +104,22 @@ struct TrimArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Args, Debug)]
+struct CharacterizeArgs {
+    /// Library file to write (TOML); a markdown comparison with the paper goes next to it.
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+    /// Executions of each primitive.
+    #[arg(long, default_value_t = 100)]
+    runs: usize,
+    /// Campaign seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args, Debug)]
@@ -279,6 +298,72 @@ fn trim_cmd(a: TrimArgs) -> Result<()> {
     Ok(())
 }
 
+const PAPER_SAMPLES: &str = include_str!(concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../automaton/tests/fixtures/paper-samples.toml"
+));
+
+fn characterize_cmd(a: CharacterizeArgs) -> Result<()> {
+    use simulator::characterize::{characterize, comparison_markdown, CampaignConfig};
+    if !(2..=10_000).contains(&a.runs) {
+        bail!("--runs must be within 2..10000");
+    }
+    if let Some(t) = a.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t.max(1))
+            .build_global()
+            .context("--threads")?;
+    }
+    let cfg = CampaignConfig {
+        runs: a.runs,
+        seed: a.seed,
+        ..Default::default()
+    };
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} characterize [{bar:40}] {pos}/{len} runs ({eta})",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let t0 = std::time::Instant::now();
+    let lib = characterize(&cfg, &|done, total| {
+        bar.set_length(total);
+        bar.set_position(done);
+    })?;
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    std::fs::write(&a.out, lib.to_toml())
+        .with_context(|| format!("writing {}", a.out.display()))?;
+    let paper = automaton::library::Library::parse(
+        PAPER_SAMPLES,
+        std::path::Path::new("paper-samples.toml"),
+    )?;
+    let md_path = a.out.with_file_name(format!(
+        "{}-vs-paper.md",
+        a.out
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("library")
+    ));
+    std::fs::write(&md_path, comparison_markdown(&lib, &paper, &cfg))
+        .with_context(|| format!("writing {}", md_path.display()))?;
+    let runs = (lib.trims.len() + lib.maneuvers.len()) * a.runs;
+    eprintln!(
+        "characterized {} trims and {} maneuvers ({runs} runs) in {wall:.1} s on {} threads; wrote {} and {}",
+        lib.trims.len(),
+        lib.maneuvers.len(),
+        rayon::current_num_threads(),
+        a.out.display(),
+        md_path.display()
+    );
+    Ok(())
+}
+
 fn bench(a: BenchArgs) -> Result<()> {
     simulator::bench::physics(a.seconds)
 }
@@ -294,6 +379,7 @@ fn main() -> Result<()> {
     match cli.command {
         Some(Command::Trim(a)) => trim_cmd(a),
         Some(Command::Bench(a)) => bench(a),
+        Some(Command::Characterize(a)) => characterize_cmd(a),
         None => run(cli.run),
     }
 }

@@ -136,7 +136,7 @@ fn settle_time_s(cmd: VelocityCommand, start: TrimSpec, offset_m_s: f64, seed: u
 fn library_trims() -> Vec<automaton::library::Trim> {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../cost-tables/library/xcell-provisional.toml"
+        "/../cost-tables/library/xcell.toml"
     );
     automaton::library::Library::load(std::path::Path::new(path))
         .unwrap()

@@ -1,0 +1,579 @@
+//! Characterization of the primitive library in closed-loop simulation, as the paper did:
+//! "steer to the start trim, step the command to the end trim, record dx, dy, dpsi at
+//! completion and T_p as the time to reach steady state in the new trim; repeat over many
+//! sequences and keep the mean and the maximal deviation" (paper-summary.md).
+//!
+//! Every run flies the full model with the velocity control system closed on the noisy,
+//! lagged sensors, and draws its own disturbances from its seed:
+//! - parameter spread (mass, inertias, hub stiffness, cyclic gains, lift slope) of +/-5 %;
+//! - a steady wind of 0 to 1 m/s from a random direction, plus turbulence of 0.2 m/s;
+//! - the initial state: the start trim with a body-velocity offset of up to +/-0.2 m/s on
+//!   u and v, a random heading, then [`CampaignConfig::settle_s`] of flight in the start trim.
+//!
+//! Trims: the mean of u, v (heading frame) and the turn rate over 1-s blocks of a
+//! [`CampaignConfig::window_s`] window after settling; the maximal deviation is the largest
+//! distance of a 1-s block from the mean (coasts last about a second or more, and the
+//! table's Eq. 8 applies a constant deviation over a coast).
+//!
+//! Maneuvers: T_p is the first time after the command step from which the vehicle's centred
+//! 1-s average velocity and turn rate stay for [`CampaignConfig::hold_s`] within the end
+//! trim's band: its mean plus or minus max(tolerance, its maximal deviation), with the
+//! tolerances of xcell-model.md 2.2 (0.1 m/s, 0.02 rad/s), and where the instantaneous
+//! values are inside the band too. The averaging is the one the trim deviations use;
+//! centred (computed after the fact) so it adds no lag to T_p. dx, dy are the displacement at T_p in the heading frame at the
+//! step, dpsi the heading change. Mean over runs; the maximal deviation is signed (the
+//! sign of the largest deviation), as the paper prints it.
+//!
+//! Deterministic for a seed: each run's seed is derived from (seed, primitive id, run), and
+//! results are reduced in a fixed order whatever the thread count.
+
+use crate::autopilot::{Gains, VelocityCommand, VelocityController};
+use crate::disturbance::{perturb_params, DisturbanceConfig};
+use crate::model::{Inputs, Model, State, DT_S};
+use crate::params::Params;
+use crate::sensors::{Estimate, SensorConfig, Sensors};
+use crate::sim::Sim;
+use crate::trim::{trim, TrimSpec};
+use automaton::catalog::{MANEUVERS, TRIMS};
+use automaton::frame::wrap_pi;
+use automaton::library::{Library, LibraryError, Maneuver, Meta, Trim};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Campaign settings (defaults documented in the module doc).
+#[derive(Clone, Debug)]
+pub struct CampaignConfig {
+    pub runs: usize,
+    pub seed: u64,
+    pub param_spread: f64,
+    pub wind_max_m_s: f64,
+    pub gust_sigma_m_s: f64,
+    pub offset_m_s: f64,
+    pub sensors: SensorConfig,
+    /// Flight in the start trim before measuring or stepping.
+    pub settle_s: f64,
+    /// Trim measurement window.
+    pub window_s: f64,
+    /// How long a maneuver must stay inside the end trim's band to count as finished.
+    pub hold_s: f64,
+    /// Longest maneuver before a run is reported as not settling.
+    pub max_maneuver_s: f64,
+    pub tol_uv_m_s: f64,
+    pub tol_r_rad_s: f64,
+    pub altitude_m: f64,
+}
+
+impl Default for CampaignConfig {
+    fn default() -> Self {
+        Self {
+            runs: 100,
+            seed: 1,
+            param_spread: 0.05,
+            wind_max_m_s: 1.0,
+            gust_sigma_m_s: 0.2,
+            offset_m_s: 0.2,
+            sensors: SensorConfig::default(),
+            settle_s: 8.0,
+            window_s: 10.0,
+            hold_s: 1.0,
+            max_maneuver_s: 25.0,
+            tol_uv_m_s: 0.1,
+            tol_r_rad_s: 0.02,
+            altitude_m: 30.0,
+        }
+    }
+}
+
+/// Why a campaign failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CharacterizeError {
+    #[error("trim {id} ({what}): the model has no trim for its commands: {source}")]
+    NoTrim {
+        id: u32,
+        what: String,
+        source: crate::trim::TrimError,
+    },
+    #[error("maneuver {id} ({what}): {failed} of {runs} runs did not settle in trim {to} within {max_s} s")]
+    NoSettle {
+        id: u32,
+        what: String,
+        to: u32,
+        failed: usize,
+        runs: usize,
+        max_s: f64,
+    },
+    #[error("the characterized library is not valid: {0}")]
+    Library(#[from] LibraryError),
+}
+
+fn run_seed(seed: u64, kind: u64, id: u32, run: usize) -> u64 {
+    // SplitMix64 finalizer over the tuple: independent streams per run.
+    let mut z = seed
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(kind << 40)
+        .wrapping_add((id as u64) << 20)
+        .wrapping_add(run as u64);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// One simulated vehicle under the velocity control system, with its run's disturbances.
+struct Flight {
+    sim: Sim,
+    sensors: Sensors,
+    ap: VelocityController,
+    est: Estimate,
+    /// Unwrapped true heading.
+    heading: f64,
+    last_yaw: f64,
+}
+
+impl Flight {
+    fn new(cfg: &CampaignConfig, start: &State, seed: u64) -> Self {
+        let mut rng = Pcg64Mcg::seed_from_u64(seed);
+        let wind_speed = cfg.wind_max_m_s * rng.random::<f64>();
+        let wind_from = std::f64::consts::TAU * rng.random::<f64>();
+        let dist = DisturbanceConfig {
+            wind_ned_m_s: [
+                -wind_speed * wind_from.cos(),
+                -wind_speed * wind_from.sin(),
+                0.0,
+            ],
+            gust_sigma_m_s: cfg.gust_sigma_m_s,
+            param_spread: cfg.param_spread,
+        };
+        let model = Model::new(perturb_params(&Params::XCELL_60, cfg.param_spread, seed));
+        let mut s = *start;
+        let heading = wrap_pi(std::f64::consts::TAU * rng.random::<f64>());
+        let (roll, pitch, _) = s.euler();
+        let vb = s.vel_body();
+        s.set_attitude(roll, pitch, heading);
+        let off = |rng: &mut Pcg64Mcg| cfg.offset_m_s * (2.0 * rng.random::<f64>() - 1.0);
+        s.set_vel_body(vb + nalgebra::Vector3::new(off(&mut rng), off(&mut rng), 0.0));
+        s.set_pos([0.0, 0.0, -cfg.altitude_m]);
+        let mut sim = Sim::new(model, s, &dist, seed);
+        sim.on_ground = false;
+        let mut sensors = Sensors::new(cfg.sensors, seed);
+        let est = sensors.measure(&sim.state, DT_S);
+        Self {
+            sim,
+            sensors,
+            ap: VelocityController::new(Gains::default()),
+            est,
+            heading,
+            last_yaw: heading,
+        }
+    }
+
+    fn step(&mut self, cmd: &VelocityCommand) {
+        let c = self.ap.update(&self.est, cmd, DT_S);
+        self.sim.step(&Inputs::hover(c));
+        self.est = self.sensors.measure(&self.sim.state, DT_S);
+        let (_, _, yaw) = self.sim.state.euler();
+        self.heading += wrap_pi(yaw - self.last_yaw);
+        self.last_yaw = yaw;
+    }
+
+    /// True (u, v) in the heading frame and the turn rate.
+    fn truth(&self) -> [f64; 3] {
+        let (u, v) = Estimate::of(&self.sim.state).vel_heading();
+        [u, v, self.sim.state.heading_rate()]
+    }
+}
+
+fn command(u: f64, v: f64, r: f64, cfg: &CampaignConfig) -> VelocityCommand {
+    VelocityCommand {
+        u_m_s: u,
+        v_m_s: v,
+        h_m: cfg.altitude_m,
+        r_rad_s: r,
+    }
+}
+
+/// 1-s block means of (u, v, r) over the trim window of one run.
+fn trim_run(
+    cfg: &CampaignConfig,
+    start: &State,
+    cmd: &VelocityCommand,
+    seed: u64,
+) -> Vec<[f64; 3]> {
+    let mut f = Flight::new(cfg, start, seed);
+    for _ in 0..(cfg.settle_s / DT_S).round() as usize {
+        f.step(cmd);
+    }
+    let per_block = (1.0 / DT_S).round() as usize;
+    let blocks = (cfg.window_s).round() as usize;
+    let mut out = Vec::with_capacity(blocks);
+    for _ in 0..blocks {
+        let mut acc = [0.0; 3];
+        for _ in 0..per_block {
+            f.step(cmd);
+            let t = f.truth();
+            for c in 0..3 {
+                acc[c] += t[c] / per_block as f64;
+            }
+        }
+        out.push(acc);
+    }
+    out
+}
+
+/// One maneuver execution: (T_p, dx, dy, dpsi_rad), or None if it did not settle.
+fn maneuver_run(
+    cfg: &CampaignConfig,
+    start: &State,
+    from: &VelocityCommand,
+    to: &VelocityCommand,
+    band: ([f64; 3], [f64; 3]),
+    seed: u64,
+) -> Option<[f64; 4]> {
+    let mut f = Flight::new(cfg, start, seed);
+    for _ in 0..(cfg.settle_s / DT_S).round() as usize {
+        f.step(from);
+    }
+    let p0 = f.sim.state.pos();
+    let psi0 = f.heading;
+    let (s0, c0) = psi0.sin_cos();
+    let n_max = (cfg.max_maneuver_s / DT_S).round() as usize;
+    let hold = (cfg.hold_s / DT_S).round() as usize;
+    let half = (0.5 / DT_S).round() as usize; // centred 1-s average: +/- 0.5 s
+                                              // Pose after each step, and prefix sums of the true (u, v, r), so the centred average at
+                                              // step j is known once step j + half has been flown.
+    let mut poses: Vec<[f64; 3]> = Vec::with_capacity(n_max + hold + half + 1);
+    let mut sums: Vec<[f64; 3]> = Vec::with_capacity(n_max + hold + half + 2);
+    sums.push([0.0; 3]);
+    let mut entered: Option<usize> = None;
+    let (mean, band_half) = band;
+    // Instantaneous values, to require them inside the band at the entry too (a centred
+    // average can enter the band before the vehicle does, for the fastest changes).
+    let mut now: Vec<[f64; 3]> = Vec::with_capacity(n_max + hold + half + 1);
+    for k in 0..n_max + hold + half {
+        f.step(to);
+        let p = f.sim.state.pos() - p0;
+        poses.push([
+            c0 * p[0] + s0 * p[1],
+            -s0 * p[0] + c0 * p[1],
+            f.heading - psi0,
+        ]);
+        let t = f.truth();
+        now.push(t);
+        let last = sums[sums.len() - 1];
+        sums.push([last[0] + t[0], last[1] + t[1], last[2] + t[2]]);
+        if k < half {
+            continue;
+        }
+        let j = k - half;
+        let lo = j.saturating_sub(half);
+        let n = (k + 1 - lo) as f64;
+        let inside =
+            (0..3).all(|c| ((sums[k + 1][c] - sums[lo][c]) / n - mean[c]).abs() <= band_half[c]);
+        let inside_now = (0..3).all(|c| (now[j][c] - mean[c]).abs() <= band_half[c]);
+        match (inside, entered) {
+            (true, None) if inside_now => entered = Some(j),
+            (false, Some(_)) => entered = None,
+            _ => {}
+        }
+        if let Some(e) = entered {
+            if j - e >= hold {
+                let pose = poses[e];
+                return Some([(e + 1) as f64 * DT_S, pose[0], pose[1], pose[2]]);
+            }
+        }
+        if entered.is_none() && j >= n_max {
+            break;
+        }
+    }
+    None
+}
+
+/// Mean and signed maximal deviation of each column.
+fn mean_and_max_dev<const N: usize>(rows: &[[f64; N]]) -> ([f64; N], [f64; N]) {
+    let n = rows.len() as f64;
+    let mut mean = [0.0; N];
+    for r in rows {
+        for c in 0..N {
+            mean[c] += r[c] / n;
+        }
+    }
+    let mut dev = [0.0f64; N];
+    for r in rows {
+        for c in 0..N {
+            let d = r[c] - mean[c];
+            if d.abs() > dev[c].abs() {
+                dev[c] = d;
+            }
+        }
+    }
+    (mean, dev)
+}
+
+fn round(x: f64, digits: i32) -> f64 {
+    let k = 10f64.powi(digits);
+    (x * k).round() / k
+}
+
+/// Progress callback: (done, total) jobs.
+pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
+
+/// Run the campaign and build the library.
+pub fn characterize(
+    cfg: &CampaignConfig,
+    progress: Progress,
+) -> Result<Library, CharacterizeError> {
+    let nominal = Model::default();
+    let total = ((TRIMS.len() + MANEUVERS.len()) * cfg.runs) as u64;
+    let done = std::sync::atomic::AtomicU64::new(0);
+    let tick = || {
+        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(d, total);
+    };
+
+    // Start states: the nominal model's trims.
+    let mut starts = BTreeMap::new();
+    for &(id, what, u, v, r) in &TRIMS {
+        let t = trim(
+            &nominal,
+            TrimSpec {
+                u_m_s: u,
+                v_m_s: v,
+                r_rad_s: r,
+            },
+        )
+        .map_err(|source| CharacterizeError::NoTrim {
+            id,
+            what: what.to_owned(),
+            source,
+        })?;
+        starts.insert(id, t.state);
+    }
+
+    // Trims.
+    let jobs: Vec<(usize, usize)> = (0..TRIMS.len())
+        .flat_map(|i| (0..cfg.runs).map(move |r| (i, r)))
+        .collect();
+    let blocks: Vec<Vec<[f64; 3]>> = jobs
+        .par_iter()
+        .map(|&(i, run)| {
+            let (id, _, u, v, r) = TRIMS[i];
+            let out = trim_run(
+                cfg,
+                &starts[&id],
+                &command(u, v, r, cfg),
+                run_seed(cfg.seed, 1, id, run),
+            );
+            tick();
+            out
+        })
+        .collect();
+    let mut trims = Vec::with_capacity(TRIMS.len());
+    for (i, &(id, what, u, v, r)) in TRIMS.iter().enumerate() {
+        let rows: Vec<[f64; 3]> = blocks[i * cfg.runs..(i + 1) * cfg.runs]
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        let (mean, dev) = mean_and_max_dev(&rows);
+        trims.push(Trim {
+            id,
+            description: what.to_owned(),
+            u_cmd: u,
+            v_cmd: v,
+            r_cmd: r,
+            u: round(mean[0], 3),
+            v: round(mean[1], 3),
+            r: round(mean[2], 4),
+            eps_u: round(dev[0].abs(), 3),
+            eps_v: round(dev[1].abs(), 3),
+            eps_r: round(dev[2].abs(), 4),
+        });
+    }
+    let trim_of = |id: u32| {
+        trims
+            .iter()
+            .find(|t| t.id == id)
+            .expect("catalogue names listed trims")
+    };
+
+    // Maneuvers.
+    let jobs: Vec<(usize, usize)> = (0..MANEUVERS.len())
+        .flat_map(|i| (0..cfg.runs).map(move |r| (i, r)))
+        .collect();
+    let results: Vec<Option<[f64; 4]>> = jobs
+        .par_iter()
+        .map(|&(i, run)| {
+            let (id, _, from, to) = MANEUVERS[i];
+            let (a, b) = (trim_of(from), trim_of(to));
+            let band = (
+                [b.u, b.v, b.r],
+                [
+                    b.eps_u.max(cfg.tol_uv_m_s),
+                    b.eps_v.max(cfg.tol_uv_m_s),
+                    b.eps_r.max(cfg.tol_r_rad_s),
+                ],
+            );
+            let out = maneuver_run(
+                cfg,
+                &starts[&from],
+                &command(a.u_cmd, a.v_cmd, a.r_cmd, cfg),
+                &command(b.u_cmd, b.v_cmd, b.r_cmd, cfg),
+                band,
+                run_seed(cfg.seed, 2, id, run),
+            );
+            tick();
+            out
+        })
+        .collect();
+    let mut maneuvers = Vec::with_capacity(MANEUVERS.len());
+    for (i, &(id, what, from, to)) in MANEUVERS.iter().enumerate() {
+        let runs = &results[i * cfg.runs..(i + 1) * cfg.runs];
+        let ok: Vec<[f64; 4]> = runs.iter().flatten().copied().collect();
+        if ok.len() < runs.len() {
+            return Err(CharacterizeError::NoSettle {
+                id,
+                what: what.to_owned(),
+                to,
+                failed: runs.len() - ok.len(),
+                runs: runs.len(),
+                max_s: cfg.max_maneuver_s,
+            });
+        }
+        let (mean, dev) = mean_and_max_dev(&ok);
+        // The library format requires |eps_duration| < duration (a maneuver cannot take
+        // negative time); the campaign's spread can exceed that for the shortest entries.
+        let duration = round(mean[0].max(DT_S), 3);
+        let eps_duration = round(dev[0].clamp(-0.95 * duration, 0.95 * duration), 3);
+        maneuvers.push(Maneuver {
+            id,
+            description: what.to_owned(),
+            from,
+            to,
+            duration,
+            dx: round(mean[1], 3),
+            dy: round(mean[2], 3),
+            dpsi_deg: round(mean[3].to_degrees(), 2),
+            eps_duration,
+            eps_dx: round(dev[1], 3),
+            eps_dy: round(dev[2], 3),
+            eps_dpsi_deg: round(dev[3].to_degrees(), 2),
+        });
+    }
+
+    let mut extra = BTreeMap::new();
+    let s = |x: String| toml::Value::String(x);
+    extra.insert(
+        "generator".to_owned(),
+        s(format!(
+            "xcell-sim characterize --runs {} --seed {}",
+            cfg.runs, cfg.seed
+        )),
+    );
+    extra.insert(
+        "disturbances".to_owned(),
+        s(format!(
+            "parameter spread +/-{:.0} %, wind 0-{} m/s, turbulence {} m/s, initial offset +/-{} m/s, sensors rtk",
+            cfg.param_spread * 100.0,
+            cfg.wind_max_m_s,
+            cfg.gust_sigma_m_s,
+            cfg.offset_m_s
+        )),
+    );
+    extra.insert(
+        "method".to_owned(),
+        s("see simulator/src/characterize.rs: trims from 1-s block means, maneuvers from command steps until settled in the end trim's band for 1 s".to_owned()),
+    );
+    let meta = Meta {
+        name: "xcell".into(),
+        vehicle: "X-Cell 60 (Gavrilets model, velocity control system, characterized by xcell-sim)"
+            .into(),
+        complete: true,
+        provisional: false,
+        extra,
+    };
+    Ok(Library::from_parts(
+        meta,
+        trims,
+        maneuvers,
+        Path::new("<characterized>"),
+    )?)
+}
+
+/// The sample rows of the paper next to ours, as markdown; `notes` explains rows by id.
+pub fn comparison_markdown(ours: &Library, paper: &Library, cfg: &CampaignConfig) -> String {
+    use std::fmt::Write;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# Characterized library against the paper's sample rows\n"
+    );
+    let _ = writeln!(
+        md,
+        "Generated by `xcell-sim characterize --runs {} --seed {}`; paper values from \
+         `shared/reference/paper-samples.toml` (Tables 1 and 2 of Schouwenaars et al. 2003). \
+         A row is flagged **large** when a mean differs by more than 0.2 m/s, 0.05 rad/s, \
+         0.5 s, 1 m or 5 deg, or a deviation by more than a factor 3 (when the larger one \
+         exceeds those limits). The notes after the tables explain each flagged row.\n",
+        cfg.runs, cfg.seed
+    );
+    let _ = writeln!(md, "## Trims (u, v m/s; r rad/s; paper / ours)\n");
+    let _ = writeln!(md, "| id | trim | u | v | r | eps_u | eps_v | eps_r | |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let big = |a: f64, b: f64, lim: f64| (a - b).abs() > lim;
+    let ratio = |a: f64, b: f64, lim: f64| {
+        let (x, y) = (a.abs(), b.abs());
+        x.max(y) > lim && (x.max(y) > 3.0 * x.min(y).max(1e-9))
+    };
+    for p in &paper.trims {
+        let Some(o) = ours.trims.iter().find(|t| t.id == p.id) else {
+            continue;
+        };
+        let flag = big(p.u, o.u, 0.2)
+            || big(p.v, o.v, 0.2)
+            || big(p.r, o.r, 0.05)
+            || ratio(p.eps_u, o.eps_u, 0.2)
+            || ratio(p.eps_v, o.eps_v, 0.2)
+            || ratio(p.eps_r, o.eps_r, 0.05);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} / {:.3} | {:.2} / {:.3} | {:.2} / {:.3} | {:.2} / {:.3} | {} |",
+            p.id, p.description, p.u, o.u, p.v, o.v, p.r, o.r, p.eps_u, o.eps_u, p.eps_v, o.eps_v, p.eps_r, o.eps_r,
+            if flag { "**large**" } else { "" }
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n## Maneuvers (T s; dx, dy m; dpsi deg; paper / ours)\n"
+    );
+    let _ = writeln!(
+        md,
+        "| id | maneuver | from-to | T | dx | dy | dpsi | eps_T | eps_dx | eps_dy | eps_dpsi | |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for p in &paper.maneuvers {
+        let Some(o) = ours.maneuvers.iter().find(|m| m.id == p.id) else {
+            continue;
+        };
+        let flag = big(p.duration, o.duration, 0.5)
+            || big(p.dx, o.dx, 1.0)
+            || big(p.dy, o.dy, 1.0)
+            || big(p.dpsi_deg, o.dpsi_deg, 5.0)
+            || ratio(p.eps_dx, o.eps_dx, 1.0)
+            || ratio(p.eps_dy, o.eps_dy, 1.0)
+            || ratio(p.eps_dpsi_deg, o.eps_dpsi_deg, 5.0);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {}-{} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} / {:.2} | {:.1} / {:.1} | {:.2} / {:.2} | {:.2} / {:.2} | {:.2} / {:.2} | {:.1} / {:.1} | {} |",
+            p.id, p.description, p.from, p.to, p.duration, o.duration, p.dx, o.dx, p.dy, o.dy, p.dpsi_deg, o.dpsi_deg,
+            p.eps_duration, o.eps_duration, p.eps_dx, o.eps_dx, p.eps_dy, o.eps_dy, p.eps_dpsi_deg, o.eps_dpsi_deg,
+            if flag { "**large**" } else { "" }
+        );
+    }
+    md.push_str(NOTES);
+    md
+}
+
+/// Why the characterized rows differ from the paper's (written from the comparison).
+const NOTES: &str = include_str!("characterize_notes.md");
