@@ -1,0 +1,573 @@
+//! `ma-agent fly`: a mission, the vehicle (bundled simulator or a real one), the table,
+//! and the control loop between them.
+
+use crate::guidance::{Activity, Estimate, Guidance, Leg, LegResult};
+use crate::link::{Link, MODE_GUIDED};
+use anyhow::{bail, Context, Result};
+use automaton::{Library, Policy, PolicySpec, SolverSettings};
+use mavlink::dialects::ardupilotmega::{MavCmd, MavLandedState, MavResult};
+use missions::{Command, Mission, Position};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::time::Duration;
+use tokio::io::AsyncBufReadExt;
+
+/// How to fly.
+#[derive(Clone, Debug)]
+pub struct FlyOptions {
+    pub mission: PathBuf,
+    pub connect: Option<String>,
+    pub policy: String,
+    pub table: Option<PathBuf>,
+    pub radius_m: f64,
+    pub speedup: Option<f64>,
+    pub max_range_m: f64,
+    pub timeout_s: f64,
+    pub system_id: u8,
+    pub component_id: u8,
+}
+
+/// The sidecar `NAME.sim.toml` beside a mission: how the bundled simulator starts.
+#[derive(Clone, Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSidecar {
+    /// `N,E,ALT,HEADING_DEG,SPEED`, as `xcell-sim --airborne`.
+    pub airborne: Option<String>,
+    pub seed: Option<u64>,
+    /// `SPEED,FROM_DEG`.
+    pub wind: Option<String>,
+    pub gust: Option<f64>,
+    pub speedup: Option<f64>,
+}
+
+fn sidecar_path(mission: &Path) -> PathBuf {
+    let stem = mission
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("mission");
+    mission.with_file_name(format!("{stem}.sim.toml"))
+}
+
+fn load_sidecar(mission: &Path) -> Result<SimSidecar> {
+    let p = sidecar_path(mission);
+    if !p.exists() {
+        return Ok(SimSidecar::default());
+    }
+    let text = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
+    toml::from_str(&text).with_context(|| format!("{}: not a valid simulator sidecar", p.display()))
+}
+
+/// Per-leg summary.
+#[derive(Clone, Debug, Serialize)]
+pub struct WaypointSummary {
+    pub index: usize,
+    pub reached: bool,
+    pub flown_time_s: Option<f64>,
+    pub predicted_time_s: Option<f64>,
+    pub error_m: Option<f64>,
+}
+
+/// What `--json` prints.
+#[derive(Clone, Debug, Serialize)]
+pub struct FlightSummary {
+    pub reached: bool,
+    pub flight_time_s: f64,
+    pub final_error_m: Option<f64>,
+    pub policy: String,
+    pub waypoints: Vec<WaypointSummary>,
+    pub message: String,
+}
+
+/// The bundled simulator, stopped when dropped.
+struct BundledSim {
+    child: tokio::process::Child,
+}
+
+impl Drop for BundledSim {
+    fn drop(&mut self) {
+        let _ = self.child.start_kill();
+    }
+}
+
+async fn start_bundled_sim(side: &SimSidecar, speedup: f64) -> Result<(BundledSim, String)> {
+    let exe = std::env::current_exe().context("locating ma-agent")?;
+    let sim = exe.with_file_name("xcell-sim");
+    if !sim.exists() {
+        bail!(
+            "the bundled simulator {} is missing: build it with `cargo build --release --workspace --bins`",
+            sim.display()
+        );
+    }
+    let mut cmd = tokio::process::Command::new(&sim);
+    cmd.args(["--tcp", "127.0.0.1:0", "--speedup", &speedup.to_string()]);
+    if let Some(a) = &side.airborne {
+        cmd.args(["--airborne", a]);
+    }
+    if let Some(s) = side.seed {
+        cmd.args(["--seed", &s.to_string()]);
+    }
+    if let Some(w) = &side.wind {
+        cmd.args(["--wind", w]);
+    }
+    if let Some(g) = side.gust {
+        cmd.args(["--gust", &g.to_string()]);
+    }
+    cmd.stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .kill_on_drop(true);
+    let mut child = cmd
+        .spawn()
+        .with_context(|| format!("starting {}", sim.display()))?;
+    let stdout = child.stdout.take().context("simulator stdout")?;
+    let mut lines = tokio::io::BufReader::new(stdout).lines();
+    let line = tokio::time::timeout(Duration::from_secs(10), lines.next_line())
+        .await
+        .context("the simulator did not start within 10 s")??
+        .context("the simulator exited at start")?;
+    let port = line
+        .strip_prefix("xcell-sim: listening on tcp:")
+        .context("unexpected simulator output")?
+        .rsplit(':')
+        .next()
+        .context("no port")?
+        .to_owned();
+    tokio::spawn(async move { while let Ok(Some(_)) = lines.next_line().await {} });
+    Ok((BundledSim { child }, format!("tcp:127.0.0.1:{port}")))
+}
+
+const EARTH_RADIUS_M: f64 = 6_378_137.0;
+
+fn geo_to_ned(home: (f64, f64), lat: f64, lon: f64) -> (f64, f64) {
+    let n = (lat - home.0).to_radians() * EARTH_RADIUS_M;
+    let e = (lon - home.1).to_radians() * EARTH_RADIUS_M * home.0.to_radians().cos();
+    (n, e)
+}
+
+/// The mission as legs in metres from home, plus what to do at the end.
+fn legs_of(
+    mission: &Mission,
+    home: (f64, f64, f64),
+    opts: &FlyOptions,
+) -> Result<(Vec<Leg>, Option<f64>, bool)> {
+    let mut legs = Vec::new();
+    let mut takeoff_alt = None;
+    let mut land_at_end = false;
+    let file = mission.file.display();
+    for it in &mission.items {
+        let (n, e, alt) = match it.position {
+            Position::Global {
+                lat_deg,
+                lon_deg,
+                alt_m,
+                amsl,
+            } => {
+                let (n, e) = geo_to_ned((home.0, home.1), lat_deg, lon_deg);
+                (Some(n), Some(e), if amsl { alt_m - home.2 } else { alt_m })
+            }
+            Position::Local {
+                north_m,
+                east_m,
+                alt_m,
+            } => (Some(north_m), Some(east_m), alt_m),
+            Position::None { alt_m } => (None, None, alt_m),
+        };
+        if let (Some(n), Some(e)) = (n, e) {
+            if n.hypot(e) > opts.max_range_m {
+                bail!(
+                    "{file}: {}: the waypoint is {:.0} m from home, beyond --max-range {:.0} m",
+                    it.origin,
+                    n.hypot(e),
+                    opts.max_range_m
+                );
+            }
+        }
+        match it.command {
+            Command::Takeoff => takeoff_alt = Some(alt),
+            Command::Waypoint { hold_s, radius_m } => legs.push(Leg {
+                north_m: n.expect("waypoints have positions"),
+                east_m: e.expect("waypoints have positions"),
+                alt_m: alt,
+                radius_m: radius_m.unwrap_or(opts.radius_m).max(opts.radius_m),
+                hold_s,
+            }),
+            Command::LoiterTime { time_s } => legs.push(Leg {
+                north_m: n.expect("loiters have positions"),
+                east_m: e.expect("loiters have positions"),
+                alt_m: alt,
+                radius_m: opts.radius_m,
+                hold_s: time_s,
+            }),
+            Command::Land => {
+                if let (Some(n), Some(e)) = (n, e) {
+                    let alt = legs.last().map_or(10.0, |l: &Leg| l.alt_m);
+                    legs.push(Leg {
+                        north_m: n,
+                        east_m: e,
+                        alt_m: alt,
+                        radius_m: opts.radius_m,
+                        hold_s: 0.0,
+                    });
+                }
+                land_at_end = true;
+                break;
+            }
+            Command::ReturnToLaunch => {
+                let alt = legs.last().map_or(10.0, |l: &Leg| l.alt_m);
+                legs.push(Leg {
+                    north_m: 0.0,
+                    east_m: 0.0,
+                    alt_m: alt,
+                    radius_m: opts.radius_m,
+                    hold_s: 0.0,
+                });
+                land_at_end = true;
+                break;
+            }
+        }
+    }
+    if legs.is_empty() {
+        bail!("{file}: no waypoint to fly");
+    }
+    Ok((legs, takeoff_alt, land_at_end))
+}
+
+fn load_policy(opts: &FlyOptions) -> Result<(Library, Policy)> {
+    let lib = Library::load(cost_tables::defaults::default_library_path())?;
+    let spec = match opts.policy.as_str() {
+        "robust" => PolicySpec::robust(),
+        "nominal" => PolicySpec::nominal(),
+        other => bail!("--policy {other:?}: expected robust or nominal"),
+    };
+    let table = match &opts.table {
+        Some(p) => automaton::CostTable::load_for(p, &lib)?,
+        None => {
+            let grid = cost_tables::defaults::default_grid(&lib, opts.radius_m.min(0.5));
+            let settings = SolverSettings::default();
+            let (t, path, built) =
+                cost_tables::defaults::load_or_build(&lib, grid, spec, settings, || {
+                    eprintln!(
+                        "ma-agent: building the {} table (first use; cached afterwards)...",
+                        opts.policy
+                    );
+                    let (t, s) =
+                        cost_tables::bellman::solve(&lib, grid, spec, settings, &mut |_, _| {})?;
+                    eprintln!("ma-agent: built in {:.1} s", s.wall_s);
+                    Ok(t)
+                })?;
+            if built {
+                eprintln!("ma-agent: cached {}", path.display());
+            }
+            t
+        }
+    };
+    let policy = Policy::new(table, &lib, 0.05)?;
+    Ok((lib, policy))
+}
+
+fn estimate(link: &Link) -> Option<Estimate> {
+    let s = link.state.lock().expect("state lock");
+    let (l, a) = (s.local.as_ref()?, s.attitude.as_ref()?);
+    let yaw = a.yaw as f64;
+    let (sy, cy) = yaw.sin_cos();
+    let (vn, ve) = (l.vx as f64, l.vy as f64);
+    let (roll, pitch) = (a.roll as f64, a.pitch as f64);
+    let r = (a.pitchspeed as f64 * roll.sin() + a.yawspeed as f64 * roll.cos()) / pitch.cos();
+    Some(Estimate {
+        t_s: l.time_boot_ms as f64 / 1000.0,
+        north_m: l.x as f64,
+        east_m: l.y as f64,
+        alt_m: -l.z as f64,
+        heading_rad: yaw,
+        u_m_s: cy * vn + sy * ve,
+        v_m_s: -sy * vn + cy * ve,
+        r_rad_s: r,
+    })
+}
+
+async fn prepare(link: &Link, takeoff_alt: f64) -> Result<()> {
+    let (armed, landed, mode) = {
+        let s = link.state.lock().expect("state lock");
+        let alt = s
+            .global
+            .as_ref()
+            .map_or(0.0, |g| g.relative_alt as f64 / 1000.0);
+        let landed = s.landed.map_or(alt < 0.5, |l| {
+            l == MavLandedState::MAV_LANDED_STATE_ON_GROUND
+        });
+        (s.armed(), landed, s.mode())
+    };
+    if mode != Some(MODE_GUIDED) {
+        eprintln!("ma-agent: switching to GUIDED");
+        let r = link
+            .command(
+                MavCmd::MAV_CMD_DO_SET_MODE,
+                [1.0, MODE_GUIDED as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
+                Duration::from_secs(5),
+            )
+            .await?;
+        if r != MavResult::MAV_RESULT_ACCEPTED {
+            bail!("the vehicle refused GUIDED ({r:?})");
+        }
+    }
+    if !landed {
+        return Ok(());
+    }
+    // Trad-heli sequence (mavlink.md 2.5): interlock low, arm, interlock high, wait for the
+    // rotor run-up (take-off is refused until then), take off.
+    eprintln!("ma-agent: on the ground: arming and taking off to {takeoff_alt:.1} m");
+    let aux = |pos: f32| [32.0, pos, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let interlock = link
+        .command(
+            MavCmd::MAV_CMD_DO_AUX_FUNCTION,
+            aux(0.0),
+            Duration::from_secs(5),
+        )
+        .await?;
+    if !armed {
+        let r = link
+            .command(
+                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                Duration::from_secs(5),
+            )
+            .await?;
+        if r != MavResult::MAV_RESULT_ACCEPTED {
+            let why = link
+                .state
+                .lock()
+                .expect("state lock")
+                .texts
+                .last()
+                .cloned()
+                .unwrap_or_default();
+            bail!("arming refused ({r:?}): {why}");
+        }
+    }
+    if interlock == MavResult::MAV_RESULT_ACCEPTED {
+        eprintln!("ma-agent: motor interlock on; waiting for the rotor run-up");
+        link.command(
+            MavCmd::MAV_CMD_DO_AUX_FUNCTION,
+            aux(2.0),
+            Duration::from_secs(5),
+        )
+        .await?;
+    }
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(90);
+    loop {
+        let r = link
+            .command(
+                MavCmd::MAV_CMD_NAV_TAKEOFF,
+                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, takeoff_alt as f32],
+                Duration::from_secs(5),
+            )
+            .await?;
+        if r == MavResult::MAV_RESULT_ACCEPTED {
+            break;
+        }
+        if tokio::time::Instant::now() > deadline {
+            bail!("take-off refused for 90 s ({r:?})");
+        }
+        tokio::time::sleep(Duration::from_millis(500)).await;
+    }
+    loop {
+        let alt = link
+            .state
+            .lock()
+            .expect("state lock")
+            .local
+            .as_ref()
+            .map_or(0.0, |l| -l.z as f64);
+        if alt >= takeoff_alt - 0.5 {
+            return Ok(());
+        }
+        if tokio::time::Instant::now() > deadline {
+            bail!("did not reach the take-off altitude");
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// Fly a mission; returns the summary (also when the flight fails).
+pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
+    let mission = missions::load(&opts.mission)?;
+    let side = load_sidecar(&opts.mission)?;
+    let (lib, policy) = load_policy(&opts)?;
+    let (_sim, url) = match &opts.connect {
+        Some(u) => (None, u.clone()),
+        None => {
+            let speedup = opts.speedup.or(side.speedup).unwrap_or(10.0);
+            let (sim, url) = start_bundled_sim(&side, speedup).await?;
+            eprintln!("ma-agent: started the bundled simulator on {url} (speed-up {speedup})");
+            (Some(sim), url)
+        }
+    };
+    let link = Link::connect(&url, opts.system_id, opts.component_id).await?;
+    eprintln!("ma-agent: connected to system {} on {url}", link.target());
+    link.stream(32, Duration::from_millis(50)).await?;
+    link.stream(30, Duration::from_millis(50)).await?;
+    link.stream(33, Duration::from_millis(200)).await?;
+    link.stream(245, Duration::from_millis(500)).await?;
+    let r = link
+        .command(
+            MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            [242.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            Duration::from_secs(5),
+        )
+        .await?;
+    if r != MavResult::MAV_RESULT_ACCEPTED {
+        bail!("the vehicle did not send its home position ({r:?})");
+    }
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(5);
+    let home = loop {
+        let h = link.state.lock().expect("state lock").home.clone();
+        if let Some(h) = h {
+            break (
+                h.latitude as f64 / 1e7,
+                h.longitude as f64 / 1e7,
+                h.altitude as f64 / 1000.0,
+            );
+        }
+        if tokio::time::Instant::now() > deadline {
+            bail!("no HOME_POSITION from the vehicle");
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    let (legs, takeoff_alt, land_at_end) = legs_of(&mission, home, &opts)?;
+    // Wait for the first state.
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(5);
+    while estimate(&link).is_none() {
+        if tokio::time::Instant::now() > deadline {
+            bail!("no LOCAL_POSITION_NED / ATTITUDE from the vehicle");
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    prepare(&link, takeoff_alt.unwrap_or(legs[0].alt_m)).await?;
+    link.statustext(&format!(
+        "ma-agent: flying {} waypoints ({})",
+        legs.len(),
+        opts.policy
+    ))
+    .await?;
+
+    let n_legs = legs.len();
+    let mut guidance = Guidance::new(&policy, &lib, legs, 0.05);
+    let mut results: Vec<LegResult> = Vec::new();
+    let mut ticks = link.ticks.clone();
+    let t_start = estimate(&link).map_or(0.0, |e| e.t_s);
+    let mut last_print = f64::NEG_INFINITY;
+    let mut paused = false;
+    let mut message = String::new();
+    let ctrl_c = tokio::signal::ctrl_c();
+    tokio::pin!(ctrl_c);
+    loop {
+        tokio::select! {
+            _ = &mut ctrl_c => {
+                message = "interrupted: commanded hover".into();
+                let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+                break;
+            }
+            r = tokio::time::timeout(Duration::from_secs(1), ticks.changed()) => {
+                if r.is_err() {
+                    // Stale state: hover until state comes back.
+                    eprintln!("ma-agent: no state for 1 s: commanding hover");
+                    let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+                    let hb_age = link.state.lock().expect("state lock").heartbeat_at.map(|t| t.elapsed());
+                    if hb_age.is_some_and(|a| a > Duration::from_secs(30)) {
+                        message = "link lost for 30 s".into();
+                        break;
+                    }
+                    continue;
+                }
+            }
+        }
+        let mode = link.state.lock().expect("state lock").mode();
+        if mode != Some(MODE_GUIDED) {
+            if !paused {
+                eprintln!("ma-agent: the vehicle left GUIDED (mode {mode:?}): paused; resumes on return to GUIDED");
+                paused = true;
+            }
+            continue;
+        }
+        if paused {
+            eprintln!("ma-agent: back in GUIDED: resuming");
+            paused = false;
+        }
+        let Some(est) = estimate(&link) else { continue };
+        let out = guidance.step(&est);
+        if let Some(r) = out.reached {
+            eprintln!(
+                "ma-agent: waypoint {}/{} reached in {:.2} s (table predicted {:.2} s), error {:.2} m",
+                r.index + 1,
+                n_legs,
+                r.flown_time_s,
+                r.predicted_time_s,
+                r.error_m
+            );
+            link.statustext(&format!("ma-agent: waypoint {} reached", r.index + 1))
+                .await?;
+            results.push(r);
+        }
+        if out.activity == Activity::Done {
+            let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+            break;
+        }
+        let sp = out.setpoint;
+        let vz = -(1.0 * (sp.alt_m - est.alt_m)).clamp(-1.5, 1.5);
+        link.velocity_body(sp.u_m_s, sp.v_m_s, vz, sp.r_rad_s)
+            .await?;
+        if est.t_s - last_print >= 1.0 {
+            last_print = est.t_s;
+            eprintln!(
+                "ma-agent: t {:6.1} s  waypoint {}/{}  distance {:6.2} m  time-to-go {:6.2} s  {:?}",
+                est.t_s - t_start,
+                out.leg + 1,
+                n_legs,
+                out.distance_m,
+                out.time_to_go_s,
+                out.activity
+            );
+        }
+        if est.t_s - t_start > opts.timeout_s {
+            message = format!("gave up after {:.0} s of flight", opts.timeout_s);
+            let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+            break;
+        }
+    }
+    let t_end = estimate(&link).map_or(t_start, |e| e.t_s);
+    if land_at_end && results.len() == n_legs {
+        let r = link
+            .command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7], Duration::from_secs(5))
+            .await
+            .unwrap_or(MavResult::MAV_RESULT_FAILED);
+        eprintln!("ma-agent: landing ({r:?})");
+    }
+    let reached = results.len() == n_legs;
+    if message.is_empty() {
+        message = if reached {
+            "all waypoints reached".into()
+        } else {
+            "not every waypoint was reached".into()
+        };
+    }
+    let waypoints = (0..n_legs)
+        .map(|i| {
+            let r = results.iter().find(|r| r.index == i);
+            WaypointSummary {
+                index: i,
+                reached: r.is_some(),
+                flown_time_s: r.map(|r| r.flown_time_s),
+                predicted_time_s: r.map(|r| r.predicted_time_s),
+                error_m: r.map(|r| r.error_m),
+            }
+        })
+        .collect();
+    Ok(FlightSummary {
+        reached,
+        flight_time_s: t_end - t_start,
+        final_error_m: results.last().map(|r| r.error_m),
+        policy: opts.policy.clone(),
+        waypoints,
+        message,
+    })
+}

@@ -1,0 +1,269 @@
+//! The guidance core: the paper's online policy over a list of waypoints. Pure and
+//! synchronous: fed timestamped state estimates, it returns the velocity-control-system
+//! command to send and what it decided. The MAVLink link is an adapter around it.
+//!
+//! Per control step, for the active waypoint (a "leg"):
+//! - while a maneuver runs, command its end trim until T_p has passed (a maneuver is not
+//!   aborted), then the current trim is to(p);
+//! - in hover within the leg's radius the waypoint is reached (hold, then the next leg);
+//! - otherwise decide the action (tau, p) from the table (`automaton::Policy::decide`:
+//!   Eq. 15 for a robust table, Eq. 7 for a nominal one): coast (command the current trim)
+//!   while tau is at least one control period, else start maneuver p.
+//!
+//! At start the current trim is the library trim nearest to the measured velocity and turn
+//! rate. Altitude is held at the leg's altitude by the autopilot, as in the paper.
+
+use automaton::frame::Pose;
+use automaton::{Library, Policy};
+
+/// One waypoint to reach in hover, in metres from home (NED), altitude up.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Leg {
+    pub north_m: f64,
+    pub east_m: f64,
+    pub alt_m: f64,
+    pub radius_m: f64,
+    pub hold_s: f64,
+}
+
+/// A state estimate in vehicle time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    pub t_s: f64,
+    pub north_m: f64,
+    pub east_m: f64,
+    pub alt_m: f64,
+    /// Heading, rad, clockwise from north.
+    pub heading_rad: f64,
+    /// Velocity in the heading frame (forward, right), m/s, and turn rate, rad/s.
+    pub u_m_s: f64,
+    pub v_m_s: f64,
+    pub r_rad_s: f64,
+}
+
+/// The command to the velocity control system.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Setpoint {
+    pub u_m_s: f64,
+    pub v_m_s: f64,
+    pub alt_m: f64,
+    pub r_rad_s: f64,
+}
+
+/// What the core is doing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Activity {
+    Coast { trim_id: u32 },
+    Maneuver { maneuver_id: u32, until_s: f64 },
+    Holding { until_s: f64 },
+    Done,
+}
+
+/// A finished leg.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LegResult {
+    pub index: usize,
+    pub flown_time_s: f64,
+    /// The table's time-to-go when the leg started.
+    pub predicted_time_s: f64,
+    pub error_m: f64,
+}
+
+/// One step's result.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Output {
+    pub setpoint: Setpoint,
+    pub activity: Activity,
+    /// Active leg (index), distance to it and the table's expected time-to-go.
+    pub leg: usize,
+    pub distance_m: f64,
+    pub time_to_go_s: f64,
+    /// Set on the step a leg was reached.
+    pub reached: Option<LegResult>,
+}
+
+enum Phase {
+    Coast,
+    Maneuver { p: usize, until_s: f64 },
+    Holding { until_s: f64 },
+}
+
+/// The core's state.
+pub struct Guidance<'a> {
+    policy: &'a Policy,
+    lib: &'a Library,
+    legs: Vec<Leg>,
+    leg: usize,
+    trim: Option<usize>,
+    phase: Phase,
+    dt_s: f64,
+    leg_start: Option<(f64, f64)>,
+}
+
+impl<'a> Guidance<'a> {
+    /// `dt_s` is the control period: coasting shorter than that starts the maneuver now.
+    pub fn new(policy: &'a Policy, lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
+        Self {
+            policy,
+            lib,
+            legs,
+            leg: 0,
+            trim: None,
+            phase: Phase::Coast,
+            dt_s,
+            leg_start: None,
+        }
+    }
+
+    /// The library trim (position) nearest to a measured motion; turn rate weighted so
+    /// that 0.1 rad/s counts like 0.3 m/s.
+    pub fn nearest_trim(lib: &Library, u: f64, v: f64, r: f64) -> usize {
+        let cost = |t: &automaton::library::Trim| {
+            (t.u - u).powi(2) + (t.v - v).powi(2) + (3.0 * (t.r - r)).powi(2)
+        };
+        (0..lib.trims.len())
+            .min_by(|&a, &b| cost(&lib.trims[a]).total_cmp(&cost(&lib.trims[b])))
+            .expect("a library has trims")
+    }
+
+    fn trim_setpoint(&self, q: usize, alt_m: f64) -> Setpoint {
+        let t = &self.lib.trims[q];
+        Setpoint {
+            u_m_s: t.u_cmd,
+            v_m_s: t.v_cmd,
+            alt_m,
+            r_rad_s: t.r_cmd,
+        }
+    }
+
+    pub fn legs(&self) -> &[Leg] {
+        &self.legs
+    }
+
+    /// One control step.
+    pub fn step(&mut self, est: &Estimate) -> Output {
+        let hover = self.lib.hover;
+        if self.leg >= self.legs.len() {
+            let last = self.legs.last().copied();
+            return Output {
+                setpoint: Setpoint {
+                    u_m_s: 0.0,
+                    v_m_s: 0.0,
+                    alt_m: last.map_or(est.alt_m, |l| l.alt_m),
+                    r_rad_s: 0.0,
+                },
+                activity: Activity::Done,
+                leg: self.legs.len(),
+                distance_m: 0.0,
+                time_to_go_s: 0.0,
+                reached: None,
+            };
+        }
+        let leg = self.legs[self.leg];
+        let q = *self
+            .trim
+            .get_or_insert_with(|| Self::nearest_trim(self.lib, est.u_m_s, est.v_m_s, est.r_rad_s));
+        let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
+        let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
+        let ttg_now = self.policy.time_to_go(d, b, q);
+        let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, ttg_now));
+
+        // A running maneuver goes on until T_p.
+        if let Phase::Maneuver { p, until_s } = self.phase {
+            if est.t_s < until_s {
+                let to = self.lib.to_of(p);
+                return Output {
+                    setpoint: self.trim_setpoint(to, leg.alt_m),
+                    activity: Activity::Maneuver {
+                        maneuver_id: self.lib.maneuvers[p].id,
+                        until_s,
+                    },
+                    leg: self.leg,
+                    distance_m: d,
+                    time_to_go_s: ttg_now,
+                    reached: None,
+                };
+            }
+            self.trim = Some(self.lib.to_of(p));
+            self.phase = Phase::Coast;
+            return self.step(est);
+        }
+        if let Phase::Holding { until_s } = self.phase {
+            if est.t_s < until_s {
+                return Output {
+                    setpoint: self.trim_setpoint(hover, leg.alt_m),
+                    activity: Activity::Holding { until_s },
+                    leg: self.leg,
+                    distance_m: d,
+                    time_to_go_s: 0.0,
+                    reached: None,
+                };
+            }
+            self.phase = Phase::Coast;
+            self.leg += 1;
+            self.leg_start = None;
+            return self.step(est);
+        }
+        // Reached: in hover inside the radius.
+        if q == hover && d <= leg.radius_m {
+            let result = LegResult {
+                index: self.leg,
+                flown_time_s: est.t_s - t0,
+                predicted_time_s: predicted,
+                error_m: d,
+            };
+            if leg.hold_s > 0.0 {
+                self.phase = Phase::Holding {
+                    until_s: est.t_s + leg.hold_s,
+                };
+            } else {
+                self.leg += 1;
+                self.leg_start = None;
+            }
+            let mut out = self.step(est);
+            out.reached = Some(result);
+            return out;
+        }
+        let decision = self.policy.decide(d, b, q);
+        let best = decision.best;
+        if !best.time_to_go_s.is_finite() {
+            // Nothing in the table reaches the goal from here: hover and say so upstream.
+            return Output {
+                setpoint: self.trim_setpoint(hover, leg.alt_m),
+                activity: Activity::Coast {
+                    trim_id: self.lib.trims[q].id,
+                },
+                leg: self.leg,
+                distance_m: d,
+                time_to_go_s: f64::INFINITY,
+                reached: None,
+            };
+        }
+        if best.coast_s >= self.dt_s {
+            return Output {
+                setpoint: self.trim_setpoint(q, leg.alt_m),
+                activity: Activity::Coast {
+                    trim_id: self.lib.trims[q].id,
+                },
+                leg: self.leg,
+                distance_m: d,
+                time_to_go_s: best.time_to_go_s,
+                reached: None,
+            };
+        }
+        let p = best.maneuver;
+        let until_s = est.t_s + self.lib.maneuvers[p].duration;
+        self.phase = Phase::Maneuver { p, until_s };
+        Output {
+            setpoint: self.trim_setpoint(self.lib.to_of(p), leg.alt_m),
+            activity: Activity::Maneuver {
+                maneuver_id: self.lib.maneuvers[p].id,
+                until_s,
+            },
+            leg: self.leg,
+            distance_m: d,
+            time_to_go_s: best.time_to_go_s,
+            reached: None,
+        }
+    }
+}

@@ -1,0 +1,297 @@
+//! The MAVLink edge: connect, heartbeat, streams, vehicle state, commands, setpoints.
+//! Async (tokio) only here; the guidance core is fed plain estimates.
+
+use anyhow::{bail, Context, Result};
+use mavlink::dialects::ardupilotmega::*;
+use mavlink::{AsyncMavConnection, MavHeader};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+use tokio::sync::watch;
+
+/// pymavlink-style connection strings to the rust mavlink crate's.
+pub fn to_crate_address(url: &str) -> Result<String> {
+    let (scheme, rest) = url
+        .split_once(':')
+        .context("a connection string looks like tcp:HOST:PORT")?;
+    Ok(match scheme {
+        "tcp" => format!("tcpout:{rest}"),
+        "udpin" | "udp" => format!("udpin:{rest}"),
+        "udpout" => format!("udpout:{rest}"),
+        "serial" => format!("serial:{rest}"),
+        other => bail!("unsupported connection scheme {other:?} (use tcp:, udpin:, udpout: or serial:DEVICE:BAUD)"),
+    })
+}
+
+/// What we know of the vehicle, updated by the reader task.
+#[derive(Clone, Debug, Default)]
+pub struct VehicleState {
+    pub system: u8,
+    pub heartbeat: Option<HEARTBEAT_DATA>,
+    pub heartbeat_at: Option<std::time::Instant>,
+    pub attitude: Option<ATTITUDE_DATA>,
+    pub local: Option<LOCAL_POSITION_NED_DATA>,
+    pub global: Option<GLOBAL_POSITION_INT_DATA>,
+    pub home: Option<HOME_POSITION_DATA>,
+    pub landed: Option<MavLandedState>,
+    pub acks: Vec<COMMAND_ACK_DATA>,
+    pub texts: Vec<String>,
+}
+
+impl VehicleState {
+    pub fn armed(&self) -> bool {
+        self.heartbeat.as_ref().is_some_and(|h| {
+            h.base_mode
+                .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED)
+        })
+    }
+    pub fn mode(&self) -> Option<u32> {
+        self.heartbeat.as_ref().map(|h| h.custom_mode)
+    }
+}
+
+/// A live link.
+pub struct Link {
+    conn: Arc<mavlink::AsyncConnection<MavMessage>>,
+    me: MavHeader,
+    pub state: Arc<Mutex<VehicleState>>,
+    /// Bumped on every LOCAL_POSITION_NED (the control step's clock).
+    pub ticks: watch::Receiver<u64>,
+}
+
+/// ArduCopter mode numbers used here.
+pub const MODE_GUIDED: u32 = 4;
+
+impl Link {
+    /// Connect, start the heartbeat and reader tasks, wait for the vehicle's heartbeat.
+    pub async fn connect(url: &str, system_id: u8, component_id: u8) -> Result<Link> {
+        let addr = to_crate_address(url)?;
+        let mut conn = None;
+        for attempt in 0..50 {
+            match mavlink::connect_async::<MavMessage>(&addr).await {
+                Ok(c) => {
+                    conn = Some(c);
+                    break;
+                }
+                Err(e) if attempt < 49 => {
+                    tracing::debug!("connect {url}: {e}; retrying");
+                    tokio::time::sleep(Duration::from_millis(100)).await;
+                }
+                Err(e) => return Err(e).with_context(|| format!("connecting to {url}")),
+            }
+        }
+        let conn: Arc<mavlink::AsyncConnection<MavMessage>> = Arc::new(conn.context("connection")?);
+        let me = MavHeader {
+            system_id: system_id as u32,
+            component_id,
+            sequence: 0,
+        };
+        let state = Arc::new(Mutex::new(VehicleState::default()));
+        let (tick_tx, ticks) = watch::channel(0u64);
+        {
+            let conn = conn.clone();
+            tokio::spawn(async move {
+                let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                    custom_mode: 0,
+                    mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+                    autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+                    base_mode: MavModeFlag::empty(),
+                    system_status: MavState::MAV_STATE_ACTIVE,
+                    mavlink_version: 3,
+                });
+                let mut tick = tokio::time::interval(Duration::from_secs(1));
+                loop {
+                    tick.tick().await;
+                    if conn.send(&me, &hb).await.is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        {
+            let conn = conn.clone();
+            let state = state.clone();
+            tokio::spawn(async move {
+                let mut n = 0u64;
+                loop {
+                    match conn.recv().await {
+                        Ok((h, msg)) => {
+                            let mut s = state.lock().expect("state lock");
+                            if s.system != 0 && h.system_id as u8 != s.system {
+                                continue;
+                            }
+                            match msg {
+                                MavMessage::HEARTBEAT(hb) if h.component_id == 1 => {
+                                    s.system = h.system_id as u8;
+                                    s.heartbeat = Some(hb);
+                                    s.heartbeat_at = Some(std::time::Instant::now());
+                                }
+                                MavMessage::ATTITUDE(a) => s.attitude = Some(a),
+                                MavMessage::LOCAL_POSITION_NED(l) => {
+                                    s.local = Some(l);
+                                    n += 1;
+                                    let _ = tick_tx.send(n);
+                                }
+                                MavMessage::GLOBAL_POSITION_INT(g) => s.global = Some(g),
+                                MavMessage::HOME_POSITION(hp) => s.home = Some(hp),
+                                MavMessage::EXTENDED_SYS_STATE(e) => {
+                                    s.landed = Some(e.landed_state)
+                                }
+                                MavMessage::COMMAND_ACK(a) => s.acks.push(a),
+                                MavMessage::STATUSTEXT(t) => {
+                                    let text = t
+                                        .text
+                                        .to_str()
+                                        .unwrap_or("")
+                                        .trim_end_matches('\0')
+                                        .to_owned();
+                                    tracing::info!("vehicle: {text}");
+                                    s.texts.push(text);
+                                }
+                                _ => {}
+                            }
+                        }
+                        Err(mavlink::error::MessageReadError::Io(e)) => {
+                            if e.kind() == std::io::ErrorKind::UnexpectedEof {
+                                tracing::info!("link closed by the vehicle");
+                                break;
+                            }
+                            tracing::warn!("link: {e}");
+                            tokio::time::sleep(Duration::from_millis(50)).await;
+                        }
+                        Err(_) => {}
+                    }
+                }
+            });
+        }
+        let link = Link {
+            conn,
+            me,
+            state,
+            ticks,
+        };
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(15);
+        while link.state.lock().expect("state lock").heartbeat.is_none() {
+            if tokio::time::Instant::now() > deadline {
+                bail!("no HEARTBEAT from a vehicle on {url} within 15 s");
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        Ok(link)
+    }
+
+    pub fn target(&self) -> u8 {
+        self.state.lock().expect("state lock").system
+    }
+
+    pub async fn send(&self, msg: &MavMessage) -> Result<()> {
+        self.conn.send(&self.me, msg).await.context("sending")?;
+        Ok(())
+    }
+
+    /// COMMAND_LONG, waiting up to `timeout` for its ACK (retried once a second).
+    pub async fn command(
+        &self,
+        command: MavCmd,
+        p: [f32; 7],
+        timeout: Duration,
+    ) -> Result<MavResult> {
+        let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command,
+            target_system: self.target(),
+            target_component: 1,
+            confirmation: 0,
+        });
+        self.state
+            .lock()
+            .expect("state lock")
+            .acks
+            .retain(|a| a.command != command);
+        let deadline = tokio::time::Instant::now() + timeout;
+        while tokio::time::Instant::now() < deadline {
+            self.send(&msg).await?;
+            let retry = tokio::time::Instant::now() + Duration::from_secs(1);
+            while tokio::time::Instant::now() < retry.min(deadline) {
+                if let Some(a) = self
+                    .state
+                    .lock()
+                    .expect("state lock")
+                    .acks
+                    .iter()
+                    .find(|a| a.command == command)
+                {
+                    return Ok(a.result);
+                }
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+        }
+        bail!("no COMMAND_ACK for {command:?} within {timeout:?}")
+    }
+
+    /// Ask for a message at an interval (vehicle time).
+    pub async fn stream(&self, msg_id: u32, interval: Duration) -> Result<()> {
+        let r = self
+            .command(
+                MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                [
+                    msg_id as f32,
+                    interval.as_micros() as f32,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                ],
+                Duration::from_secs(5),
+            )
+            .await?;
+        if r != MavResult::MAV_RESULT_ACCEPTED {
+            bail!("the vehicle refused to stream message {msg_id}: {r:?}");
+        }
+        Ok(())
+    }
+
+    /// Body-frame velocity and yaw rate, the way ArduCopter takes them (frame 9, mask
+    /// velocity + yaw rate, mavlink.md 3.1).
+    pub async fn velocity_body(&self, vx: f64, vy: f64, vz: f64, yaw_rate: f64) -> Result<()> {
+        use PositionTargetTypemask as M;
+        let mask = M::POSITION_TARGET_TYPEMASK_X_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_Y_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_Z_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
+        #[allow(deprecated)] // ArduCopter wants BODY_OFFSET_NED (9), not BODY_FRD
+        let frame = MavFrame::MAV_FRAME_BODY_OFFSET_NED;
+        let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+            time_boot_ms: 0,
+            target_system: self.target(),
+            target_component: 1,
+            coordinate_frame: frame,
+            type_mask: mask,
+            vx: vx as f32,
+            vy: vy as f32,
+            vz: vz as f32,
+            yaw_rate: yaw_rate as f32,
+            ..Default::default()
+        });
+        self.send(&msg).await
+    }
+
+    pub async fn statustext(&self, text: &str) -> Result<()> {
+        self.send(&MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+            severity: MavSeverity::MAV_SEVERITY_INFO,
+            text: text.into(),
+            id: 0,
+            chunk_seq: 0,
+        }))
+        .await
+    }
+}

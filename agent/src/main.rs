@@ -1,0 +1,130 @@
+//! `ma-agent`: fly a waypoint mission with the maneuver-automaton policy over MAVLink.
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "ma-agent",
+    version,
+    about = "Maneuver-automaton guidance agent (MAVLink, ArduPilot GUIDED)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Fly a mission file (QGC WPL 110 .waypoints or QGroundControl .plan).
+    Fly {
+        /// The mission file.
+        mission: PathBuf,
+        /// Vehicle connection (pymavlink style: tcp:HOST:PORT, udpin:HOST:PORT,
+        /// udpout:HOST:PORT, serial:DEVICE:BAUD). Without it, the bundled simulator is
+        /// started on a free loopback port, configured by MISSION's NAME.sim.toml sidecar.
+        #[arg(long)]
+        connect: Option<String>,
+        /// Cost table file (default: the cached default table for --policy, built on first use).
+        #[arg(long)]
+        table: Option<PathBuf>,
+        /// robust (Eq. 15) or nominal (Eq. 7).
+        #[arg(long, default_value = "robust")]
+        policy: String,
+        /// Acceptance radius when the mission gives none, m.
+        #[arg(long, default_value_t = 0.5)]
+        radius: f64,
+        /// Speed-up of the bundled simulator (default: the sidecar's, else 10).
+        #[arg(long)]
+        speedup: Option<f64>,
+        /// Refuse waypoints farther than this from home, m.
+        #[arg(long, default_value_t = 1000.0)]
+        max_range: f64,
+        /// Give up after this much flight time, s (vehicle time).
+        #[arg(long, default_value_t = 600.0)]
+        timeout: f64,
+        /// Our MAVLink system and component ids.
+        #[arg(long, default_value_t = 1)]
+        sysid: u8,
+        #[arg(long, default_value_t = 191)]
+        compid: u8,
+        /// Print the summary as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let Command::Fly {
+        mission,
+        connect,
+        table,
+        policy,
+        radius,
+        speedup,
+        max_range,
+        timeout,
+        sysid,
+        compid,
+        json,
+    } = Cli::parse().command;
+    if !(radius > 0.0 && radius.is_finite()) {
+        anyhow::bail!("--radius must be a positive number of metres");
+    }
+    let opts = agent::fly::FlyOptions {
+        mission,
+        connect,
+        policy,
+        table,
+        radius_m: radius,
+        speedup,
+        max_range_m: max_range,
+        timeout_s: timeout,
+        system_id: sysid,
+        component_id: compid,
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let summary = rt.block_on(agent::fly::fly(opts))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "{}: {} in {:.2} s, final error {}",
+            if summary.reached {
+                "REACHED"
+            } else {
+                "NOT REACHED"
+            },
+            summary.message,
+            summary.flight_time_s,
+            summary
+                .final_error_m
+                .map_or("-".into(), |e| format!("{e:.2} m"))
+        );
+        for w in &summary.waypoints {
+            println!(
+                "  waypoint {}: {}  flown {}  table predicted {}  error {}",
+                w.index + 1,
+                if w.reached { "reached" } else { "missed" },
+                w.flown_time_s.map_or("-".into(), |t| format!("{t:.2} s")),
+                w.predicted_time_s
+                    .map_or("-".into(), |t| format!("{t:.2} s")),
+                w.error_m.map_or("-".into(), |e| format!("{e:.2} m")),
+            );
+        }
+    }
+    if !summary.reached {
+        std::process::exit(2);
+    }
+    Ok(())
+}

@@ -1,0 +1,510 @@
+//! Mission files users bring: QGroundControl WPL 110 (`.waypoints`, what MAVProxy's
+//! `wp save` and Mission Planner write) and QGroundControl `.plan` (JSON).
+//!
+//! Both are read into the same [`Mission`]: an optional home (item 0 of a WPL file, the
+//! `plannedHomePosition` of a plan) and the items after it, each keeping where it came from
+//! (file and line, or JSON path) so that every error can say so. Only what the guidance
+//! agent flies is accepted, and anything else is an error before take-off:
+//! commands NAV_WAYPOINT (16), NAV_LOITER_TIME (19), NAV_RETURN_TO_LAUNCH (20), NAV_LAND
+//! (21), NAV_TAKEOFF (22); frames GLOBAL (0, altitude AMSL), GLOBAL_RELATIVE_ALT (3),
+//! GLOBAL_RELATIVE_ALT_INT (6), LOCAL_NED (1: x north, y east, z down, metres from home)
+//! and MISSION (2, for items without a position).
+
+use std::path::{Path, PathBuf};
+
+/// A geodetic point: degrees and metres above mean sea level.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GeoPoint {
+    pub lat_deg: f64,
+    pub lon_deg: f64,
+    pub alt_amsl_m: f64,
+}
+
+/// Where an item's position is given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Position {
+    /// Latitude/longitude (degrees); `alt_m` relative to home unless `amsl`.
+    Global {
+        lat_deg: f64,
+        lon_deg: f64,
+        alt_m: f64,
+        amsl: bool,
+    },
+    /// Metres from home: north, east, and altitude above home (up).
+    Local {
+        north_m: f64,
+        east_m: f64,
+        alt_m: f64,
+    },
+    /// No position (RTL), or "here" (lat/lon 0 on take-off and land).
+    None { alt_m: f64 },
+}
+
+/// What an item asks for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Command {
+    /// Fly to the position and reach it in hover; hold there `hold_s`; `radius_m` is the
+    /// acceptance radius (None: the agent's default).
+    Waypoint { hold_s: f64, radius_m: Option<f64> },
+    /// Climb to the altitude where the vehicle is.
+    Takeoff,
+    /// Fly to the position and hover there `time_s`.
+    LoiterTime { time_s: f64 },
+    /// Land at the position (or where the vehicle is, for lat/lon 0).
+    Land,
+    /// Return to home and land.
+    ReturnToLaunch,
+}
+
+/// One mission item and where it was read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Item {
+    pub command: Command,
+    pub position: Position,
+    /// "line 3" or "mission.items[2]".
+    pub origin: String,
+}
+
+/// A mission file, read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mission {
+    pub file: PathBuf,
+    pub home: Option<GeoPoint>,
+    pub items: Vec<Item>,
+}
+
+/// Why a mission file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum MissionError {
+    #[error("{file}: {source}")]
+    Io {
+        file: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{file}: {origin}: {message}")]
+    Bad {
+        file: PathBuf,
+        origin: String,
+        message: String,
+    },
+    #[error("{file}: {message}")]
+    Format { file: PathBuf, message: String },
+}
+
+const MAV_FRAME_GLOBAL: u32 = 0;
+const MAV_FRAME_LOCAL_NED: u32 = 1;
+const MAV_FRAME_MISSION: u32 = 2;
+const MAV_FRAME_GLOBAL_RELATIVE_ALT: u32 = 3;
+const MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: u32 = 6;
+
+/// Read a mission file; the format is chosen by the content (a `QGC WPL` header or JSON).
+pub fn load(path: impl AsRef<Path>) -> Result<Mission, MissionError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|source| MissionError::Io {
+        file: path.to_owned(),
+        source,
+    })?;
+    parse(&text, path)
+}
+
+/// Parse mission text (`file` names it in errors).
+pub fn parse(text: &str, file: &Path) -> Result<Mission, MissionError> {
+    let trimmed = text.trim_start_matches('\u{feff}').trim_start();
+    if trimmed.starts_with("QGC WPL") {
+        parse_wpl(text, file)
+    } else if trimmed.starts_with('{') {
+        parse_plan(text, file)
+    } else {
+        Err(MissionError::Format {
+            file: file.to_owned(),
+            message: "not a mission file: expected a `QGC WPL 110` header or a QGroundControl .plan (JSON)"
+                .into(),
+        })
+    }
+}
+
+/// The raw fields of one item, before interpretation.
+struct Raw {
+    command: u32,
+    frame: u32,
+    params: [f64; 7],
+    origin: String,
+}
+
+fn bad(file: &Path, origin: &str, message: String) -> MissionError {
+    MissionError::Bad {
+        file: file.to_owned(),
+        origin: origin.to_owned(),
+        message,
+    }
+}
+
+fn interpret(raw: &Raw, file: &Path) -> Result<Item, MissionError> {
+    let [p1, p2, _p3, _p4, x, y, z] = raw.params;
+    let origin = &raw.origin;
+    let command = match raw.command {
+        16 => Command::Waypoint {
+            hold_s: if p1.is_finite() { p1.max(0.0) } else { 0.0 },
+            radius_m: (p2.is_finite() && p2 > 0.0).then_some(p2),
+        },
+        19 => Command::LoiterTime {
+            time_s: if p1.is_finite() { p1.max(0.0) } else { 0.0 },
+        },
+        20 => Command::ReturnToLaunch,
+        21 => Command::Land,
+        22 => Command::Takeoff,
+        other => {
+            return Err(bad(
+                file,
+                origin,
+                format!(
+                    "command {other} is not supported (the agent flies NAV_WAYPOINT 16, NAV_LOITER_TIME 19, \
+                     NAV_RETURN_TO_LAUNCH 20, NAV_LAND 21, NAV_TAKEOFF 22)"
+                ),
+            ))
+        }
+    };
+    let needs_position = matches!(
+        command,
+        Command::Waypoint { .. } | Command::LoiterTime { .. }
+    );
+    let zero_latlon = x == 0.0 && y == 0.0;
+    if !z.is_finite() && raw.command != 20 {
+        return Err(bad(file, origin, format!("altitude {z} is not a number")));
+    }
+    let position = match raw.frame {
+        MAV_FRAME_GLOBAL | MAV_FRAME_GLOBAL_RELATIVE_ALT | MAV_FRAME_GLOBAL_RELATIVE_ALT_INT => {
+            if zero_latlon && !needs_position {
+                Position::None { alt_m: z }
+            } else {
+                if !(x.is_finite() && x.abs() <= 90.0) {
+                    return Err(bad(file, origin, format!("latitude {x} is out of range (-90..90)")));
+                }
+                if !(y.is_finite() && y.abs() <= 180.0) {
+                    return Err(bad(file, origin, format!("longitude {y} is out of range (-180..180)")));
+                }
+                if zero_latlon {
+                    return Err(bad(file, origin, "a waypoint at latitude 0, longitude 0 (unset position?)".into()));
+                }
+                Position::Global {
+                    lat_deg: x,
+                    lon_deg: y,
+                    alt_m: z,
+                    amsl: raw.frame == MAV_FRAME_GLOBAL,
+                }
+            }
+        }
+        MAV_FRAME_LOCAL_NED => {
+            if !(x.is_finite() && y.is_finite()) {
+                return Err(bad(file, origin, "local position is not a number".into()));
+            }
+            Position::Local {
+                north_m: x,
+                east_m: y,
+                alt_m: -z,
+            }
+        }
+        MAV_FRAME_MISSION if !needs_position => Position::None { alt_m: z },
+        other => {
+            return Err(bad(
+                file,
+                origin,
+                format!(
+                    "frame {other} is not supported for command {} (use 3 GLOBAL_RELATIVE_ALT, 0 GLOBAL, 1 LOCAL_NED, or 2 MISSION for items without a position)",
+                    raw.command
+                ),
+            ))
+        }
+    };
+    Ok(Item {
+        command,
+        position,
+        origin: origin.clone(),
+    })
+}
+
+fn parse_wpl(text: &str, file: &Path) -> Result<Mission, MissionError> {
+    let mut lines = text.lines().enumerate();
+    let (_, header) = lines.next().expect("parse checked the header");
+    let header = header.trim_start_matches('\u{feff}').trim();
+    if !matches!(header, "QGC WPL 110" | "QGC WPL 100" | "QGC WPL PB 110") {
+        return Err(bad(
+            file,
+            "line 1",
+            format!("unsupported header {header:?} (expected `QGC WPL 110`)"),
+        ));
+    }
+    let mut home = None;
+    let mut items = Vec::new();
+    let mut first = true;
+    for (i, line) in lines {
+        let lineno = i + 1;
+        let origin = format!("line {lineno}");
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = t.split_whitespace().collect();
+        if fields.len() != 12 {
+            return Err(bad(
+                file,
+                &origin,
+                format!("expected 12 tab-separated fields (INDEX CURRENT FRAME COMMAND P1-P4 X Y Z AUTOCONTINUE), found {}", fields.len()),
+            ));
+        }
+        let int = |k: usize, name: &str| -> Result<u32, MissionError> {
+            fields[k].parse::<u32>().map_err(|_| {
+                bad(
+                    file,
+                    &origin,
+                    format!("{name} {:?} is not a non-negative integer", fields[k]),
+                )
+            })
+        };
+        let index = int(0, "index")?;
+        let frame = int(2, "frame")?;
+        let command = int(3, "command")?;
+        let mut params = [0.0; 7];
+        for (k, p) in params.iter_mut().enumerate() {
+            *p = fields[4 + k].parse::<f64>().map_err(|_| {
+                bad(
+                    file,
+                    &origin,
+                    format!("parameter {} {:?} is not a number", k + 1, fields[4 + k]),
+                )
+            })?;
+        }
+        if first {
+            first = false;
+            // Item 0 is home (Mission Planner, MAVProxy and ArduPilot).
+            if index == 0 {
+                if !(params[4].abs() <= 90.0 && params[5].abs() <= 180.0) {
+                    return Err(bad(
+                        file,
+                        &origin,
+                        "home latitude/longitude out of range".into(),
+                    ));
+                }
+                if params[4] != 0.0 || params[5] != 0.0 {
+                    home = Some(GeoPoint {
+                        lat_deg: params[4],
+                        lon_deg: params[5],
+                        alt_amsl_m: params[6],
+                    });
+                }
+                continue;
+            }
+        }
+        items.push(interpret(
+            &Raw {
+                command,
+                frame,
+                params,
+                origin,
+            },
+            file,
+        )?);
+    }
+    if items.is_empty() {
+        return Err(MissionError::Format {
+            file: file.to_owned(),
+            message: "the mission has no items after home".into(),
+        });
+    }
+    Ok(Mission {
+        file: file.to_owned(),
+        home,
+        items,
+    })
+}
+
+fn parse_plan(text: &str, file: &Path) -> Result<Mission, MissionError> {
+    let fmt = |message: String| MissionError::Format {
+        file: file.to_owned(),
+        message,
+    };
+    let v: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| fmt(format!("not valid JSON: {e}")))?;
+    if v.get("fileType").and_then(|t| t.as_str()) != Some("Plan") {
+        return Err(fmt(
+            "not a QGroundControl plan (fileType is not \"Plan\")".into()
+        ));
+    }
+    let mission = v
+        .get("mission")
+        .ok_or_else(|| fmt("no \"mission\" object".into()))?;
+    let home = match mission
+        .get("plannedHomePosition")
+        .and_then(|h| h.as_array())
+    {
+        Some(h) if h.len() >= 3 => {
+            let n = |k: usize| h[k].as_f64().unwrap_or(f64::NAN);
+            let (lat, lon, alt) = (n(0), n(1), n(2));
+            if !(lat.abs() <= 90.0 && lon.abs() <= 180.0 && alt.is_finite()) {
+                return Err(bad(
+                    file,
+                    "mission.plannedHomePosition",
+                    "out of range or not numbers".into(),
+                ));
+            }
+            Some(GeoPoint {
+                lat_deg: lat,
+                lon_deg: lon,
+                alt_amsl_m: alt,
+            })
+        }
+        _ => None,
+    };
+    let list = mission
+        .get("items")
+        .and_then(|i| i.as_array())
+        .ok_or_else(|| fmt("no \"mission.items\" array".into()))?;
+    let mut items = Vec::new();
+    for (k, it) in list.iter().enumerate() {
+        let origin = format!("mission.items[{k}]");
+        match it.get("type").and_then(|t| t.as_str()) {
+            Some("SimpleItem") => {}
+            Some("ComplexItem") => {
+                let kind = it
+                    .get("complexItemType")
+                    .and_then(|t| t.as_str())
+                    .unwrap_or("?");
+                return Err(bad(
+                    file,
+                    &origin,
+                    format!("complex item ({kind}) is not supported: export the mission from QGroundControl as a .waypoints file, which expands it"),
+                ));
+            }
+            other => return Err(bad(file, &origin, format!("unknown item type {other:?}"))),
+        }
+        let command = it
+            .get("command")
+            .and_then(|c| c.as_u64())
+            .ok_or_else(|| bad(file, &origin, "no integer \"command\"".into()))?
+            as u32;
+        let frame = it
+            .get("frame")
+            .and_then(|c| c.as_u64())
+            .ok_or_else(|| bad(file, &origin, "no integer \"frame\"".into()))?
+            as u32;
+        let ps = it
+            .get("params")
+            .and_then(|p| p.as_array())
+            .filter(|p| p.len() == 7)
+            .ok_or_else(|| {
+                bad(
+                    file,
+                    &origin,
+                    "\"params\" must be an array of 7 numbers".into(),
+                )
+            })?;
+        let mut params = [0.0; 7];
+        for (j, p) in ps.iter().enumerate() {
+            // QGC writes NaN as null.
+            params[j] = if p.is_null() {
+                f64::NAN
+            } else {
+                p.as_f64()
+                    .ok_or_else(|| bad(file, &origin, format!("params[{j}] is not a number")))?
+            };
+        }
+        items.push(interpret(
+            &Raw {
+                command,
+                frame,
+                params,
+                origin,
+            },
+            file,
+        )?);
+    }
+    if items.is_empty() {
+        return Err(fmt("the plan has no mission items".into()));
+    }
+    Ok(Mission {
+        file: file.to_owned(),
+        home,
+        items,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(text: &str) -> Result<Mission, MissionError> {
+        parse(text, Path::new("m.waypoints"))
+    }
+
+    #[test]
+    fn wpl_with_home_takeoff_waypoint_land() {
+        let m = p(
+            "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584.0\t1\n\
+                   1\t0\t3\t22\t0\t0\t0\t0\t0\t0\t10\t1\n\
+                   2\t0\t3\t16\t2\t1.5\t0\t0\t-35.36\t149.166\t20\t1\n\
+                   3\t0\t3\t21\t0\t0\t0\t0\t0\t0\t0\t1\n",
+        )
+        .unwrap();
+        assert_eq!(m.home.unwrap().alt_amsl_m, 584.0);
+        assert_eq!(m.items.len(), 3);
+        assert_eq!(m.items[0].command, Command::Takeoff);
+        assert_eq!(
+            m.items[1].command,
+            Command::Waypoint {
+                hold_s: 2.0,
+                radius_m: Some(1.5)
+            }
+        );
+        assert!(
+            matches!(m.items[1].position, Position::Global { alt_m, amsl: false, .. } if alt_m == 20.0)
+        );
+        assert_eq!(m.items[2].command, Command::Land);
+    }
+
+    #[test]
+    fn errors_name_the_line_and_the_command() {
+        let e = p("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t1\t2\t3\t1\n1\t0\t3\t183\t0\t0\t0\t0\t0\t0\t0\t1\n").unwrap_err();
+        let s = e.to_string();
+        assert!(
+            s.contains("m.waypoints") && s.contains("line 3") && s.contains("command 183"),
+            "{s}"
+        );
+        let e = p("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t1\t2\t3\t1\n1\t0\t3\t16\t0\t0\t0\n")
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("line 3") && e.to_string().contains("12"),
+            "{e}"
+        );
+        let e = p("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t1\t2\t3\t1\n1\t0\t3\t16\t0\t0\t0\t0\t95\t2\t3\t1\n").unwrap_err();
+        assert!(e.to_string().contains("latitude 95"), "{e}");
+        let e = p("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t1\t2\t3\t1\n1\t0\t5\t16\t0\t0\t0\t0\t1\t2\t3\t1\n").unwrap_err();
+        assert!(e.to_string().contains("frame 5"), "{e}");
+        let e = p("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t1\t2\t3\t1\n").unwrap_err();
+        assert!(e.to_string().contains("no items"), "{e}");
+        let e = p("hello").unwrap_err();
+        assert!(e.to_string().contains("not a mission file"), "{e}");
+        let e = p("QGC WPL 110\n0\t1\t0\t16\tx\t0\t0\t0\t1\t2\t3\t1\n").unwrap_err();
+        assert!(e.to_string().contains("parameter 1"), "{e}");
+    }
+
+    #[test]
+    fn plan_files() {
+        let plan = r#"{"fileType":"Plan","version":1,"groundStation":"QGroundControl",
+          "mission":{"version":2,"firmwareType":3,"vehicleType":4,"plannedHomePosition":[-35.3632,149.1652,584],
+            "items":[{"type":"SimpleItem","command":22,"frame":3,"autoContinue":true,"doJumpId":1,"params":[0,0,0,null,0,0,10]},
+                     {"type":"SimpleItem","command":16,"frame":3,"autoContinue":true,"doJumpId":2,"params":[0,0,0,null,-35.3631,149.1653,12]}]},
+          "geoFence":{"version":2,"circles":[],"polygons":[]},"rallyPoints":{"version":2,"points":[]}}"#;
+        let m = parse(plan, Path::new("m.plan")).unwrap();
+        assert_eq!(m.items.len(), 2);
+        assert!(m.home.is_some());
+        let survey = plan.replace(
+            r#"{"type":"SimpleItem","command":22"#,
+            r#"{"type":"ComplexItem","complexItemType":"survey","command":22"#,
+        );
+        let e = parse(&survey, Path::new("m.plan")).unwrap_err();
+        assert!(
+            e.to_string().contains("mission.items[0]") && e.to_string().contains("survey"),
+            "{e}"
+        );
+    }
+}
