@@ -1,0 +1,52 @@
+"""ma-agent flying the shipped missions on the bundled simulator, as a user runs it."""
+import json
+import subprocess
+
+import pytest
+
+from conftest import ROOT, binary
+
+
+def fly(mission, *args, timeout=600):
+    proc = subprocess.run([str(binary("ma-agent")), "fly", str(ROOT / "missions" / mission), "--json", *args],
+                          capture_output=True, text=True, timeout=timeout)
+    return proc
+
+
+@pytest.mark.parametrize("policy", ["robust", "nominal"])
+def test_paper_example_ends_in_hover_within_half_a_metre(policy):
+    proc = fly("paper-example.waypoints", "--policy", policy)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["reached"] is True and out["policy"] == policy
+    assert out["final_error_m"] <= 0.5
+    (wp,) = out["waypoints"]
+    assert wp["reached"] and wp["error_m"] <= 0.5
+    assert 5.0 < wp["flown_time_s"] < 120.0
+    assert wp["predicted_time_s"] > 5.0
+    assert abs(out["flight_time_s"] - wp["flown_time_s"]) < 1.0
+
+
+def test_survey_takes_off_from_the_ground_and_lands():
+    proc = fly("survey.waypoints", "--speedup", "20")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["reached"] and len(out["waypoints"]) == 4
+    assert all(w["reached"] and w["error_m"] <= 1.0 for w in out["waypoints"])
+    assert "on the ground" in proc.stderr and "interlock" in proc.stderr
+    assert "landing (MAV_RESULT_ACCEPTED)" in proc.stderr
+
+
+def test_bad_missions_are_refused_before_take_off(tmp_path):
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584\t1\n"
+                   "1\t0\t3\t183\t0\t0\t0\t0\t0\t0\t0\t1\n")
+    proc = subprocess.run([str(binary("ma-agent")), "fly", str(bad)], capture_output=True, text=True, timeout=60)
+    assert proc.returncode != 0
+    assert "bad.waypoints: line 3: command 183 is not supported" in proc.stderr
+    far = tmp_path / "far.waypoints"
+    far.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584\t1\n"
+                   "1\t0\t3\t16\t0\t0\t0\t0\t-35.0\t149.165237\t10\t1\n")
+    proc = subprocess.run([str(binary("ma-agent")), "fly", str(far)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0 and "beyond --max-range" in proc.stderr, proc.stderr
+    assert "panicked" not in proc.stderr
