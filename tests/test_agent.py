@@ -50,3 +50,29 @@ def test_bad_missions_are_refused_before_take_off(tmp_path):
     proc = subprocess.run([str(binary("ma-agent")), "fly", str(far)], capture_output=True, text=True, timeout=120)
     assert proc.returncode != 0 and "beyond --max-range" in proc.stderr, proc.stderr
     assert "panicked" not in proc.stderr
+
+
+def test_from_vehicle_downloads_the_uploaded_mission_and_flies_it():
+    from groundstation import Sim, M
+    sim = Sim(binary("xcell-sim"), "--param", "H_RSC_RUNUP_TIME=3", speedup=20.0)
+    try:
+        lat, lon = -35.363262, 149.165237
+        items = [
+            dict(frame=0, command=16, x=int(lat * 1e7), y=int(lon * 1e7), z=584.0),
+            dict(frame=3, command=22, x=0, y=0, z=8.0),
+            dict(frame=3, command=16, p2=1.0, x=int((lat + 0.0001) * 1e7), y=int((lon + 0.0001) * 1e7), z=8.0),
+        ]
+        assert sim.upload(items) == M.MAV_MISSION_ACCEPTED
+        proc = subprocess.run([str(binary("ma-agent")), "fly", "--from-vehicle", "--connect",
+                               f"tcp:127.0.0.1:{sim.port}", "--json"], capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        out = json.loads(proc.stdout)
+        assert out["reached"] and len(out["waypoints"]) == 1, out
+        assert "downloaded 2 mission items" in proc.stderr
+        # The ground station saw the vehicle reach the waypoint: ~11 m north, ~9 m east.
+        while sim.m.recv_match(blocking=False) is not None:
+            pass  # drain what queued up during the flight
+        g = sim.recv("GLOBAL_POSITION_INT", 5.0)
+        assert abs(g.lat / 1e7 - (lat + 0.0001)) < 2e-5 and abs(g.lon / 1e7 - (lon + 0.0001)) < 2e-5
+    finally:
+        sim.close()

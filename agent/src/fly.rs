@@ -16,7 +16,8 @@ use tokio::io::AsyncBufReadExt;
 /// How to fly.
 #[derive(Clone, Debug)]
 pub struct FlyOptions {
-    pub mission: PathBuf,
+    /// The mission file; None: download the mission from the vehicle.
+    pub mission: Option<PathBuf>,
     pub connect: Option<String>,
     pub policy: String,
     pub table: Option<PathBuf>,
@@ -390,8 +391,17 @@ async fn prepare(link: &Link, takeoff_alt: f64) -> Result<()> {
 
 /// Fly a mission; returns the summary (also when the flight fails).
 pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
-    let mission = missions::load(&opts.mission)?;
-    let side = load_sidecar(&opts.mission)?;
+    let file_mission = match &opts.mission {
+        Some(p) => Some(missions::load(p)?),
+        None if opts.connect.is_none() => {
+            bail!("--from-vehicle needs --connect (the bundled simulator starts with no mission)")
+        }
+        None => None,
+    };
+    let side = match &opts.mission {
+        Some(p) => load_sidecar(p)?,
+        None => SimSidecar::default(),
+    };
     let (lib, policy) = load_policy(&opts)?;
     let (_sim, url) = match &opts.connect {
         Some(u) => (None, u.clone()),
@@ -432,6 +442,35 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             bail!("no HOME_POSITION from the vehicle");
         }
         tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    let mission = match file_mission {
+        Some(m) => m,
+        None => {
+            let items = link.download_mission().await?;
+            let ardupilot = link
+                .state
+                .lock()
+                .expect("state lock")
+                .heartbeat
+                .as_ref()
+                .is_some_and(|h| h.autopilot == mavlink::dialects::ardupilotmega::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+            // ArduPilot's item 0 is home; PX4 has no home slot.
+            let items = if ardupilot && !items.is_empty() {
+                &items[1..]
+            } else {
+                &items[..]
+            };
+            eprintln!(
+                "ma-agent: downloaded {} mission items from the vehicle",
+                items.len()
+            );
+            let home_geo = missions::GeoPoint {
+                lat_deg: home.0,
+                lon_deg: home.1,
+                alt_amsl_m: home.2,
+            };
+            missions::from_items(items, Some(home_geo), &format!("vehicle {url}"))?
+        }
     };
     let (legs, takeoff_alt, land_at_end) = legs_of(&mission, home, &opts)?;
     // Wait for the first state.

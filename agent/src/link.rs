@@ -1,6 +1,10 @@
 //! The MAVLink edge: connect, heartbeat, streams, vehicle state, commands, setpoints.
 //! Async (tokio) only here; the guidance core is fed plain estimates.
 
+// Vehicles still answer with the deprecated float MISSION_ITEM, and ArduCopter needs the
+// deprecated BODY_OFFSET_NED frame: a faithful client handles both.
+#![allow(deprecated)]
+
 use anyhow::{bail, Context, Result};
 use mavlink::dialects::ardupilotmega::*;
 use mavlink::{AsyncMavConnection, MavHeader};
@@ -35,6 +39,8 @@ pub struct VehicleState {
     pub landed: Option<MavLandedState>,
     pub acks: Vec<COMMAND_ACK_DATA>,
     pub texts: Vec<String>,
+    /// Mission-protocol messages addressed to us, oldest first.
+    pub mission: Vec<MavMessage>,
 }
 
 impl VehicleState {
@@ -137,6 +143,10 @@ impl Link {
                                     s.landed = Some(e.landed_state)
                                 }
                                 MavMessage::COMMAND_ACK(a) => s.acks.push(a),
+                                m @ (MavMessage::MISSION_COUNT(_)
+                                | MavMessage::MISSION_ITEM_INT(_)
+                                | MavMessage::MISSION_ITEM(_)
+                                | MavMessage::MISSION_ACK(_)) => s.mission.push(m),
                                 MavMessage::STATUSTEXT(t) => {
                                     let text = t
                                         .text
@@ -268,7 +278,7 @@ impl Link {
             | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
             | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE
             | M::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
-        #[allow(deprecated)] // ArduCopter wants BODY_OFFSET_NED (9), not BODY_FRD
+        // ArduCopter wants BODY_OFFSET_NED (9), not BODY_FRD.
         let frame = MavFrame::MAV_FRAME_BODY_OFFSET_NED;
         let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
             time_boot_ms: 0,
@@ -283,6 +293,124 @@ impl Link {
             ..Default::default()
         });
         self.send(&msg).await
+    }
+
+    async fn wait_mission(
+        &self,
+        timeout: Duration,
+        want: impl Fn(&MavMessage) -> bool,
+    ) -> Option<MavMessage> {
+        let deadline = tokio::time::Instant::now() + timeout;
+        while tokio::time::Instant::now() < deadline {
+            {
+                let mut s = self.state.lock().expect("state lock");
+                if let Some(i) = s.mission.iter().position(&want) {
+                    return Some(s.mission.remove(i));
+                }
+            }
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+        None
+    }
+
+    /// Download the mission (mission protocol, with the spec's timeouts and retries:
+    /// 1.5 s for the count, 250 ms per item, 5 retries). Items come back in MISSION_ITEM_INT
+    /// or MISSION_ITEM form; positions in degrees. Item 0 (ArduPilot's home) is included.
+    pub async fn download_mission(&self) -> Result<Vec<missions::RawItem>> {
+        let target = self.target();
+        self.state.lock().expect("state lock").mission.clear();
+        let list = MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+            target_system: target,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        });
+        let mut count = None;
+        for _ in 0..=5 {
+            self.send(&list).await?;
+            if let Some(MavMessage::MISSION_COUNT(c)) = self
+                .wait_mission(Duration::from_millis(1500), |m| {
+                    matches!(m, MavMessage::MISSION_COUNT(_))
+                })
+                .await
+            {
+                count = Some(c.count);
+                break;
+            }
+        }
+        let count = count.context("no MISSION_COUNT from the vehicle after 6 requests")?;
+        let mut items = Vec::with_capacity(count as usize);
+        for seq in 0..count {
+            let req = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                seq,
+                target_system: target,
+                target_component: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            });
+            let mut got = None;
+            for _ in 0..=5 {
+                self.send(&req).await?;
+                let is_item = |m: &MavMessage| match m {
+                    MavMessage::MISSION_ITEM_INT(i) => i.seq == seq,
+                    MavMessage::MISSION_ITEM(i) => i.seq == seq,
+                    _ => false,
+                };
+                if let Some(m) = self.wait_mission(Duration::from_millis(250), is_item).await {
+                    got = Some(m);
+                    break;
+                }
+            }
+            let raw =
+                match got.with_context(|| format!("mission item {seq} never came (6 requests)"))? {
+                    MavMessage::MISSION_ITEM_INT(i) => {
+                        let global = !matches!(
+                            i.frame,
+                            MavFrame::MAV_FRAME_LOCAL_NED | MavFrame::MAV_FRAME_MISSION
+                        );
+                        let (x, y) = if global {
+                            (i.x as f64 / 1e7, i.y as f64 / 1e7)
+                        } else {
+                            (i.x as f64 / 1e4, i.y as f64 / 1e4)
+                        };
+                        missions::RawItem {
+                            command: i.command as u32,
+                            frame: i.frame as u32,
+                            params: [
+                                i.param1 as f64,
+                                i.param2 as f64,
+                                i.param3 as f64,
+                                i.param4 as f64,
+                                x,
+                                y,
+                                i.z as f64,
+                            ],
+                        }
+                    }
+                    MavMessage::MISSION_ITEM(i) => missions::RawItem {
+                        command: i.command as u32,
+                        frame: i.frame as u32,
+                        params: [
+                            i.param1 as f64,
+                            i.param2 as f64,
+                            i.param3 as f64,
+                            i.param4 as f64,
+                            i.x as f64,
+                            i.y as f64,
+                            i.z as f64,
+                        ],
+                    },
+                    _ => unreachable!("filtered above"),
+                };
+            items.push(raw);
+        }
+        self.send(&MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: target,
+            target_component: 1,
+            mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        }))
+        .await?;
+        Ok(items)
     }
 
     pub async fn statustext(&self, text: &str) -> Result<()> {

@@ -19,8 +19,15 @@ struct Cli {
 enum Command {
     /// Fly a mission file (QGC WPL 110 .waypoints or QGroundControl .plan).
     Fly {
-        /// The mission file.
-        mission: PathBuf,
+        /// The mission file (omit with --from-vehicle).
+        #[arg(
+            required_unless_present = "from_vehicle",
+            conflicts_with = "from_vehicle"
+        )]
+        mission: Option<PathBuf>,
+        /// Download the mission from the vehicle (mission protocol) instead of a file.
+        #[arg(long)]
+        from_vehicle: bool,
         /// Vehicle connection (pymavlink style: tcp:HOST:PORT, udpin:HOST:PORT,
         /// udpout:HOST:PORT, serial:DEVICE:BAUD). Without it, the bundled simulator is
         /// started on a free loopback port, configured by MISSION's NAME.sim.toml sidecar.
@@ -64,6 +71,7 @@ fn main() -> Result<()> {
         .init();
     let Command::Fly {
         mission,
+        from_vehicle: _,
         connect,
         table,
         policy,

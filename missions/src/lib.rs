@@ -428,6 +428,47 @@ fn parse_plan(text: &str, file: &Path) -> Result<Mission, MissionError> {
     })
 }
 
+/// One raw item as the mission protocol carries it (MISSION_ITEM_INT with the position
+/// already in degrees, or MISSION_ITEM).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RawItem {
+    pub command: u32,
+    pub frame: u32,
+    /// param1..4, x (lat deg or north m), y (lon deg or east m), z.
+    pub params: [f64; 7],
+}
+
+/// A mission downloaded from a vehicle (`source` names it in errors, e.g.
+/// "vehicle tcp:127.0.0.1:5760"); items are given after home.
+pub fn from_items(
+    items: &[RawItem],
+    home: Option<GeoPoint>,
+    source: &str,
+) -> Result<Mission, MissionError> {
+    let file = PathBuf::from(source);
+    let mut out = Vec::with_capacity(items.len());
+    for (i, it) in items.iter().enumerate() {
+        let raw = Raw {
+            command: it.command,
+            frame: it.frame,
+            params: it.params,
+            origin: format!("item {}", i + 1),
+        };
+        out.push(interpret(&raw, &file)?);
+    }
+    if out.is_empty() {
+        return Err(MissionError::Format {
+            file,
+            message: "the vehicle has no mission items after home".into(),
+        });
+    }
+    Ok(Mission {
+        file,
+        home,
+        items: out,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
