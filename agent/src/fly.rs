@@ -139,6 +139,13 @@ async fn start_bundled_sim(side: &SimSidecar, speedup: f64) -> Result<(BundledSi
 
 const EARTH_RADIUS_M: f64 = 6_378_137.0;
 
+/// No state for this long (wall time): command a hover.
+pub const STALE_STATE: Duration = Duration::from_secs(1);
+/// No HEARTBEAT for this long: the link is lost; stop streaming and wait.
+pub const HEARTBEAT_LOST: Duration = Duration::from_secs(3);
+/// Give the flight up after the link has been lost this long.
+pub const GIVE_UP_LINK: Duration = Duration::from_secs(60);
+
 fn geo_to_ned(home: (f64, f64), lat: f64, lon: f64) -> (f64, f64) {
     let n = (lat - home.0).to_radians() * EARTH_RADIUS_M;
     let e = (lon - home.1).to_radians() * EARTH_RADIUS_M * home.0.to_radians().cos();
@@ -496,6 +503,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     let t_start = estimate(&link).map_or(0.0, |e| e.t_s);
     let mut last_print = f64::NEG_INFINITY;
     let mut paused = false;
+    let mut link_lost = false;
     let mut message = String::new();
     let ctrl_c = tokio::signal::ctrl_c();
     tokio::pin!(ctrl_c);
@@ -506,16 +514,28 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
                 break;
             }
-            r = tokio::time::timeout(Duration::from_secs(1), ticks.changed()) => {
-                if r.is_err() {
-                    // Stale state: hover until state comes back.
-                    eprintln!("ma-agent: no state for 1 s: commanding hover");
-                    let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
-                    let hb_age = link.state.lock().expect("state lock").heartbeat_at.map(|t| t.elapsed());
-                    if hb_age.is_some_and(|a| a > Duration::from_secs(30)) {
-                        message = "link lost for 30 s".into();
+            r = tokio::time::timeout(STALE_STATE, ticks.changed()) => {
+                let hb_age = link.state.lock().expect("state lock").heartbeat_at.map_or(Duration::MAX, |t| t.elapsed());
+                if hb_age > HEARTBEAT_LOST {
+                    // Lost link: stop streaming and wait for the heartbeat to come back.
+                    if !link_lost {
+                        eprintln!("ma-agent: no HEARTBEAT for {:.0} s: stopped streaming, waiting", HEARTBEAT_LOST.as_secs_f64());
+                        link_lost = true;
+                    }
+                    if hb_age > GIVE_UP_LINK {
+                        message = format!("link lost for {:.0} s", GIVE_UP_LINK.as_secs_f64());
                         break;
                     }
+                    continue;
+                }
+                if link_lost {
+                    eprintln!("ma-agent: HEARTBEAT back: resuming");
+                    link_lost = false;
+                }
+                if r.is_err() {
+                    // Stale state: hover until state comes back.
+                    eprintln!("ma-agent: no state for {:.0} s: commanding hover", STALE_STATE.as_secs_f64());
+                    let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
                     continue;
                 }
             }

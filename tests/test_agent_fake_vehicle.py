@@ -1,0 +1,72 @@
+"""ma-agent against a scripted pymavlink vehicle: what it sends, and what it does when the
+vehicle leaves GUIDED, when state goes stale, when the heartbeat is lost, on SIGINT."""
+import json
+import math
+import signal
+import subprocess
+import time
+
+from conftest import binary
+from fake_vehicle import FakeVehicle
+
+MISSION = ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584\t1\n"
+           "1\t0\t3\t16\t0\t0\t0\t0\t-35.363082\t149.165237\t10\t1\n")  # 20 m north
+
+
+def is_hover(m):
+    return m.vx == 0 and m.vy == 0 and m.yaw_rate == 0
+
+
+def test_setpoints_and_safety_behaviour(tmp_path):
+    mission = tmp_path / "north.waypoints"
+    mission.write_text(MISSION)
+    v = FakeVehicle(rate_hz=20.0)
+    agent = subprocess.Popen([str(binary("ma-agent")), "fly", str(mission), "--connect", f"tcp:127.0.0.1:{v.port}",
+                              "--json", "--timeout", "120"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(4.0)
+        sps = v.setpoints_between(1.5, 3.5)
+        # One set-point per state update: frame BODY_OFFSET_NED (9), velocity + yaw rate only.
+        assert 30 <= len(sps) <= 50, len(sps)
+        for m in sps:
+            assert m.coordinate_frame == 9 and m.type_mask == 1479
+            assert m.target_system == 1 and m.target_component == 1
+            assert all(math.isfinite(x) for x in (m.vx, m.vy, m.vz, m.yaw_rate))
+            assert abs(m.vx) <= 3.5 and abs(m.vy) <= 1.5 and abs(m.yaw_rate) <= 1.3 and abs(m.vz) <= 1.5
+        assert any(m.vx > 0.4 for m in sps), "it should head for the waypoint 20 m north"
+        # The pilot takes over (LOITER): the agent stops sending, then resumes in GUIDED.
+        v.mode = 5
+        time.sleep(2.0)
+        assert v.setpoints_between(4.0 + 1.2, 6.0) == []
+        v.mode = 4
+        time.sleep(1.5)
+        assert len(v.setpoints_between(6.0 + 1.2, 7.5)) > 0
+        # Stale state: hover commands while the heartbeat is there.
+        v.stream_state = False
+        time.sleep(2.5)
+        stale = v.setpoints_between(7.5 + 1.1, 10.0)
+        assert stale and all(is_hover(m) for m in stale), stale
+        v.stream_state = True
+        time.sleep(0.5)
+        # Heartbeat lost: nothing is sent after HEARTBEAT_LOST (3 s), until it comes back.
+        v.heartbeats = False
+        v.stream_state = False
+        time.sleep(5.0)
+        assert v.setpoints_between(10.5 + 3.6, 15.5) == []
+        v.heartbeats = True
+        v.stream_state = True
+        time.sleep(2.0)
+        assert len(v.setpoints_between(15.5 + 1.2, 17.5)) > 0
+        # SIGINT: a last hover command, a summary, a clean exit.
+        agent.send_signal(signal.SIGINT)
+        out, err = agent.communicate(timeout=10)
+        assert agent.returncode == 2, err
+        summary = json.loads(out)
+        assert summary["reached"] is False and "interrupted" in summary["message"]
+        assert "left GUIDED" in err and "resuming" in err and "no HEARTBEAT" in err
+        time.sleep(0.2)
+        assert is_hover(v.setpoints[-1][1])
+    finally:
+        if agent.poll() is None:
+            agent.kill()
+        v.close()
