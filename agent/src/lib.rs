@@ -1,6 +1,7 @@
 //! The guidance agent: a pure guidance core (`guidance`) driven by the table's policy, the
 //! MAVLink edge (`link`, tokio) and the mission flight (`fly`).
 
+pub mod bench;
 pub mod fly;
 pub mod guidance;
 pub mod link;

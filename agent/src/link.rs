@@ -55,9 +55,20 @@ impl VehicleState {
     }
 }
 
+/// The transport under a link. TCP is ours (tokio stream with TCP_NODELAY, the `mavlink`
+/// crate's framing) because the crate's TCP connection leaves Nagle's algorithm on, which
+/// held small set-point frames back by up to 40 ms; UDP and serial use the crate's.
+enum Conn {
+    Tcp {
+        writer: tokio::sync::Mutex<tokio::net::tcp::OwnedWriteHalf>,
+        seq: std::sync::atomic::AtomicU8,
+    },
+    Crate(Arc<mavlink::AsyncConnection<MavMessage>>),
+}
+
 /// A live link.
 pub struct Link {
-    conn: Arc<mavlink::AsyncConnection<MavMessage>>,
+    conn: Arc<Conn>,
     me: MavHeader,
     pub state: Arc<Mutex<VehicleState>>,
     /// Bumped on every LOCAL_POSITION_NED (the control step's clock).
@@ -67,99 +78,103 @@ pub struct Link {
 /// ArduCopter mode numbers used here.
 pub const MODE_GUIDED: u32 = 4;
 
+/// Fold one received message into the vehicle state.
+fn absorb(
+    state: &Mutex<VehicleState>,
+    tick_tx: &watch::Sender<u64>,
+    h: MavHeader,
+    msg: MavMessage,
+) {
+    let mut s = state.lock().expect("state lock");
+    if s.system != 0 && h.system_id as u8 != s.system {
+        return;
+    }
+    match msg {
+        MavMessage::HEARTBEAT(hb) if h.component_id == 1 => {
+            s.system = h.system_id as u8;
+            s.heartbeat = Some(hb);
+            s.heartbeat_at = Some(std::time::Instant::now());
+        }
+        MavMessage::ATTITUDE(a) => s.attitude = Some(a),
+        MavMessage::LOCAL_POSITION_NED(l) => {
+            s.local = Some(l);
+            tick_tx.send_modify(|n| *n += 1);
+        }
+        MavMessage::GLOBAL_POSITION_INT(g) => s.global = Some(g),
+        MavMessage::HOME_POSITION(hp) => s.home = Some(hp),
+        MavMessage::EXTENDED_SYS_STATE(e) => s.landed = Some(e.landed_state),
+        MavMessage::COMMAND_ACK(a) => s.acks.push(a),
+        m @ (MavMessage::MISSION_COUNT(_)
+        | MavMessage::MISSION_ITEM_INT(_)
+        | MavMessage::MISSION_ITEM(_)
+        | MavMessage::MISSION_ACK(_)) => s.mission.push(m),
+        MavMessage::STATUSTEXT(t) => {
+            let text = t
+                .text
+                .to_str()
+                .unwrap_or("")
+                .trim_end_matches('\0')
+                .to_owned();
+            tracing::info!("vehicle: {text}");
+            s.texts.push(text);
+        }
+        _ => {}
+    }
+}
+
 impl Link {
     /// Connect, start the heartbeat and reader tasks, wait for the vehicle's heartbeat.
     pub async fn connect(url: &str, system_id: u8, component_id: u8) -> Result<Link> {
         let addr = to_crate_address(url)?;
-        let mut conn = None;
-        for attempt in 0..50 {
-            match mavlink::connect_async::<MavMessage>(&addr).await {
-                Ok(c) => {
-                    conn = Some(c);
-                    break;
-                }
-                Err(e) if attempt < 49 => {
-                    tracing::debug!("connect {url}: {e}; retrying");
-                    tokio::time::sleep(Duration::from_millis(100)).await;
-                }
-                Err(e) => return Err(e).with_context(|| format!("connecting to {url}")),
-            }
-        }
-        let conn: Arc<mavlink::AsyncConnection<MavMessage>> = Arc::new(conn.context("connection")?);
-        let me = MavHeader {
-            system_id: system_id as u32,
-            component_id,
-            sequence: 0,
-        };
         let state = Arc::new(Mutex::new(VehicleState::default()));
         let (tick_tx, ticks) = watch::channel(0u64);
-        {
-            let conn = conn.clone();
-            tokio::spawn(async move {
-                let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-                    custom_mode: 0,
-                    mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
-                    autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
-                    base_mode: MavModeFlag::empty(),
-                    system_status: MavState::MAV_STATE_ACTIVE,
-                    mavlink_version: 3,
-                });
-                let mut tick = tokio::time::interval(Duration::from_secs(1));
-                loop {
-                    tick.tick().await;
-                    if conn.send(&me, &hb).await.is_err() {
+        let conn = if let Some(hostport) = addr.strip_prefix("tcpout:") {
+            let mut stream = None;
+            for attempt in 0..50 {
+                match tokio::net::TcpStream::connect(hostport).await {
+                    Ok(s) => {
+                        stream = Some(s);
                         break;
+                    }
+                    Err(e) if attempt < 49 => {
+                        tracing::debug!("connect {url}: {e}; retrying");
+                        tokio::time::sleep(Duration::from_millis(100)).await;
+                    }
+                    Err(e) => return Err(e).with_context(|| format!("connecting to {url}")),
+                }
+            }
+            let stream = stream.context("connection")?;
+            stream.set_nodelay(true).context("TCP_NODELAY")?;
+            let (read, write) = stream.into_split();
+            let (state2, tick2) = (state.clone(), tick_tx);
+            tokio::spawn(async move {
+                let mut r = mavlink::AsyncMavlinkReader::new(read);
+                loop {
+                    match r.read_any_message::<MavMessage>().await {
+                        Ok((h, m)) => absorb(&state2, &tick2, h, m),
+                        Err(mavlink::error::MessageReadError::Io(e)) => {
+                            tracing::info!("link closed: {e}");
+                            break;
+                        }
+                        Err(_) => {} // a frame of another dialect or a bad CRC: skipped
                     }
                 }
             });
-        }
-        {
-            let conn = conn.clone();
-            let state = state.clone();
+            Arc::new(Conn::Tcp {
+                writer: tokio::sync::Mutex::new(write),
+                seq: std::sync::atomic::AtomicU8::new(0),
+            })
+        } else {
+            let c = Arc::new(
+                mavlink::connect_async::<MavMessage>(&addr)
+                    .await
+                    .with_context(|| format!("connecting to {url}"))?,
+            );
+            let (state2, tick2, c2) = (state.clone(), tick_tx, c.clone());
             tokio::spawn(async move {
-                let mut n = 0u64;
                 loop {
-                    match conn.recv().await {
-                        Ok((h, msg)) => {
-                            let mut s = state.lock().expect("state lock");
-                            if s.system != 0 && h.system_id as u8 != s.system {
-                                continue;
-                            }
-                            match msg {
-                                MavMessage::HEARTBEAT(hb) if h.component_id == 1 => {
-                                    s.system = h.system_id as u8;
-                                    s.heartbeat = Some(hb);
-                                    s.heartbeat_at = Some(std::time::Instant::now());
-                                }
-                                MavMessage::ATTITUDE(a) => s.attitude = Some(a),
-                                MavMessage::LOCAL_POSITION_NED(l) => {
-                                    s.local = Some(l);
-                                    n += 1;
-                                    let _ = tick_tx.send(n);
-                                }
-                                MavMessage::GLOBAL_POSITION_INT(g) => s.global = Some(g),
-                                MavMessage::HOME_POSITION(hp) => s.home = Some(hp),
-                                MavMessage::EXTENDED_SYS_STATE(e) => {
-                                    s.landed = Some(e.landed_state)
-                                }
-                                MavMessage::COMMAND_ACK(a) => s.acks.push(a),
-                                m @ (MavMessage::MISSION_COUNT(_)
-                                | MavMessage::MISSION_ITEM_INT(_)
-                                | MavMessage::MISSION_ITEM(_)
-                                | MavMessage::MISSION_ACK(_)) => s.mission.push(m),
-                                MavMessage::STATUSTEXT(t) => {
-                                    let text = t
-                                        .text
-                                        .to_str()
-                                        .unwrap_or("")
-                                        .trim_end_matches('\0')
-                                        .to_owned();
-                                    tracing::info!("vehicle: {text}");
-                                    s.texts.push(text);
-                                }
-                                _ => {}
-                            }
-                        }
+                    match c2.recv().await {
+                        Ok((h, m)) => absorb(&state2, &tick2, h, m),
                         Err(mavlink::error::MessageReadError::Io(e)) => {
                             if e.kind() == std::io::ErrorKind::UnexpectedEof {
                                 tracing::info!("link closed by the vehicle");
@@ -172,13 +187,39 @@ impl Link {
                     }
                 }
             });
-        }
+            Arc::new(Conn::Crate(c))
+        };
+        let me = MavHeader {
+            system_id: system_id as u32,
+            component_id,
+            sequence: 0,
+        };
         let link = Link {
             conn,
             me,
             state,
             ticks,
         };
+        {
+            let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+                custom_mode: 0,
+                mavtype: MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+                autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+                base_mode: MavModeFlag::empty(),
+                system_status: MavState::MAV_STATE_ACTIVE,
+                mavlink_version: 3,
+            });
+            let (conn, me) = (link.conn.clone(), me);
+            tokio::spawn(async move {
+                let mut tick = tokio::time::interval(Duration::from_secs(1));
+                loop {
+                    tick.tick().await;
+                    if send_on(&conn, me, &hb).await.is_err() {
+                        break;
+                    }
+                }
+            });
+        }
         let deadline = tokio::time::Instant::now() + Duration::from_secs(15);
         while link.state.lock().expect("state lock").heartbeat.is_none() {
             if tokio::time::Instant::now() > deadline {
@@ -194,8 +235,7 @@ impl Link {
     }
 
     pub async fn send(&self, msg: &MavMessage) -> Result<()> {
-        self.conn.send(&self.me, msg).await.context("sending")?;
-        Ok(())
+        send_on(&self.conn, self.me, msg).await
     }
 
     /// COMMAND_LONG, waiting up to `timeout` for its ACK (retried once a second).
@@ -268,7 +308,9 @@ impl Link {
     }
 
     /// Body-frame velocity and yaw rate, the way ArduCopter takes them (frame 9, mask
-    /// velocity + yaw rate, mavlink.md 3.1).
+    /// velocity + yaw rate, mavlink.md 3.1). `time_boot_ms` echoes the vehicle time of the
+    /// state the set-point answers (ArduPilot ignores the field; logs and the latency
+    /// benchmark use it).
     pub async fn velocity_body(&self, vx: f64, vy: f64, vz: f64, yaw_rate: f64) -> Result<()> {
         use PositionTargetTypemask as M;
         let mask = M::POSITION_TARGET_TYPEMASK_X_IGNORE
@@ -280,8 +322,15 @@ impl Link {
             | M::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
         // ArduCopter wants BODY_OFFSET_NED (9), not BODY_FRD.
         let frame = MavFrame::MAV_FRAME_BODY_OFFSET_NED;
+        let time_boot_ms = self
+            .state
+            .lock()
+            .expect("state lock")
+            .local
+            .as_ref()
+            .map_or(0, |l| l.time_boot_ms);
         let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
-            time_boot_ms: 0,
+            time_boot_ms,
             target_system: self.target(),
             target_component: 1,
             coordinate_frame: frame,
@@ -422,4 +471,29 @@ impl Link {
         }))
         .await
     }
+}
+
+async fn send_on(conn: &Conn, me: MavHeader, msg: &MavMessage) -> Result<()> {
+    match conn {
+        Conn::Tcp { writer, seq } => {
+            let h = MavHeader {
+                sequence: seq.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+                ..me
+            };
+            let mut buf = Vec::with_capacity(64);
+            mavlink::write_versioned_msg(&mut buf, mavlink::MavlinkVersion::V2, h, msg)
+                .context("framing")?;
+            use tokio::io::AsyncWriteExt;
+            writer
+                .lock()
+                .await
+                .write_all(&buf)
+                .await
+                .context("sending")?;
+        }
+        Conn::Crate(c) => {
+            c.send(&me, msg).await.context("sending")?;
+        }
+    }
+    Ok(())
 }

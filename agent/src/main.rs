@@ -60,6 +60,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Guidance-core step cost and state-to-set-point latency over loopback.
+    Bench {
+        #[arg(long, default_value_t = 1000)]
+        samples: usize,
+    },
 }
 
 fn main() -> Result<()> {
@@ -69,6 +74,14 @@ fn main() -> Result<()> {
         )
         .with_writer(std::io::stderr)
         .init();
+    let command = Cli::parse().command;
+    if let Command::Bench { samples } = command {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()?;
+        return rt.block_on(agent::bench::run(samples.max(10)));
+    }
     let Command::Fly {
         mission,
         from_vehicle: _,
@@ -82,7 +95,10 @@ fn main() -> Result<()> {
         sysid,
         compid,
         json,
-    } = Cli::parse().command;
+    } = command
+    else {
+        unreachable!("bench handled above")
+    };
     if !(radius > 0.0 && radius.is_finite()) {
         anyhow::bail!("--radius must be a positive number of metres");
     }

@@ -1,0 +1,191 @@
+//! `ma-agent bench`: the guidance core's per-step cost, and the decision latency from a
+//! state message's arrival to the set-point's departure over loopback TCP.
+//!
+//! The latency is measured against an in-process vehicle stand-in: a tokio TCP server that
+//! writes ATTITUDE + LOCAL_POSITION_NED at 50 Hz (through the `mavlink` crate's framing) and
+//! timestamps each state; the agent side is the real `Link` and `Guidance`, answering each
+//! state with one SET_POSITION_TARGET_LOCAL_NED whose time_boot_ms echoes the state's.
+
+use crate::guidance::{Estimate, Guidance, Leg};
+use crate::link::Link;
+use anyhow::{Context, Result};
+use mavlink::dialects::ardupilotmega::*;
+use mavlink::{MavHeader, MavlinkVersion};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tokio::io::AsyncWriteExt;
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+fn frame(seq: u8, msg: &MavMessage) -> Vec<u8> {
+    let mut b = Vec::with_capacity(64);
+    let h = MavHeader {
+        system_id: 1,
+        component_id: 1,
+        sequence: seq,
+    };
+    let _ = mavlink::write_versioned_msg(&mut b, MavlinkVersion::V2, h, msg);
+    b
+}
+
+pub async fn run(samples: usize) -> Result<()> {
+    let lib = automaton::Library::load(cost_tables::defaults::default_library_path())?;
+    let grid = cost_tables::defaults::default_grid(&lib, 0.5);
+    let spec = automaton::PolicySpec::robust();
+    let settings = automaton::SolverSettings::default();
+    let (table, _, _) = cost_tables::defaults::load_or_build(&lib, grid, spec, settings, || {
+        eprintln!("bench: building the robust table (first use)...");
+        Ok(cost_tables::bellman::solve(&lib, grid, spec, settings, &mut |_, _| {})?.0)
+    })?;
+    let policy = automaton::Policy::new(table, &lib, 0.05)?;
+    let legs = vec![Leg {
+        north_m: 5.1,
+        east_m: 24.9,
+        alt_m: 10.0,
+        radius_m: 0.5,
+        hold_s: 0.0,
+    }];
+
+    // 1. Core per-step cost, on estimates sweeping distance and bearing.
+    let mut core = Vec::with_capacity(samples);
+    for i in 0..samples {
+        let mut g = Guidance::new(&policy, &lib, legs.clone(), 0.05);
+        let a = i as f64 * 0.37;
+        let est = Estimate {
+            t_s: 0.0,
+            north_m: 20.0 * a.cos(),
+            east_m: 20.0 * a.sin(),
+            alt_m: 10.0,
+            heading_rad: (a * 1.7) % 3.1,
+            u_m_s: 3.0,
+            v_m_s: 0.0,
+            r_rad_s: 0.0,
+        };
+        let t0 = Instant::now();
+        std::hint::black_box(g.step(&est));
+        core.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+
+    // 2. Loopback latency.
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await?;
+    let port = listener.local_addr()?.port();
+    let sent: Arc<Mutex<HashMap<u32, Instant>>> = Arc::default();
+    let latencies: Arc<Mutex<Vec<f64>>> = Arc::default();
+    let (s2, l2) = (sent.clone(), latencies.clone());
+    let server = tokio::spawn(async move {
+        let (stream, _) = listener.accept().await?;
+        stream.set_nodelay(true)?;
+        let (read, mut write) = stream.into_split();
+        let reader = tokio::spawn(async move {
+            let mut r = mavlink::AsyncMavlinkReader::new(read);
+            while let Ok((_, msg)) = r.read_any_message::<MavMessage>().await {
+                if let MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp) = msg {
+                    if let Some(t) = s2.lock().expect("lock").remove(&sp.time_boot_ms) {
+                        l2.lock()
+                            .expect("lock")
+                            .push(t.elapsed().as_secs_f64() * 1e6);
+                    }
+                }
+            }
+        });
+        let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            custom_mode: 4,
+            mavtype: MavType::MAV_TYPE_HELICOPTER,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+            base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+                | MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED,
+            system_status: MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        });
+        write.write_all(&frame(0, &hb)).await?;
+        let mut tick = tokio::time::interval(Duration::from_millis(20));
+        for k in 1..=(samples as u32 + 50) {
+            tick.tick().await;
+            if k % 50 == 0 {
+                write.write_all(&frame(k as u8, &hb)).await?;
+            }
+            let att = MavMessage::ATTITUDE(ATTITUDE_DATA {
+                time_boot_ms: k,
+                yaw: 0.3,
+                ..Default::default()
+            });
+            let a = k as f32 * 0.01;
+            let pos = MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+                time_boot_ms: k,
+                x: 10.0 * a.cos(),
+                y: 10.0 * a.sin(),
+                z: -10.0,
+                vx: 3.0,
+                ..Default::default()
+            });
+            write.write_all(&frame(k as u8, &att)).await?;
+            let bytes = frame(k as u8, &pos);
+            s2_insert(&sent, k);
+            write.write_all(&bytes).await?;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        reader.abort();
+        anyhow::Ok(())
+    });
+    fn s2_insert(sent: &Arc<Mutex<HashMap<u32, Instant>>>, k: u32) {
+        sent.lock().expect("lock").insert(k, Instant::now());
+    }
+    let link = Link::connect(&format!("tcp:127.0.0.1:{port}"), 1, 191).await?;
+    let mut g = Guidance::new(&policy, &lib, legs, 0.05);
+    let mut ticks = link.ticks.clone();
+    let agent = async {
+        loop {
+            if tokio::time::timeout(Duration::from_secs(2), ticks.changed())
+                .await
+                .is_err()
+            {
+                break;
+            }
+            let est = {
+                let s = link.state.lock().expect("state lock");
+                let l = s.local.clone().context("state")?;
+                Estimate {
+                    t_s: l.time_boot_ms as f64 / 1000.0,
+                    north_m: l.x as f64,
+                    east_m: l.y as f64,
+                    alt_m: -l.z as f64,
+                    heading_rad: 0.3,
+                    u_m_s: 3.0,
+                    v_m_s: 0.0,
+                    r_rad_s: 0.0,
+                }
+            };
+            let out = g.step(&est);
+            let sp = out.setpoint;
+            if link
+                .velocity_body(sp.u_m_s, sp.v_m_s, 0.0, sp.r_rad_s)
+                .await
+                .is_err()
+            {
+                break; // the stand-in closed the link: done
+            }
+        }
+        anyhow::Ok(())
+    };
+    agent.await?;
+    server.await??;
+    let mut lat = latencies.lock().expect("lock").clone();
+    let mut core2 = core.clone();
+    println!("ma-agent bench ({samples} samples, robust default table)");
+    println!(
+        "  guidance core step: p50 {:.2} us, p99 {:.2} us",
+        percentile(&mut core2, 0.5),
+        percentile(&mut core, 0.99)
+    );
+    if lat.is_empty() {
+        anyhow::bail!("no set-point came back");
+    }
+    let n = lat.len();
+    let (p50, p99) = (percentile(&mut lat, 0.5), percentile(&mut lat, 0.99));
+    println!("  state in -> set-point out over loopback TCP: {n} answered, p50 {p50:.0} us, p99 {p99:.0} us");
+    Ok(())
+}
