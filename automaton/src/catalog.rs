@@ -83,3 +83,39 @@ pub const MANEUVERS: [(u32, &str, u32, u32); 48] = [
     (47, "sharp right turn to forward", 19, 4),
     (48, "sharp left turn to forward", 20, 4),
 ];
+
+/// The maneuvers printed in the paper's Table 2, as (id, from, to): every library must keep
+/// them with the same meaning.
+pub const PAPER_SAMPLE_MANEUVERS: [(u32, u32, u32); 8] = [
+    (3, 1, 4),
+    (15, 3, 1),
+    (17, 3, 4),
+    (18, 3, 6),
+    (20, 3, 13),
+    (30, 4, 20),
+    (41, 13, 3),
+    (48, 20, 4),
+];
+
+/// Trims printed in the paper's Table 1.
+pub const PAPER_SAMPLE_TRIMS: [u32; 8] = [1, 3, 4, 6, 8, 9, 13, 20];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_catalogue_holds_the_paper_samples() {
+        for (id, from, to) in PAPER_SAMPLE_MANEUVERS {
+            assert!(
+                MANEUVERS
+                    .iter()
+                    .any(|&(i, _, f, t)| (i, f, t) == (id, from, to)),
+                "maneuver {id}"
+            );
+        }
+        for id in PAPER_SAMPLE_TRIMS {
+            assert!(TRIMS.iter().any(|t| t.0 == id), "trim {id}");
+        }
+    }
+}

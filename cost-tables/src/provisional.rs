@@ -169,16 +169,7 @@ mod tests {
         let lib = provisional_library().unwrap();
         assert_eq!(lib.trims.len(), 20);
         assert_eq!(lib.maneuvers.len(), 48);
-        for (id, from, to) in [
-            (3, 1, 4),
-            (15, 3, 1),
-            (17, 3, 4),
-            (18, 3, 6),
-            (20, 3, 13),
-            (30, 4, 20),
-            (41, 13, 3),
-            (48, 20, 4),
-        ] {
+        for (id, from, to) in automaton::catalog::PAPER_SAMPLE_MANEUVERS {
             let m = &lib.maneuvers[lib.maneuver_index(id).unwrap()];
             assert_eq!((m.from, m.to), (from, to), "maneuver {id}");
         }

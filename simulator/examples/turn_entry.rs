@@ -1,4 +1,6 @@
-//! Prints the response to a step from forward flight at 3 m/s into the 1.2 rad/s turn.
+//! Prints the response of the velocity control system to a step from forward flight at
+//! 3 m/s into a turn (default the 1.2 rad/s left turn), perfect sensors: the transient behind
+//! the turn-entry maneuvers' durations in the characterized library.
 use simulator::{autopilot::*, disturbance::*, model::*, sensors::*, sim::*, trim::*};
 fn main() {
     let m = Model::default();

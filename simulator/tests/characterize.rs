@@ -60,16 +60,7 @@ fn characterized_library_keeps_the_catalogue_and_flies_its_commands() {
     assert!(!lib.meta.provisional && lib.meta.complete);
     assert_eq!((lib.trims.len(), lib.maneuvers.len()), (20, 48));
     // The paper's sample ids keep their from/to.
-    for (id, from, to) in [
-        (3, 1, 4),
-        (15, 3, 1),
-        (17, 3, 4),
-        (18, 3, 6),
-        (20, 3, 13),
-        (30, 4, 20),
-        (41, 13, 3),
-        (48, 20, 4),
-    ] {
+    for (id, from, to) in automaton::catalog::PAPER_SAMPLE_MANEUVERS {
         let m = &lib.maneuvers[lib.maneuver_index(id).unwrap()];
         assert_eq!((m.from, m.to), (from, to), "maneuver {id}");
     }
