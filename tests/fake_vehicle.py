@@ -28,6 +28,8 @@ class FakeVehicle:
         self.heartbeats = True
         self.setpoints = []  # (wall time, message)
         self.commands = []
+        self.named = []  # NAMED_VALUE_FLOAT
+        self.texts = []  # STATUSTEXT
         self.t0 = time.time()
         self._stop = False
         self.m = mavutil.mavlink_connection(f"tcpin:127.0.0.1:{self.port}", source_system=1, source_component=1,
@@ -66,6 +68,10 @@ class FakeVehicle:
             kind = msg.get_type()
             if kind == "SET_POSITION_TARGET_LOCAL_NED":
                 self.setpoints.append((time.time(), msg))
+            elif kind == "NAMED_VALUE_FLOAT":
+                self.named.append(msg)
+            elif kind == "STATUSTEXT":
+                self.texts.append(msg.text)
             elif kind == "COMMAND_LONG":
                 self.commands.append(msg)
                 self.m.mav.command_ack_send(msg.command, M.MAV_RESULT_ACCEPTED, 0, 0, msg.get_srcSystem(),

@@ -34,6 +34,11 @@ def test_setpoints_and_safety_behaviour(tmp_path):
             assert all(math.isfinite(x) for x in (m.vx, m.vy, m.vz, m.yaw_rate))
             assert abs(m.vx) <= 3.5 and abs(m.vy) <= 1.5 and abs(m.yaw_rate) <= 1.3 and abs(m.vz) <= 1.5
         assert any(m.vx > 0.4 for m in sps), "it should head for the waypoint 20 m north"
+        # Time-to-go and distance go to the ground station; events as STATUSTEXT.
+        ttg = [n for n in v.named if n.name == "MA_TTG"]
+        assert ttg and all(n.value > 0 for n in ttg)
+        assert any(n.name == "MA_DIST" and abs(n.value - 20.0) < 1.0 for n in v.named)
+        assert any("ma-agent: flying 1 waypoints" in t for t in v.texts)
         # The pilot takes over (LOITER): the agent stops sending, then resumes in GUIDED.
         v.mode = 5
         time.sleep(2.0)

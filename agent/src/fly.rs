@@ -577,6 +577,11 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             .await?;
         if est.t_s - last_print >= 1.0 {
             last_print = est.t_s;
+            let ttg = if out.time_to_go_s.is_finite() { out.time_to_go_s } else { -1.0 };
+            let ms = (est.t_s * 1000.0) as u32;
+            link.named_value("MA_TTG", ttg, ms).await?;
+            link.named_value("MA_DIST", out.distance_m, ms).await?;
+            link.named_value("MA_WP", (out.leg + 1) as f64, ms).await?;
             eprintln!(
                 "ma-agent: t {:6.1} s  waypoint {}/{}  distance {:6.2} m  time-to-go {:6.2} s  {:?}",
                 est.t_s - t_start,

@@ -462,6 +462,16 @@ impl Link {
         Ok(items)
     }
 
+    /// A named value for the ground station (shown by MAVProxy and QGC), e.g. time-to-go.
+    pub async fn named_value(&self, name: &str, value: f64, time_boot_ms: u32) -> Result<()> {
+        self.send(&MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
+            time_boot_ms,
+            value: value as f32,
+            name: name.into(),
+        }))
+        .await
+    }
+
     pub async fn statustext(&self, text: &str) -> Result<()> {
         self.send(&MavMessage::STATUSTEXT(STATUSTEXT_DATA {
             severity: MavSeverity::MAV_SEVERITY_INFO,
