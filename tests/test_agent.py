@@ -13,7 +13,7 @@ def fly(mission, *args, timeout=600):
     return proc
 
 
-@pytest.mark.parametrize("policy", ["robust", "nominal"])
+@pytest.mark.parametrize("policy", ["robust", "nominal", "pursuit"])
 def test_paper_example_ends_in_hover_within_half_a_metre(policy):
     proc = fly("paper-example.waypoints", "--policy", policy)
     assert proc.returncode == 0, proc.stderr

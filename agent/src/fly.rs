@@ -240,12 +240,13 @@ fn legs_of(
     Ok((legs, takeoff_alt, land_at_end))
 }
 
-fn load_policy(opts: &FlyOptions) -> Result<(Library, Policy)> {
+fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
     let lib = Library::load(cost_tables::defaults::default_library_path())?;
     let spec = match opts.policy.as_str() {
         "robust" => PolicySpec::robust(),
         "nominal" => PolicySpec::nominal(),
-        other => bail!("--policy {other:?}: expected robust or nominal"),
+        "pursuit" => return Ok((lib, None)),
+        other => bail!("--policy {other:?}: expected robust, nominal or pursuit"),
     };
     let table = match &opts.table {
         Some(p) => automaton::CostTable::load_for(p, &lib)?,
@@ -270,7 +271,7 @@ fn load_policy(opts: &FlyOptions) -> Result<(Library, Policy)> {
         }
     };
     let policy = Policy::new(table, &lib, 0.05)?;
-    Ok((lib, policy))
+    Ok((lib, Some(policy)))
 }
 
 fn estimate(link: &Link) -> Option<Estimate> {
@@ -497,7 +498,10 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     .await?;
 
     let n_legs = legs.len();
-    let mut guidance = Guidance::new(&policy, &lib, legs, 0.05);
+    let mut guidance = match &policy {
+        Some(p) => Guidance::new(p, &lib, legs, 0.05),
+        None => Guidance::pursuit(&lib, legs, 0.05),
+    };
     let mut results: Vec<LegResult> = Vec::new();
     let mut ticks = link.ticks.clone();
     let t_start = estimate(&link).map_or(0.0, |e| e.t_s);
@@ -577,7 +581,11 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             .await?;
         if est.t_s - last_print >= 1.0 {
             last_print = est.t_s;
-            let ttg = if out.time_to_go_s.is_finite() { out.time_to_go_s } else { -1.0 };
+            let ttg = if out.time_to_go_s.is_finite() {
+                out.time_to_go_s
+            } else {
+                -1.0
+            };
             let ms = (est.t_s * 1000.0) as u32;
             link.named_value("MA_TTG", ttg, ms).await?;
             link.named_value("MA_DIST", out.distance_m, ms).await?;

@@ -53,11 +53,28 @@ pub struct Setpoint {
 /// What the core is doing.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Activity {
-    Coast { trim_id: u32 },
-    Maneuver { maneuver_id: u32, until_s: f64 },
-    Holding { until_s: f64 },
+    Coast {
+        trim_id: u32,
+    },
+    Maneuver {
+        maneuver_id: u32,
+        until_s: f64,
+    },
+    Holding {
+        until_s: f64,
+    },
+    /// The pursuit baseline is flying.
+    Pursuit,
     Done,
 }
+
+/// Pursuit baseline: heading gain (1/s), turn-rate limit, alignment before flying forward,
+/// and the deceleration it plans its stop with (the velocity loop stops from 3 m/s in about
+/// 4 s, so 0.5 m/s^2 leaves margin).
+pub const PURSUIT_YAW_GAIN: f64 = 1.0;
+pub const PURSUIT_RATE_RAD_S: f64 = 0.6;
+pub const PURSUIT_ALIGN_RAD: f64 = 0.5;
+pub const PURSUIT_DECEL_M_S2: f64 = 0.5;
 
 /// A finished leg.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -90,7 +107,8 @@ enum Phase {
 
 /// The core's state.
 pub struct Guidance<'a> {
-    policy: &'a Policy,
+    /// None: the pursuit baseline (see [`Guidance::pursuit`]).
+    policy: Option<&'a Policy>,
     lib: &'a Library,
     legs: Vec<Leg>,
     leg: usize,
@@ -104,7 +122,7 @@ impl<'a> Guidance<'a> {
     /// `dt_s` is the control period: coasting shorter than that starts the maneuver now.
     pub fn new(policy: &'a Policy, lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
         Self {
-            policy,
+            policy: Some(policy),
             lib,
             legs,
             leg: 0,
@@ -112,6 +130,92 @@ impl<'a> Guidance<'a> {
             phase: Phase::Coast,
             dt_s,
             leg_start: None,
+        }
+    }
+
+    /// The conventional baseline the paper's method is compared with: turn toward the goal
+    /// (on the spot while it is more than [`PURSUIT_ALIGN_RAD`] off the nose), fly at it at the
+    /// fastest forward trim speed, slow down so as to stop at it (deceleration
+    /// [`PURSUIT_DECEL_M_S2`]), hover. Reached inside the radius at under 0.2 m/s.
+    pub fn pursuit(lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
+        Self {
+            policy: None,
+            lib,
+            legs,
+            leg: 0,
+            trim: None,
+            phase: Phase::Coast,
+            dt_s,
+            leg_start: None,
+        }
+    }
+
+    fn pursuit_step(&mut self, est: &Estimate) -> Output {
+        let leg = self.legs[self.leg];
+        let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
+        let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
+        let speed = est.u_m_s.hypot(est.v_m_s);
+        let v_max = self.lib.max_speed_m_s().min(3.0);
+        let eta = d / v_max + b.abs() / PURSUIT_RATE_RAD_S;
+        let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, eta));
+        if let Phase::Holding { until_s } = self.phase {
+            if est.t_s < until_s {
+                return Output {
+                    setpoint: Setpoint {
+                        u_m_s: 0.0,
+                        v_m_s: 0.0,
+                        alt_m: leg.alt_m,
+                        r_rad_s: 0.0,
+                    },
+                    activity: Activity::Holding { until_s },
+                    leg: self.leg,
+                    distance_m: d,
+                    time_to_go_s: 0.0,
+                    reached: None,
+                };
+            }
+            self.phase = Phase::Coast;
+            self.leg += 1;
+            self.leg_start = None;
+            return self.step(est);
+        }
+        if d <= leg.radius_m && speed < 0.2 {
+            let result = LegResult {
+                index: self.leg,
+                flown_time_s: est.t_s - t0,
+                predicted_time_s: predicted,
+                error_m: d,
+            };
+            if leg.hold_s > 0.0 {
+                self.phase = Phase::Holding {
+                    until_s: est.t_s + leg.hold_s,
+                };
+            } else {
+                self.leg += 1;
+                self.leg_start = None;
+            }
+            let mut out = self.step(est);
+            out.reached = Some(result);
+            return out;
+        }
+        let r = (PURSUIT_YAW_GAIN * b).clamp(-PURSUIT_RATE_RAD_S, PURSUIT_RATE_RAD_S);
+        let u = if b.abs() > PURSUIT_ALIGN_RAD || d < 0.5 * leg.radius_m {
+            0.0
+        } else {
+            v_max.min((2.0 * PURSUIT_DECEL_M_S2 * (d - 0.5 * leg.radius_m)).sqrt()) * b.cos()
+        };
+        Output {
+            setpoint: Setpoint {
+                u_m_s: u,
+                v_m_s: 0.0,
+                alt_m: leg.alt_m,
+                r_rad_s: if d < leg.radius_m { 0.0 } else { r },
+            },
+            activity: Activity::Pursuit,
+            leg: self.leg,
+            distance_m: d,
+            time_to_go_s: eta,
+            reached: None,
         }
     }
 
@@ -159,13 +263,16 @@ impl<'a> Guidance<'a> {
                 reached: None,
             };
         }
+        let Some(policy) = self.policy else {
+            return self.pursuit_step(est);
+        };
         let leg = self.legs[self.leg];
         let q = *self
             .trim
             .get_or_insert_with(|| Self::nearest_trim(self.lib, est.u_m_s, est.v_m_s, est.r_rad_s));
         let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
         let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
-        let ttg_now = self.policy.time_to_go(d, b, q);
+        let ttg_now = policy.time_to_go(d, b, q);
         let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, ttg_now));
 
         // A running maneuver goes on until T_p.
@@ -224,7 +331,7 @@ impl<'a> Guidance<'a> {
             out.reached = Some(result);
             return out;
         }
-        let decision = self.policy.decide(d, b, q);
+        let decision = policy.decide(d, b, q);
         let best = decision.best;
         if !best.time_to_go_s.is_finite() {
             // Nothing in the table reaches the goal from here: hover and say so upstream.

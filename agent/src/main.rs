@@ -36,7 +36,8 @@ enum Command {
         /// Cost table file (default: the cached default table for --policy, built on first use).
         #[arg(long)]
         table: Option<PathBuf>,
-        /// robust (Eq. 15) or nominal (Eq. 7).
+        /// robust (Eq. 15), nominal (Eq. 7), or pursuit (the conventional baseline: turn to
+        /// the goal, fly at it, stop).
         #[arg(long, default_value = "robust")]
         policy: String,
         /// Acceptance radius when the mission gives none, m.
