@@ -14,8 +14,8 @@ def fly(mission, *args, timeout=600):
 
 
 @pytest.mark.parametrize("policy", ["robust", "nominal", "pursuit"])
-def test_paper_example_ends_in_hover_within_half_a_metre(policy):
-    proc = fly("paper-example.waypoints", "--policy", policy)
+def test_paper_example_ends_in_hover_within_half_a_metre(policy, tmp_path):
+    proc = fly("paper-example.waypoints", "--policy", policy, "--record", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert out["reached"] is True and out["policy"] == policy
@@ -25,6 +25,14 @@ def test_paper_example_ends_in_hover_within_half_a_metre(policy):
     assert 5.0 < wp["flown_time_s"] < 120.0
     assert wp["predicted_time_s"] > 5.0
     assert abs(out["flight_time_s"] - wp["flown_time_s"]) < 1.0
+    # The record: one CSV row per control step, and the flown path drawn over the plan.
+    rows = (tmp_path / "flight.csv").read_text().splitlines()
+    assert rows[0].startswith("t_s,north_m,east_m,alt_m,heading_deg")
+    assert len(rows) > 5 * 20  # at least 5 s at 20 Hz
+    last = rows[-1].split(",")
+    assert abs(float(last[1]) - 5.1) < 1.0 and abs(float(last[2]) - 24.9) < 1.0
+    svg = (tmp_path / "flight.svg").read_text()
+    assert svg.startswith("<svg") and "flown" in svg
 
 
 def test_survey_takes_off_from_the_ground_and_lands():

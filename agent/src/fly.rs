@@ -27,6 +27,8 @@ pub struct FlyOptions {
     pub timeout_s: f64,
     pub system_id: u8,
     pub component_id: u8,
+    /// Write the flight (CSV) and the flown path over the planned one (SVG) here.
+    pub record: Option<PathBuf>,
 }
 
 /// The sidecar `NAME.sim.toml` beside a mission: how the bundled simulator starts.
@@ -498,6 +500,30 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     .await?;
 
     let n_legs = legs.len();
+    let mut rows: Vec<String> = Vec::new();
+    let first_plan = match (&policy, estimate(&link)) {
+        (Some(p), Some(e)) => {
+            let q = Guidance::nearest_trim(&lib, e.u_m_s, e.v_m_s, e.r_rad_s);
+            let goal = automaton::plan::Goal {
+                north_m: legs[0].north_m,
+                east_m: legs[0].east_m,
+                radius_m: legs[0].radius_m,
+            };
+            Some(automaton::plan::plan(
+                p,
+                &lib,
+                automaton::Pose::new(e.north_m, e.east_m, e.heading_rad),
+                q,
+                goal,
+                120.0,
+            ))
+        }
+        _ => None,
+    };
+    let goals: Vec<(f64, f64, f64)> = legs
+        .iter()
+        .map(|l| (l.north_m, l.east_m, l.radius_m))
+        .collect();
     let mut guidance = match &policy {
         Some(p) => Guidance::new(p, &lib, legs, 0.05),
         None => Guidance::pursuit(&lib, legs, 0.05),
@@ -576,6 +602,14 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             break;
         }
         let sp = out.setpoint;
+        if opts.record.is_some() {
+            rows.push(format!(
+                "{:.3},{:.3},{:.3},{:.3},{:.2},{:.3},{:.3},{:.4},{:.3},{:.3},{:.3},{:.4},{},{:.3},{:.3},{:?}",
+                est.t_s, est.north_m, est.east_m, est.alt_m, est.heading_rad.to_degrees(), est.u_m_s, est.v_m_s,
+                est.r_rad_s, sp.u_m_s, sp.v_m_s, sp.alt_m, sp.r_rad_s, out.leg + 1, out.distance_m,
+                out.time_to_go_s, format!("{:?}", out.activity).replace(',', ";")
+            ));
+        }
         let vz = -(1.0 * (sp.alt_m - est.alt_m)).clamp(-1.5, 1.5);
         link.velocity_body(sp.u_m_s, sp.v_m_s, vz, sp.r_rad_s)
             .await?;
@@ -607,6 +641,9 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         }
     }
     let t_end = estimate(&link).map_or(t_start, |e| e.t_s);
+    if let Some(dir) = &opts.record {
+        write_record(dir, &rows, first_plan.as_ref(), &goals, &opts.policy)?;
+    }
     if land_at_end && results.len() == n_legs {
         let r = link
             .command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7], Duration::from_secs(5))
@@ -642,4 +679,50 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         waypoints,
         message,
     })
+}
+
+fn write_record(
+    dir: &Path,
+    rows: &[String],
+    plan: Option<&automaton::plan::Plan>,
+    goals: &[(f64, f64, f64)],
+    policy: &str,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let csv = dir.join("flight.csv");
+    let mut text = String::from(
+        "t_s,north_m,east_m,alt_m,heading_deg,u_m_s,v_m_s,r_rad_s,cmd_u_m_s,cmd_v_m_s,cmd_alt_m,cmd_r_rad_s,waypoint,distance_m,time_to_go_s,activity\n",
+    );
+    for r in rows {
+        text.push_str(r);
+        text.push('\n');
+    }
+    std::fs::write(&csv, text).with_context(|| format!("writing {}", csv.display()))?;
+    let flown: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| {
+            let mut f = r.split(',').skip(1);
+            let n: f64 = f.next()?.parse().ok()?;
+            let e: f64 = f.next()?.parse().ok()?;
+            Some((e, n))
+        })
+        .collect();
+    let svg = dir.join("flight.svg");
+    let plans: Vec<cost_tables::figures::PlanFigure> = plan
+        .map(|p| cost_tables::figures::PlanFigure {
+            label: "planned, first waypoint",
+            plan: p,
+        })
+        .into_iter()
+        .collect();
+    cost_tables::figures::flight_svg(
+        &svg,
+        &format!("ma-agent flight ({policy})"),
+        &plans,
+        &flown,
+        goals,
+    )
+    .map_err(|e| anyhow::anyhow!("drawing {}: {e}", svg.display()))?;
+    eprintln!("ma-agent: recorded {} and {}", csv.display(), svg.display());
+    Ok(())
 }

@@ -60,6 +60,9 @@ enum Command {
         /// Print the summary as one JSON object on stdout.
         #[arg(long)]
         json: bool,
+        /// Write flight.csv (state, commands, decisions) and flight.svg (flown over planned) here.
+        #[arg(long, value_name = "DIR")]
+        record: Option<PathBuf>,
     },
     /// Guidance-core step cost and state-to-set-point latency over loopback.
     Bench {
@@ -96,6 +99,7 @@ fn main() -> Result<()> {
         sysid,
         compid,
         json,
+        record,
     } = command
     else {
         unreachable!("bench handled above")
@@ -114,6 +118,7 @@ fn main() -> Result<()> {
         timeout_s: timeout,
         system_id: sysid,
         component_id: compid,
+        record,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

@@ -199,3 +199,86 @@ fn ramp(t: f32) -> RGBColor {
     let lerp = |a: f32, b: f32| (a + (b - a) * t) as u8;
     RGBColor(lerp(40.0, 250.0), lerp(20.0, 230.0), lerp(120.0, 30.0))
 }
+
+/// A flown track (east, north) over the planned paths and the goal circles: the closed-loop
+/// figure (paper Fig. 3 style). `goals` are (north, east, radius).
+pub fn flight_svg(
+    path: &Path,
+    title: &str,
+    plans: &[PlanFigure],
+    flown: &[(f64, f64)],
+    goals: &[(f64, f64, f64)],
+) -> DrawResult<()> {
+    let mut pts: Vec<(f64, f64)> = flown.to_vec();
+    pts.extend(goals.iter().map(|g| (g.1, g.0)));
+    for p in plans {
+        pts.extend(p.plan.path.iter().map(|(_, q)| (q.east_m, q.north_m)));
+    }
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (x, y) in &pts {
+        x0 = x0.min(*x);
+        x1 = x1.max(*x);
+        y0 = y0.min(*y);
+        y1 = y1.max(*y);
+    }
+    let span = (x1 - x0).max(y1 - y0).max(2.0) * 1.1;
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let root = SVGBackend::new(path, (800, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(
+            cx - span / 2.0..cx + span / 2.0,
+            cy - span / 2.0..cy + span / 2.0,
+        )?;
+    chart
+        .configure_mesh()
+        .x_desc("east (m)")
+        .y_desc("north (m)")
+        .draw()?;
+    for &(n, e, r) in goals {
+        let ring: Vec<(f64, f64)> = (0..=64)
+            .map(|i| {
+                let a = i as f64 / 64.0 * std::f64::consts::TAU;
+                (e + r * a.sin(), n + r * a.cos())
+            })
+            .collect();
+        chart.draw_series(LineSeries::new(ring, BLACK.stroke_width(2)))?;
+    }
+    for (i, f) in plans.iter().enumerate() {
+        let color = COLORS[(i + 1) % COLORS.len()];
+        let seg: Vec<(f64, f64)> = f
+            .plan
+            .path
+            .iter()
+            .map(|(_, p)| (p.east_m, p.north_m))
+            .collect();
+        chart
+            .draw_series(DashedLineSeries::new(seg, 6, 4, color.stroke_width(2)))?
+            .label(format!("{} ({:.2} s)", f.label, f.plan.predicted_time_s))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    let color = COLORS[0];
+    chart
+        .draw_series(LineSeries::new(
+            flown.iter().copied(),
+            color.stroke_width(2),
+        ))?
+        .label("flown")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    if let Some(&s) = flown.first() {
+        chart.draw_series(std::iter::once(Circle::new(s, 4, color.filled())))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
