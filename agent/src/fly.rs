@@ -29,6 +29,9 @@ pub struct FlyOptions {
     pub component_id: u8,
     /// Write the flight (CSV) and the flown path over the planned one (SVG) here.
     pub record: Option<PathBuf>,
+    /// Control rate, Hz of vehicle time: the agent asks for state at this rate and answers
+    /// every state message with a set-point.
+    pub rate_hz: f64,
 }
 
 /// The sidecar `NAME.sim.toml` beside a mission: how the bundled simulator starts.
@@ -424,8 +427,9 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     };
     let link = Link::connect(&url, opts.system_id, opts.component_id).await?;
     eprintln!("ma-agent: connected to system {} on {url}", link.target());
-    link.stream(32, Duration::from_millis(50)).await?;
-    link.stream(30, Duration::from_millis(50)).await?;
+    let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
+    link.stream(32, period).await?;
+    link.stream(30, period).await?;
     link.stream(33, Duration::from_millis(200)).await?;
     link.stream(245, Duration::from_millis(500)).await?;
     let r = link
@@ -525,8 +529,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         .map(|l| (l.north_m, l.east_m, l.radius_m))
         .collect();
     let mut guidance = match &policy {
-        Some(p) => Guidance::new(p, &lib, legs, 0.05),
-        None => Guidance::pursuit(&lib, legs, 0.05),
+        Some(p) => Guidance::new(p, &lib, legs, period.as_secs_f64()),
+        None => Guidance::pursuit(&lib, legs, period.as_secs_f64()),
     };
     let mut results: Vec<LegResult> = Vec::new();
     let mut ticks = link.ticks.clone();

@@ -63,6 +63,10 @@ enum Command {
         /// Write flight.csv (state, commands, decisions) and flight.svg (flown over planned) here.
         #[arg(long, value_name = "DIR")]
         record: Option<PathBuf>,
+        /// Control rate, Hz (vehicle time): state is requested at this rate and every state
+        /// message is answered with a set-point.
+        #[arg(long, default_value_t = 20.0)]
+        rate: f64,
     },
     /// Guidance-core step cost and state-to-set-point latency over loopback.
     Bench {
@@ -100,12 +104,18 @@ fn main() -> Result<()> {
         compid,
         json,
         record,
+        rate,
     } = command
     else {
         unreachable!("bench handled above")
     };
     if !(radius > 0.0 && radius.is_finite()) {
         anyhow::bail!("--radius must be a positive number of metres");
+    }
+    if !(1.0..=100.0).contains(&rate) {
+        anyhow::bail!(
+            "--rate must be within 1..100 Hz (ArduPilot asks for at least 1 Hz set-points)"
+        );
     }
     let opts = agent::fly::FlyOptions {
         mission,
@@ -119,6 +129,7 @@ fn main() -> Result<()> {
         system_id: sysid,
         component_id: compid,
         record,
+        rate_hz: rate,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
