@@ -32,6 +32,7 @@ class FakeVehicle:
         self.texts = []  # STATUSTEXT
         self.t0 = time.time()
         self._stop = False
+        self._drop = False
         self.m = mavutil.mavlink_connection(f"tcpin:127.0.0.1:{self.port}", source_system=1, source_component=1,
                                             dialect="ardupilotmega")
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -44,6 +45,12 @@ class FakeVehicle:
         next_state = next_hb = next_ext = 0.0
         while not self._stop:
             now = time.time()
+            if self._drop:
+                self._drop = False
+                if self.m.port is not None:  # close the accepted connection; keep listening
+                    self.m.port.close()
+                    self.m.port = None
+                    self.m.fd = self.m.listen.fileno()
             try:
                 if self.heartbeats and now >= next_hb:
                     next_hb = now + 1.0
@@ -79,6 +86,10 @@ class FakeVehicle:
                 if msg.command == M.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == 242:
                     self.m.mav.home_position_send(int(-35.363262e7), int(149.165237e7), 584000, 0, 0, 0,
                                                   [1, 0, 0, 0], 0, 0, 0)
+
+    def drop_client(self):
+        """Close the client's TCP connection (the listening socket stays open)."""
+        self._drop = True
 
     def setpoints_between(self, a, b):
         """Setpoints received between wall times t0 + a and t0 + b."""

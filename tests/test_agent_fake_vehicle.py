@@ -62,6 +62,10 @@ def test_setpoints_and_safety_behaviour(tmp_path):
         v.stream_state = True
         time.sleep(2.0)
         assert len(v.setpoints_between(15.5 + 1.2, 17.5)) > 0
+        # The TCP connection drops: the agent reconnects and streams again.
+        v.drop_client()
+        time.sleep(3.0)
+        assert len(v.setpoints_between(17.5 + 2.0, 20.5)) > 0, "no set-points after the reconnection"
         # SIGINT: a last hover command, a summary, a clean exit.
         agent.send_signal(signal.SIGINT)
         out, err = agent.communicate(timeout=10)
@@ -69,6 +73,7 @@ def test_setpoints_and_safety_behaviour(tmp_path):
         summary = json.loads(out)
         assert summary["reached"] is False and "interrupted" in summary["message"]
         assert "left GUIDED" in err and "resuming" in err and "no HEARTBEAT" in err
+        assert "TCP link dropped" in err and "re-established" in err
         time.sleep(0.2)
         assert is_hover(v.setpoints[-1][1])
     finally:

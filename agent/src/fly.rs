@@ -625,9 +625,9 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 -1.0
             };
             let ms = (est.t_s * 1000.0) as u32;
-            link.named_value("MA_TTG", ttg, ms).await?;
-            link.named_value("MA_DIST", out.distance_m, ms).await?;
-            link.named_value("MA_WP", (out.leg + 1) as f64, ms).await?;
+            let _ = link.named_value("MA_TTG", ttg, ms).await;
+            let _ = link.named_value("MA_DIST", out.distance_m, ms).await;
+            let _ = link.named_value("MA_WP", (out.leg + 1) as f64, ms).await;
             eprintln!(
                 "ma-agent: t {:6.1} s  waypoint {}/{}  distance {:6.2} m  time-to-go {:6.2} s  {:?}",
                 est.t_s - t_start,
@@ -655,6 +655,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             .unwrap_or(MavResult::MAV_RESULT_FAILED);
         eprintln!("ma-agent: landing ({r:?})");
     }
+    link.shutdown();
     let reached = results.len() == n_legs;
     if message.is_empty() {
         message = if reached {

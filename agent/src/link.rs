@@ -60,7 +60,8 @@ impl VehicleState {
 /// held small set-point frames back by up to 40 ms; UDP and serial use the crate's.
 enum Conn {
     Tcp {
-        writer: tokio::sync::Mutex<tokio::net::tcp::OwnedWriteHalf>,
+        /// None while the link is down and being re-established.
+        writer: tokio::sync::Mutex<Option<tokio::net::tcp::OwnedWriteHalf>>,
         seq: std::sync::atomic::AtomicU8,
     },
     Crate(Arc<mavlink::AsyncConnection<MavMessage>>),
@@ -69,6 +70,8 @@ enum Conn {
 /// A live link.
 pub struct Link {
     conn: Arc<Conn>,
+    /// Set when the flight is over: a closing link is then not reported or re-opened.
+    closing: Arc<std::sync::atomic::AtomicBool>,
     me: MavHeader,
     pub state: Arc<Mutex<VehicleState>>,
     /// Bumped on every LOCAL_POSITION_NED (the control step's clock).
@@ -128,6 +131,7 @@ impl Link {
         let addr = to_crate_address(url)?;
         let state = Arc::new(Mutex::new(VehicleState::default()));
         let (tick_tx, ticks) = watch::channel(0u64);
+        let closing = Arc::new(std::sync::atomic::AtomicBool::new(false));
         let conn = if let Some(hostport) = addr.strip_prefix("tcpout:") {
             let mut stream = None;
             for attempt in 0..50 {
@@ -146,24 +150,41 @@ impl Link {
             let stream = stream.context("connection")?;
             stream.set_nodelay(true).context("TCP_NODELAY")?;
             let (read, write) = stream.into_split();
-            let (state2, tick2) = (state.clone(), tick_tx);
+            let conn = Arc::new(Conn::Tcp {
+                writer: tokio::sync::Mutex::new(Some(write)),
+                seq: std::sync::atomic::AtomicU8::new(0),
+            });
+            let (state2, tick2, conn2, hostport) =
+                (state.clone(), tick_tx, conn.clone(), hostport.to_owned());
+            let closing2 = closing.clone();
             tokio::spawn(async move {
-                let mut r = mavlink::AsyncMavlinkReader::new(read);
+                let mut next = Some(read);
                 loop {
-                    match r.read_any_message::<MavMessage>().await {
-                        Ok((h, m)) => absorb(&state2, &tick2, h, m),
-                        Err(mavlink::error::MessageReadError::Io(e)) => {
-                            tracing::info!("link closed: {e}");
-                            break;
+                    let read = match next.take() {
+                        Some(r) => r,
+                        None => reconnect(&conn2, &hostport).await,
+                    };
+                    let mut r = mavlink::AsyncMavlinkReader::new(read);
+                    loop {
+                        match r.read_any_message::<MavMessage>().await {
+                            Ok((h, m)) => absorb(&state2, &tick2, h, m),
+                            Err(mavlink::error::MessageReadError::Io(e)) => {
+                                if closing2.load(std::sync::atomic::Ordering::Relaxed) {
+                                    return;
+                                }
+                                tracing::warn!("link to {hostport} dropped ({e}); reconnecting");
+                                eprintln!("ma-agent: TCP link dropped ({e}); reconnecting");
+                                if let Conn::Tcp { writer, .. } = &*conn2 {
+                                    *writer.lock().await = None;
+                                }
+                                break;
+                            }
+                            Err(_) => {} // a frame of another dialect or a bad CRC: skipped
                         }
-                        Err(_) => {} // a frame of another dialect or a bad CRC: skipped
                     }
                 }
             });
-            Arc::new(Conn::Tcp {
-                writer: tokio::sync::Mutex::new(write),
-                seq: std::sync::atomic::AtomicU8::new(0),
-            })
+            conn
         } else {
             let c = Arc::new(
                 mavlink::connect_async::<MavMessage>(&addr)
@@ -196,6 +217,7 @@ impl Link {
         };
         let link = Link {
             conn,
+            closing,
             me,
             state,
             ticks,
@@ -228,6 +250,12 @@ impl Link {
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
         Ok(link)
+    }
+
+    /// The flight is over: stop reporting or re-opening the link.
+    pub fn shutdown(&self) {
+        self.closing
+            .store(true, std::sync::atomic::Ordering::Relaxed);
     }
 
     pub fn target(&self) -> u8 {
@@ -494,16 +522,31 @@ async fn send_on(conn: &Conn, me: MavHeader, msg: &MavMessage) -> Result<()> {
             mavlink::write_versioned_msg(&mut buf, mavlink::MavlinkVersion::V2, h, msg)
                 .context("framing")?;
             use tokio::io::AsyncWriteExt;
-            writer
-                .lock()
-                .await
-                .write_all(&buf)
-                .await
-                .context("sending")?;
+            let mut w = writer.lock().await;
+            let Some(w) = w.as_mut() else {
+                bail!("the TCP link is down (reconnecting)");
+            };
+            w.write_all(&buf).await.context("sending")?;
         }
         Conn::Crate(c) => {
             c.send(&me, msg).await.context("sending")?;
         }
     }
     Ok(())
+}
+
+/// Re-open a dropped TCP link (every 0.5 s until it works) and install the new writer.
+async fn reconnect(conn: &Conn, hostport: &str) -> tokio::net::tcp::OwnedReadHalf {
+    loop {
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        if let Ok(s) = tokio::net::TcpStream::connect(hostport).await {
+            let _ = s.set_nodelay(true);
+            let (r, w) = s.into_split();
+            if let Conn::Tcp { writer, .. } = conn {
+                *writer.lock().await = Some(w);
+            }
+            eprintln!("ma-agent: TCP link to {hostport} re-established");
+            return r;
+        }
+    }
 }
