@@ -84,3 +84,24 @@ def test_from_vehicle_downloads_the_uploaded_mission_and_flies_it():
         assert abs(g.lat / 1e7 - (lat + 0.0001)) < 2e-5 and abs(g.lon / 1e7 - (lon + 0.0001)) < 2e-5
     finally:
         sim.close()
+
+
+def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
+    proc = subprocess.run([str(binary("ma-agent")), "eval", "--scenario", "paper", "--seeds", "5", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    rows = (tmp_path / "paper.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    for col in ["scenario", "seed", "policy", "mode", "reached", "arrival_time_s", "predicted_time_s",
+                "final_error_m", "path_length_m", "reentries"]:
+        assert col in header
+    body = [dict(zip(header, r.split(","))) for r in rows[1:]]
+    # 5 seeds x (nominal, robust) x (planned, open_loop, closed_loop) + 5 pursuit flights.
+    assert len(body) == 35
+    assert {r["mode"] for r in body} == {"planned", "open_loop", "closed_loop"}
+    assert {r["policy"] for r in body} == {"nominal", "robust", "pursuit"}
+    for r in body:
+        assert r["reached"] in ("true", "false")
+        assert float(r["final_error_m"]) >= 0 and float(r["path_length_m"]) > 0
+    md = (tmp_path / "paper.md").read_text()
+    assert "9.45" in md and "18.92" in md  # the paper's numbers beside ours

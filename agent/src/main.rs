@@ -68,6 +68,17 @@ enum Command {
         #[arg(long, default_value_t = 20.0)]
         rate: f64,
     },
+    /// The paper's experiment in-process (simulated time): planned, open-loop and closed-loop
+    /// flights over many seeds; writes DIR/<scenario>.csv and .md.
+    Eval {
+        /// Scenario set (this increment: paper).
+        #[arg(long, default_value = "paper")]
+        scenario: String,
+        #[arg(long, default_value_t = 200)]
+        seeds: u64,
+        #[arg(long, default_value = "reports")]
+        out: PathBuf,
+    },
     /// Guidance-core step cost and state-to-set-point latency over loopback.
     Bench {
         #[arg(long, default_value_t = 1000)]
@@ -83,6 +94,36 @@ fn main() -> Result<()> {
         .with_writer(std::io::stderr)
         .init();
     let command = Cli::parse().command;
+    if let Command::Eval {
+        scenario,
+        seeds,
+        out,
+    } = &command
+    {
+        if scenario != "paper" {
+            anyhow::bail!("--scenario {scenario:?}: this version has the paper scenario only (random, small-target and wind come with issue 5)");
+        }
+        let lib = automaton::Library::load(cost_tables::defaults::default_library_path())?;
+        let load = |spec: automaton::PolicySpec| -> Result<automaton::Policy> {
+            let grid = cost_tables::defaults::default_grid(&lib, 0.5);
+            let settings = automaton::SolverSettings::default();
+            let (t, _, _) =
+                cost_tables::defaults::load_or_build(&lib, grid, spec, settings, || {
+                    eprintln!(
+                        "ma-agent eval: building the {:?} table (first use)...",
+                        spec.kind
+                    );
+                    Ok(cost_tables::bellman::solve(&lib, grid, spec, settings, &mut |_, _| {})?.0)
+                })?;
+            Ok(automaton::Policy::new(t, &lib, 0.05)?)
+        };
+        let (nominal, robust) = (
+            load(automaton::PolicySpec::nominal())?,
+            load(automaton::PolicySpec::robust())?,
+        );
+        agent::eval::run_paper(&lib, &nominal, &robust, (*seeds).max(1), out)?;
+        return Ok(());
+    }
     if let Command::Bench { samples } = command {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)

@@ -275,6 +275,15 @@ impl VelocityController {
         self.r_ref = None;
     }
 
+    /// Rotate the NED velocity integrators by `angle_rad` about the vertical, for a vehicle
+    /// whose state is rotated the same way (the heading symmetry).
+    pub fn rotate_integrators(&mut self, angle_rad: f64) {
+        let (s, c) = angle_rad.sin_cos();
+        let (n, e) = (self.int_u, self.int_v);
+        self.int_u = c * n - s * e;
+        self.int_v = s * n + c * e;
+    }
+
     /// Feed-forward for a command (the trim the loops start from).
     pub fn feed_forward(&self, cmd: &VelocityCommand) -> TrimFeedForward {
         self.table.at(cmd.u_m_s, cmd.v_m_s, cmd.r_rad_s)

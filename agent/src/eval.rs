@@ -1,0 +1,458 @@
+//! `ma-agent eval`: the paper's experiment in-process (no sockets, simulated time), so that
+//! hundreds of flights take a minute. The guidance core (`guidance`) drives the simulator's
+//! velocity control system directly, at the agent's control rate, on the simulator's noisy
+//! estimate; the physics runs at 100 Hz.
+//!
+//! For each seed (its own wind, turbulence, parameter spread and sensor noise):
+//! - planned: the open-loop plan of each table policy (`automaton::plan`), mean parameters;
+//! - open loop: that plan's command sequence replayed in the simulator without feedback; the
+//!   miss distance at the plan's end;
+//! - closed loop: nominal, robust and pursuit flights to hover in the target radius.
+
+use crate::guidance::{Activity, Estimate, Guidance, Leg};
+use anyhow::{Context, Result};
+use automaton::plan::{plan, Goal, Plan};
+use automaton::policy::Action;
+use automaton::{Library, Policy, Pose};
+use rayon::prelude::*;
+use serde::Serialize;
+use simulator::autopilot::{Gains, VelocityCommand, VelocityController};
+use simulator::disturbance::{perturb_params, DisturbanceConfig};
+use simulator::model::{Inputs, Model, DT_S};
+use simulator::params::Params;
+use simulator::sensors::{SensorConfig, Sensors};
+use simulator::sim::Sim;
+use simulator::trim::{trim, TrimSpec};
+use std::fmt::Write;
+use std::path::Path;
+
+/// One scenario run's start and goal.
+#[derive(Clone, Copy, Debug)]
+pub struct Case {
+    pub seed: u64,
+    pub start_heading_rad: f64,
+    pub start_trim: usize,
+    pub goal: Goal,
+    pub disturbances: DisturbanceConfig,
+}
+
+/// One row of the report's CSV.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub scenario: String,
+    pub seed: u64,
+    pub policy: String,
+    pub mode: String,
+    pub reached: bool,
+    pub arrival_time_s: f64,
+    pub predicted_time_s: f64,
+    pub final_error_m: f64,
+    pub path_length_m: f64,
+    pub reentries: u32,
+}
+
+const ALT_M: f64 = 20.0;
+const CONTROL_DT_S: f64 = 0.05;
+const MAX_FLIGHT_S: f64 = 120.0;
+
+/// A simulated vehicle at the start of a case, in trim `start_trim` of the library.
+fn start(case: &Case, lib: &Library) -> Result<(Sim, Sensors, VelocityController)> {
+    let t = &lib.trims[case.start_trim];
+    let nominal = Model::default();
+    let tr = trim(
+        &nominal,
+        TrimSpec {
+            u_m_s: t.u_cmd,
+            v_m_s: t.v_cmd,
+            r_rad_s: t.r_cmd,
+        },
+    )?;
+    let mut s = tr.state;
+    let (roll, pitch, _) = s.euler();
+    s.set_attitude(roll, pitch, case.start_heading_rad);
+    s.set_pos([0.0, 0.0, -ALT_M]);
+    let model = Model::new(perturb_params(
+        &Params::XCELL_60,
+        case.disturbances.param_spread,
+        case.seed,
+    ));
+    let mut sim = Sim::new(model, s, &case.disturbances, case.seed);
+    sim.on_ground = false;
+    let mut sensors = Sensors::new(SensorConfig::default(), case.seed);
+    let mut ap = VelocityController::new(Gains::default());
+    // Fly the start trim for a while, as the characterization did before each maneuver, so
+    // the loops (integrators, turn lag) are settled; then move the vehicle back to the
+    // origin and the start heading (the dynamics are invariant under that, section 3.1).
+    let cmd = VelocityCommand {
+        u_m_s: t.u_cmd,
+        v_m_s: t.v_cmd,
+        h_m: ALT_M,
+        r_rad_s: t.r_cmd,
+    };
+    let mut est = sensors.measure(&sim.state, DT_S);
+    for _ in 0..(WARM_UP_S / DT_S) as usize {
+        let c = ap.update(&est, &cmd, DT_S);
+        sim.step(&Inputs::hover(c));
+        est = sensors.measure(&sim.state, DT_S);
+    }
+    let (_, _, yaw) = sim.state.euler();
+    let turn = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, case.start_heading_rad - yaw);
+    let q = sim.state.quat();
+    sim.state.set_quat(turn * q);
+    sim.state.set_pos([0.0, 0.0, -ALT_M]);
+    sim.time_s = 0.0;
+    sensors.reset();
+    ap.rotate_integrators(case.start_heading_rad - yaw);
+    Ok((sim, sensors, ap))
+}
+
+/// Flight in the start trim before a case starts, s.
+const WARM_UP_S: f64 = 5.0;
+
+fn to_estimate(sim_t: f64, e: &simulator::sensors::Estimate) -> Estimate {
+    let (u, v) = e.vel_heading();
+    Estimate {
+        t_s: sim_t,
+        north_m: e.pos_ned_m[0],
+        east_m: e.pos_ned_m[1],
+        alt_m: e.altitude_m(),
+        heading_rad: e.yaw_rad,
+        u_m_s: u,
+        v_m_s: v,
+        r_rad_s: e.heading_rate(),
+    }
+}
+
+/// Tracks path length, target re-entries and the final error on the true state.
+#[derive(Default)]
+struct Track {
+    length_m: f64,
+    last: Option<(f64, f64)>,
+    inside: bool,
+    entries: u32,
+}
+
+impl Track {
+    fn add(&mut self, n: f64, e: f64, goal: &Goal) {
+        if let Some((pn, pe)) = self.last {
+            self.length_m += (n - pn).hypot(e - pe);
+        }
+        self.last = Some((n, e));
+        let inside = (n - goal.north_m).hypot(e - goal.east_m) <= goal.radius_m;
+        if inside && !self.inside {
+            self.entries += 1;
+        }
+        self.inside = inside;
+    }
+}
+
+/// A closed-loop flight; `policy` None flies the pursuit baseline.
+pub fn closed_loop(
+    case: &Case,
+    lib: &Library,
+    policy: Option<&Policy>,
+    name: &str,
+    scenario: &str,
+) -> Result<Row> {
+    let (mut sim, mut sensors, mut ap) = start(case, lib)?;
+    let leg = Leg {
+        north_m: case.goal.north_m,
+        east_m: case.goal.east_m,
+        alt_m: ALT_M,
+        radius_m: case.goal.radius_m,
+        hold_s: 0.0,
+    };
+    let mut g = match policy {
+        Some(p) => Guidance::new(p, lib, vec![leg], CONTROL_DT_S),
+        None => Guidance::pursuit(lib, vec![leg], CONTROL_DT_S),
+    };
+    let per = (CONTROL_DT_S / DT_S).round() as usize;
+    let mut est = sensors.measure(&sim.state, DT_S);
+    let mut cmd = VelocityCommand {
+        h_m: ALT_M,
+        ..Default::default()
+    };
+    let mut track = Track::default();
+    let mut predicted = f64::NAN;
+    let mut result = None;
+    let steps = (MAX_FLIGHT_S / DT_S) as usize;
+    for k in 0..steps {
+        if k % per == 0 {
+            let out = g.step(&to_estimate(sim.time_s, &est));
+            if predicted.is_nan() {
+                predicted = out.time_to_go_s;
+            }
+            if let Some(r) = out.reached {
+                result = Some(r);
+            }
+            if out.activity == Activity::Done {
+                break;
+            }
+            let sp = out.setpoint;
+            cmd = VelocityCommand {
+                u_m_s: sp.u_m_s,
+                v_m_s: sp.v_m_s,
+                h_m: sp.alt_m,
+                r_rad_s: sp.r_rad_s,
+            };
+        }
+        let c = ap.update(&est, &cmd, DT_S);
+        sim.step(&Inputs::hover(c));
+        est = sensors.measure(&sim.state, DT_S);
+        let p = sim.state.pos();
+        track.add(p[0], p[1], &case.goal);
+    }
+    let p = sim.state.pos();
+    let err = (p[0] - case.goal.north_m).hypot(p[1] - case.goal.east_m);
+    Ok(Row {
+        scenario: scenario.into(),
+        seed: case.seed,
+        policy: name.into(),
+        mode: "closed_loop".into(),
+        reached: result.is_some(),
+        arrival_time_s: result.map_or(f64::NAN, |r| r.flown_time_s),
+        predicted_time_s: result.map_or(predicted, |r| r.predicted_time_s),
+        final_error_m: err,
+        path_length_m: track.length_m,
+        reentries: track.entries,
+    })
+}
+
+/// The plan (mean parameters) and its open-loop execution in the simulator.
+pub fn planned_and_open_loop(
+    case: &Case,
+    lib: &Library,
+    policy: &Policy,
+    name: &str,
+    scenario: &str,
+) -> Result<(Row, Row, Plan)> {
+    let start_pose = Pose::new(0.0, 0.0, case.start_heading_rad);
+    let pl = plan(
+        policy,
+        lib,
+        start_pose,
+        case.start_trim,
+        case.goal,
+        MAX_FLIGHT_S,
+    );
+    let mut path_len = 0.0;
+    for w in pl.path.windows(2) {
+        path_len += (w[1].1.north_m - w[0].1.north_m).hypot(w[1].1.east_m - w[0].1.east_m);
+    }
+    let planned = Row {
+        scenario: scenario.into(),
+        seed: case.seed,
+        policy: name.into(),
+        mode: "planned".into(),
+        reached: pl.reached,
+        arrival_time_s: pl.predicted_time_s,
+        predicted_time_s: pl.table_time_s,
+        final_error_m: (pl.final_pose.north_m - case.goal.north_m)
+            .hypot(pl.final_pose.east_m - case.goal.east_m),
+        path_length_m: path_len,
+        reentries: u32::from(pl.reached),
+    };
+    // Replay the command sequence without feedback.
+    let (mut sim, mut sensors, mut ap) = start(case, lib)?;
+    let mut est = sensors.measure(&sim.state, DT_S);
+    let mut track = Track::default();
+    for a in &pl.actions {
+        let q = match a.action {
+            Action::Coast { trim } => trim,
+            Action::Maneuver { maneuver } => lib.to_of(maneuver),
+        };
+        let t = &lib.trims[q];
+        let cmd = VelocityCommand {
+            u_m_s: t.u_cmd,
+            v_m_s: t.v_cmd,
+            h_m: ALT_M,
+            r_rad_s: t.r_cmd,
+        };
+        for _ in 0..(a.duration_s / DT_S).round() as usize {
+            let c = ap.update(&est, &cmd, DT_S);
+            sim.step(&Inputs::hover(c));
+            est = sensors.measure(&sim.state, DT_S);
+            let p = sim.state.pos();
+            track.add(p[0], p[1], &case.goal);
+        }
+    }
+    let p = sim.state.pos();
+    let err = (p[0] - case.goal.north_m).hypot(p[1] - case.goal.east_m);
+    let open = Row {
+        scenario: scenario.into(),
+        seed: case.seed,
+        policy: name.into(),
+        mode: "open_loop".into(),
+        reached: err <= case.goal.radius_m,
+        arrival_time_s: pl.predicted_time_s,
+        predicted_time_s: pl.predicted_time_s,
+        final_error_m: err,
+        path_length_m: track.length_m,
+        reentries: track.entries,
+    };
+    Ok((planned, open, pl))
+}
+
+/// The paper's scenario with `seeds` disturbance draws: start at the origin flying north
+/// at 3 m/s (trim 4), goal 5.1 m north, 24.9 m east, radius 0.5 m; wind 0-1 m/s from a
+/// random direction, turbulence 0.3 m/s, parameter spread 5 %, RTK-grade sensors.
+pub fn paper_cases(lib: &Library, seeds: u64) -> Vec<Case> {
+    use rand::{Rng, SeedableRng};
+    let trim4 = lib.trim_index(4).expect("trim 4 in the catalogue");
+    (1..=seeds)
+        .map(|seed| {
+            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 0x6576_616c);
+            let w = rng.random::<f64>();
+            let from = std::f64::consts::TAU * rng.random::<f64>();
+            Case {
+                seed,
+                start_heading_rad: 0.0,
+                start_trim: trim4,
+                goal: Goal {
+                    north_m: 5.1,
+                    east_m: 24.9,
+                    radius_m: 0.5,
+                },
+                disturbances: DisturbanceConfig {
+                    wind_ned_m_s: [-w * from.cos(), -w * from.sin(), 0.0],
+                    gust_sigma_m_s: 0.3,
+                    param_spread: 0.05,
+                },
+            }
+        })
+        .collect()
+}
+
+fn stats(v: &[f64]) -> (f64, f64, f64) {
+    let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+    let mut s = v.clone();
+    s.sort_by(f64::total_cmp);
+    let p95 = s[((s.len() - 1) as f64 * 0.95).round() as usize];
+    (mean, sd, p95)
+}
+
+/// Run the paper scenario and write `DIR/paper.csv` and `DIR/paper.md`.
+pub fn run_paper(
+    lib: &Library,
+    nominal: &Policy,
+    robust: &Policy,
+    seeds: u64,
+    out: &Path,
+) -> Result<Vec<Row>> {
+    let cases = paper_cases(lib, seeds);
+    let t0 = std::time::Instant::now();
+    let rows: Vec<Vec<Row>> = cases
+        .par_iter()
+        .map(|c| -> Result<Vec<Row>> {
+            let mut r = Vec::new();
+            for (name, p) in [("nominal", nominal), ("robust", robust)] {
+                let (planned, open, _) = planned_and_open_loop(c, lib, p, name, "paper")?;
+                r.push(planned);
+                r.push(open);
+                r.push(closed_loop(c, lib, Some(p), name, "paper")?);
+            }
+            r.push(closed_loop(c, lib, None, "pursuit", "paper")?);
+            Ok(r)
+        })
+        .collect::<Result<_>>()?;
+    let rows: Vec<Row> = rows.into_iter().flatten().collect();
+    let wall = t0.elapsed().as_secs_f64();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut csv = String::from("scenario,seed,policy,mode,reached,arrival_time_s,predicted_time_s,final_error_m,path_length_m,reentries\n");
+    for r in &rows {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{}",
+            r.scenario,
+            r.seed,
+            r.policy,
+            r.mode,
+            r.reached,
+            r.arrival_time_s,
+            r.predicted_time_s,
+            r.final_error_m,
+            r.path_length_m,
+            r.reentries
+        );
+    }
+    std::fs::write(out.join("paper.csv"), csv).context("writing paper.csv")?;
+    let mut md = String::new();
+    let _ = writeln!(md, "# The paper's example, {seeds} seeds\n");
+    let _ = writeln!(
+        md,
+        "Start at the origin flying north at 3 m/s (trim 4), goal 5.1 m north and 24.9 m east, hover \
+         within 0.5 m, heading free. Each seed draws a wind of 0-1 m/s from a random direction, 0.3 m/s \
+         turbulence and a 5 % parameter spread; sensors RTK-grade. In-process flights: \
+         `ma-agent eval --scenario paper --seeds {seeds}` ({wall:.1} s on {} threads).\n",
+        rayon::current_num_threads()
+    );
+    let _ = writeln!(md, "| | paper | ours: mean | sd | p95 | reached |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    let pick = |policy: &str, mode: &str| -> Vec<&Row> {
+        rows.iter()
+            .filter(|r| r.policy == policy && r.mode == mode)
+            .collect()
+    };
+    for (label, policy, mode, paper) in [
+        ("planned time, nominal (s)", "nominal", "planned", "9.45"),
+        ("planned time, robust (s)", "robust", "planned", "15.10"),
+        ("flown time, nominal (s)", "nominal", "closed_loop", "20.63"),
+        ("flown time, robust (s)", "robust", "closed_loop", "18.92"),
+        ("flown time, pursuit (s)", "pursuit", "closed_loop", "-"),
+    ] {
+        let rs = pick(policy, mode);
+        let (m, sd, p95) = stats(&rs.iter().map(|r| r.arrival_time_s).collect::<Vec<_>>());
+        let reached = rs.iter().filter(|r| r.reached).count();
+        let _ = writeln!(
+            md,
+            "| {label} | {paper} | {m:.2} | {sd:.2} | {p95:.2} | {reached}/{} |",
+            rs.len()
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n| open-loop execution of the plan | miss distance: mean | sd | p95 | within 0.5 m |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    for policy in ["nominal", "robust"] {
+        let rs = pick(policy, "open_loop");
+        let (m, sd, p95) = stats(&rs.iter().map(|r| r.final_error_m).collect::<Vec<_>>());
+        let inside = rs.iter().filter(|r| r.reached).count();
+        let _ = writeln!(
+            md,
+            "| {policy} | {m:.2} m | {sd:.2} | {p95:.2} | {inside}/{} |",
+            rs.len()
+        );
+    }
+    let _ = writeln!(md, "\n| closed loop | |predicted - flown| mean (s) | target entries mean | path length mean (m) |");
+    let _ = writeln!(md, "|---|---|---|---|");
+    for policy in ["nominal", "robust", "pursuit"] {
+        let rs = pick(policy, "closed_loop");
+        let (dm, _, _) = stats(
+            &rs.iter()
+                .map(|r| (r.predicted_time_s - r.arrival_time_s).abs())
+                .collect::<Vec<_>>(),
+        );
+        let (em, _, _) = stats(&rs.iter().map(|r| r.reentries as f64).collect::<Vec<_>>());
+        let (lm, _, _) = stats(&rs.iter().map(|r| r.path_length_m).collect::<Vec<_>>());
+        let _ = writeln!(md, "| {policy} | {dm:.2} | {em:.2} | {lm:.1} |");
+    }
+    let _ = writeln!(
+        md,
+        "\nFirst increment of issue 5: no statistical tests, figures or other scenarios yet. \
+         The pursuit baseline's \"predicted\" time is distance / speed plus the turn, not a table value."
+    );
+    std::fs::write(out.join("paper.md"), md).context("writing paper.md")?;
+    eprintln!(
+        "ma-agent eval: {} rows in {wall:.1} s; wrote {}/paper.csv and paper.md",
+        rows.len(),
+        out.display()
+    );
+    Ok(rows)
+}
