@@ -105,3 +105,6 @@ def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
         assert float(r["final_error_m"]) >= 0 and float(r["path_length_m"]) > 0
     md = (tmp_path / "paper.md").read_text()
     assert "9.45" in md and "18.92" in md  # the paper's numbers beside ours
+    for fig in ["paper-fig1-planned.svg", "paper-fig2-open-loop.svg", "paper-fig3-closed-loop.svg"]:
+        svg = (tmp_path / fig).read_text()
+        assert svg.startswith("<svg") and "Fig." in svg

@@ -51,6 +51,17 @@ pub struct Row {
     pub reentries: u32,
 }
 
+/// A flown track for the figures: (east, north) points.
+pub type TrackPoints = Vec<(f64, f64)>;
+
+/// A plan, its open-loop execution, and that execution's track.
+pub struct OpenLoop {
+    pub planned: Row,
+    pub open: Row,
+    pub plan: Plan,
+    pub track: TrackPoints,
+}
+
 const ALT_M: f64 = 20.0;
 const CONTROL_DT_S: f64 = 0.05;
 const MAX_FLIGHT_S: f64 = 120.0;
@@ -130,10 +141,17 @@ struct Track {
     last: Option<(f64, f64)>,
     inside: bool,
     entries: u32,
+    /// Every 10th point as (east, north), for the figures.
+    points: Vec<(f64, f64)>,
+    n: usize,
 }
 
 impl Track {
     fn add(&mut self, n: f64, e: f64, goal: &Goal) {
+        if self.n % 10 == 0 {
+            self.points.push((e, n));
+        }
+        self.n += 1;
         if let Some((pn, pe)) = self.last {
             self.length_m += (n - pn).hypot(e - pe);
         }
@@ -153,7 +171,7 @@ pub fn closed_loop(
     policy: Option<&Policy>,
     name: &str,
     scenario: &str,
-) -> Result<Row> {
+) -> Result<(Row, TrackPoints)> {
     let (mut sim, mut sensors, mut ap) = start(case, lib)?;
     let leg = Leg {
         north_m: case.goal.north_m,
@@ -204,7 +222,7 @@ pub fn closed_loop(
     }
     let p = sim.state.pos();
     let err = (p[0] - case.goal.north_m).hypot(p[1] - case.goal.east_m);
-    Ok(Row {
+    let row = Row {
         scenario: scenario.into(),
         seed: case.seed,
         policy: name.into(),
@@ -215,7 +233,8 @@ pub fn closed_loop(
         final_error_m: err,
         path_length_m: track.length_m,
         reentries: track.entries,
-    })
+    };
+    Ok((row, track.points))
 }
 
 /// The plan (mean parameters) and its open-loop execution in the simulator.
@@ -225,7 +244,7 @@ pub fn planned_and_open_loop(
     policy: &Policy,
     name: &str,
     scenario: &str,
-) -> Result<(Row, Row, Plan)> {
+) -> Result<OpenLoop> {
     let start_pose = Pose::new(0.0, 0.0, case.start_heading_rad);
     let pl = plan(
         policy,
@@ -290,7 +309,12 @@ pub fn planned_and_open_loop(
         path_length_m: track.length_m,
         reentries: track.entries,
     };
-    Ok((planned, open, pl))
+    Ok(OpenLoop {
+        planned,
+        open,
+        plan: pl,
+        track: track.points,
+    })
 }
 
 /// The paper's scenario with `seeds` disturbance draws: start at the origin flying north
@@ -347,20 +371,37 @@ pub fn run_paper(
 ) -> Result<Vec<Row>> {
     let cases = paper_cases(lib, seeds);
     let t0 = std::time::Instant::now();
-    let rows: Vec<Vec<Row>> = cases
+    type Tracks = Vec<(String, Vec<(f64, f64)>)>;
+    let results: Vec<(Vec<Row>, Tracks, Tracks)> = cases
         .par_iter()
-        .map(|c| -> Result<Vec<Row>> {
-            let mut r = Vec::new();
+        .map(|c| -> Result<(Vec<Row>, Tracks, Tracks)> {
+            let (mut r, mut open_t, mut closed_t) = (Vec::new(), Vec::new(), Vec::new());
             for (name, p) in [("nominal", nominal), ("robust", robust)] {
-                let (planned, open, _) = planned_and_open_loop(c, lib, p, name, "paper")?;
-                r.push(planned);
-                r.push(open);
-                r.push(closed_loop(c, lib, Some(p), name, "paper")?);
+                let ol = planned_and_open_loop(c, lib, p, name, "paper")?;
+                r.push(ol.planned);
+                r.push(ol.open);
+                open_t.push((format!("{name}, open loop"), ol.track));
+                let (row, ct) = closed_loop(c, lib, Some(p), name, "paper")?;
+                r.push(row);
+                closed_t.push((format!("{name}, closed loop"), ct));
             }
-            r.push(closed_loop(c, lib, None, "pursuit", "paper")?);
-            Ok(r)
+            let (row, ct) = closed_loop(c, lib, None, "pursuit", "paper")?;
+            r.push(row);
+            closed_t.push(("pursuit, closed loop".into(), ct));
+            Ok((r, open_t, closed_t))
         })
         .collect::<Result<_>>()?;
+    let figure_seeds = 5usize;
+    let mut open_tracks: Tracks = Vec::new();
+    let mut closed_tracks: Tracks = Vec::new();
+    let mut rows: Vec<Vec<Row>> = Vec::new();
+    for (i, (r, o, c)) in results.into_iter().enumerate() {
+        if i < figure_seeds {
+            open_tracks.extend(o);
+            closed_tracks.extend(c);
+        }
+        rows.push(r);
+    }
     let rows: Vec<Row> = rows.into_iter().flatten().collect();
     let wall = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -446,13 +487,88 @@ pub fn run_paper(
     let _ = writeln!(
         md,
         "\nFirst increment of issue 5: no statistical tests, figures or other scenarios yet. \
-         The pursuit baseline's \"predicted\" time is distance / speed plus the turn, not a table value."
+         The pursuit baseline's \"predicted\" time is distance / speed plus the turn, not a table value.\n\n\
+         Figures (first 5 seeds overlaid): `paper-fig1-planned.svg` (the plans), \
+         `paper-fig2-open-loop.svg` (plans executed without feedback), \
+         `paper-fig3-closed-loop.svg` (closed loop)."
     );
     std::fs::write(out.join("paper.md"), md).context("writing paper.md")?;
+    write_figures(
+        lib,
+        nominal,
+        robust,
+        &cases[0],
+        &open_tracks,
+        &closed_tracks,
+        out,
+    )?;
     eprintln!(
         "ma-agent eval: {} rows in {wall:.1} s; wrote {}/paper.csv and paper.md",
         rows.len(),
         out.display()
     );
     Ok(rows)
+}
+
+fn write_figures(
+    lib: &Library,
+    nominal: &Policy,
+    robust: &Policy,
+    case: &Case,
+    open_tracks: &[(String, Vec<(f64, f64)>)],
+    closed_tracks: &[(String, Vec<(f64, f64)>)],
+    out: &Path,
+) -> Result<()> {
+    use cost_tables::figures::{flight_svg, plans_svg, PlanFigure};
+    let start = Pose::new(0.0, 0.0, case.start_heading_rad);
+    let pn = plan(
+        nominal,
+        lib,
+        start,
+        case.start_trim,
+        case.goal,
+        MAX_FLIGHT_S,
+    );
+    let pr = plan(robust, lib, start, case.start_trim, case.goal, MAX_FLIGHT_S);
+    let plans = [
+        PlanFigure {
+            label: "nominal plan",
+            plan: &pn,
+        },
+        PlanFigure {
+            label: "robust plan",
+            plan: &pr,
+        },
+    ];
+    let goal = (case.goal.north_m, case.goal.east_m);
+    let goals = [(goal.0, goal.1, case.goal.radius_m)];
+    let err = |e: Box<dyn std::error::Error>| anyhow::anyhow!("drawing a figure: {e}");
+    plans_svg(
+        &out.join("paper-fig1-planned.svg"),
+        "Fig. 1: planned (mean parameters)",
+        &plans,
+        goal,
+        case.goal.radius_m,
+    )
+    .map_err(err)?;
+    fn tracks(t: &[(String, Vec<(f64, f64)>)]) -> Vec<(&str, Vec<(f64, f64)>)> {
+        t.iter().map(|(l, p)| (l.as_str(), p.clone())).collect()
+    }
+    flight_svg(
+        &out.join("paper-fig2-open-loop.svg"),
+        "Fig. 2: the plans executed open loop (5 seeds)",
+        &plans,
+        &tracks(open_tracks),
+        &goals,
+    )
+    .map_err(err)?;
+    flight_svg(
+        &out.join("paper-fig3-closed-loop.svg"),
+        "Fig. 3: closed loop (5 seeds)",
+        &[],
+        &tracks(closed_tracks),
+        &goals,
+    )
+    .map_err(err)?;
+    Ok(())
 }

@@ -724,7 +724,7 @@ fn write_record(
         &svg,
         &format!("ma-agent flight ({policy})"),
         &plans,
-        &flown,
+        &[("flown", flown)],
         goals,
     )
     .map_err(|e| anyhow::anyhow!("drawing {}: {e}", svg.display()))?;

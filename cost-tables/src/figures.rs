@@ -200,16 +200,17 @@ fn ramp(t: f32) -> RGBColor {
     RGBColor(lerp(40.0, 250.0), lerp(20.0, 230.0), lerp(120.0, 30.0))
 }
 
-/// A flown track (east, north) over the planned paths and the goal circles: the closed-loop
-/// figure (paper Fig. 3 style). `goals` are (north, east, radius).
+/// Flown tracks (label, points as (east, north)) over planned paths and goal circles: the
+/// open- and closed-loop figures (paper Figs. 2-3 style). Tracks with the same label share a
+/// colour and one legend entry. `goals` are (north, east, radius).
 pub fn flight_svg(
     path: &Path,
     title: &str,
     plans: &[PlanFigure],
-    flown: &[(f64, f64)],
+    flown: &[(&str, Vec<(f64, f64)>)],
     goals: &[(f64, f64, f64)],
 ) -> DrawResult<()> {
-    let mut pts: Vec<(f64, f64)> = flown.to_vec();
+    let mut pts: Vec<(f64, f64)> = flown.iter().flat_map(|(_, t)| t.iter().copied()).collect();
     pts.extend(goals.iter().map(|g| (g.1, g.0)));
     for p in plans {
         pts.extend(p.plan.path.iter().map(|(_, q)| (q.east_m, q.north_m)));
@@ -248,8 +249,27 @@ pub fn flight_svg(
             .collect();
         chart.draw_series(LineSeries::new(ring, BLACK.stroke_width(2)))?;
     }
+    let mut labels: Vec<&str> = Vec::new();
+    for (label, track) in flown {
+        let known = labels.iter().position(|l| l == label);
+        let k = known.unwrap_or(labels.len());
+        let color = COLORS[k % COLORS.len()];
+        let s = chart.draw_series(LineSeries::new(
+            track.iter().copied(),
+            color.mix(0.7).stroke_width(1),
+        ))?;
+        if known.is_none() {
+            labels.push(label);
+            s.label(*label).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+        }
+        if let Some(&p0) = track.first() {
+            chart.draw_series(std::iter::once(Circle::new(p0, 3, color.filled())))?;
+        }
+    }
     for (i, f) in plans.iter().enumerate() {
-        let color = COLORS[(i + 1) % COLORS.len()];
+        let color = COLORS[(labels.len() + i) % COLORS.len()];
         let seg: Vec<(f64, f64)> = f
             .plan
             .path
@@ -262,17 +282,6 @@ pub fn flight_svg(
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
-    }
-    let color = COLORS[0];
-    chart
-        .draw_series(LineSeries::new(
-            flown.iter().copied(),
-            color.stroke_width(2),
-        ))?
-        .label("flown")
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-    if let Some(&s) = flown.first() {
-        chart.draw_series(std::iter::once(Circle::new(s, 4, color.filled())))?;
     }
     chart
         .configure_series_labels()
