@@ -159,44 +159,10 @@ impl<'a> Guidance<'a> {
         let eta = d / v_max + b.abs() / PURSUIT_RATE_RAD_S;
         let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, eta));
         if let Phase::Holding { until_s } = self.phase {
-            if est.t_s < until_s {
-                return Output {
-                    setpoint: Setpoint {
-                        u_m_s: 0.0,
-                        v_m_s: 0.0,
-                        alt_m: leg.alt_m,
-                        r_rad_s: 0.0,
-                    },
-                    activity: Activity::Holding { until_s },
-                    leg: self.leg,
-                    distance_m: d,
-                    time_to_go_s: 0.0,
-                    reached: None,
-                };
-            }
-            self.phase = Phase::Coast;
-            self.leg += 1;
-            self.leg_start = None;
-            return self.step(est);
+            return self.hold(est, d, until_s);
         }
         if d <= leg.radius_m && speed < 0.2 {
-            let result = LegResult {
-                index: self.leg,
-                flown_time_s: est.t_s - t0,
-                predicted_time_s: predicted,
-                error_m: d,
-            };
-            if leg.hold_s > 0.0 {
-                self.phase = Phase::Holding {
-                    until_s: est.t_s + leg.hold_s,
-                };
-            } else {
-                self.leg += 1;
-                self.leg_start = None;
-            }
-            let mut out = self.step(est);
-            out.reached = Some(result);
-            return out;
+            return self.reach(est, d, t0, predicted);
         }
         let r = (PURSUIT_YAW_GAIN * b).clamp(-PURSUIT_RATE_RAD_S, PURSUIT_RATE_RAD_S);
         let u = if b.abs() > PURSUIT_ALIGN_RAD || d < 0.5 * leg.radius_m {
@@ -217,6 +183,52 @@ impl<'a> Guidance<'a> {
             time_to_go_s: eta,
             reached: None,
         }
+    }
+
+    /// The leg is reached: record it, then hold or go on to the next leg.
+    fn reach(&mut self, est: &Estimate, d: f64, t0: f64, predicted: f64) -> Output {
+        let leg = self.legs[self.leg];
+        let result = LegResult {
+            index: self.leg,
+            flown_time_s: est.t_s - t0,
+            predicted_time_s: predicted,
+            error_m: d,
+        };
+        if leg.hold_s > 0.0 {
+            self.phase = Phase::Holding {
+                until_s: est.t_s + leg.hold_s,
+            };
+        } else {
+            self.leg += 1;
+            self.leg_start = None;
+        }
+        let mut out = self.step(est);
+        out.reached = Some(result);
+        out
+    }
+
+    /// Hover at a reached waypoint until the hold ends, then the next leg.
+    fn hold(&mut self, est: &Estimate, d: f64, until_s: f64) -> Output {
+        if est.t_s < until_s {
+            let alt_m = self.legs[self.leg].alt_m;
+            return Output {
+                setpoint: Setpoint {
+                    u_m_s: 0.0,
+                    v_m_s: 0.0,
+                    alt_m,
+                    r_rad_s: 0.0,
+                },
+                activity: Activity::Holding { until_s },
+                leg: self.leg,
+                distance_m: d,
+                time_to_go_s: 0.0,
+                reached: None,
+            };
+        }
+        self.phase = Phase::Coast;
+        self.leg += 1;
+        self.leg_start = None;
+        self.step(est)
     }
 
     /// The library trim (position) nearest to a measured motion; turn rate weighted so
@@ -296,40 +308,11 @@ impl<'a> Guidance<'a> {
             return self.step(est);
         }
         if let Phase::Holding { until_s } = self.phase {
-            if est.t_s < until_s {
-                return Output {
-                    setpoint: self.trim_setpoint(hover, leg.alt_m),
-                    activity: Activity::Holding { until_s },
-                    leg: self.leg,
-                    distance_m: d,
-                    time_to_go_s: 0.0,
-                    reached: None,
-                };
-            }
-            self.phase = Phase::Coast;
-            self.leg += 1;
-            self.leg_start = None;
-            return self.step(est);
+            return self.hold(est, d, until_s);
         }
         // Reached: in hover inside the radius.
         if q == hover && d <= leg.radius_m {
-            let result = LegResult {
-                index: self.leg,
-                flown_time_s: est.t_s - t0,
-                predicted_time_s: predicted,
-                error_m: d,
-            };
-            if leg.hold_s > 0.0 {
-                self.phase = Phase::Holding {
-                    until_s: est.t_s + leg.hold_s,
-                };
-            } else {
-                self.leg += 1;
-                self.leg_start = None;
-            }
-            let mut out = self.step(est);
-            out.reached = Some(result);
-            return out;
+            return self.reach(est, d, t0, predicted);
         }
         let decision = policy.decide(d, b, q);
         let best = decision.best;
@@ -372,5 +355,82 @@ impl<'a> Guidance<'a> {
             time_to_go_s: best.time_to_go_s,
             reached: None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lib() -> Library {
+        Library::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../cost-tables/library/xcell.toml"
+        ))
+        .unwrap()
+    }
+
+    fn at(t_s: f64, north_m: f64, east_m: f64) -> Estimate {
+        Estimate {
+            t_s,
+            north_m,
+            east_m,
+            alt_m: 10.0,
+            heading_rad: 0.0,
+            u_m_s: 0.0,
+            v_m_s: 0.0,
+            r_rad_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn reaches_holds_then_goes_on_and_finishes() {
+        let lib = lib();
+        let legs = vec![
+            Leg {
+                north_m: 0.0,
+                east_m: 0.0,
+                alt_m: 10.0,
+                radius_m: 0.5,
+                hold_s: 2.0,
+            },
+            Leg {
+                north_m: 10.0,
+                east_m: 0.0,
+                alt_m: 12.0,
+                radius_m: 0.5,
+                hold_s: 0.0,
+            },
+        ];
+        let mut g = Guidance::pursuit(&lib, legs, 0.05);
+        let out = g.step(&at(1.0, 0.1, 0.0));
+        assert_eq!(out.reached.map(|r| r.index), Some(0));
+        assert_eq!(out.activity, Activity::Holding { until_s: 3.0 });
+        assert_eq!(
+            g.step(&at(2.0, 0.1, 0.0)).activity,
+            Activity::Holding { until_s: 3.0 }
+        );
+        // After the hold: the next leg, 10 m north, flown at the leg's altitude.
+        let out = g.step(&at(3.0, 0.1, 0.0));
+        assert_eq!(out.leg, 1);
+        assert!(
+            out.setpoint.u_m_s > 0.5 && out.setpoint.alt_m == 12.0,
+            "{out:?}"
+        );
+        let out = g.step(&at(20.0, 10.0, 0.1));
+        assert_eq!(
+            out.reached.map(|r| (r.index, r.flown_time_s)),
+            Some((1, 17.0))
+        );
+        assert_eq!(out.activity, Activity::Done);
+    }
+
+    #[test]
+    fn nearest_trim_is_the_measured_motion() {
+        let lib = lib();
+        let q = Guidance::nearest_trim(&lib, 2.9, 0.05, -1.15);
+        assert_eq!(lib.trims[q].id, 20); // left turn at 3 m/s
+        let q = Guidance::nearest_trim(&lib, 0.02, -0.01, 0.0);
+        assert_eq!(q, lib.hover);
     }
 }

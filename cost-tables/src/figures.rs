@@ -37,15 +37,7 @@ pub fn plans_svg(
     for p in plans {
         pts.extend(p.plan.path.iter().map(|(_, q)| (q.east_m, q.north_m)));
     }
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for (x, y) in &pts {
-        x0 = x0.min(*x);
-        x1 = x1.max(*x);
-        y0 = y0.min(*y);
-        y1 = y1.max(*y);
-    }
-    let span = (x1 - x0).max(y1 - y0).max(2.0) * 1.1;
-    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let (xr, yr) = square_ranges(&pts);
     let root = SVGBackend::new(path, (800, 800)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
@@ -53,23 +45,17 @@ pub fn plans_svg(
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(
-            cx - span / 2.0..cx + span / 2.0,
-            cy - span / 2.0..cy + span / 2.0,
-        )?;
+        .build_cartesian_2d(xr, yr)?;
     chart
         .configure_mesh()
         .x_desc("east (m)")
         .y_desc("north (m)")
         .draw()?;
-    let goal_ring: Vec<(f64, f64)> = (0..=64)
-        .map(|i| {
-            let a = i as f64 / 64.0 * std::f64::consts::TAU;
-            (goal.1 + radius_m * a.sin(), goal.0 + radius_m * a.cos())
-        })
-        .collect();
     chart
-        .draw_series(LineSeries::new(goal_ring, BLACK.stroke_width(2)))?
+        .draw_series(LineSeries::new(
+            goal_ring(goal.0, goal.1, radius_m),
+            BLACK.stroke_width(2),
+        ))?
         .label("goal")
         .legend(|(x, y)| Circle::new((x + 10, y), 4, BLACK.stroke_width(2)));
     for (i, f) in plans.iter().enumerate() {
@@ -215,15 +201,7 @@ pub fn flight_svg(
     for p in plans {
         pts.extend(p.plan.path.iter().map(|(_, q)| (q.east_m, q.north_m)));
     }
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for (x, y) in &pts {
-        x0 = x0.min(*x);
-        x1 = x1.max(*x);
-        y0 = y0.min(*y);
-        y1 = y1.max(*y);
-    }
-    let span = (x1 - x0).max(y1 - y0).max(2.0) * 1.1;
-    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let (xr, yr) = square_ranges(&pts);
     let root = SVGBackend::new(path, (800, 800)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
@@ -231,23 +209,14 @@ pub fn flight_svg(
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(
-            cx - span / 2.0..cx + span / 2.0,
-            cy - span / 2.0..cy + span / 2.0,
-        )?;
+        .build_cartesian_2d(xr, yr)?;
     chart
         .configure_mesh()
         .x_desc("east (m)")
         .y_desc("north (m)")
         .draw()?;
     for &(n, e, r) in goals {
-        let ring: Vec<(f64, f64)> = (0..=64)
-            .map(|i| {
-                let a = i as f64 / 64.0 * std::f64::consts::TAU;
-                (e + r * a.sin(), n + r * a.cos())
-            })
-            .collect();
-        chart.draw_series(LineSeries::new(ring, BLACK.stroke_width(2)))?;
+        chart.draw_series(LineSeries::new(goal_ring(n, e, r), BLACK.stroke_width(2)))?;
     }
     let mut labels: Vec<&str> = Vec::new();
     for (label, track) in flown {
@@ -290,4 +259,31 @@ pub fn flight_svg(
         .draw()?;
     root.present()?;
     Ok(())
+}
+
+/// Square plotting ranges (east, north) around the points, with a 10 % margin.
+fn square_ranges(pts: &[(f64, f64)]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (x, y) in pts {
+        x0 = x0.min(*x);
+        x1 = x1.max(*x);
+        y0 = y0.min(*y);
+        y1 = y1.max(*y);
+    }
+    let span = (x1 - x0).max(y1 - y0).max(2.0) * 1.1;
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    (
+        cx - span / 2.0..cx + span / 2.0,
+        cy - span / 2.0..cy + span / 2.0,
+    )
+}
+
+/// The goal circle as (east, north) points.
+fn goal_ring(north_m: f64, east_m: f64, radius_m: f64) -> Vec<(f64, f64)> {
+    (0..=64)
+        .map(|i| {
+            let a = i as f64 / 64.0 * std::f64::consts::TAU;
+            (east_m + radius_m * a.sin(), north_m + radius_m * a.cos())
+        })
+        .collect()
 }
