@@ -87,9 +87,13 @@ def test_from_vehicle_downloads_the_uploaded_mission_and_flies_it():
 
 
 def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
-    proc = subprocess.run([str(binary("ma-agent")), "eval", "--scenario", "paper", "--seeds", "5", "--out", str(tmp_path)],
+    proc = subprocess.run([str(binary("ma-agent")), "eval", "--scenario", "all", "--seeds", "5", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
+    for scenario in ["random", "wind"]:
+        rows = (tmp_path / f"{scenario}.csv").read_text().splitlines()
+        assert len(rows) == 36 and all(r.startswith(scenario + ",") for r in rows[1:])
+        assert "9.45" not in (tmp_path / f"{scenario}.md").read_text()
     rows = (tmp_path / "paper.csv").read_text().splitlines()
     header = rows[0].split(",")
     for col in ["scenario", "seed", "policy", "mode", "reached", "arrival_time_s", "predicted_time_s",

@@ -370,6 +370,102 @@ pub fn run_paper(
     out: &Path,
 ) -> Result<Vec<Row>> {
     let cases = paper_cases(lib, seeds);
+    let about = format!(
+        "Start at the origin flying north at 3 m/s (trim 4), goal 5.1 m north and 24.9 m east, hover \
+         within 0.5 m, heading free. Each seed draws a wind of 0-1 m/s from a random direction, 0.3 m/s \
+         turbulence and a 5 % parameter spread; sensors RTK-grade. `ma-agent eval --scenario paper --seeds {seeds}`."
+    );
+    run_scenario("paper", &about, &cases, lib, nominal, robust, out)
+}
+
+/// Random goals within 40 m of random starts (trim and heading), the paper's disturbances.
+pub fn random_cases(lib: &Library, seeds: u64) -> Vec<Case> {
+    use rand::{Rng, SeedableRng};
+    (1..=seeds)
+        .map(|seed| {
+            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 0x7261_6e64);
+            let d = 3.0 + 37.0 * rng.random::<f64>();
+            let b = std::f64::consts::TAU * rng.random::<f64>();
+            let w = rng.random::<f64>();
+            let from = std::f64::consts::TAU * rng.random::<f64>();
+            Case {
+                seed,
+                start_heading_rad: automaton::frame::wrap_pi(
+                    std::f64::consts::TAU * rng.random::<f64>(),
+                ),
+                start_trim: rng.random_range(0..lib.trims.len()),
+                goal: Goal {
+                    north_m: d * b.cos(),
+                    east_m: d * b.sin(),
+                    radius_m: 0.5,
+                },
+                disturbances: DisturbanceConfig {
+                    wind_ned_m_s: [-w * from.cos(), -w * from.sin(), 0.0],
+                    gust_sigma_m_s: 0.3,
+                    param_spread: 0.05,
+                },
+            }
+        })
+        .collect()
+}
+
+/// The paper's example under a steady wind swept from 0 to 5 m/s (from a random direction)
+/// with gusts of a fifth of the wind speed, seeds spread evenly over the sweep.
+pub fn wind_cases(lib: &Library, seeds: u64) -> Vec<Case> {
+    let mut cases = paper_cases(lib, seeds);
+    let n = cases.len().max(2) as f64 - 1.0;
+    for (i, c) in cases.iter_mut().enumerate() {
+        let speed = 5.0 * i as f64 / n;
+        let w = c.disturbances.wind_ned_m_s;
+        let dir = w[1].atan2(w[0]);
+        c.disturbances.wind_ned_m_s = [speed * dir.cos(), speed * dir.sin(), 0.0];
+        c.disturbances.gust_sigma_m_s = 0.2 * speed;
+    }
+    cases
+}
+
+/// Run the random scenario.
+pub fn run_random(
+    lib: &Library,
+    nominal: &Policy,
+    robust: &Policy,
+    seeds: u64,
+    out: &Path,
+) -> Result<Vec<Row>> {
+    let cases = random_cases(lib, seeds);
+    let about = format!(
+        "{seeds} goals 3-40 m away in random directions, from random start trims and headings, hover within \
+         0.5 m; the paper's disturbances. `ma-agent eval --scenario random --seeds {seeds}`."
+    );
+    run_scenario("random", &about, &cases, lib, nominal, robust, out)
+}
+
+/// Run the wind sweep.
+pub fn run_wind(
+    lib: &Library,
+    nominal: &Policy,
+    robust: &Policy,
+    seeds: u64,
+    out: &Path,
+) -> Result<Vec<Row>> {
+    let cases = wind_cases(lib, seeds);
+    let about = format!(
+        "The paper's example with a steady wind swept from 0 to 5 m/s over the {seeds} seeds (random \
+         directions) and gusts of 0.2 x the wind speed. `ma-agent eval --scenario wind --seeds {seeds}`."
+    );
+    run_scenario("wind", &about, &cases, lib, nominal, robust, out)
+}
+
+fn run_scenario(
+    scenario: &str,
+    about: &str,
+    cases: &[Case],
+    lib: &Library,
+    nominal: &Policy,
+    robust: &Policy,
+    out: &Path,
+) -> Result<Vec<Row>> {
+    let seeds = cases.len();
     let t0 = std::time::Instant::now();
     type Tracks = Vec<(String, Vec<(f64, f64)>)>;
     let results: Vec<(Vec<Row>, Tracks, Tracks)> = cases
@@ -377,15 +473,15 @@ pub fn run_paper(
         .map(|c| -> Result<(Vec<Row>, Tracks, Tracks)> {
             let (mut r, mut open_t, mut closed_t) = (Vec::new(), Vec::new(), Vec::new());
             for (name, p) in [("nominal", nominal), ("robust", robust)] {
-                let ol = planned_and_open_loop(c, lib, p, name, "paper")?;
+                let ol = planned_and_open_loop(c, lib, p, name, scenario)?;
                 r.push(ol.planned);
                 r.push(ol.open);
                 open_t.push((format!("{name}, open loop"), ol.track));
-                let (row, ct) = closed_loop(c, lib, Some(p), name, "paper")?;
+                let (row, ct) = closed_loop(c, lib, Some(p), name, scenario)?;
                 r.push(row);
                 closed_t.push((format!("{name}, closed loop"), ct));
             }
-            let (row, ct) = closed_loop(c, lib, None, "pursuit", "paper")?;
+            let (row, ct) = closed_loop(c, lib, None, "pursuit", scenario)?;
             r.push(row);
             closed_t.push(("pursuit, closed loop".into(), ct));
             Ok((r, open_t, closed_t))
@@ -422,15 +518,12 @@ pub fn run_paper(
             r.reentries
         );
     }
-    std::fs::write(out.join("paper.csv"), csv).context("writing paper.csv")?;
+    std::fs::write(out.join(format!("{scenario}.csv")), csv).context("writing the CSV")?;
     let mut md = String::new();
-    let _ = writeln!(md, "# The paper's example, {seeds} seeds\n");
+    let _ = writeln!(md, "# Scenario {scenario}, {seeds} seeds\n");
     let _ = writeln!(
         md,
-        "Start at the origin flying north at 3 m/s (trim 4), goal 5.1 m north and 24.9 m east, hover \
-         within 0.5 m, heading free. Each seed draws a wind of 0-1 m/s from a random direction, 0.3 m/s \
-         turbulence and a 5 % parameter spread; sensors RTK-grade. In-process flights: \
-         `ma-agent eval --scenario paper --seeds {seeds}` ({wall:.1} s on {} threads).\n",
+        "{about} In-process flights, {wall:.1} s on {} threads.\n",
         rayon::current_num_threads()
     );
     let _ = writeln!(md, "| | paper | ours: mean | sd | p95 | reached |");
@@ -450,6 +543,8 @@ pub fn run_paper(
         let rs = pick(policy, mode);
         let (m, sd, p95) = stats(&rs.iter().map(|r| r.arrival_time_s).collect::<Vec<_>>());
         let reached = rs.iter().filter(|r| r.reached).count();
+        // The paper's numbers are for its example only.
+        let paper = if scenario == "paper" { paper } else { "-" };
         let _ = writeln!(
             md,
             "| {label} | {paper} | {m:.2} | {sd:.2} | {p95:.2} | {reached}/{} |",
@@ -488,12 +583,13 @@ pub fn run_paper(
         md,
         "\nFirst increment of issue 5: no statistical tests, figures or other scenarios yet. \
          The pursuit baseline's \"predicted\" time is distance / speed plus the turn, not a table value.\n\n\
-         Figures (first 5 seeds overlaid): `paper-fig1-planned.svg` (the plans), \
-         `paper-fig2-open-loop.svg` (plans executed without feedback), \
-         `paper-fig3-closed-loop.svg` (closed loop)."
+         Figures (first 5 seeds overlaid): `{scenario}-fig1-planned.svg` (the plans of the first seed), \
+         `{scenario}-fig2-open-loop.svg` (plans executed without feedback), \
+         `{scenario}-fig3-closed-loop.svg` (closed loop)."
     );
-    std::fs::write(out.join("paper.md"), md).context("writing paper.md")?;
+    std::fs::write(out.join(format!("{scenario}.md")), md).context("writing the report")?;
     write_figures(
+        scenario,
         lib,
         nominal,
         robust,
@@ -503,14 +599,16 @@ pub fn run_paper(
         out,
     )?;
     eprintln!(
-        "ma-agent eval: {} rows in {wall:.1} s; wrote {}/paper.csv and paper.md",
+        "ma-agent eval: {} rows in {wall:.1} s; wrote {}/{scenario}.csv and {scenario}.md",
         rows.len(),
         out.display()
     );
     Ok(rows)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn write_figures(
+    scenario: &str,
     lib: &Library,
     nominal: &Policy,
     robust: &Policy,
@@ -544,7 +642,7 @@ fn write_figures(
     let goals = [(goal.0, goal.1, case.goal.radius_m)];
     let err = |e: Box<dyn std::error::Error>| anyhow::anyhow!("drawing a figure: {e}");
     plans_svg(
-        &out.join("paper-fig1-planned.svg"),
+        &out.join(format!("{scenario}-fig1-planned.svg")),
         "Fig. 1: planned (mean parameters)",
         &plans,
         goal,
@@ -555,7 +653,7 @@ fn write_figures(
         t.iter().map(|(l, p)| (l.as_str(), p.clone())).collect()
     }
     flight_svg(
-        &out.join("paper-fig2-open-loop.svg"),
+        &out.join(format!("{scenario}-fig2-open-loop.svg")),
         "Fig. 2: the plans executed open loop (5 seeds)",
         &plans,
         &tracks(open_tracks),
@@ -563,7 +661,7 @@ fn write_figures(
     )
     .map_err(err)?;
     flight_svg(
-        &out.join("paper-fig3-closed-loop.svg"),
+        &out.join(format!("{scenario}-fig3-closed-loop.svg")),
         "Fig. 3: closed loop (5 seeds)",
         &[],
         &tracks(closed_tracks),

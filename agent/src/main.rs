@@ -71,7 +71,7 @@ enum Command {
     /// The paper's experiment in-process (simulated time): planned, open-loop and closed-loop
     /// flights over many seeds; writes DIR/<scenario>.csv and .md.
     Eval {
-        /// Scenario set (this increment: paper).
+        /// Scenario set: paper, random, wind or all.
         #[arg(long, default_value = "paper")]
         scenario: String,
         #[arg(long, default_value_t = 200)]
@@ -100,9 +100,13 @@ fn main() -> Result<()> {
         out,
     } = &command
     {
-        if scenario != "paper" {
-            anyhow::bail!("--scenario {scenario:?}: this version has the paper scenario only (random, small-target and wind come with issue 5)");
-        }
+        let which: Vec<&str> = match scenario.as_str() {
+            "all" => vec!["paper", "random", "wind"],
+            s @ ("paper" | "random" | "wind") => vec![s],
+            other => anyhow::bail!(
+                "--scenario {other:?}: expected paper, random, wind or all (small-target is not in this version)"
+            ),
+        };
         let lib = automaton::Library::load(cost_tables::defaults::default_library_path())?;
         let load = |spec: automaton::PolicySpec| -> Result<automaton::Policy> {
             let grid = cost_tables::defaults::default_grid(&lib, 0.5);
@@ -121,7 +125,14 @@ fn main() -> Result<()> {
             load(automaton::PolicySpec::nominal())?,
             load(automaton::PolicySpec::robust())?,
         );
-        agent::eval::run_paper(&lib, &nominal, &robust, (*seeds).max(1), out)?;
+        for s in which {
+            let n = (*seeds).max(1);
+            match s {
+                "paper" => agent::eval::run_paper(&lib, &nominal, &robust, n, out)?,
+                "random" => agent::eval::run_random(&lib, &nominal, &robust, n, out)?,
+                _ => agent::eval::run_wind(&lib, &nominal, &robust, n, out)?,
+            };
+        }
         return Ok(());
     }
     if let Command::Bench { samples } = command {
