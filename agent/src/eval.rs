@@ -581,7 +581,7 @@ fn run_scenario(
     }
     let _ = writeln!(
         md,
-        "\nFirst increment of issue 5: no statistical tests, figures or other scenarios yet. \
+        "\nNot yet in this report: statistical tests of the paper's findings, the small-target scenario. \
          The pursuit baseline's \"predicted\" time is distance / speed plus the turn, not a table value.\n\n\
          Figures (first 5 seeds overlaid): `{scenario}-fig1-planned.svg` (the plans of the first seed), \
          `{scenario}-fig2-open-loop.svg` (plans executed without feedback), \
