@@ -18,10 +18,10 @@ use rayon::prelude::*;
 use serde::Serialize;
 use simulator::autopilot::{Gains, VelocityCommand, VelocityController};
 use simulator::disturbance::{perturb_params, DisturbanceConfig};
-use simulator::model::{Inputs, Model, DT_S};
+use simulator::model::{Model, DT_S};
 use simulator::params::Params;
 use simulator::sensors::{SensorConfig, Sensors};
-use simulator::sim::Sim;
+use simulator::sim::{ClosedLoop, Sim};
 use simulator::trim::{trim, TrimSpec};
 use std::fmt::Write;
 use std::path::Path;
@@ -67,7 +67,7 @@ const CONTROL_DT_S: f64 = 0.05;
 const MAX_FLIGHT_S: f64 = 120.0;
 
 /// A simulated vehicle at the start of a case, in trim `start_trim` of the library.
-fn start(case: &Case, lib: &Library) -> Result<(Sim, Sensors, VelocityController)> {
+fn start(case: &Case, lib: &Library) -> Result<ClosedLoop> {
     let t = &lib.trims[case.start_trim];
     let nominal = Model::default();
     let tr = trim(
@@ -89,8 +89,11 @@ fn start(case: &Case, lib: &Library) -> Result<(Sim, Sensors, VelocityController
     ));
     let mut sim = Sim::new(model, s, &case.disturbances, case.seed);
     sim.on_ground = false;
-    let mut sensors = Sensors::new(SensorConfig::default(), case.seed);
-    let mut ap = VelocityController::new(Gains::default());
+    let mut lp = ClosedLoop::new(
+        sim,
+        Sensors::new(SensorConfig::default(), case.seed),
+        VelocityController::new(Gains::default()),
+    );
     // Fly the start trim for a while, as the characterization did before each maneuver, so
     // the loops (integrators, turn lag) are settled; then move the vehicle back to the
     // origin and the start heading (the dynamics are invariant under that, section 3.1).
@@ -100,21 +103,18 @@ fn start(case: &Case, lib: &Library) -> Result<(Sim, Sensors, VelocityController
         h_m: ALT_M,
         r_rad_s: t.r_cmd,
     };
-    let mut est = sensors.measure(&sim.state, DT_S);
     for _ in 0..(WARM_UP_S / DT_S) as usize {
-        let c = ap.update(&est, &cmd, DT_S);
-        sim.step(&Inputs::hover(c));
-        est = sensors.measure(&sim.state, DT_S);
+        lp.step(&cmd);
     }
-    let (_, _, yaw) = sim.state.euler();
+    let (_, _, yaw) = lp.sim.state.euler();
     let turn = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, case.start_heading_rad - yaw);
-    let q = sim.state.quat();
-    sim.state.set_quat(turn * q);
-    sim.state.set_pos([0.0, 0.0, -ALT_M]);
-    sim.time_s = 0.0;
-    sensors.reset();
-    ap.rotate_integrators(case.start_heading_rad - yaw);
-    Ok((sim, sensors, ap))
+    let q = lp.sim.state.quat();
+    lp.sim.state.set_quat(turn * q);
+    lp.sim.state.set_pos([0.0, 0.0, -ALT_M]);
+    lp.sim.time_s = 0.0;
+    lp.ap.rotate_integrators(case.start_heading_rad - yaw);
+    lp.restart_sensors();
+    Ok(lp)
 }
 
 /// Flight in the start trim before a case starts, s.
@@ -172,7 +172,7 @@ pub fn closed_loop(
     name: &str,
     scenario: &str,
 ) -> Result<(Row, TrackPoints)> {
-    let (mut sim, mut sensors, mut ap) = start(case, lib)?;
+    let mut lp = start(case, lib)?;
     let leg = Leg {
         north_m: case.goal.north_m,
         east_m: case.goal.east_m,
@@ -185,7 +185,6 @@ pub fn closed_loop(
         None => Guidance::pursuit(lib, vec![leg], CONTROL_DT_S),
     };
     let per = (CONTROL_DT_S / DT_S).round() as usize;
-    let mut est = sensors.measure(&sim.state, DT_S);
     let mut cmd = VelocityCommand {
         h_m: ALT_M,
         ..Default::default()
@@ -196,7 +195,7 @@ pub fn closed_loop(
     let steps = (MAX_FLIGHT_S / DT_S) as usize;
     for k in 0..steps {
         if k % per == 0 {
-            let out = g.step(&to_estimate(sim.time_s, &est));
+            let out = g.step(&to_estimate(lp.sim.time_s, &lp.est));
             if predicted.is_nan() {
                 predicted = out.time_to_go_s;
             }
@@ -214,13 +213,11 @@ pub fn closed_loop(
                 r_rad_s: sp.r_rad_s,
             };
         }
-        let c = ap.update(&est, &cmd, DT_S);
-        sim.step(&Inputs::hover(c));
-        est = sensors.measure(&sim.state, DT_S);
-        let p = sim.state.pos();
+        lp.step(&cmd);
+        let p = lp.sim.state.pos();
         track.add(p[0], p[1], &case.goal);
     }
-    let p = sim.state.pos();
+    let p = lp.sim.state.pos();
     let err = (p[0] - case.goal.north_m).hypot(p[1] - case.goal.east_m);
     let row = Row {
         scenario: scenario.into(),
@@ -272,8 +269,7 @@ pub fn planned_and_open_loop(
         reentries: u32::from(pl.reached),
     };
     // Replay the command sequence without feedback.
-    let (mut sim, mut sensors, mut ap) = start(case, lib)?;
-    let mut est = sensors.measure(&sim.state, DT_S);
+    let mut lp = start(case, lib)?;
     let mut track = Track::default();
     for a in &pl.actions {
         let q = match a.action {
@@ -288,14 +284,12 @@ pub fn planned_and_open_loop(
             r_rad_s: t.r_cmd,
         };
         for _ in 0..(a.duration_s / DT_S).round() as usize {
-            let c = ap.update(&est, &cmd, DT_S);
-            sim.step(&Inputs::hover(c));
-            est = sensors.measure(&sim.state, DT_S);
-            let p = sim.state.pos();
+            lp.step(&cmd);
+            let p = lp.sim.state.pos();
             track.add(p[0], p[1], &case.goal);
         }
     }
-    let p = sim.state.pos();
+    let p = lp.sim.state.pos();
     let err = (p[0] - case.goal.north_m).hypot(p[1] - case.goal.east_m);
     let open = Row {
         scenario: scenario.into(),

@@ -4,7 +4,7 @@ use crate::autopilot::{Gains, VelocityCommand, VelocityController};
 use crate::disturbance::DisturbanceConfig;
 use crate::model::{Inputs, Model, DT_S};
 use crate::sensors::{SensorConfig, Sensors};
-use crate::sim::Sim;
+use crate::sim::{ClosedLoop, Sim};
 use crate::trim::{trim, TrimSpec};
 use std::time::Instant;
 
@@ -52,9 +52,11 @@ pub fn physics(seconds: f64) -> anyhow::Result<()> {
     }
     let with_env = t0.elapsed().as_secs_f64();
 
-    let mut sim = Sim::new(m, s, &dist, 1);
-    let mut sensors = Sensors::new(SensorConfig::default(), 1);
-    let mut ap = VelocityController::new(Gains::default());
+    let mut lp = ClosedLoop::new(
+        Sim::new(m, s, &dist, 1),
+        Sensors::new(SensorConfig::default(), 1),
+        VelocityController::new(Gains::default()),
+    );
     let cmd = VelocityCommand {
         u_m_s: 3.0,
         v_m_s: 0.0,
@@ -63,9 +65,7 @@ pub fn physics(seconds: f64) -> anyhow::Result<()> {
     };
     let t0 = Instant::now();
     for _ in 0..steps {
-        let est = sensors.measure(&sim.state, DT_S);
-        let c = ap.update(&est, &cmd, DT_S);
-        sim.step(&Inputs::hover(c));
+        lp.step(&cmd);
     }
     let closed = t0.elapsed().as_secs_f64();
 

@@ -29,10 +29,10 @@
 
 use crate::autopilot::{Gains, VelocityCommand, VelocityController};
 use crate::disturbance::{perturb_params, DisturbanceConfig};
-use crate::model::{Inputs, Model, State, DT_S};
+use crate::model::{Model, State, DT_S};
 use crate::params::Params;
 use crate::sensors::{Estimate, SensorConfig, Sensors};
-use crate::sim::Sim;
+use crate::sim::{ClosedLoop, Sim};
 use crate::trim::{trim, TrimSpec};
 use automaton::catalog::{MANEUVERS, TRIMS};
 use automaton::frame::wrap_pi;
@@ -123,10 +123,7 @@ fn run_seed(seed: u64, kind: u64, id: u32, run: usize) -> u64 {
 
 /// One simulated vehicle under the velocity control system, with its run's disturbances.
 struct Flight {
-    sim: Sim,
-    sensors: Sensors,
-    ap: VelocityController,
-    est: Estimate,
+    lp: ClosedLoop,
     /// Unwrapped true heading.
     heading: f64,
     last_yaw: f64,
@@ -157,31 +154,29 @@ impl Flight {
         s.set_pos([0.0, 0.0, -cfg.altitude_m]);
         let mut sim = Sim::new(model, s, &dist, seed);
         sim.on_ground = false;
-        let mut sensors = Sensors::new(cfg.sensors, seed);
-        let est = sensors.measure(&sim.state, DT_S);
-        Self {
+        let lp = ClosedLoop::new(
             sim,
-            sensors,
-            ap: VelocityController::new(Gains::default()),
-            est,
+            Sensors::new(cfg.sensors, seed),
+            VelocityController::new(Gains::default()),
+        );
+        Self {
+            lp,
             heading,
             last_yaw: heading,
         }
     }
 
     fn step(&mut self, cmd: &VelocityCommand) {
-        let c = self.ap.update(&self.est, cmd, DT_S);
-        self.sim.step(&Inputs::hover(c));
-        self.est = self.sensors.measure(&self.sim.state, DT_S);
-        let (_, _, yaw) = self.sim.state.euler();
+        self.lp.step(cmd);
+        let (_, _, yaw) = self.lp.sim.state.euler();
         self.heading += wrap_pi(yaw - self.last_yaw);
         self.last_yaw = yaw;
     }
 
     /// True (u, v) in the heading frame and the turn rate.
     fn truth(&self) -> [f64; 3] {
-        let (u, v) = Estimate::of(&self.sim.state).vel_heading();
-        [u, v, self.sim.state.heading_rate()]
+        let (u, v) = Estimate::of(&self.lp.sim.state).vel_heading();
+        [u, v, self.lp.sim.state.heading_rate()]
     }
 }
 
@@ -235,7 +230,7 @@ fn maneuver_run(
     for _ in 0..(cfg.settle_s / DT_S).round() as usize {
         f.step(from);
     }
-    let p0 = f.sim.state.pos();
+    let p0 = f.lp.sim.state.pos();
     let psi0 = f.heading;
     let (s0, c0) = psi0.sin_cos();
     let n_max = (cfg.max_maneuver_s / DT_S).round() as usize;
@@ -253,7 +248,7 @@ fn maneuver_run(
     let mut now: Vec<[f64; 3]> = Vec::with_capacity(n_max + hold + half + 1);
     for k in 0..n_max + hold + half {
         f.step(to);
-        let p = f.sim.state.pos() - p0;
+        let p = f.lp.sim.state.pos() - p0;
         poses.push([
             c0 * p[0] + s0 * p[1],
             -s0 * p[0] + c0 * p[1],

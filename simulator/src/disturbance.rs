@@ -60,9 +60,10 @@ impl Turbulence {
             return Vector3::zeros();
         }
         let v = airspeed_m_s.max(1.0);
+        let a_h = (-v * dt / L_HORIZONTAL_M).exp();
+        let a_v = (-v * dt / L_VERTICAL_M).exp();
         for (i, g) in self.gust.iter_mut().enumerate() {
-            let l = if i < 2 { L_HORIZONTAL_M } else { L_VERTICAL_M };
-            let a = (-v * dt / l).exp();
+            let a = if i < 2 { a_h } else { a_v };
             let n: f64 = StandardNormal.sample(&mut self.rng);
             *g = a * *g + self.sigma * (1.0 - a * a).sqrt() * n;
         }

@@ -7,9 +7,11 @@
 //! aerodynamic force would accelerate it upward; it lands when it reaches the ground
 //! descending, and the touchdown vertical speed is recorded so a hard landing can be told.
 
+use crate::autopilot::{VelocityCommand, VelocityController};
 use crate::disturbance::{DisturbanceConfig, Turbulence};
 use crate::model::{Aux, Inputs, Model, State, DT_S};
 use crate::params::G_M_S2;
+use crate::sensors::{Estimate, Sensors};
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// A helicopter in the world.
@@ -100,6 +102,42 @@ impl Sim {
     /// Height above the ground, m.
     pub fn height_m(&self) -> f64 {
         self.ground_down_m - self.state.0[2]
+    }
+}
+
+/// A vehicle flown by the velocity control system on its own (noisy, lagged) sensors: the
+/// loop every closed-loop user of the model runs (characterization, evaluation, benchmarks).
+#[derive(Clone, Debug)]
+pub struct ClosedLoop {
+    pub sim: Sim,
+    pub sensors: Sensors,
+    pub ap: VelocityController,
+    /// What the loops see, after the last step.
+    pub est: Estimate,
+}
+
+impl ClosedLoop {
+    pub fn new(sim: Sim, mut sensors: Sensors, ap: VelocityController) -> Self {
+        let est = sensors.measure(&sim.state, DT_S);
+        Self {
+            sim,
+            sensors,
+            ap,
+            est,
+        }
+    }
+
+    /// One control update and physics step of [`DT_S`] toward `cmd`.
+    pub fn step(&mut self, cmd: &VelocityCommand) {
+        let c = self.ap.update(&self.est, cmd, DT_S);
+        self.sim.step(&Inputs::hover(c));
+        self.est = self.sensors.measure(&self.sim.state, DT_S);
+    }
+
+    /// Forget the sensor lag line and measure afresh (after the state was moved).
+    pub fn restart_sensors(&mut self) {
+        self.sensors.reset();
+        self.est = self.sensors.measure(&self.sim.state, DT_S);
     }
 }
 

@@ -1304,7 +1304,8 @@ impl Vehicle {
         self.outbox.extend(out);
     }
 
-    /// Drop a closed link's upload (the uploader is gone).
+    /// A link closed. An upload it was doing is left to the 8 s timeout, as ArduPilot
+    /// does (it does not track links); this only logs it.
     pub fn link_closed(&mut self, link: LinkId) {
         if self.missions.upload_link() == Some(link) {
             tracing::info!(target: "vehicle", "link {link} closed during a mission upload");
