@@ -93,7 +93,9 @@ def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
     for scenario in ["random", "wind"]:
         rows = (tmp_path / f"{scenario}.csv").read_text().splitlines()
         assert len(rows) == 36 and all(r.startswith(scenario + ",") for r in rows[1:])
-        assert "9.45" not in (tmp_path / f"{scenario}.md").read_text()
+        # The paper's numbers belong to its example only: the "paper" column is "-" here.
+        table = [l for l in (tmp_path / f"{scenario}.md").read_text().splitlines() if l.startswith("| planned time")]
+        assert table and all(l.split("|")[2].strip() == "-" for l in table), table
     rows = (tmp_path / "paper.csv").read_text().splitlines()
     header = rows[0].split(",")
     for col in ["scenario", "seed", "policy", "mode", "reached", "arrival_time_s", "predicted_time_s",

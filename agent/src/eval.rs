@@ -172,6 +172,18 @@ pub fn closed_loop(
     name: &str,
     scenario: &str,
 ) -> Result<(Row, TrackPoints)> {
+    closed_loop_traced(case, lib, policy, name, scenario, None)
+}
+
+/// [`closed_loop`], writing one line per decision change to `trace` (for `eval --trace`).
+pub fn closed_loop_traced(
+    case: &Case,
+    lib: &Library,
+    policy: Option<&Policy>,
+    name: &str,
+    scenario: &str,
+    mut trace: Option<&mut String>,
+) -> Result<(Row, TrackPoints)> {
     let mut lp = start(case, lib)?;
     let leg = Leg {
         north_m: case.goal.north_m,
@@ -195,7 +207,11 @@ pub fn closed_loop(
     let steps = (MAX_FLIGHT_S / DT_S) as usize;
     for k in 0..steps {
         if k % per == 0 {
-            let out = g.step(&to_estimate(lp.sim.time_s, &lp.est));
+            let est = to_estimate(lp.sim.time_s, &lp.est);
+            let out = g.step(&est);
+            if let Some(t) = trace.as_deref_mut() {
+                trace_line(t, lib, &est, &out);
+            }
             if predicted.is_nan() {
                 predicted = out.time_to_go_s;
             }
@@ -232,6 +248,44 @@ pub fn closed_loop(
         reentries: track.entries,
     };
     Ok((row, track.points))
+}
+
+/// Appends a trace line when the activity changes (coasting in the same trim, or the
+/// same maneuver, is one line).
+fn trace_line(t: &mut String, lib: &Library, est: &Estimate, out: &crate::guidance::Output) {
+    let what = match out.activity {
+        Activity::Coast { trim_id } => format!("coast trim {trim_id}"),
+        Activity::Maneuver { maneuver_id, .. } => format!(
+            "maneuver {maneuver_id} ({} -> {})",
+            lib.maneuvers
+                .iter()
+                .find(|m| m.id == maneuver_id)
+                .map_or(0, |m| m.from),
+            lib.maneuvers
+                .iter()
+                .find(|m| m.id == maneuver_id)
+                .map_or(0, |m| m.to)
+        ),
+        Activity::Holding { .. } => "holding".into(),
+        Activity::Pursuit => "pursuit".into(),
+        Activity::Done => "done".into(),
+    };
+    if t.lines().last().is_some_and(|l| l.ends_with(&what)) {
+        return;
+    }
+    let _ = writeln!(
+        t,
+        "t {:6.2} s  n {:7.2} e {:7.2} hdg {:6.1} deg  u {:5.2} v {:5.2} r {:5.2}  d {:6.2} m  ttg {:6.2} s  {what}",
+        est.t_s,
+        est.north_m,
+        est.east_m,
+        est.heading_rad.to_degrees(),
+        est.u_m_s,
+        est.v_m_s,
+        est.r_rad_s,
+        out.distance_m,
+        out.time_to_go_s
+    );
 }
 
 /// The plan (mean parameters) and its open-loop execution in the simulator.
@@ -663,4 +717,53 @@ fn write_figures(
     )
     .map_err(err)?;
     Ok(())
+}
+
+/// The cases of a scenario by name.
+pub fn cases(scenario: &str, lib: &Library, seeds: u64) -> Option<Vec<Case>> {
+    Some(match scenario {
+        "paper" => paper_cases(lib, seeds),
+        "random" => random_cases(lib, seeds),
+        "wind" => wind_cases(lib, seeds),
+        _ => return None,
+    })
+}
+
+/// `eval --trace SEED`: fly one case of a scenario with every policy and return the
+/// decision trace and the rows, for replaying a failed run.
+pub fn trace(
+    scenario: &str,
+    seed: u64,
+    lib: &Library,
+    nominal: &Policy,
+    robust: &Policy,
+) -> Result<String> {
+    let all =
+        cases(scenario, lib, seed.max(1)).with_context(|| format!("no scenario {scenario:?}"))?;
+    let case = all[(seed.max(1) - 1) as usize];
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{scenario} seed {seed}: start trim {} heading {:.1} deg, goal n {:.2} e {:.2} radius {:.2} m, wind {:?} m/s",
+        lib.trims[case.start_trim].id,
+        case.start_heading_rad.to_degrees(),
+        case.goal.north_m,
+        case.goal.east_m,
+        case.goal.radius_m,
+        case.disturbances.wind_ned_m_s
+    );
+    for (name, p) in [
+        ("nominal", Some(nominal)),
+        ("robust", Some(robust)),
+        ("pursuit", None),
+    ] {
+        let mut t = String::new();
+        let (row, _) = closed_loop_traced(&case, lib, p, name, scenario, Some(&mut t))?;
+        let _ = writeln!(
+            out,
+            "\n## {name}: reached {} in {:.2} s (predicted {:.2} s), final error {:.2} m, path {:.1} m, entries {}\n{t}",
+            row.reached, row.arrival_time_s, row.predicted_time_s, row.final_error_m, row.path_length_m, row.reentries
+        );
+    }
+    Ok(out)
 }

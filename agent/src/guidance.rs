@@ -10,8 +10,9 @@
 //!   Eq. 15 for a robust table, Eq. 7 for a nominal one): coast (command the current trim)
 //!   while tau is at least one control period, else start maneuver p.
 //!
-//! At start the current trim is the library trim nearest to the measured velocity and turn
-//! rate. Altitude is held at the leg's altitude by the autopilot, as in the paper.
+//! A guard against no-progress round trips (`RoundTripGuard`) bans, for a while, a short
+//! maneuver that keeps being undone by the next one. At start the current trim is the
+//! library trim nearest to the measured velocity and turn rate. Altitude is held at the leg's altitude by the autopilot, as in the paper.
 
 use automaton::frame::Pose;
 use automaton::{Library, Policy};
@@ -116,6 +117,64 @@ pub struct Guidance<'a> {
     phase: Phase,
     dt_s: f64,
     leg_start: Option<(f64, f64)>,
+    guard: RoundTripGuard,
+}
+
+/// Guard against no-progress round trips, the closed-loop form of the open-loop planner's
+/// rule (`automaton::plan`). Maneuvers between hover and the turns on the spot last under
+/// 0.1 s; near a heading or a position where the interpolated table values two such short
+/// maneuvers below their cost, the policy can run "hover -> turn -> hover" back to back
+/// for ever and never move. When a maneuver returns to the trim the previous one left,
+/// without coasting in between, and the vehicle moved less than one distance step, the
+/// first maneuver is banned (`Policy::decide_avoiding`) until the vehicle has moved one
+/// distance step or turned one bearing step from where the ban was set, or the leg changes.
+///
+/// Committing to the banned decision's whole coast instead (as the planner does) was
+/// tried and is worse: the coasting steps of the turns on the spot are two bearing cells,
+/// and the vehicle then swings across the goal's bearing for ever (measured with
+/// `ma-agent eval --scenario random`: 172/200 robust flights reached, against 200/200).
+#[derive(Default)]
+struct RoundTripGuard {
+    /// The last maneuver started, and the pose (north, east, heading) at its start.
+    last: Option<(usize, [f64; 3])>,
+    /// Whether the vehicle coasted since that maneuver ended.
+    coasted: bool,
+    banned: Vec<usize>,
+    anchor: [f64; 3],
+}
+
+impl RoundTripGuard {
+    fn clear(&mut self) {
+        *self = Self::default();
+    }
+
+    /// Lifts the ban once the vehicle made progress.
+    fn release(&mut self, pose: [f64; 3], dd_m: f64, bearing_step_rad: f64) {
+        if self.banned.is_empty() {
+            return;
+        }
+        let moved = (pose[0] - self.anchor[0]).hypot(pose[1] - self.anchor[1]);
+        let turned = automaton::frame::wrap_pi(pose[2] - self.anchor[2]).abs();
+        if moved >= dd_m || turned >= bearing_step_rad {
+            self.banned.clear();
+        }
+    }
+
+    /// Records the start of maneuver `p`; bans the previous one if this closes a
+    /// no-progress round trip.
+    fn started(&mut self, lib: &Library, p: usize, pose: [f64; 3], dd_m: f64) {
+        if let Some((first, at)) = self.last {
+            let moved = (pose[0] - at[0]).hypot(pose[1] - at[1]);
+            if !self.coasted && lib.to_of(p) == lib.from_of(first) && moved < dd_m {
+                if !self.banned.contains(&first) {
+                    self.banned.push(first);
+                }
+                self.anchor = at;
+            }
+        }
+        self.last = Some((p, pose));
+        self.coasted = false;
+    }
 }
 
 impl<'a> Guidance<'a> {
@@ -130,6 +189,7 @@ impl<'a> Guidance<'a> {
             phase: Phase::Coast,
             dt_s,
             leg_start: None,
+            guard: RoundTripGuard::default(),
         }
     }
 
@@ -147,6 +207,7 @@ impl<'a> Guidance<'a> {
             phase: Phase::Coast,
             dt_s,
             leg_start: None,
+            guard: RoundTripGuard::default(),
         }
     }
 
@@ -201,6 +262,7 @@ impl<'a> Guidance<'a> {
         } else {
             self.leg += 1;
             self.leg_start = None;
+            self.guard.clear();
         }
         let mut out = self.step(est);
         out.reached = Some(result);
@@ -228,6 +290,7 @@ impl<'a> Guidance<'a> {
         self.phase = Phase::Coast;
         self.leg += 1;
         self.leg_start = None;
+        self.guard.clear();
         self.step(est)
     }
 
@@ -314,7 +377,11 @@ impl<'a> Guidance<'a> {
         if q == hover && d <= leg.radius_m {
             return self.reach(est, d, t0, predicted);
         }
-        let decision = policy.decide(d, b, q);
+        let grid = &policy.table.header.grid;
+        let pose_now = [est.north_m, est.east_m, est.heading_rad];
+        self.guard
+            .release(pose_now, grid.dd_m, grid.bearing_step_rad());
+        let decision = policy.decide_avoiding(d, b, q, &self.guard.banned);
         let best = decision.best;
         if !best.time_to_go_s.is_finite() {
             // Nothing in the table reaches the goal from here: hover and say so upstream.
@@ -330,6 +397,7 @@ impl<'a> Guidance<'a> {
             };
         }
         if best.coast_s >= self.dt_s {
+            self.guard.coasted = true;
             return Output {
                 setpoint: self.trim_setpoint(q, leg.alt_m),
                 activity: Activity::Coast {
@@ -342,6 +410,7 @@ impl<'a> Guidance<'a> {
             };
         }
         let p = best.maneuver;
+        self.guard.started(self.lib, p, pose_now, grid.dd_m);
         let until_s = est.t_s + self.lib.maneuvers[p].duration;
         self.phase = Phase::Maneuver { p, until_s };
         Output {

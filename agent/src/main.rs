@@ -78,6 +78,10 @@ enum Command {
         seeds: u64,
         #[arg(long, default_value = "reports")]
         out: PathBuf,
+        /// Replay one seed of the scenario closed loop with every policy and print each
+        /// decision (time, state, distance, time-to-go, action) instead of the report.
+        #[arg(long, value_name = "SEED")]
+        trace: Option<u64>,
     },
     /// Guidance-core step cost and state-to-set-point latency over loopback.
     Bench {
@@ -98,6 +102,7 @@ fn main() -> Result<()> {
         scenario,
         seeds,
         out,
+        trace,
     } = &command
     {
         let which: Vec<&str> = match scenario.as_str() {
@@ -125,6 +130,18 @@ fn main() -> Result<()> {
             load(automaton::PolicySpec::nominal())?,
             load(automaton::PolicySpec::robust())?,
         );
+        if let Some(seed) = trace {
+            for s in which {
+                let text = agent::eval::trace(s, *seed, &lib, &nominal, &robust)?;
+                use std::io::Write;
+                match std::io::stdout().lock().write_all(text.as_bytes()) {
+                    // `| head` closed the pipe: not an error.
+                    Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(()),
+                    r => r?,
+                }
+            }
+            return Ok(());
+        }
         for s in which {
             let n = (*seeds).max(1);
             match s {

@@ -92,20 +92,39 @@ impl GridSpec {
         (q * self.n_d + k) * self.n_bearing + m
     }
 
-    /// Distance of the first node outside the target radius. J in hover is discontinuous
-    /// at d = radius (0 inside; outside, a whole maneuver sequence), so lookups in the
-    /// hover trim just outside the radius use this node's row instead of blending in the
-    /// goal's zeros (which would make states just outside the target look free).
+    /// Distance of the first node outside the target radius.
     pub fn goal_edge_m(&self) -> f64 {
         ((self.radius_m / self.dd_m).floor() + 1.0) * self.dd_m
     }
 
-    /// Stencil for a lookup into the hover trim outside the target radius: as
-    /// `stencil_xy`, with the distance raised to `goal_edge_m`.
+    /// Distance of the last node inside the target radius.
+    pub fn goal_inner_m(&self) -> f64 {
+        (self.radius_m / self.dd_m).floor() * self.dd_m
+    }
+
+    /// Stencil for a lookup into a stationary trim (hover, turns on the spot). There J is
+    /// discontinuous at d = radius: inside, at most one maneuver to hover that does not move
+    /// the vehicle (0 in hover itself); outside, a whole maneuver sequence. Blending the two
+    /// sides would make states just outside the target look almost free (and a state just
+    /// inside look expensive), and the policy would then turn on the spot next to the goal
+    /// for ever. So a query blends only the nodes on its own side of the radius: its distance
+    /// is clamped to at most [`Self::goal_inner_m`] inside and at least
+    /// [`Self::goal_edge_m`] outside. Moving trims are continuous across the radius (their
+    /// maneuver to hover ends metres away) and use [`Self::stencil_xy`].
     #[inline]
-    pub fn stencil_xy_outside_goal(&self, gx: f32, gy: f32) -> Stencil {
-        let d = (gx * gx + gy * gy).sqrt().max(self.goal_edge_m() as f32);
-        self.stencil(d, fast_atan2(gy, gx))
+    pub fn stencil_xy_same_side(&self, gx: f32, gy: f32) -> Stencil {
+        let d = (gx * gx + gy * gy).sqrt();
+        self.stencil(self.same_side_m(d), fast_atan2(gy, gx))
+    }
+
+    /// The distance [`Self::stencil_xy_same_side`] looks up for a query at `d_m`.
+    #[inline]
+    pub fn same_side_m(&self, d_m: f32) -> f32 {
+        if d_m <= self.radius_m as f32 {
+            d_m.min(self.goal_inner_m() as f32)
+        } else {
+            d_m.max(self.goal_edge_m() as f32)
+        }
     }
 
     /// Interpolation stencil for a goal at body coordinates (gx forward, gy right).

@@ -64,6 +64,10 @@ pub struct Model {
     /// Per trim: whether coasting in it moves the vehicle: nominal speed at least
     /// [`MIN_COAST_SPEED_M_S`] or turn rate at least [`MIN_COAST_RATE_RAD_S`].
     pub moves: Vec<bool>,
+    /// Per trim: whether it is stationary (nominal speed under [`MIN_COAST_SPEED_M_S`]:
+    /// hover and the turns on the spot). Lookups into a stationary trim do not blend
+    /// across the target radius (`GridSpec::stencil_xy_same_side`).
+    pub stationary: Vec<bool>,
 }
 
 impl Model {
@@ -121,6 +125,11 @@ impl Model {
             .iter()
             .map(|t| t.u.hypot(t.v) >= MIN_COAST_SPEED_M_S || t.r.abs() >= MIN_COAST_RATE_RAD_S)
             .collect();
+        let stationary = lib
+            .trims
+            .iter()
+            .map(|t| t.u.hypot(t.v) < MIN_COAST_SPEED_M_S)
+            .collect();
         Model {
             spec,
             agg: Aggregate(spec.risk),
@@ -131,6 +140,24 @@ impl Model {
                 .map(|q| lib.outgoing(q).to_vec())
                 .collect(),
             moves,
+            stationary,
+        }
+    }
+
+    /// Interpolation stencil for a lookup of J (or of a maneuver value M_p, p leaving q)
+    /// in trim position q at the goal's body coordinates: same-side for stationary trims.
+    #[inline]
+    pub fn stencil(
+        &self,
+        grid: &crate::grid::GridSpec,
+        q: usize,
+        gx: f32,
+        gy: f32,
+    ) -> crate::grid::Stencil {
+        if self.stationary[q] {
+            grid.stencil_xy_same_side(gx, gy)
+        } else {
+            grid.stencil_xy(gx, gy).0
         }
     }
 

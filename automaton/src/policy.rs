@@ -8,7 +8,8 @@
 //! with c_i the coast in perturbed trim i (Eqs. 8-10), m_j the perturbed maneuver (Eqs.
 //! 11-13), tau in {0} and the solver's coasting durations (`Model::coast_taus`), J = 0
 //! exactly when the successor is hover within the target radius, and J interpolated
-//! bilinearly otherwise (in hover, not across the goal edge: see `GridSpec::goal_edge_m`).
+//! bilinearly otherwise (in a stationary trim, not across the target radius: see
+//! `GridSpec::stencil_xy_same_side`), exactly as the solver does.
 //!
 //! Deciding (tau, p) jointly, rather than "coast one more period or start now" from the
 //! interpolated J at the coasting point, keeps the decisions consistent over time: the
@@ -113,14 +114,10 @@ impl Policy {
     /// J at a goal position (body coordinates) in trim q; 0 in the goal set.
     #[inline]
     fn lookup(&self, gx: f32, gy: f32, q: usize) -> f32 {
-        let grid = &self.table.header.grid;
-        let st = if q != self.model.hover {
-            grid.stencil_xy(gx, gy).0
-        } else if gx * gx + gy * gy <= self.radius_sq {
+        if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
             return 0.0;
-        } else {
-            grid.stencil_xy_outside_goal(gx, gy)
-        };
+        }
+        let st = self.model.stencil(&self.table.header.grid, q, gx, gy);
         st.apply(self.table.slab(q))
     }
 
@@ -150,15 +147,34 @@ impl Policy {
     /// [`Policy::decide`], where the maneuvers in `not_now` may only start after some
     /// coasting (see `plan` for why). Falls back to `decide` if that leaves no finite choice.
     pub fn decide_excluding(&self, d_m: f64, b_rad: f64, q: usize, not_now: &[usize]) -> Decision {
-        let d = self.decide_inner(d_m, b_rad, q, not_now);
+        let d = self.decide_inner(d_m, b_rad, q, not_now, &[]);
         if not_now.is_empty() || d.best.time_to_go_s.is_finite() {
             d
         } else {
-            self.decide_inner(d_m, b_rad, q, &[])
+            self.decide_inner(d_m, b_rad, q, &[], &[])
         }
     }
 
-    fn decide_inner(&self, d_m: f64, b_rad: f64, q: usize, not_now: &[usize]) -> Decision {
+    /// [`Policy::decide`] without the maneuvers in `banned` (not now, nor after coasting):
+    /// the closed loop's guard against no-progress round trips (see the agent's guidance).
+    /// Falls back to `decide` if that leaves no finite choice.
+    pub fn decide_avoiding(&self, d_m: f64, b_rad: f64, q: usize, banned: &[usize]) -> Decision {
+        let d = self.decide_inner(d_m, b_rad, q, &[], banned);
+        if banned.is_empty() || d.best.time_to_go_s.is_finite() {
+            d
+        } else {
+            self.decide_inner(d_m, b_rad, q, &[], &[])
+        }
+    }
+
+    fn decide_inner(
+        &self,
+        d_m: f64,
+        b_rad: f64,
+        q: usize,
+        not_now: &[usize],
+        banned: &[usize],
+    ) -> Decision {
         let (s, c) = b_rad.sin_cos();
         let (gx, gy) = ((d_m * c) as f32, (d_m * s) as f32);
         if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
@@ -178,6 +194,9 @@ impl Policy {
         let mut second: Option<(f32, usize, f32)> = None;
         let agg = self.model.agg;
         for &p in &self.model.outgoing[q] {
+            if banned.contains(&p) {
+                continue;
+            }
             let mut mine = if not_now.contains(&p) {
                 (0.0f32, f32::INFINITY)
             } else {

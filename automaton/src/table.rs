@@ -25,7 +25,10 @@ use crate::library::Library;
 use crate::perturbation::PolicySpec;
 
 pub const MAGIC: &[u8; 8] = b"MATABLE\0";
-pub const FORMAT_VERSION: u32 = 1;
+/// Format version. 2: the same layout as 1, but lookups into stationary trims no longer
+/// blend across the target radius (`GridSpec::stencil_xy_same_side`), so a version-1 table
+/// holds different values for the same inputs and is refused (rebuild it).
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Solver settings recorded with the table.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -67,7 +67,13 @@ fn wrong_magic() {
 fn wrong_version() {
     let mut b = table(&samples()).to_bytes();
     b[8..12].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
-    refuse(&b, "format version 2 is not supported");
+    refuse(
+        &b,
+        &format!("format version {} is not supported", FORMAT_VERSION + 1),
+    );
+    // A version-1 table (lookups blended across the target radius) is refused too.
+    b[8..12].copy_from_slice(&1u32.to_le_bytes());
+    refuse(&b, "format version 1 is not supported");
 }
 
 #[test]

@@ -11,6 +11,11 @@
 //! J(s, hover) = 0 for d <= radius
 //! ```
 //!
+//! Lookups into a stationary trim (hover, turns on the spot) blend only grid nodes on the
+//! query's side of the target radius (`GridSpec::stencil_xy_same_side`), as the online
+//! policy does: there J jumps at the radius, and blending across it made the states just
+//! outside the target look nearly free.
+//!
 //! which is Eq. 15 rewritten with the separable weights alpha_ij = a_i b_j (for the
 //! worst case, max_ij = max_i max_j). The trim perturbation persists over the whole coast
 //! (Eq. 8): c_i(s, tau) is coasting tau in the perturbed trim i. M_p is kept on the grid,
@@ -28,9 +33,13 @@
 //! and the residual is a max: the output is bit-identical for any thread count. The inner
 //! loop works on stack arrays and allocates nothing.
 //!
-//! Convergence: start from J = +inf outside the goal (the iteration then decreases
-//! monotonically), stop when no node became reachable and max |J_new - J_old| <
-//! `tolerance_s`.
+//! Convergence: start from J = BIG outside the goal (the iteration then decreases
+//! monotonically), stop when no node still above the reachability threshold decreased and
+//! max |J_new - J_old| over reachable nodes < `tolerance_s`. A node whose robust backup
+//! refers to itself through the perturbed ends that miss the goal (J = c + w J, w < 1: the
+//! expected time of "try, and with weight w start over") decreases from BIG geometrically
+//! and turns finite after a few sweeps; stopping when no node *crossed* the threshold
+//! would end the iteration before that.
 
 use std::time::Instant;
 
@@ -256,7 +265,8 @@ fn iterate(
         .iter()
         .map(|w| vec![BIG_S; slab * w.maneuvers.len()])
         .collect();
-    // Per trim and distance row: whether any M value of the row is reachable yet.
+    // Per trim and distance row: whether any M value of the row is below BIG (reachable,
+    // or on its way: see the convergence note).
     let mut m_rows: Vec<Vec<bool>> = vec![vec![false; grid.n_d]; nq];
     let order = update_order(lib);
     let last_row = grid.n_d - 2;
@@ -295,7 +305,7 @@ fn iterate(
                                     let jv = if man.to == hover && x * x + y * y <= radius_sq {
                                         0.0
                                     } else {
-                                        grid.stencil_xy(x, y).0.apply(to_slab)
+                                        model.stencil(&grid, man.to, x, y).apply(to_slab)
                                     };
                                     acc = agg.fold(acc, pt.w, pt.cost_s + jv);
                                 }
@@ -306,7 +316,7 @@ fn iterate(
                 for (k, f) in m_rows[q].iter_mut().enumerate() {
                     *f = m_bufs[q][k * nb * np..(k + 1) * nb * np]
                         .iter()
-                        .any(|&v| v < UNREACHABLE_ABOVE);
+                        .any(|&v| v < BIG_S);
                 }
             }
             // Phase B: J_q from M_q (coast tau, then maneuver), in place: J_q is not read
@@ -321,6 +331,7 @@ fn iterate(
                     let mut res = 0.0f64;
                     let mut newly = 0u64;
                     let is_goal_row = q == hover && k < goal_rows;
+                    let stationary = model.stationary[q];
                     let mut acc = [0.0f32; MAX_MANEUVERS_PER_TRIM];
                     let mut tmp = [0.0f32; MAX_MANEUVERS_PER_TRIM];
                     let mut ends = [(0.0f32, 0.0f32); MAX_TRIM_POINTS];
@@ -349,7 +360,10 @@ fn iterate(
                                 for i in 0..ni {
                                     let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
                                     ends[i] = (x, y);
-                                    let d = (x * x + y * y).sqrt();
+                                    let mut d = (x * x + y * y).sqrt();
+                                    if stationary {
+                                        d = grid.same_side_m(d);
+                                    }
                                     let k0 = ((d * inv_dd) as usize).min(last_row);
                                     let lbi = if rows[k0] || rows[k0 + 1] {
                                         ((d - radius) * inv_speed).max(w.min_cost_s)
@@ -364,7 +378,7 @@ fn iterate(
                                 acc[..np].fill(agg.init());
                                 for i in 0..ni {
                                     let (x, y) = ends[i];
-                                    let (st, _) = grid.stencil_xy(x, y);
+                                    let st = model.stencil(&grid, q, x, y);
                                     st.apply_interleaved(mbuf, np, &mut tmp);
                                     let wi = w.coast.weights[i];
                                     for pi in 0..np {
@@ -378,12 +392,15 @@ fn iterate(
                         }
                         let v = best.min(BIG_S);
                         out[m] = v;
-                        if v < UNREACHABLE_ABOVE {
-                            if old >= UNREACHABLE_ABOVE {
+                        if old >= UNREACHABLE_ABOVE {
+                            // Not reachable yet, but improving: a retry loop (J = c + w J,
+                            // w < 1: some perturbed ends miss the goal and start over)
+                            // shrinks from BIG geometrically before it turns finite.
+                            if v < old {
                                 newly += 1;
-                            } else {
-                                res = res.max((old - v).abs() as f64);
                             }
+                        } else {
+                            res = res.max((old - v).abs() as f64);
                         }
                     }
                     (res, newly)

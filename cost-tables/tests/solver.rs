@@ -239,9 +239,12 @@ fn paper_example_and_plan_matches_table() {
         pn.table_time_s
     );
 
-    // Random starts within the grid range. Measured with the characterized library:
-    // median 0.76 s, worst 5.5 s (ARCHITECTURE.md, "Grid error": the table underestimates
-    // the last metre in hover, where J jumps at the goal edge); asserted with margin.
+    // Random starts within the grid range. Measured with the characterized library and
+    // same-side lookups in stationary trims (table format 2): median 1.09 s, worst 5.1 s,
+    // plan both shorter and longer than the table (signed -4.2 .. +5.1 s). Format 1
+    // (blending across the target radius) gave median 0.76 s, worst 5.5 s, mostly an
+    // optimistic table. ARCHITECTURE.md, "Grid error": the last metre near the goal, where
+    // J jumps at the radius in the stationary trims. Asserted with margin.
     let mut seed: u64 = 7;
     let mut next = || {
         seed = seed
@@ -274,7 +277,7 @@ fn paper_example_and_plan_matches_table() {
     let median = errs[errs.len() / 2];
     eprintln!("plan vs table: worst {worst:.3} s, median {median:.3} s");
     assert!(
-        worst < 8.0 && median < 1.0,
+        worst < 8.0 && median < 1.5,
         "plan vs table: worst {worst:.3} s, median {median:.3} s"
     );
 }
