@@ -90,7 +90,7 @@ def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
     proc = subprocess.run([str(binary("ma-agent")), "eval", "--scenario", "all", "--seeds", "5", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    for scenario in ["random", "wind"]:
+    for scenario in ["random", "wind", "small-target"]:
         rows = (tmp_path / f"{scenario}.csv").read_text().splitlines()
         assert len(rows) == 36 and all(r.startswith(scenario + ",") for r in rows[1:])
         # The paper's numbers belong to its example only: the "paper" column is "-" here.
@@ -111,6 +111,18 @@ def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
         assert float(r["final_error_m"]) >= 0 and float(r["path_length_m"]) > 0
     md = (tmp_path / "paper.md").read_text()
     assert "9.45" in md and "18.92" in md  # the paper's numbers beside ours
+    for scenario in ["paper", "random", "wind", "small-target"]:
+        md = (tmp_path / f"{scenario}.md").read_text()
+        # The three findings, each with its test, p-value and a verdict.
+        findings = [l for l in md.split("## The paper's findings")[1].splitlines() if l.startswith("| 1.") or
+                    l.startswith("| 2a.") or l.startswith("| 2b.") or l.startswith("| 3.")]
+        assert len(findings) == 4, md
+        for l in findings:
+            cells = [c.strip() for c in l.split("|")[1:-1]]
+            assert float(cells[4]) <= 1.0 and cells[5].split(":")[0] in ("holds", "does not hold", "not shown (no significant difference)"), l
+        assert "Wilcoxon signed-rank" in md
+    small = [dict(zip(header, r.split(","))) for r in (tmp_path / "small-target.csv").read_text().splitlines()[1:]]
+    assert small and all(r["reached"] in ("true", "false") for r in small)
     for fig in ["paper-fig1-planned.svg", "paper-fig2-open-loop.svg", "paper-fig3-closed-loop.svg"]:
         svg = (tmp_path / fig).read_text()
         assert svg.startswith("<svg") and "Fig." in svg

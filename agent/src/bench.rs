@@ -48,6 +48,7 @@ pub async fn run(samples: usize) -> Result<()> {
         alt_m: 10.0,
         radius_m: 0.5,
         hold_s: 0.0,
+        pass_through: false,
     }];
 
     // 1. Core per-step cost, on estimates sweeping distance and bearing.

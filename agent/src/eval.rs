@@ -191,6 +191,7 @@ pub fn closed_loop_traced(
         alt_m: ALT_M,
         radius_m: case.goal.radius_m,
         hold_s: 0.0,
+        pass_through: false,
     };
     let mut g = match policy {
         Some(p) => Guidance::new(p, lib, vec![leg], CONTROL_DT_S),
@@ -472,6 +473,39 @@ pub fn wind_cases(lib: &Library, seeds: u64) -> Vec<Case> {
     cases
 }
 
+/// Target radius of the small-target scenario: the grid's distance step.
+pub const SMALL_TARGET_RADIUS_M: f64 = 0.25;
+/// Grid range of the small-target tables (the paper's goal is 25.4 m away).
+pub const SMALL_TARGET_DMAX_M: f64 = 30.0;
+
+/// The paper's example and disturbances with a target radius of one grid step
+/// ([`SMALL_TARGET_RADIUS_M`]), flown with tables built for that radius: the paper's
+/// section 3 case where primitive uncertainty is of the order of the grid resolution.
+pub fn small_target_cases(lib: &Library, seeds: u64) -> Vec<Case> {
+    let mut cases = paper_cases(lib, seeds);
+    for c in &mut cases {
+        c.goal.radius_m = SMALL_TARGET_RADIUS_M;
+    }
+    cases
+}
+
+/// Run the small-target scenario with tables built for its radius.
+pub fn run_small_target(
+    lib: &Library,
+    nominal: &Policy,
+    robust: &Policy,
+    seeds: u64,
+    out: &Path,
+) -> Result<Vec<Row>> {
+    let cases = small_target_cases(lib, seeds);
+    let about = format!(
+        "The paper's example (start 3 m/s north, goal 5.1 m north, 24.9 m east) and disturbances, with a \
+         target radius of {SMALL_TARGET_RADIUS_M} m, the grid's distance step, and tables built for that radius \
+         (D_max {SMALL_TARGET_DMAX_M} m). `ma-agent eval --scenario small-target --seeds {seeds}`."
+    );
+    run_scenario("small-target", &about, &cases, lib, nominal, robust, out)
+}
+
 /// Run the random scenario.
 pub fn run_random(
     lib: &Library,
@@ -627,10 +661,10 @@ fn run_scenario(
         let (lm, _, _) = stats(&rs.iter().map(|r| r.path_length_m).collect::<Vec<_>>());
         let _ = writeln!(md, "| {policy} | {dm:.2} | {em:.2} | {lm:.1} |");
     }
+    md.push_str(&findings(scenario, &rows));
     let _ = writeln!(
         md,
-        "\nNot yet in this report: statistical tests of the paper's findings, the small-target scenario. \
-         The pursuit baseline's \"predicted\" time is distance / speed plus the turn, not a table value.\n\n\
+        "\nThe pursuit baseline's \"predicted\" time is distance / speed plus the turn, not a table value.\n\n\
          Figures (first 5 seeds overlaid): `{scenario}-fig1-planned.svg` (the plans of the first seed), \
          `{scenario}-fig2-open-loop.svg` (plans executed without feedback), \
          `{scenario}-fig3-closed-loop.svg` (closed loop)."
@@ -725,6 +759,7 @@ pub fn cases(scenario: &str, lib: &Library, seeds: u64) -> Option<Vec<Case>> {
         "paper" => paper_cases(lib, seeds),
         "random" => random_cases(lib, seeds),
         "wind" => wind_cases(lib, seeds),
+        "small-target" => small_target_cases(lib, seeds),
         _ => return None,
     })
 }
@@ -766,4 +801,124 @@ pub fn trace(
         );
     }
     Ok(out)
+}
+
+/// Per seed, the value of `f` for one policy and mode, in seed order; unreached closed-loop
+/// flights count as the timeout ([`MAX_FLIGHT_S`]) where `censor` is set.
+fn per_seed(rows: &[Row], policy: &str, mode: &str, f: impl Fn(&Row) -> f64) -> Vec<f64> {
+    let mut v: Vec<(u64, f64)> = rows
+        .iter()
+        .filter(|r| r.policy == policy && r.mode == mode)
+        .map(|r| (r.seed, f(r)))
+        .collect();
+    v.sort_by_key(|x| x.0);
+    v.into_iter().map(|x| x.1).collect()
+}
+
+/// The paper's three findings, each a one-sided paired Wilcoxon signed-rank test over the
+/// seeds at the 5 % level, with the mean difference and its bootstrap 95 % interval.
+fn findings(scenario: &str, rows: &[Row]) -> String {
+    use crate::stats::{mean_difference_ci, wilcoxon};
+    let arrival = |r: &Row| {
+        if r.reached {
+            r.arrival_time_s
+        } else {
+            MAX_FLIGHT_S
+        }
+    };
+    let tests: [(&str, &str, Vec<f64>, Vec<f64>); 4] = [
+        (
+            "1. open loop, the robust plan stays closer to its goal: miss distance robust < nominal (m)",
+            "open-loop miss",
+            per_seed(rows, "robust", "open_loop", |r| r.final_error_m),
+            per_seed(rows, "nominal", "open_loop", |r| r.final_error_m),
+        ),
+        (
+            "2a. closed loop, robust arrives sooner: flown time robust < nominal (s; unreached = 120 s)",
+            "flown time",
+            per_seed(rows, "robust", "closed_loop", arrival),
+            per_seed(rows, "nominal", "closed_loop", arrival),
+        ),
+        (
+            "2b. closed loop, robust predicts its arrival better: abs(predicted - flown) robust < nominal (s; reached flights)",
+            "prediction error",
+            per_seed(rows, "robust", "closed_loop", |r| {
+                (r.predicted_time_s - r.arrival_time_s).abs()
+            }),
+            per_seed(rows, "nominal", "closed_loop", |r| {
+                (r.predicted_time_s - r.arrival_time_s).abs()
+            }),
+        ),
+        (
+            "3. nominal bounces around the target, robust less: target entries robust < nominal",
+            "target entries",
+            per_seed(rows, "robust", "closed_loop", |r| r.reentries as f64),
+            per_seed(rows, "nominal", "closed_loop", |r| r.reentries as f64),
+        ),
+    ];
+    let mut md = String::from(
+        "\n## The paper's findings\n\nEach: one-sided Wilcoxon signed-rank test on the per-seed differences \
+         (flights paired by seed: same disturbances), normal approximation with tie correction, zero \
+         differences dropped; the finding holds at 95 % confidence when p < 0.05. Mean difference with a \
+         bootstrap 95 % interval (2,000 resamples, seed 1). A flight that did not reach the goal counts as \
+         unreached in the prediction error (left out) and as 120 s in the flown time.\n\n\
+         | finding | mean difference [95 % CI] | pairs | z | p | verdict |\n|---|---|---|---|---|---|\n",
+    );
+    for (label, _, a, b) in &tests {
+        let t = wilcoxon(a, b);
+        let (m, lo, hi) = mean_difference_ci(a, b, 2000, 1);
+        let p = t.p_less;
+        let verdict = if p < 0.05 {
+            "holds".to_string()
+        } else if t.p_greater < 0.05 {
+            format!(
+                "does not hold: the opposite holds (p = {:.2e})",
+                t.p_greater
+            )
+        } else {
+            "not shown (no significant difference)".to_string()
+        };
+        let _ = writeln!(
+            md,
+            "| {label} | {m:+.2} [{lo:+.2}, {hi:+.2}] | {} | {:.2} | {p:.2e} | {verdict} |",
+            t.n, t.z
+        );
+    }
+    // Evidence for the findings that do not hold, measured on the same rows.
+    let planned_n = per_seed(rows, "nominal", "planned", |r| r.arrival_time_s);
+    let planned_r = per_seed(rows, "robust", "planned", |r| r.arrival_time_s);
+    let same_plan = planned_n
+        .iter()
+        .zip(&planned_r)
+        .filter(|(a, b)| (*a - *b).abs() < 1e-6)
+        .count();
+    let mean = |v: &[f64]| {
+        let f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+        f.iter().sum::<f64>() / f.len().max(1) as f64
+    };
+    let _ = writeln!(
+        md,
+        "\nEvidence behind the verdicts: the two tables made the same plan for {same_plan}/{} seeds \
+         (finding 1 cannot differ there); mean open-loop miss nominal {:.2} m, robust {:.2} m; mean \
+         abs(predicted - flown) nominal {:.2} s, robust {:.2} s. A finding \"not shown\" means the \
+         difference is within the seed-to-seed spread at this number of seeds; the interval column \
+         gives its size.",
+        planned_n.len(),
+        mean(&tests[0].3),
+        mean(&tests[0].2),
+        mean(&tests[2].3),
+        mean(&tests[2].2),
+    );
+    let bounce = |policy: &str| {
+        let e = per_seed(rows, policy, "closed_loop", |r| r.reentries as f64);
+        (e.iter().filter(|&&x| x >= 2.0).count(), e.len())
+    };
+    let (bn, n) = bounce("nominal");
+    let (br, _) = bounce("robust");
+    let _ = writeln!(
+        md,
+        "\nFlights that entered the target more than once (\"bouncing\"): nominal {bn}/{n}, robust {br}/{n}. \
+         Scenario `{scenario}`."
+    );
+    md
 }

@@ -32,6 +32,8 @@ pub struct FlyOptions {
     /// Control rate, Hz of vehicle time: the agent asks for state at this rate and answers
     /// every state message with a set-point.
     pub rate_hz: f64,
+    /// Reach every waypoint in hover (no pass-through, see `guidance::Leg::pass_through`).
+    pub stop_at_waypoints: bool,
 }
 
 /// The sidecar `NAME.sim.toml` beside a mission: how the bundled simulator starts.
@@ -203,6 +205,7 @@ fn legs_of(
                 alt_m: alt,
                 radius_m: radius_m.unwrap_or(opts.radius_m).max(opts.radius_m),
                 hold_s,
+                pass_through: !opts.stop_at_waypoints,
             }),
             Command::LoiterTime { time_s } => legs.push(Leg {
                 north_m: n.expect("loiters have positions"),
@@ -210,6 +213,7 @@ fn legs_of(
                 alt_m: alt,
                 radius_m: opts.radius_m,
                 hold_s: time_s,
+                pass_through: false,
             }),
             Command::Land => {
                 if let (Some(n), Some(e)) = (n, e) {
@@ -220,6 +224,7 @@ fn legs_of(
                         alt_m: alt,
                         radius_m: opts.radius_m,
                         hold_s: 0.0,
+                        pass_through: false,
                     });
                 }
                 land_at_end = true;
@@ -233,6 +238,7 @@ fn legs_of(
                     alt_m: alt,
                     radius_m: opts.radius_m,
                     hold_s: 0.0,
+                    pass_through: false,
                 });
                 land_at_end = true;
                 break;

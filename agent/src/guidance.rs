@@ -25,6 +25,11 @@ pub struct Leg {
     pub alt_m: f64,
     pub radius_m: f64,
     pub hold_s: f64,
+    /// Pass-through rule: an intermediate waypoint (not the last leg) flagged so is reached
+    /// on entering its radius in any trim, and the flight goes on to the next leg without
+    /// stopping (a running maneuver finishes first). ArduCopter likewise does not stop at a
+    /// waypoint without a delay. The last leg, and legs with a hold time, end in hover.
+    pub pass_through: bool,
 }
 
 /// A state estimate in vehicle time.
@@ -222,7 +227,7 @@ impl<'a> Guidance<'a> {
         if let Phase::Holding { until_s } = self.phase {
             return self.hold(est, d, until_s);
         }
-        if d <= leg.radius_m && speed < 0.2 {
+        if d <= leg.radius_m && (speed < 0.2 || self.passes()) {
             return self.reach(est, d, t0, predicted);
         }
         let r = (PURSUIT_YAW_GAIN * b).clamp(-PURSUIT_RATE_RAD_S, PURSUIT_RATE_RAD_S);
@@ -305,6 +310,12 @@ impl<'a> Guidance<'a> {
             .expect("a library has trims")
     }
 
+    /// Whether the active leg is passed through (see [`Leg::pass_through`]).
+    fn passes(&self) -> bool {
+        let leg = &self.legs[self.leg];
+        leg.pass_through && leg.hold_s <= 0.0 && self.leg + 1 < self.legs.len()
+    }
+
     fn trim_setpoint(&self, q: usize, alt_m: f64) -> Setpoint {
         let t = &self.lib.trims[q];
         Setpoint {
@@ -350,6 +361,10 @@ impl<'a> Guidance<'a> {
         let ttg_now = policy.time_to_go(d, b, q);
         let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, ttg_now));
 
+        // Pass-through waypoint: reached on entering the radius, whatever the trim.
+        if d <= leg.radius_m && self.passes() && !matches!(self.phase, Phase::Holding { .. }) {
+            return self.reach(est, d, t0, predicted);
+        }
         // A running maneuver goes on until T_p.
         if let Phase::Maneuver { p, until_s } = self.phase {
             if est.t_s < until_s {
@@ -439,6 +454,17 @@ mod tests {
         .unwrap()
     }
 
+    fn robust(lib: &Library) -> Policy {
+        let grid = cost_tables::defaults::default_grid(lib, 0.5);
+        let spec = automaton::PolicySpec::robust();
+        let settings = automaton::SolverSettings::default();
+        let (t, _, _) = cost_tables::defaults::load_or_build(lib, grid, spec, settings, || {
+            Ok(cost_tables::bellman::solve(lib, grid, spec, settings, &mut |_, _| {})?.0)
+        })
+        .unwrap();
+        Policy::new(t, lib, 0.05).unwrap()
+    }
+
     fn at(t_s: f64, north_m: f64, east_m: f64) -> Estimate {
         Estimate {
             t_s,
@@ -462,6 +488,7 @@ mod tests {
                 alt_m: 10.0,
                 radius_m: 0.5,
                 hold_s: 2.0,
+                pass_through: false,
             },
             Leg {
                 north_m: 10.0,
@@ -469,6 +496,7 @@ mod tests {
                 alt_m: 12.0,
                 radius_m: 0.5,
                 hold_s: 0.0,
+                pass_through: false,
             },
         ];
         let mut g = Guidance::pursuit(&lib, legs, 0.05);
@@ -492,6 +520,45 @@ mod tests {
             Some((1, 17.0))
         );
         assert_eq!(out.activity, Activity::Done);
+    }
+
+    #[test]
+    fn pass_through_waypoints_are_reached_at_speed_but_the_last_in_hover() {
+        let lib = lib();
+        let leg = |north_m, pass_through| Leg {
+            north_m,
+            east_m: 0.0,
+            alt_m: 10.0,
+            radius_m: 1.0,
+            hold_s: 0.0,
+            pass_through,
+        };
+        let fast = |t_s, north_m| Estimate {
+            u_m_s: 2.0,
+            ..at(t_s, north_m, 0.0)
+        };
+        for g in [
+            &mut Guidance::pursuit(&lib, vec![leg(10.0, true), leg(20.0, true)], 0.05),
+            &mut Guidance::new(
+                &robust(&lib),
+                &lib,
+                vec![leg(10.0, true), leg(20.0, true)],
+                0.05,
+            ),
+        ] {
+            g.step(&fast(0.0, 0.0));
+            // Inside the first radius at 2 m/s: passed, on to the second leg.
+            let out = g.step(&fast(5.0, 9.5));
+            assert_eq!(out.reached.map(|r| r.index), Some(0), "{out:?}");
+            assert_eq!(out.leg, 1);
+            // The last leg is not passed through at speed.
+            let out = g.step(&fast(10.0, 19.6));
+            assert_eq!(out.reached, None, "{out:?}");
+        }
+        // Without the flag the first waypoint is not reached at speed either.
+        let mut g = Guidance::pursuit(&lib, vec![leg(10.0, false), leg(20.0, false)], 0.05);
+        g.step(&fast(0.0, 0.0));
+        assert_eq!(g.step(&fast(5.0, 9.5)).reached, None);
     }
 
     #[test]

@@ -6,3 +6,4 @@ pub mod eval;
 pub mod fly;
 pub mod guidance;
 pub mod link;
+pub mod stats;

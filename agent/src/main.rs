@@ -67,11 +67,15 @@ enum Command {
         /// message is answered with a set-point.
         #[arg(long, default_value_t = 20.0)]
         rate: f64,
+        /// Reach every waypoint in hover. By default an intermediate waypoint without a hold
+        /// time is passed through: reached on entering its acceptance radius at any speed.
+        #[arg(long)]
+        stop_at_waypoints: bool,
     },
     /// The paper's experiment in-process (simulated time): planned, open-loop and closed-loop
     /// flights over many seeds; writes DIR/<scenario>.csv and .md.
     Eval {
-        /// Scenario set: paper, random, wind or all.
+        /// Scenario set: paper, random, small-target, wind or all.
         #[arg(long, default_value = "paper")]
         scenario: String,
         #[arg(long, default_value_t = 200)]
@@ -106,33 +110,57 @@ fn main() -> Result<()> {
     } = &command
     {
         let which: Vec<&str> = match scenario.as_str() {
-            "all" => vec!["paper", "random", "wind"],
-            s @ ("paper" | "random" | "wind") => vec![s],
+            "all" => vec!["paper", "random", "small-target", "wind"],
+            s @ ("paper" | "random" | "small-target" | "wind") => vec![s],
             other => anyhow::bail!(
-                "--scenario {other:?}: expected paper, random, wind or all (small-target is not in this version)"
+                "--scenario {other:?}: expected paper, random, small-target, wind or all"
             ),
         };
         let lib = automaton::Library::load(cost_tables::defaults::default_library_path())?;
-        let load = |spec: automaton::PolicySpec| -> Result<automaton::Policy> {
-            let grid = cost_tables::defaults::default_grid(&lib, 0.5);
+        let load = |spec: automaton::PolicySpec,
+                    grid: automaton::GridSpec|
+         -> Result<automaton::Policy> {
             let settings = automaton::SolverSettings::default();
             let (t, _, _) =
                 cost_tables::defaults::load_or_build(&lib, grid, spec, settings, || {
                     eprintln!(
-                        "ma-agent eval: building the {:?} table (first use)...",
-                        spec.kind
+                        "ma-agent eval: building the {:?} table for radius {} m (first use)...",
+                        spec.kind, grid.radius_m
                     );
                     Ok(cost_tables::bellman::solve(&lib, grid, spec, settings, &mut |_, _| {})?.0)
                 })?;
             Ok(automaton::Policy::new(t, &lib, 0.05)?)
         };
+        let grid = cost_tables::defaults::default_grid(&lib, 0.5);
         let (nominal, robust) = (
-            load(automaton::PolicySpec::nominal())?,
-            load(automaton::PolicySpec::robust())?,
+            load(automaton::PolicySpec::nominal(), grid)?,
+            load(automaton::PolicySpec::robust(), grid)?,
         );
+        // The small-target tables are built only when that scenario runs.
+        let small_grid = automaton::GridSpec::new(
+            agent::eval::SMALL_TARGET_DMAX_M,
+            cost_tables::defaults::DEFAULT_DD_M,
+            cost_tables::defaults::DEFAULT_BEARINGS,
+            lib.trims.len(),
+            agent::eval::SMALL_TARGET_RADIUS_M,
+            lib.max_speed_m_s(),
+        );
+        let small = if which.contains(&"small-target") {
+            Some((
+                load(automaton::PolicySpec::nominal(), small_grid)?,
+                load(automaton::PolicySpec::robust(), small_grid)?,
+            ))
+        } else {
+            None
+        };
+        let tables = |s: &str| match (s, &small) {
+            ("small-target", Some((n, r))) => (n, r),
+            _ => (&nominal, &robust),
+        };
         if let Some(seed) = trace {
             for s in which {
-                let text = agent::eval::trace(s, *seed, &lib, &nominal, &robust)?;
+                let (n, r) = tables(s);
+                let text = agent::eval::trace(s, *seed, &lib, n, r)?;
                 use std::io::Write;
                 match std::io::stdout().lock().write_all(text.as_bytes()) {
                     // `| head` closed the pipe: not an error.
@@ -147,6 +175,10 @@ fn main() -> Result<()> {
             match s {
                 "paper" => agent::eval::run_paper(&lib, &nominal, &robust, n, out)?,
                 "random" => agent::eval::run_random(&lib, &nominal, &robust, n, out)?,
+                "small-target" => {
+                    let (sn, sr) = tables(s);
+                    agent::eval::run_small_target(&lib, sn, sr, n, out)?
+                }
                 _ => agent::eval::run_wind(&lib, &nominal, &robust, n, out)?,
             };
         }
@@ -174,6 +206,7 @@ fn main() -> Result<()> {
         json,
         record,
         rate,
+        stop_at_waypoints,
     } = command
     else {
         unreachable!("bench handled above")
@@ -199,6 +232,7 @@ fn main() -> Result<()> {
         component_id: compid,
         record,
         rate_hz: rate,
+        stop_at_waypoints,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
