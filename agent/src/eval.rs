@@ -410,23 +410,6 @@ fn stats(v: &[f64]) -> (f64, f64, f64) {
     (mean, sd, p95)
 }
 
-/// Run the paper scenario and write `DIR/paper.csv` and `DIR/paper.md`.
-pub fn run_paper(
-    lib: &Library,
-    nominal: &Policy,
-    robust: &Policy,
-    seeds: u64,
-    out: &Path,
-) -> Result<Vec<Row>> {
-    let cases = paper_cases(lib, seeds);
-    let about = format!(
-        "Start at the origin flying north at 3 m/s (trim 4), goal 5.1 m north and 24.9 m east, hover \
-         within 0.5 m, heading free. Each seed draws a wind of 0-1 m/s from a random direction, 0.3 m/s \
-         turbulence and a 5 % parameter spread; sensors RTK-grade. `ma-agent eval --scenario paper --seeds {seeds}`."
-    );
-    run_scenario("paper", &about, &cases, lib, nominal, robust, out)
-}
-
 /// Random goals within 40 m of random starts (trim and heading), the paper's disturbances.
 pub fn random_cases(lib: &Library, seeds: u64) -> Vec<Case> {
     use rand::{Rng, SeedableRng};
@@ -489,53 +472,31 @@ pub fn small_target_cases(lib: &Library, seeds: u64) -> Vec<Case> {
     cases
 }
 
-/// Run the small-target scenario with tables built for its radius.
-pub fn run_small_target(
+/// Run one scenario set (`paper`, `random`, `small-target` or `wind`) and write
+/// `DIR/<scenario>.csv`, `.md` and the figures. The small-target set wants tables built
+/// for [`SMALL_TARGET_RADIUS_M`].
+pub fn run(
+    scenario: &str,
     lib: &Library,
     nominal: &Policy,
     robust: &Policy,
     seeds: u64,
     out: &Path,
 ) -> Result<Vec<Row>> {
-    let cases = small_target_cases(lib, seeds);
-    let about = format!(
-        "The paper's example (start 3 m/s north, goal 5.1 m north, 24.9 m east) and disturbances, with a \
+    let cases = cases(scenario, lib, seeds).with_context(|| format!("no scenario {scenario:?}"))?;
+    let about = match scenario {
+        "paper" => format!("Start at the origin flying north at 3 m/s (trim 4), goal 5.1 m north and 24.9 m east, hover \
+         within 0.5 m, heading free. Each seed draws a wind of 0-1 m/s from a random direction, 0.3 m/s \
+         turbulence and a 5 % parameter spread; sensors RTK-grade. `ma-agent eval --scenario paper --seeds {seeds}`."),
+        "random" => format!("{seeds} goals 3-40 m away in random directions, from random start trims and headings, hover within \
+         0.5 m; the paper's disturbances. `ma-agent eval --scenario random --seeds {seeds}`."),
+        "small-target" => format!("The paper's example (start 3 m/s north, goal 5.1 m north, 24.9 m east) and disturbances, with a \
          target radius of {SMALL_TARGET_RADIUS_M} m, the grid's distance step, and tables built for that radius \
-         (D_max {SMALL_TARGET_DMAX_M} m). `ma-agent eval --scenario small-target --seeds {seeds}`."
-    );
-    run_scenario("small-target", &about, &cases, lib, nominal, robust, out)
-}
-
-/// Run the random scenario.
-pub fn run_random(
-    lib: &Library,
-    nominal: &Policy,
-    robust: &Policy,
-    seeds: u64,
-    out: &Path,
-) -> Result<Vec<Row>> {
-    let cases = random_cases(lib, seeds);
-    let about = format!(
-        "{seeds} goals 3-40 m away in random directions, from random start trims and headings, hover within \
-         0.5 m; the paper's disturbances. `ma-agent eval --scenario random --seeds {seeds}`."
-    );
-    run_scenario("random", &about, &cases, lib, nominal, robust, out)
-}
-
-/// Run the wind sweep.
-pub fn run_wind(
-    lib: &Library,
-    nominal: &Policy,
-    robust: &Policy,
-    seeds: u64,
-    out: &Path,
-) -> Result<Vec<Row>> {
-    let cases = wind_cases(lib, seeds);
-    let about = format!(
-        "The paper's example with a steady wind swept from 0 to 5 m/s over the {seeds} seeds (random \
-         directions) and gusts of 0.2 x the wind speed. `ma-agent eval --scenario wind --seeds {seeds}`."
-    );
-    run_scenario("wind", &about, &cases, lib, nominal, robust, out)
+         (D_max {SMALL_TARGET_DMAX_M} m). `ma-agent eval --scenario small-target --seeds {seeds}`."),
+        _ => format!("The paper's example with a steady wind swept from 0 to 5 m/s over the {seeds} seeds (random \
+         directions) and gusts of 0.2 x the wind speed. `ma-agent eval --scenario wind --seeds {seeds}`."),
+    };
+    run_scenario(scenario, &about, &cases, lib, nominal, robust, out)
 }
 
 fn run_scenario(

@@ -172,15 +172,8 @@ fn main() -> Result<()> {
         }
         for s in which {
             let n = (*seeds).max(1);
-            match s {
-                "paper" => agent::eval::run_paper(&lib, &nominal, &robust, n, out)?,
-                "random" => agent::eval::run_random(&lib, &nominal, &robust, n, out)?,
-                "small-target" => {
-                    let (sn, sr) = tables(s);
-                    agent::eval::run_small_target(&lib, sn, sr, n, out)?
-                }
-                _ => agent::eval::run_wind(&lib, &nominal, &robust, n, out)?,
-            };
+            let (sn, sr) = tables(s);
+            agent::eval::run(s, &lib, sn, sr, n, out)?;
         }
         return Ok(());
     }
