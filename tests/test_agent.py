@@ -87,7 +87,8 @@ def test_from_vehicle_downloads_the_uploaded_mission_and_flies_it():
 
 
 def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
-    proc = subprocess.run([str(binary("ma-agent")), "eval", "--scenario", "all", "--seeds", "5", "--out", str(tmp_path)],
+    proc = subprocess.run([str(binary("ma-agent")), "eval", "--scenario", "all", "--seeds", "5", "--mavlink", "2",
+                           "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     for scenario in ["random", "wind", "small-target"]:
@@ -121,6 +122,13 @@ def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
             cells = [c.strip() for c in l.split("|")[1:-1]]
             assert float(cells[4]) <= 1.0 and cells[5].split(":")[0] in ("holds", "does not hold", "not shown (no significant difference)"), l
         assert "Wilcoxon signed-rank" in md
+    # Two seeds flown again through the real MAVLink path (ma-agent fly + xcell-sim over TCP).
+    mav = (tmp_path / "paper.md").read_text().split("## The real MAVLink path (2 seeds)")[1]
+    per_flight = [l for l in mav.splitlines() if l.startswith("| 1 |") or l.startswith("| 2 |")]
+    assert len(per_flight) == 4, mav
+    for l in per_flight:
+        inproc, mavlink = float(l.split("|")[3]), float(l.split("|")[4])
+        assert 10.0 < mavlink < 120.0 and 10.0 < inproc < 120.0, l
     small = [dict(zip(header, r.split(","))) for r in (tmp_path / "small-target.csv").read_text().splitlines()[1:]]
     assert small and all(r["reached"] in ("true", "false") for r in small)
     for fig in ["paper-fig1-planned.svg", "paper-fig2-open-loop.svg", "paper-fig3-closed-loop.svg"]:

@@ -46,6 +46,8 @@ pub struct SimSidecar {
     /// `SPEED,FROM_DEG`.
     pub wind: Option<String>,
     pub gust: Option<f64>,
+    /// Relative spread of the physical parameters, as `xcell-sim --param-spread`.
+    pub param_spread: Option<f64>,
     pub speedup: Option<f64>,
 }
 
@@ -120,6 +122,9 @@ async fn start_bundled_sim(side: &SimSidecar, speedup: f64) -> Result<(BundledSi
     }
     if let Some(g) = side.gust {
         cmd.args(["--gust", &g.to_string()]);
+    }
+    if let Some(p) = side.param_spread {
+        cmd.args(["--param-spread", &p.to_string()]);
     }
     cmd.stdout(Stdio::piped())
         .stderr(Stdio::inherit())

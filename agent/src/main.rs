@@ -86,6 +86,14 @@ enum Command {
         /// decision (time, state, distance, time-to-go, action) instead of the report.
         #[arg(long, value_name = "SEED")]
         trace: Option<u64>,
+        /// Also fly the first K seeds of the paper scenario through the real MAVLink path
+        /// (`ma-agent fly` against the bundled `xcell-sim`) and compare them with the
+        /// in-process flights in DIR/paper.md.
+        #[arg(long, value_name = "K")]
+        mavlink: Option<u64>,
+        /// Simulator speed-up for the MAVLink sample.
+        #[arg(long, default_value_t = 10.0)]
+        mavlink_speedup: f64,
     },
     /// Guidance-core step cost and state-to-set-point latency over loopback.
     Bench {
@@ -107,6 +115,8 @@ fn main() -> Result<()> {
         seeds,
         out,
         trace,
+        mavlink,
+        mavlink_speedup,
     } = &command
     {
         let which: Vec<&str> = match scenario.as_str() {
@@ -116,6 +126,9 @@ fn main() -> Result<()> {
                 "--scenario {other:?}: expected paper, random, small-target, wind or all"
             ),
         };
+        if mavlink.is_some() && !which.contains(&"paper") {
+            anyhow::bail!("--mavlink flies seeds of the paper scenario: use --scenario paper or all");
+        }
         let lib = automaton::Library::load(cost_tables::defaults::default_library_path())?;
         let load = |spec: automaton::PolicySpec,
                     grid: automaton::GridSpec|
@@ -173,7 +186,17 @@ fn main() -> Result<()> {
         for s in which {
             let n = (*seeds).max(1);
             let (sn, sr) = tables(s);
-            agent::eval::run(s, &lib, sn, sr, n, out)?;
+            let rows = agent::eval::run(s, &lib, sn, sr, n, out)?;
+            if let (Some(k), "paper") = (mavlink, s) {
+                let k = (*k).clamp(1, n);
+                let flights =
+                    agent::eval::mavlink_sample(&lib, k, *mavlink_speedup, &out.join("mavlink"))?;
+                let md = agent::eval::mavlink_report(&flights, &rows, *mavlink_speedup);
+                let path = out.join("paper.md");
+                let mut text = std::fs::read_to_string(&path)?;
+                text.push_str(&md);
+                std::fs::write(&path, text)?;
+            }
         }
         return Ok(());
     }
