@@ -12,7 +12,8 @@
 //!
 //! A guard against no-progress round trips (`RoundTripGuard`) bans, for a while, a short
 //! maneuver that keeps being undone by the next one. At start the current trim is the
-//! library trim nearest to the measured velocity and turn rate. Altitude is held at the leg's altitude by the autopilot, as in the paper.
+//! library trim nearest to the measured velocity and turn rate. Altitude is held at the
+//! leg's altitude by the autopilot, as in the paper.
 
 use automaton::frame::Pose;
 use automaton::{Library, Policy};

@@ -127,7 +127,9 @@ fn main() -> Result<()> {
             ),
         };
         if mavlink.is_some() && !which.contains(&"paper") {
-            anyhow::bail!("--mavlink flies seeds of the paper scenario: use --scenario paper or all");
+            anyhow::bail!(
+                "--mavlink flies seeds of the paper scenario: use --scenario paper or all"
+            );
         }
         let lib = automaton::Library::load(cost_tables::defaults::default_library_path())?;
         let load = |spec: automaton::PolicySpec,
