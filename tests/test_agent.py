@@ -116,8 +116,9 @@ def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
         md = (tmp_path / f"{scenario}.md").read_text()
         # The three findings, each with its test, p-value and a verdict.
         findings = [l for l in md.split("## The paper's findings")[1].splitlines() if l.startswith("| 1.") or
-                    l.startswith("| 2a.") or l.startswith("| 2b.") or l.startswith("| 3.")]
-        assert len(findings) == 4, md
+                    l.startswith("| 2a.") or l.startswith("| 2b.") or l.startswith("| 3.") or
+                    l.startswith("| 3b.")]
+        assert len(findings) == 5, md
         for l in findings:
             cells = [c.strip() for c in l.split("|")[1:-1]]
             assert float(cells[4]) <= 1.0 and cells[5].split(":")[0] in ("holds", "does not hold", "not shown (no significant difference)"), l

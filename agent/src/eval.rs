@@ -609,7 +609,7 @@ fn run_scenario(
             rs.len()
         );
     }
-    let _ = writeln!(md, "\n| closed loop | |predicted - flown| mean (s) | target entries mean | path length mean (m) |");
+    let _ = writeln!(md, "\n| closed loop | abs(predicted - flown) mean (s) | target entries mean | path length mean (m) |");
     let _ = writeln!(md, "|---|---|---|---|");
     for policy in ["nominal", "robust", "pursuit"] {
         let rs = pick(policy, "closed_loop");
@@ -787,7 +787,7 @@ fn findings(scenario: &str, rows: &[Row]) -> String {
             MAX_FLIGHT_S
         }
     };
-    let tests: [(&str, &str, Vec<f64>, Vec<f64>); 4] = [
+    let tests: [(&str, &str, Vec<f64>, Vec<f64>); 5] = [
         (
             "1. open loop, the robust plan stays closer to its goal: miss distance robust < nominal (m)",
             "open-loop miss",
@@ -815,6 +815,13 @@ fn findings(scenario: &str, rows: &[Row]) -> String {
             "target entries",
             per_seed(rows, "robust", "closed_loop", |r| r.reentries as f64),
             per_seed(rows, "nominal", "closed_loop", |r| r.reentries as f64),
+        ),
+        (
+            "3b. nominal bounces more often: flights entering the target more than once, robust < nominal \
+             (on 0/1 outcomes the test is the sign test, i.e. McNemar's test on the discordant seeds)",
+            "bouncing",
+            per_seed(rows, "robust", "closed_loop", |r| f64::from(u8::from(r.reentries >= 2))),
+            per_seed(rows, "nominal", "closed_loop", |r| f64::from(u8::from(r.reentries >= 2))),
         ),
     ];
     let mut md = String::from(
