@@ -266,7 +266,10 @@ fn iterate(
         .map(|w| vec![BIG_S; slab * w.maneuvers.len()])
         .collect();
     // Per trim and distance row: whether any M value of the row is below BIG (reachable,
-    // or on its way: see the convergence note).
+    // or on its way: see the convergence note). Flagging only rows below the reachability
+    // threshold is 8 % faster on the default robust table (43.9 s against 47.5 s) but can
+    // skip a coast whose value is still shrinking from BIG, which delays (and in a loop
+    // that needs the coast, would block) its turning finite.
     let mut m_rows: Vec<Vec<bool>> = vec![vec![false; grid.n_d]; nq];
     let order = update_order(lib);
     let last_row = grid.n_d - 2;
@@ -299,13 +302,17 @@ fn iterate(
                             for (pi, &p) in w.maneuvers.iter().enumerate() {
                                 let man = &model.maneuvers[p];
                                 let to_slab = &j_ref[man.to * slab..(man.to + 1) * slab];
+                                let (to_hover, to_stationary) =
+                                    (man.to == hover, model.stationary[man.to]);
                                 let mut acc = agg.init();
                                 for pt in &man.points {
                                     let (x, y) = goal_after(gx, gy, &pt.motion);
-                                    let jv = if man.to == hover && x * x + y * y <= radius_sq {
+                                    let jv = if to_hover && x * x + y * y <= radius_sq {
                                         0.0
+                                    } else if to_stationary {
+                                        grid.stencil_xy_same_side(x, y).apply(to_slab)
                                     } else {
-                                        model.stencil(&grid, man.to, x, y).apply(to_slab)
+                                        grid.stencil_xy(x, y).0.apply(to_slab)
                                     };
                                     acc = agg.fold(acc, pt.w, pt.cost_s + jv);
                                 }
@@ -378,7 +385,11 @@ fn iterate(
                                 acc[..np].fill(agg.init());
                                 for i in 0..ni {
                                     let (x, y) = ends[i];
-                                    let st = model.stencil(&grid, q, x, y);
+                                    let st = if stationary {
+                                        grid.stencil_xy_same_side(x, y)
+                                    } else {
+                                        grid.stencil_xy(x, y).0
+                                    };
                                     st.apply_interleaved(mbuf, np, &mut tmp);
                                     let wi = w.coast.weights[i];
                                     for pi in 0..np {
