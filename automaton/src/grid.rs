@@ -117,6 +117,18 @@ impl GridSpec {
         self.stencil(self.same_side_m(d), fast_atan2(gy, gx))
     }
 
+    /// The stencil for a lookup into a trim: [`Self::stencil_xy_same_side`] when it is
+    /// stationary, [`Self::stencil_xy`] otherwise. The one place that choice is made, for
+    /// the solver and the online policy alike.
+    #[inline]
+    pub fn stencil_for(&self, stationary: bool, gx: f32, gy: f32) -> Stencil {
+        if stationary {
+            self.stencil_xy_same_side(gx, gy)
+        } else {
+            self.stencil_xy(gx, gy).0
+        }
+    }
+
     /// The distance [`Self::stencil_xy_same_side`] looks up for a query at `d_m`.
     #[inline]
     pub fn same_side_m(&self, d_m: f32) -> f32 {

@@ -66,7 +66,7 @@ pub struct Model {
     pub moves: Vec<bool>,
     /// Per trim: whether it is stationary (nominal speed under [`MIN_COAST_SPEED_M_S`]:
     /// hover and the turns on the spot). Lookups into a stationary trim do not blend
-    /// across the target radius (`GridSpec::stencil_xy_same_side`).
+    /// across the target radius (`GridSpec::stencil_for`).
     pub stationary: Vec<bool>,
 }
 
@@ -141,23 +141,6 @@ impl Model {
                 .collect(),
             moves,
             stationary,
-        }
-    }
-
-    /// Interpolation stencil for a lookup of J (or of a maneuver value M_p, p leaving q)
-    /// in trim position q at the goal's body coordinates: same-side for stationary trims.
-    #[inline]
-    pub fn stencil(
-        &self,
-        grid: &crate::grid::GridSpec,
-        q: usize,
-        gx: f32,
-        gy: f32,
-    ) -> crate::grid::Stencil {
-        if self.stationary[q] {
-            grid.stencil_xy_same_side(gx, gy)
-        } else {
-            grid.stencil_xy(gx, gy).0
         }
     }
 

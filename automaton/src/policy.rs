@@ -117,7 +117,7 @@ impl Policy {
         if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
             return 0.0;
         }
-        let st = self.model.stencil(&self.table.header.grid, q, gx, gy);
+        let st = self.table.header.grid.stencil_for(self.model.stationary[q], gx, gy);
         st.apply(self.table.slab(q))
     }
 
@@ -147,20 +147,28 @@ impl Policy {
     /// [`Policy::decide`], where the maneuvers in `not_now` may only start after some
     /// coasting (see `plan` for why). Falls back to `decide` if that leaves no finite choice.
     pub fn decide_excluding(&self, d_m: f64, b_rad: f64, q: usize, not_now: &[usize]) -> Decision {
-        let d = self.decide_inner(d_m, b_rad, q, not_now, &[]);
-        if not_now.is_empty() || d.best.time_to_go_s.is_finite() {
-            d
-        } else {
-            self.decide_inner(d_m, b_rad, q, &[], &[])
-        }
+        self.decide_restricted(d_m, b_rad, q, not_now, &[])
     }
 
     /// [`Policy::decide`] without the maneuvers in `banned` (not now, nor after coasting):
     /// the closed loop's guard against no-progress round trips (see the agent's guidance).
     /// Falls back to `decide` if that leaves no finite choice.
     pub fn decide_avoiding(&self, d_m: f64, b_rad: f64, q: usize, banned: &[usize]) -> Decision {
-        let d = self.decide_inner(d_m, b_rad, q, &[], banned);
-        if banned.is_empty() || d.best.time_to_go_s.is_finite() {
+        self.decide_restricted(d_m, b_rad, q, &[], banned)
+    }
+
+    /// The decision under restrictions, or the unrestricted one if they leave no finite
+    /// choice.
+    fn decide_restricted(
+        &self,
+        d_m: f64,
+        b_rad: f64,
+        q: usize,
+        not_now: &[usize],
+        banned: &[usize],
+    ) -> Decision {
+        let d = self.decide_inner(d_m, b_rad, q, not_now, banned);
+        if (not_now.is_empty() && banned.is_empty()) || d.best.time_to_go_s.is_finite() {
             d
         } else {
             self.decide_inner(d_m, b_rad, q, &[], &[])

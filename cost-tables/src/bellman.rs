@@ -309,10 +309,8 @@ fn iterate(
                                     let (x, y) = goal_after(gx, gy, &pt.motion);
                                     let jv = if to_hover && x * x + y * y <= radius_sq {
                                         0.0
-                                    } else if to_stationary {
-                                        grid.stencil_xy_same_side(x, y).apply(to_slab)
                                     } else {
-                                        grid.stencil_xy(x, y).0.apply(to_slab)
+                                        grid.stencil_for(to_stationary, x, y).apply(to_slab)
                                     };
                                     acc = agg.fold(acc, pt.w, pt.cost_s + jv);
                                 }
@@ -385,11 +383,7 @@ fn iterate(
                                 acc[..np].fill(agg.init());
                                 for i in 0..ni {
                                     let (x, y) = ends[i];
-                                    let st = if stationary {
-                                        grid.stencil_xy_same_side(x, y)
-                                    } else {
-                                        grid.stencil_xy(x, y).0
-                                    };
+                                    let st = grid.stencil_for(stationary, x, y);
                                     st.apply_interleaved(mbuf, np, &mut tmp);
                                     let wi = w.coast.weights[i];
                                     for pi in 0..np {
