@@ -37,9 +37,8 @@ pub async fn run(samples: usize) -> Result<()> {
     let grid = cost_tables::defaults::default_grid(&lib, 0.5);
     let spec = automaton::PolicySpec::robust();
     let settings = automaton::SolverSettings::default();
-    let (table, _, _) = cost_tables::defaults::load_or_build(&lib, grid, spec, settings, || {
-        eprintln!("bench: building the robust table (first use)...");
-        Ok(cost_tables::bellman::solve(&lib, grid, spec, settings, &mut |_, _| {})?.0)
+    let table = cost_tables::defaults::load_or_solve(&lib, grid, spec, settings, || {
+        eprintln!("bench: building the robust table (first use)...")
     })?;
     let policy = automaton::Policy::new(table, &lib, 0.05)?;
     let legs = vec![Leg {

@@ -175,6 +175,14 @@ pub fn closed_loop(
     closed_loop_traced(case, lib, policy, name, scenario, None)
 }
 
+/// A decision trace: one line per change of activity (coasting in the same trim, or the
+/// same maneuver, is one line).
+#[derive(Default)]
+pub struct Trace {
+    pub text: String,
+    last: String,
+}
+
 /// [`closed_loop`], writing one line per decision change to `trace` (for `eval --trace`).
 pub fn closed_loop_traced(
     case: &Case,
@@ -182,7 +190,7 @@ pub fn closed_loop_traced(
     policy: Option<&Policy>,
     name: &str,
     scenario: &str,
-    mut trace: Option<&mut String>,
+    mut trace: Option<&mut Trace>,
 ) -> Result<(Row, TrackPoints)> {
     let mut lp = start(case, lib)?;
     let leg = Leg {
@@ -211,7 +219,7 @@ pub fn closed_loop_traced(
             let est = to_estimate(lp.sim.time_s, &lp.est);
             let out = g.step(&est);
             if let Some(t) = trace.as_deref_mut() {
-                trace_line(t, lib, &est, &out);
+                t.record(lib, &est, &out);
             }
             if predicted.is_nan() {
                 predicted = out.time_to_go_s;
@@ -251,42 +259,39 @@ pub fn closed_loop_traced(
     Ok((row, track.points))
 }
 
-/// Appends a trace line when the activity changes (coasting in the same trim, or the
-/// same maneuver, is one line).
-fn trace_line(t: &mut String, lib: &Library, est: &Estimate, out: &crate::guidance::Output) {
-    let what = match out.activity {
-        Activity::Coast { trim_id } => format!("coast trim {trim_id}"),
-        Activity::Maneuver { maneuver_id, .. } => format!(
-            "maneuver {maneuver_id} ({} -> {})",
-            lib.maneuvers
-                .iter()
-                .find(|m| m.id == maneuver_id)
-                .map_or(0, |m| m.from),
-            lib.maneuvers
-                .iter()
-                .find(|m| m.id == maneuver_id)
-                .map_or(0, |m| m.to)
-        ),
-        Activity::Holding { .. } => "holding".into(),
-        Activity::Pursuit => "pursuit".into(),
-        Activity::Done => "done".into(),
-    };
-    if t.lines().last().is_some_and(|l| l.ends_with(&what)) {
-        return;
+impl Trace {
+    /// Appends a line if the activity changed since the last step.
+    fn record(&mut self, lib: &Library, est: &Estimate, out: &crate::guidance::Output) {
+        let what = match out.activity {
+            Activity::Coast { trim_id } => format!("coast trim {trim_id}"),
+            Activity::Maneuver { maneuver_id, .. } => {
+                let (from, to) = lib
+                    .maneuver_index(maneuver_id)
+                    .map_or((0, 0), |p| (lib.maneuvers[p].from, lib.maneuvers[p].to));
+                format!("maneuver {maneuver_id} ({from} -> {to})")
+            }
+            Activity::Holding { .. } => "holding".into(),
+            Activity::Pursuit => "pursuit".into(),
+            Activity::Done => "done".into(),
+        };
+        if what == self.last {
+            return;
+        }
+        let _ = writeln!(
+            self.text,
+            "t {:6.2} s  n {:7.2} e {:7.2} hdg {:6.1} deg  u {:5.2} v {:5.2} r {:5.2}  d {:6.2} m  ttg {:6.2} s  {what}",
+            est.t_s,
+            est.north_m,
+            est.east_m,
+            est.heading_rad.to_degrees(),
+            est.u_m_s,
+            est.v_m_s,
+            est.r_rad_s,
+            out.distance_m,
+            out.time_to_go_s
+        );
+        self.last = what;
     }
-    let _ = writeln!(
-        t,
-        "t {:6.2} s  n {:7.2} e {:7.2} hdg {:6.1} deg  u {:5.2} v {:5.2} r {:5.2}  d {:6.2} m  ttg {:6.2} s  {what}",
-        est.t_s,
-        est.north_m,
-        est.east_m,
-        est.heading_rad.to_degrees(),
-        est.u_m_s,
-        est.v_m_s,
-        est.r_rad_s,
-        out.distance_m,
-        out.time_to_go_s
-    );
 }
 
 /// The plan (mean parameters) and its open-loop execution in the simulator.
@@ -753,8 +758,9 @@ pub fn trace(
         ("robust", Some(robust)),
         ("pursuit", None),
     ] {
-        let mut t = String::new();
+        let mut t = Trace::default();
         let (row, _) = closed_loop_traced(&case, lib, p, name, scenario, Some(&mut t))?;
+        let t = t.text;
         let _ = writeln!(
             out,
             "\n## {name}: reached {} in {:.2} s (predicted {:.2} s), final error {:.2} m, path {:.1} m, entries {}\n{t}",
@@ -764,8 +770,7 @@ pub fn trace(
     Ok(out)
 }
 
-/// Per seed, the value of `f` for one policy and mode, in seed order; unreached closed-loop
-/// flights count as the timeout ([`MAX_FLIGHT_S`]) where `censor` is set.
+/// Per seed, the value of `f` for one policy and mode, in seed order.
 fn per_seed(rows: &[Row], policy: &str, mode: &str, f: impl Fn(&Row) -> f64) -> Vec<f64> {
     let mut v: Vec<(u64, f64)> = rows
         .iter()
@@ -787,22 +792,19 @@ fn findings(scenario: &str, rows: &[Row]) -> String {
             MAX_FLIGHT_S
         }
     };
-    let tests: [(&str, &str, Vec<f64>, Vec<f64>); 5] = [
+    let tests: [(&str, Vec<f64>, Vec<f64>); 5] = [
         (
             "1. open loop, the robust plan stays closer to its goal: miss distance robust < nominal (m)",
-            "open-loop miss",
             per_seed(rows, "robust", "open_loop", |r| r.final_error_m),
             per_seed(rows, "nominal", "open_loop", |r| r.final_error_m),
         ),
         (
             "2a. closed loop, robust arrives sooner: flown time robust < nominal (s; unreached = 120 s)",
-            "flown time",
             per_seed(rows, "robust", "closed_loop", arrival),
             per_seed(rows, "nominal", "closed_loop", arrival),
         ),
         (
             "2b. closed loop, robust predicts its arrival better: abs(predicted - flown) robust < nominal (s; reached flights)",
-            "prediction error",
             per_seed(rows, "robust", "closed_loop", |r| {
                 (r.predicted_time_s - r.arrival_time_s).abs()
             }),
@@ -812,14 +814,12 @@ fn findings(scenario: &str, rows: &[Row]) -> String {
         ),
         (
             "3. nominal bounces around the target, robust less: target entries robust < nominal",
-            "target entries",
             per_seed(rows, "robust", "closed_loop", |r| r.reentries as f64),
             per_seed(rows, "nominal", "closed_loop", |r| r.reentries as f64),
         ),
         (
             "3b. nominal bounces more often: flights entering the target more than once, robust < nominal \
              (on 0/1 outcomes the test is the sign test, i.e. McNemar's test on the discordant seeds)",
-            "bouncing",
             per_seed(rows, "robust", "closed_loop", |r| f64::from(u8::from(r.reentries >= 2))),
             per_seed(rows, "nominal", "closed_loop", |r| f64::from(u8::from(r.reentries >= 2))),
         ),
@@ -832,7 +832,7 @@ fn findings(scenario: &str, rows: &[Row]) -> String {
          unreached in the prediction error (left out) and as 120 s in the flown time.\n\n\
          | finding | mean difference [95 % CI] | pairs | z | p | verdict |\n|---|---|---|---|---|---|\n",
     );
-    for (label, _, a, b) in &tests {
+    for (label, a, b) in &tests {
         let t = wilcoxon(a, b);
         let (m, lo, hi) = mean_difference_ci(a, b, 2000, 1);
         let p = t.p_less;
@@ -860,10 +860,7 @@ fn findings(scenario: &str, rows: &[Row]) -> String {
         .zip(&planned_r)
         .filter(|(a, b)| (*a - *b).abs() < 1e-6)
         .count();
-    let mean = |v: &[f64]| {
-        let f: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-        f.iter().sum::<f64>() / f.len().max(1) as f64
-    };
+    let mean = |v: &[f64]| stats(v).0;
     let _ = writeln!(
         md,
         "\nEvidence behind the verdicts: the two tables made the same plan for {same_plan}/{} seeds \
@@ -872,17 +869,14 @@ fn findings(scenario: &str, rows: &[Row]) -> String {
          difference is within the seed-to-seed spread at this number of seeds; the interval column \
          gives its size.",
         planned_n.len(),
-        mean(&tests[0].3),
         mean(&tests[0].2),
-        mean(&tests[2].3),
+        mean(&tests[0].1),
         mean(&tests[2].2),
+        mean(&tests[2].1),
     );
-    let bounce = |policy: &str| {
-        let e = per_seed(rows, policy, "closed_loop", |r| r.reentries as f64);
-        (e.iter().filter(|&&x| x >= 2.0).count(), e.len())
-    };
-    let (bn, n) = bounce("nominal");
-    let (br, _) = bounce("robust");
+    // Finding 3b's 0/1 outcomes: flights that entered the target more than once.
+    let count = |v: &[f64]| v.iter().filter(|&&x| x > 0.0).count();
+    let (bn, br, n) = (count(&tests[4].2), count(&tests[4].1), tests[4].2.len());
     let _ = writeln!(
         md,
         "\nFlights that entered the target more than once (\"bouncing\"): nominal {bn}/{n}, robust {br}/{n}. \

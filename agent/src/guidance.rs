@@ -459,10 +459,7 @@ mod tests {
         let grid = cost_tables::defaults::default_grid(lib, 0.5);
         let spec = automaton::PolicySpec::robust();
         let settings = automaton::SolverSettings::default();
-        let (t, _, _) = cost_tables::defaults::load_or_build(lib, grid, spec, settings, || {
-            Ok(cost_tables::bellman::solve(lib, grid, spec, settings, &mut |_, _| {})?.0)
-        })
-        .unwrap();
+        let t = cost_tables::defaults::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
         Policy::new(t, lib, 0.05).unwrap()
     }
 

@@ -132,20 +132,17 @@ fn main() -> Result<()> {
             );
         }
         let lib = automaton::Library::load(cost_tables::defaults::default_library_path())?;
-        let load = |spec: automaton::PolicySpec,
-                    grid: automaton::GridSpec|
-         -> Result<automaton::Policy> {
-            let settings = automaton::SolverSettings::default();
-            let (t, _, _) =
-                cost_tables::defaults::load_or_build(&lib, grid, spec, settings, || {
+        let load =
+            |spec: automaton::PolicySpec, grid: automaton::GridSpec| -> Result<automaton::Policy> {
+                let settings = automaton::SolverSettings::default();
+                let t = cost_tables::defaults::load_or_solve(&lib, grid, spec, settings, || {
                     eprintln!(
                         "ma-agent eval: building the {:?} table for radius {} m (first use)...",
                         spec.kind, grid.radius_m
-                    );
-                    Ok(cost_tables::bellman::solve(&lib, grid, spec, settings, &mut |_, _| {})?.0)
+                    )
                 })?;
-            Ok(automaton::Policy::new(t, &lib, 0.05)?)
-        };
+                Ok(automaton::Policy::new(t, &lib, 0.05)?)
+            };
         let grid = cost_tables::defaults::default_grid(&lib, 0.5);
         let (nominal, robust) = (
             load(automaton::PolicySpec::nominal(), grid)?,

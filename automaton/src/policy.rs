@@ -117,7 +117,11 @@ impl Policy {
         if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
             return 0.0;
         }
-        let st = self.table.header.grid.stencil_for(self.model.stationary[q], gx, gy);
+        let st = self
+            .table
+            .header
+            .grid
+            .stencil_for(self.model.stationary[q], gx, gy);
         st.apply(self.table.slab(q))
     }
 

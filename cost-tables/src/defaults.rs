@@ -84,6 +84,22 @@ pub fn load_or_build(
     Ok((table, path, true))
 }
 
+/// [`load_or_build`] with the value-iteration solver as the build step: the cached table
+/// for these inputs, built (after `on_build`, e.g. a "building..." message) if missing.
+pub fn load_or_solve(
+    lib: &Library,
+    grid: GridSpec,
+    policy: PolicySpec,
+    solver: SolverSettings,
+    on_build: impl FnOnce(),
+) -> anyhow::Result<CostTable> {
+    let (table, _, _) = load_or_build(lib, grid, policy, solver, || {
+        on_build();
+        Ok(crate::bellman::solve(lib, grid, policy, solver, &mut |_, _| {})?.0)
+    })?;
+    Ok(table)
+}
+
 /// 64-bit FNV-1a as hex: a short, stable cache-file key (not a security hash; the table
 /// header's SHA-256 library hash is what guards against a wrong table).
 fn fingerprint(bytes: &[u8]) -> String {
