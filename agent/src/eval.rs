@@ -134,6 +134,11 @@ fn to_estimate(sim_t: f64, e: &simulator::sensors::Estimate) -> Estimate {
     }
 }
 
+/// Horizontal distance from (north, east) to the goal, m.
+fn miss_m(goal: &Goal, north_m: f64, east_m: f64) -> f64 {
+    (north_m - goal.north_m).hypot(east_m - goal.east_m)
+}
+
 /// Tracks path length, target re-entries and the final error on the true state.
 #[derive(Default)]
 struct Track {
@@ -156,7 +161,7 @@ impl Track {
             self.length_m += (n - pn).hypot(e - pe);
         }
         self.last = Some((n, e));
-        let inside = (n - goal.north_m).hypot(e - goal.east_m) <= goal.radius_m;
+        let inside = miss_m(goal, n, e) <= goal.radius_m;
         if inside && !self.inside {
             self.entries += 1;
         }
@@ -243,7 +248,7 @@ pub fn closed_loop_traced(
         track.add(p[0], p[1], &case.goal);
     }
     let p = lp.sim.state.pos();
-    let err = (p[0] - case.goal.north_m).hypot(p[1] - case.goal.east_m);
+    let err = miss_m(&case.goal, p[0], p[1]);
     let row = Row {
         scenario: scenario.into(),
         seed: case.seed,
@@ -323,8 +328,7 @@ pub fn planned_and_open_loop(
         reached: pl.reached,
         arrival_time_s: pl.predicted_time_s,
         predicted_time_s: pl.table_time_s,
-        final_error_m: (pl.final_pose.north_m - case.goal.north_m)
-            .hypot(pl.final_pose.east_m - case.goal.east_m),
+        final_error_m: miss_m(&case.goal, pl.final_pose.north_m, pl.final_pose.east_m),
         path_length_m: path_len,
         reentries: u32::from(pl.reached),
     };
@@ -350,7 +354,7 @@ pub fn planned_and_open_loop(
         }
     }
     let p = lp.sim.state.pos();
-    let err = (p[0] - case.goal.north_m).hypot(p[1] - case.goal.east_m);
+    let err = miss_m(&case.goal, p[0], p[1]);
     let open = Row {
         scenario: scenario.into(),
         seed: case.seed,
@@ -922,12 +926,17 @@ pub fn mavlink_sample(
         let speed = w[0].hypot(w[1]);
         // The wind blows FROM the opposite of its velocity.
         let from_deg = (-w[1]).atan2(-w[0]).to_degrees().rem_euclid(360.0);
+        let side = crate::fly::SimSidecar {
+            airborne: Some("0,0,10,0,3".into()),
+            seed: Some(case.seed),
+            wind: Some(format!("{speed:.4},{from_deg:.2}")),
+            gust: Some(case.disturbances.gust_sigma_m_s),
+            param_spread: Some(case.disturbances.param_spread),
+            speedup: Some(speedup),
+        };
         std::fs::write(
             dir.join("paper-example.sim.toml"),
-            format!(
-                "airborne = \"0,0,10,0,3\"\nseed = {}\nwind = \"{speed:.4},{from_deg:.2}\"\ngust = {}\nparam_spread = {}\nspeedup = {speedup}\n",
-                case.seed, case.disturbances.gust_sigma_m_s, case.disturbances.param_spread
-            ),
+            toml::to_string(&side).context("writing the sidecar")?,
         )?;
         for policy in ["nominal", "robust"] {
             let o = std::process::Command::new(&exe)

@@ -37,7 +37,7 @@ pub struct FlyOptions {
 }
 
 /// The sidecar `NAME.sim.toml` beside a mission: how the bundled simulator starts.
-#[derive(Clone, Debug, Default, serde::Deserialize)]
+#[derive(Clone, Debug, Default, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimSidecar {
     /// `N,E,ALT,HEADING_DEG,SPEED`, as `xcell-sim --airborne`.
