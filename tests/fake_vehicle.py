@@ -29,6 +29,8 @@ class FakeVehicle:
         self.setpoints = []  # (wall time, message)
         self.commands = []
         self.named = []  # NAMED_VALUE_FLOAT
+        self.nan_z = False  # hostile: LOCAL_POSITION_NED with z = NaN
+        self.jump_once_ms = 0  # hostile: one LOCAL_POSITION_NED stamped this far ahead
         self.texts = []  # STATUSTEXT
         self.t0 = time.time()
         self._stop = False
@@ -60,7 +62,9 @@ class FakeVehicle:
                 if self.stream_state and now >= next_state:
                     next_state = now + 1.0 / self.rate_hz
                     t = self.boot_ms()
-                    self.m.mav.local_position_ned_send(t, 0.0, 0.0, -10.0, 0.0, 0.0, 0.0)
+                    t_local, self.jump_once_ms = t + self.jump_once_ms, 0
+                    z = float("nan") if self.nan_z else -10.0
+                    self.m.mav.local_position_ned_send(t_local, 0.0, 0.0, z, 0.0, 0.0, 0.0)
                     self.m.mav.attitude_send(t, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
                 if self.heartbeats and now >= next_ext:
                     next_ext = now + 0.5

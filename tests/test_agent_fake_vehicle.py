@@ -80,3 +80,40 @@ def test_setpoints_and_safety_behaviour(tmp_path):
         if agent.poll() is None:
             agent.kill()
         v.close()
+
+
+def test_hostile_state_samples_are_dropped_not_flown(tmp_path):
+    """Issue 15: LOCAL_POSITION_NED with z = NaN must not make a NaN set-point (the agent
+    sends hover while the state is stale), and one time_boot_ms jumped by 1e9 ms must not
+    end the flight nor count as flight time."""
+    mission = tmp_path / "north.waypoints"
+    mission.write_text(MISSION)
+    v = FakeVehicle(rate_hz=20.0)
+    agent = subprocess.Popen([str(binary("ma-agent")), "fly", str(mission), "--connect", f"tcp:127.0.0.1:{v.port}",
+                              "--json", "--timeout", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(3.0)
+        assert v.setpoints, "the agent should be flying"
+        v.nan_z = True
+        time.sleep(2.5)
+        v.nan_z = False
+        time.sleep(1.0)
+        v.jump_once_ms = 1_000_000_000
+        time.sleep(2.0)
+        assert agent.poll() is None, "one wild timestamp ended the flight: " + agent.stderr.read()
+        late = v.setpoints_between(8.0, 9.0)
+        assert late and any(m.vx > 0.4 for m in late), "it should still fly toward the waypoint"
+        agent.send_signal(signal.SIGINT)
+        out, err = agent.communicate(timeout=10)
+        summary = json.loads(out)
+        for _, m in v.setpoints:
+            assert all(math.isfinite(x) for x in (m.vx, m.vy, m.vz, m.yaw_rate)), m
+        nan_window = v.setpoints_between(3.0 + 1.2, 5.5)
+        assert nan_window and all(is_hover(m) for m in nan_window[-5:]), "stale state: hover"
+        rejected = summary["rejected_samples"]
+        assert rejected["not_finite"] >= 20 and rejected["clock_jump"] == 1, rejected
+        assert summary["flight_time_s"] < 30.0, summary
+    finally:
+        if agent.poll() is None:
+            agent.kill()
+        v.close()

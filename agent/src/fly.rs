@@ -87,6 +87,8 @@ pub struct FlightSummary {
     pub policy: String,
     pub waypoints: Vec<WaypointSummary>,
     pub message: String,
+    /// Samples from the link dropped as non-finite, out of range or off the clock.
+    pub rejected_samples: crate::telemetry::Rejected,
 }
 
 /// The bundled simulator, stopped when dropped.
@@ -436,7 +438,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             (Some(sim), url)
         }
     };
-    let link = Link::connect(&url, opts.system_id, opts.component_id).await?;
+    let mut link = Link::connect(&url, opts.system_id, opts.component_id).await?;
+    link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib));
     eprintln!("ma-agent: connected to system {} on {url}", link.target());
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
     link.stream(32, period).await?;
@@ -667,6 +670,13 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         eprintln!("ma-agent: landing ({r:?})");
     }
     link.shutdown();
+    let rejected_samples = link.state.lock().expect("state lock").rejected;
+    if rejected_samples.total() > 0 {
+        eprintln!(
+            "ma-agent: dropped {} bad samples from the vehicle ({rejected_samples:?})",
+            rejected_samples.total()
+        );
+    }
     let reached = results.len() == n_legs;
     if message.is_empty() {
         message = if reached {
@@ -694,6 +704,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         policy: opts.policy.clone(),
         waypoints,
         message,
+        rejected_samples,
     })
 }
 

@@ -7,3 +7,4 @@ pub mod fly;
 pub mod guidance;
 pub mod link;
 pub mod stats;
+pub mod telemetry;

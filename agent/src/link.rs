@@ -12,6 +12,8 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tokio::sync::watch;
 
+use crate::telemetry::{self, Clock, Rejected, SetpointLimits};
+
 /// pymavlink-style connection strings to the rust mavlink crate's.
 pub fn to_crate_address(url: &str) -> Result<String> {
     let (scheme, rest) = url
@@ -41,6 +43,9 @@ pub struct VehicleState {
     pub texts: Vec<String>,
     /// Mission-protocol messages addressed to us, oldest first.
     pub mission: Vec<MavMessage>,
+    /// The state clock's check (`telemetry::Clock`) and the samples dropped as bad.
+    pub clock: Clock,
+    pub rejected: Rejected,
 }
 
 impl VehicleState {
@@ -73,6 +78,8 @@ pub struct Link {
     /// Set when the flight is over: a closing link is then not reported or re-opened.
     closing: Arc<std::sync::atomic::AtomicBool>,
     me: MavHeader,
+    /// The envelope every velocity set-point is bounded to before it is sent.
+    limits: SetpointLimits,
     pub state: Arc<Mutex<VehicleState>>,
     /// Bumped on every LOCAL_POSITION_NED (the control step's clock).
     pub ticks: watch::Receiver<u64>,
@@ -98,13 +105,32 @@ fn absorb(
             s.heartbeat = Some(hb);
             s.heartbeat_at = Some(std::time::Instant::now());
         }
-        MavMessage::ATTITUDE(a) => s.attitude = Some(a),
+        MavMessage::ATTITUDE(a) => match telemetry::check_attitude(&a) {
+            Ok(()) => s.attitude = Some(a),
+            Err(why) => s.rejected.count(why),
+        },
         MavMessage::LOCAL_POSITION_NED(l) => {
-            s.local = Some(l);
-            tick_tx.send_modify(|n| *n += 1);
+            let checked = telemetry::check_local(&l)
+                .and_then(|()| s.clock.accept(l.time_boot_ms, std::time::Instant::now()));
+            match checked {
+                Ok(()) => {
+                    s.local = Some(l);
+                    tick_tx.send_modify(|n| *n += 1);
+                }
+                Err(why) => {
+                    s.rejected.count(why);
+                    tracing::debug!("dropped LOCAL_POSITION_NED ({why:?}): {l:?}");
+                }
+            }
         }
-        MavMessage::GLOBAL_POSITION_INT(g) => s.global = Some(g),
-        MavMessage::HOME_POSITION(hp) => s.home = Some(hp),
+        MavMessage::GLOBAL_POSITION_INT(g) => match telemetry::check_global(&g) {
+            Ok(()) => s.global = Some(g),
+            Err(why) => s.rejected.count(why),
+        },
+        MavMessage::HOME_POSITION(hp) => match telemetry::check_home(&hp) {
+            Ok(()) => s.home = Some(hp),
+            Err(why) => s.rejected.count(why),
+        },
         MavMessage::EXTENDED_SYS_STATE(e) => s.landed = Some(e.landed_state),
         MavMessage::COMMAND_ACK(a) => s.acks.push(a),
         m @ (MavMessage::MISSION_COUNT(_)
@@ -219,6 +245,7 @@ impl Link {
             conn,
             closing,
             me,
+            limits: SetpointLimits::default(),
             state,
             ticks,
         };
@@ -250,6 +277,11 @@ impl Link {
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
         Ok(link)
+    }
+
+    /// The envelope set-points are bounded to (see [`Link::velocity_body`]).
+    pub fn set_limits(&mut self, limits: SetpointLimits) {
+        self.limits = limits;
     }
 
     /// The flight is over: stop reporting or re-opening the link.
@@ -338,8 +370,13 @@ impl Link {
     /// Body-frame velocity and yaw rate, the way ArduCopter takes them (frame 9, mask
     /// velocity + yaw rate, mavlink.md 3.1). `time_boot_ms` echoes the vehicle time of the
     /// state the set-point answers (ArduPilot ignores the field; logs and the latency
-    /// benchmark use it).
+    /// benchmark use it). The last gate: [`SetpointLimits::bound`] turns anything
+    /// non-finite into a hover and clamps the rest to the envelope.
     pub async fn velocity_body(&self, vx: f64, vy: f64, vz: f64, yaw_rate: f64) -> Result<()> {
+        let ([vx, vy, vz, yaw_rate], replaced) = self.limits.bound(vx, vy, vz, yaw_rate);
+        if replaced {
+            tracing::warn!("a non-finite set-point was replaced by a hover");
+        }
         use PositionTargetTypemask as M;
         let mask = M::POSITION_TARGET_TYPEMASK_X_IGNORE
             | M::POSITION_TARGET_TYPEMASK_Y_IGNORE

@@ -129,3 +129,36 @@ fn stops_and_hovers_when_setpoints_stop() {
         "still moving at {worst_after_12:.3} m/s"
     );
 }
+
+/// Issue 15: a finite but absurd guided target (999 m/s, 1e30 rad/s) is limited as
+/// ArduCopter limits it (WPNAV_SPEED, ATC_RATE_Y_MAX): the vehicle keeps its height and
+/// does not fly faster than the navigation speed.
+#[test]
+fn absurd_guided_targets_are_limited_to_the_navigation_limits() {
+    let mut v = airborne_hover();
+    let wpnav_m_s = v.params.get("WPNAV_SPEED") as f64 / 100.0;
+    let yaw_max = (v.params.get("ATC_RATE_Y_MAX") as f64).to_radians();
+    let (mut top_speed, mut top_rate, mut lowest) = (0.0f64, 0.0f64, f64::INFINITY);
+    run(&mut v, 7.0, |v, k| {
+        if k % 10 == 0 {
+            v.handle(GCS, &velocity(999.0, 0.0))
+        }
+        top_speed = top_speed.max(v.true_state().vel_ned().xy().norm());
+        lowest = lowest.min(v.est.altitude_m());
+    });
+    assert!(top_speed < wpnav_m_s * 1.1, "flew at {top_speed:.1} m/s");
+    assert!(lowest > 8.0, "sank to {lowest:.1} m");
+    run(&mut v, 6.0, |v, k| {
+        if k % 10 == 0 {
+            v.handle(GCS, &velocity(0.0, 1e30))
+        }
+        if k >= 200 {
+            // after the entry transient (braking from the navigation speed)
+            top_rate = top_rate.max(v.true_state().heading_rate().abs());
+        }
+    });
+    assert!(
+        top_rate < yaw_max * 1.1,
+        "turned at {top_rate:.2} rad/s (limit {yaw_max:.2})"
+    );
+}

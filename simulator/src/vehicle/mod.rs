@@ -998,7 +998,7 @@ impl Vehicle {
             let y = t.yaw as f64;
             Yaw::Angle(wrap_pi(if body { psi + y } else { y }))
         } else if !rate_ignore && t.yaw_rate.is_finite() {
-            Yaw::Rate(t.yaw_rate as f64)
+            Yaw::Rate(self.limit_yaw_rate(t.yaw_rate as f64))
         } else {
             Yaw::Hold(psi)
         };
@@ -1023,7 +1023,8 @@ impl Vehicle {
                 };
             }
             (true, false) => {
-                let (vn, ve) = rot(vel[0], vel[1]);
+                let (vn, ve) = self.limit_velocity_ne(rot(vel[0], vel[1]));
+                let vd = self.limit_velocity_down(vel[2]);
                 if matches!(self.nav, Nav::Takeoff { .. }) && self.sim.on_ground {
                     return;
                 }
@@ -1031,7 +1032,7 @@ impl Vehicle {
                     self.h_cmd_m = self.est.altitude_m();
                 }
                 self.nav = Nav::Velocity {
-                    vel_ned: Vector3::new(vn, ve, vel[2]),
+                    vel_ned: Vector3::new(vn, ve, vd),
                     yaw,
                     since_s: now,
                 };
@@ -1045,6 +1046,36 @@ impl Vehicle {
                 }
                 self.hold_here();
             }
+        }
+    }
+
+    /// Guided velocity targets are limited the way ArduCopter's navigation limits them:
+    /// horizontal speed at most WPNAV_SPEED (direction kept), so a finite but absurd
+    /// target (999 m/s) flies at the navigation speed instead of the airframe's limit.
+    fn limit_velocity_ne(&self, (vn, ve): (f64, f64)) -> (f64, f64) {
+        let v_max = self.params.get("WPNAV_SPEED") as f64 / 100.0;
+        let v = vn.hypot(ve);
+        if v > v_max {
+            (vn * v_max / v, ve * v_max / v)
+        } else {
+            (vn, ve)
+        }
+    }
+
+    /// Vertical velocity (down positive) within WPNAV_SPEED_UP and WPNAV_SPEED_DN.
+    fn limit_velocity_down(&self, vd: f64) -> f64 {
+        let up = self.params.get("WPNAV_SPEED_UP") as f64 / 100.0;
+        let dn = self.params.get("WPNAV_SPEED_DN") as f64 / 100.0;
+        vd.clamp(-up, dn)
+    }
+
+    /// Yaw rate within ATC_RATE_Y_MAX (deg/s; 0 would mean no limit, as in ArduPilot).
+    fn limit_yaw_rate(&self, r: f64) -> f64 {
+        let max = (self.params.get("ATC_RATE_Y_MAX") as f64).to_radians();
+        if max > 0.0 {
+            r.clamp(-max, max)
+        } else {
+            r
         }
     }
 

@@ -37,7 +37,7 @@ impl Default for Params {
                 p("GUID_TIMEOUT", 3.0, MAV_PARAM_TYPE_REAL32, 0.1, 5.0),
                 p("RC_OVERRIDE_TIME", 3.0, MAV_PARAM_TYPE_REAL32, -1.0, 120.0),
                 p("H_RSC_RUNUP_TIME", 10.0, MAV_PARAM_TYPE_INT8, 0.0, 60.0),
-                p("WPNAV_SPEED", 500.0, MAV_PARAM_TYPE_REAL32, 10.0, 2000.0),
+                p("WPNAV_SPEED", 1000.0, MAV_PARAM_TYPE_REAL32, 10.0, 2000.0),
                 p("WPNAV_SPEED_UP", 250.0, MAV_PARAM_TYPE_REAL32, 10.0, 1000.0),
                 p("WPNAV_SPEED_DN", 150.0, MAV_PARAM_TYPE_REAL32, 10.0, 500.0),
                 p("WPNAV_RADIUS", 200.0, MAV_PARAM_TYPE_REAL32, 5.0, 1000.0),
@@ -45,6 +45,9 @@ impl Default for Params {
                 p("LAND_SPEED", 50.0, MAV_PARAM_TYPE_INT16, 30.0, 200.0),
                 p("RTL_ALT", 1500.0, MAV_PARAM_TYPE_INT32, 200.0, 300000.0),
                 p("ANGLE_MAX", 3000.0, MAV_PARAM_TYPE_INT16, 1000.0, 8000.0),
+                // ArduPilot's range is 0..1080 deg/s with 0 meaning "no limit"; the X-Cell's
+                // tail is set up for 90 deg/s, the limit guided yaw rates are clamped to.
+                p("ATC_RATE_Y_MAX", 90.0, MAV_PARAM_TYPE_REAL32, 0.0, 1080.0),
             ],
         }
     }
