@@ -1,55 +1,85 @@
 //! The velocity control system of the paper: inputs u_cmd (body-heading forward), v_cmd
 //! (right), h_cmd (altitude) and r_cmd (turn rate), at 100 Hz.
 //!
-//! Structure and gains: xcell-model.md section 2.2, which checked them on this model with the
-//! servo dynamics included: cascaded SISO loops, velocities resolved in the heading frame,
-//! PI velocity loops commanding roll and pitch, proportional attitude loops (no rate
-//! feedback: it destabilises the rotor-body modes without a notch), a climb-rate PI under an
-//! altitude P loop, and a yaw-rate PI on the Euler heading rate.
+//! Structure: cascaded SISO loops as in xcell-model.md section 2.2 (velocities resolved in
+//! the heading frame, PI velocity loops commanding roll and pitch, proportional attitude
+//! loops without rate feedback, a climb-rate PI under an altitude P loop, a yaw-rate PI on
+//! the Euler heading rate), made fast by feed-forward rather than by feedback gain
+//! (issue 10: the section 2.2 loop took 4.2 s from hover to 3 m/s and 2.5 s into the
+//! 1.2 rad/s turn):
+//! - command shaping ([`Shaper`]): u, v and r follow their commands through jerk-limited
+//!   references (ArduPilot's `shape_vel_accel` idea): 2 m/s^2 and 6 m/s^3 for the
+//!   velocities, 12 1/s for the turn rate with its acceleration limited to g p_max / |u|
+//!   (p_max = 1 rad/s: the roll rate a coordinated turn entry may ask);
+//! - trim feed-forward at the *reference* (u, v, r) from a table of trims of the model
+//!   ([`TrimTable`]), plus the tilt that gives the reference's acceleration
+//!   (pitch -atan(du/dt / g), roll atan(dv/dt / g));
+//! - attitude-rate feed-forward: the flapping rotor answers cyclic with a body rate of about
+//!   B_delta / tau_e = 4.2 / 0.12 = 35 rad/s per rad (HB 15.17-15.18 at steady flapping), so
+//!   the reference attitude's rate is fed forward as cyclic with [`Gains::k_att_ff`]
+//!   = 0.028 rad per rad/s (1/35); the yaw loop gets the turn-rate reference's acceleration
+//!   through [`Gains::k_yaw_ff`];
+//! - the feedback loops close on the reference, not the raw command, so a step does not
+//!   wind the integrators up; the velocity error and its integral are formed in NED and
+//!   rotated into the heading frame (in the heading frame the integral of an error that
+//!   rotates with the turn acts as a cross-coupling); the velocity integrators run only
+//!   below [`INTEGRATE_BELOW_M_S`] of error; the heading waits [`Gains::yaw_lag_s`] for the
+//!   bank (the flight path bends only as the bank builds up).
 //!
-//! Four additions make every trim of the library settle, the 1.2 rad/s turns included (the
-//! open item of section 2.2):
-//! - trim feed-forward: attitude and controls interpolated from a table of trims of the
-//!   model over (u, v, r) ([`TrimTable`]);
-//! - the velocity error and its integral are formed in NED and only then rotated into the
-//!   heading frame. In the heading frame the integral of an error that rotates with the turn
-//!   acts as a cross-coupling and left a residual oscillation at 1.2 rad/s; adding the
-//!   rotating-frame term psi_dot z x (v_h - v_cmd) to the attitude commands instead made it
-//!   diverge, because the attitude loop lags the kinematic term it tries to cancel;
-//! - conditional integration: the velocity integrators run only below
-//!   [`INTEGRATE_BELOW_M_S`] of error;
-//! - a coordinated-turn lag: in forward flight the yaw loop follows the turn-rate command
-//!   through a first-order lag of [`TURN_LAG_S`], so the heading turns as fast as the bank
-//!   (and with it the flight path) builds up, instead of leaving the velocity vector behind.
+//! Margins, checked with the servo dynamics (HB 15.5) and the default sensors (20 ms lag,
+//! Gauss-Markov errors) in the loop, over short characterization campaigns
+//! (`cargo run --release -p simulator --example tune`, and the test
+//! `loops_keep_settling_with_doubled_gains_and_extra_lag` in `simulator/tests/physics.rs`):
+//! every primitive of the catalogue still settles with each loop's feedback gains doubled
+//! (attitude, velocity, yaw, climb: gain margin above 6 dB) and with 40 ms of extra sensor
+//! lag (60 ms in all). The limits, found the same way: at 2.25x the attitude gains or 2.5x
+//! the yaw gains, or with 60 ms of extra lag, some runs no longer settle within 25 s. Responses (100-run campaign,
+//! `cost-tables/library/xcell-vs-paper.md`): hover to 3 m/s 2.5 s and 4.8 m, stop from
+//! 3 m/s 2.0 s, entry into the 1.2 rad/s turn at 3 m/s 0.88 s (mean), exit 1.26 s.
 //!
 //! The loops read the [`Estimate`] (noisy, lagged), never the true state.
 
 use crate::model::Model;
-use crate::params::{Controls, Params};
+use crate::params::{Controls, Params, G_M_S2};
 use crate::sensors::Estimate;
 use crate::trim::{trim_from, Trim, TrimSpec};
 use serde::{Deserialize, Serialize};
 use std::sync::OnceLock;
-
-/// Time constant of the roll-attitude response (K_phi B / tau_e ~ 2 rad/s), used to lag the
-/// turn-rate reference in forward flight so the heading turns with the flight path.
-pub const TURN_LAG_S: f64 = 0.35;
-/// Forward speed from which the full lag applies (scaled down linearly to hover).
-pub const TURN_LAG_FULL_M_S: f64 = 1.0;
 
 /// The velocity integrators run only when the velocity error is below this (conditional
 /// integration): with the trim feed-forward they only trim out small model errors, and
 /// integrating through a 1-3 m/s step made a 25 % overshoot.
 pub const INTEGRATE_BELOW_M_S: f64 = 0.3;
 
-/// Gains of xcell-model.md section 2.2 (units in the names).
+/// Gains of the velocity control system (units in the names).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Gains {
+    /// Attitude P, cyclic rad per rad of pitch / roll error.
     pub k_theta: f64,
     pub k_phi: f64,
+    /// Attitude-rate feed-forward, cyclic rad per rad/s of the reference's attitude rate.
+    pub k_att_ff: f64,
     /// Forward/lateral velocity P, rad/(m/s), and I, rad/m.
     pub k_u: f64,
     pub k_ui: f64,
+    /// Velocity reference: approach gain 1/s, acceleration m/s^2 and jerk m/s^3 limits.
+    pub ref_k_1_s: f64,
+    pub ref_accel_m_s2: f64,
+    pub ref_jerk_m_s3: f64,
+    /// Turn-rate reference: approach gain 1/s, rad/s^2 and rad/s^3 limits.
+    pub ref_yaw_k_1_s: f64,
+    pub ref_yaw_accel_rad_s2: f64,
+    pub ref_yaw_jerk_rad_s3: f64,
+    /// Roll rate the turn-rate reference may ask of a coordinated turn, rad/s: at forward
+    /// speed u the bank of a turn at r is about atan(u r / g), so the turn-rate
+    /// acceleration is also limited to g p / |u|.
+    pub ref_roll_rate_rad_s: f64,
+    /// First-order lag of the turn-rate reference seen by the yaw loop, s: the bank (and
+    /// with it the flight path) follows its reference through the attitude loop's lag, so
+    /// the heading waits as long.
+    pub yaw_lag_s: f64,
+    /// Yaw-acceleration feed-forward, tail rad per rad/s^2 of the turn-rate reference.
+    pub k_yaw_ff: f64,
     /// Altitude to climb-rate, 1/s, and the climb-rate limit, m/s.
     pub k_h: f64,
     pub climb_limit_m_s: f64,
@@ -65,21 +95,68 @@ pub struct Gains {
 }
 
 impl Default for Gains {
+    /// Tuned on the nominal model with the servo dynamics and the default sensors (20 ms
+    /// lag) in the loop; see the module doc for the margins checked.
     fn default() -> Self {
         Self {
             k_theta: 0.08,
-            k_phi: 0.06,
-            k_u: 0.06,
-            k_ui: 0.02,
+            k_phi: 0.08,
+            k_att_ff: 0.028,
+            k_u: 0.15,
+            k_ui: 0.05,
+            ref_k_1_s: 2.5,
+            ref_accel_m_s2: 2.0,
+            ref_jerk_m_s3: 6.0,
+            ref_yaw_k_1_s: 12.0,
+            ref_yaw_accel_rad_s2: 3.0,
+            ref_yaw_jerk_rad_s3: 40.0,
+            ref_roll_rate_rad_s: 1.0,
+            yaw_lag_s: 0.02,
+            k_yaw_ff: 0.008,
             k_h: 1.0,
             climb_limit_m_s: 2.0,
             k_w: 0.05,
             k_wi: 0.05,
-            k_r: 0.25,
-            k_ri: 0.6,
+            k_r: 0.1,
+            k_ri: 0.7,
             max_pitch_rad: 0.5,
             max_roll_rad: 0.6,
         }
+    }
+}
+
+/// The feedback loops, for margin checks ([`Gains::scaled`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Loop {
+    Attitude,
+    Velocity,
+    Yaw,
+    Climb,
+}
+
+impl Gains {
+    /// These gains with one loop's feedback gains (P and I, not the feed-forwards)
+    /// multiplied by `factor`: a loop that still settles at 2x has a gain margin above 6 dB.
+    pub fn scaled(mut self, which: Loop, factor: f64) -> Gains {
+        match which {
+            Loop::Attitude => {
+                self.k_theta *= factor;
+                self.k_phi *= factor;
+            }
+            Loop::Velocity => {
+                self.k_u *= factor;
+                self.k_ui *= factor;
+            }
+            Loop::Yaw => {
+                self.k_r *= factor;
+                self.k_ri *= factor;
+            }
+            Loop::Climb => {
+                self.k_w *= factor;
+                self.k_wi *= factor;
+            }
+        }
+        self
     }
 }
 
@@ -232,7 +309,39 @@ impl TrimTable {
     }
 }
 
-/// Integrator states and the trim table reference.
+/// A jerk-limited reference for one axis (ArduPilot's `shape_vel_accel` in spirit): the
+/// acceleration heads for `k (command - x)`, clamped to +/- `accel_max`, at no more than
+/// `jerk_max`; x integrates it. With `jerk_max >= k accel_max` the approach does not
+/// overshoot. The reference, not the raw step, is what the loops track and feed forward.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Shaper {
+    pub x: f64,
+    pub rate: f64,
+}
+
+impl Shaper {
+    pub fn step(&mut self, command: f64, k: f64, accel_max: f64, jerk_max: f64, dt: f64) {
+        let target = (k * (command - self.x)).clamp(-accel_max, accel_max);
+        self.rate += (target - self.rate).clamp(-jerk_max * dt, jerk_max * dt);
+        self.x += self.rate * dt;
+    }
+}
+
+/// The shaped commands: forward and lateral speed (heading frame) and turn rate, and the
+/// attitude feed-forward of the previous update (to differentiate it).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Reference {
+    u: Shaper,
+    v: Shaper,
+    r: Shaper,
+    pitch_ff_rad: f64,
+    roll_ff_rad: f64,
+    /// The turn rate for the yaw loop: `r` through [`Gains::yaw_lag_s`], and its rate.
+    r_yaw: f64,
+    r_yaw_rate: f64,
+}
+
+/// Integrator states, the command references and the trim table reference.
 #[derive(Clone, Debug)]
 pub struct VelocityController {
     pub gains: Gains,
@@ -242,8 +351,8 @@ pub struct VelocityController {
     int_v: f64,
     int_w: f64,
     int_r: f64,
-    /// Turn-rate reference after the coordination lag (see [`TURN_LAG_S`]).
-    r_ref: Option<f64>,
+    /// None until the first update, which starts it at the measured state.
+    reference: Option<Reference>,
 }
 
 impl VelocityController {
@@ -262,21 +371,22 @@ impl VelocityController {
             int_v: 0.0,
             int_w: 0.0,
             int_r: 0.0,
-            r_ref: None,
+            reference: None,
         }
     }
 
-    /// Zero the integrators (on the ground, before a take-off).
+    /// Zero the integrators and the references (on the ground, before a take-off).
     pub fn reset(&mut self) {
         self.int_u = 0.0;
         self.int_v = 0.0;
         self.int_w = 0.0;
         self.int_r = 0.0;
-        self.r_ref = None;
+        self.reference = None;
     }
 
     /// Rotate the NED velocity integrators by `angle_rad` about the vertical, for a vehicle
-    /// whose state is rotated the same way (the heading symmetry).
+    /// whose state is rotated the same way (the heading symmetry). The references are in
+    /// the heading frame and need no rotation.
     pub fn rotate_integrators(&mut self, angle_rad: f64) {
         let (s, c) = angle_rad.sin_cos();
         let (n, e) = (self.int_u, self.int_v);
@@ -289,25 +399,88 @@ impl VelocityController {
         self.table.at(cmd.u_m_s, cmd.v_m_s, cmd.r_rad_s)
     }
 
-    /// One control update of `dt` seconds (xcell-model.md 2.2 with the additions above).
+    /// One control update of `dt` seconds (see the module doc).
     pub fn update(&mut self, est: &Estimate, cmd: &VelocityCommand, dt: f64) -> Controls {
         let g = self.gains;
-        let ff = self.feed_forward(cmd);
         let psi_dot = est.heading_rate();
-        // Velocity error and its integral in NED (see the module doc), expressed in the
-        // heading frame for the attitude commands.
+        let (u_now, v_now) = est.vel_heading();
+
+        // 1. Shape the commands (jerk-limited references), then the trim at the reference
+        //    plus the tilt that gives the reference's acceleration.
+        let first = self.reference.is_none();
+        let rf = self.reference.get_or_insert_with(|| Reference {
+            u: Shaper {
+                x: u_now,
+                rate: 0.0,
+            },
+            v: Shaper {
+                x: v_now,
+                rate: 0.0,
+            },
+            r: Shaper {
+                x: psi_dot,
+                rate: 0.0,
+            },
+            r_yaw: psi_dot,
+            ..Reference::default()
+        });
+        rf.u.step(
+            cmd.u_m_s,
+            g.ref_k_1_s,
+            g.ref_accel_m_s2,
+            g.ref_jerk_m_s3,
+            dt,
+        );
+        rf.v.step(
+            cmd.v_m_s,
+            g.ref_k_1_s,
+            g.ref_accel_m_s2,
+            g.ref_jerk_m_s3,
+            dt,
+        );
+        let yaw_accel = g
+            .ref_yaw_accel_rad_s2
+            .min(G_M_S2 * g.ref_roll_rate_rad_s / rf.u.x.abs().max(1e-3));
+        rf.r.step(
+            cmd.r_rad_s,
+            g.ref_yaw_k_1_s,
+            yaw_accel,
+            g.ref_yaw_jerk_rad_s3,
+            dt,
+        );
+        let ff = self.table.at(rf.u.x, rf.v.x, rf.r.x);
+        let pitch_ff = ff.pitch_rad - (rf.u.rate / G_M_S2).atan();
+        let roll_ff = ff.roll_rad + (rf.v.rate / G_M_S2).atan();
+        let (pitch_rate_ff, roll_rate_ff) = if first {
+            (0.0, 0.0)
+        } else {
+            (
+                (pitch_ff - rf.pitch_ff_rad) / dt,
+                (roll_ff - rf.roll_ff_rad) / dt,
+            )
+        };
+        rf.pitch_ff_rad = pitch_ff;
+        rf.roll_ff_rad = roll_ff;
+        let r_yaw_prev = rf.r_yaw;
+        rf.r_yaw += (rf.r.x - rf.r_yaw) * (dt / g.yaw_lag_s.max(dt)).min(1.0);
+        rf.r_yaw_rate = (rf.r_yaw - r_yaw_prev) / dt;
+        let r_accel_ff = rf.r_yaw_rate;
+        let (u_ref, v_ref, r_ref) = (rf.u.x, rf.v.x, rf.r_yaw);
+
+        // 2. Velocity error against the reference, and its integral, in NED (see the module
+        //    doc), expressed in the heading frame for the attitude commands.
         let (sy, cy) = est.yaw_rad.sin_cos();
-        let cmd_n = cy * cmd.u_m_s - sy * cmd.v_m_s;
-        let cmd_e = sy * cmd.u_m_s + cy * cmd.v_m_s;
-        let e_n = cmd_n - est.vel_ned_m_s[0];
-        let e_e = cmd_e - est.vel_ned_m_s[1];
+        let ref_n = cy * u_ref - sy * v_ref;
+        let ref_e = sy * u_ref + cy * v_ref;
+        let e_n = ref_n - est.vel_ned_m_s[0];
+        let e_e = ref_e - est.vel_ned_m_s[1];
         let to_heading = |n: f64, e: f64| (cy * n + sy * e, -sy * n + cy * e);
         let (e_u, e_v) = to_heading(e_n, e_e);
         let (i_u, i_v) = to_heading(self.int_u, self.int_v);
 
         // Velocity loops -> attitude commands (nose down accelerates; roll right goes right).
-        let theta_c_raw = ff.pitch_rad - g.k_u * e_u - g.k_ui * i_u;
-        let phi_c_raw = ff.roll_rad + g.k_u * e_v + g.k_ui * i_v;
+        let theta_c_raw = pitch_ff - g.k_u * e_u - g.k_ui * i_u;
+        let phi_c_raw = roll_ff + g.k_u * e_v + g.k_ui * i_v;
         let theta_c = theta_c_raw.clamp(-g.max_pitch_rad, g.max_pitch_rad);
         let phi_c = phi_c_raw.clamp(-g.max_roll_rad, g.max_roll_rad);
         // Anti-windup: integrate only while the attitude commands are not saturated.
@@ -316,9 +489,13 @@ impl VelocityController {
             self.int_v += e_e * dt;
         }
 
-        // Attitude loops.
-        let lon_raw = ff.controls.lon_rad + g.k_theta * (theta_c - est.pitch_rad);
-        let lat_raw = ff.controls.lat_rad + g.k_phi * (phi_c - est.roll_rad);
+        // 3. Attitude loops, with the reference's attitude rate fed forward (the flapping
+        //    rotor answers cyclic with a body rate of about B / tau_e per radian).
+        let lon_raw = ff.controls.lon_rad
+            + g.k_theta * (theta_c - est.pitch_rad)
+            + g.k_att_ff * pitch_rate_ff;
+        let lat_raw =
+            ff.controls.lat_rad + g.k_phi * (phi_c - est.roll_rad) + g.k_att_ff * roll_rate_ff;
 
         // Altitude -> climb rate -> collective (more collective climbs).
         let climb_c =
@@ -330,17 +507,11 @@ impl VelocityController {
             self.int_w += e_w * dt;
         }
 
-        // Yaw rate -> tail pitch.
-        // Coordinated turn: in forward flight the path bends only as fast as the bank
-        // builds up, so the heading follows the turn-rate command through the roll loop's lag.
-        let lag_s = TURN_LAG_S * (cmd.u_m_s.abs() / TURN_LAG_FULL_M_S).min(1.0);
-        let r_ref = match self.r_ref {
-            Some(r) if lag_s > 0.0 => r + (cmd.r_rad_s - r) * (dt / lag_s).min(1.0),
-            _ => cmd.r_rad_s,
-        };
-        self.r_ref = Some(r_ref);
+        // Yaw rate -> tail pitch, on the shaped turn rate: it rises with the bank (both
+        // come from the same reference), so the heading turns with the flight path.
         let e_r = r_ref - psi_dot;
-        let tail_raw = ff.controls.tail_rad + g.k_r * e_r + g.k_ri * self.int_r;
+        let tail_raw =
+            ff.controls.tail_rad + g.k_r * e_r + g.k_ri * self.int_r + g.k_yaw_ff * r_accel_ff;
         let tail = tail_raw.clamp(-self.limits.tail_rad, self.limits.tail_rad);
         if tail == tail_raw {
             self.int_r += e_r * dt;

@@ -64,6 +64,8 @@ pub struct CampaignConfig {
     pub tol_uv_m_s: f64,
     pub tol_r_rad_s: f64,
     pub altitude_m: f64,
+    /// The velocity control system's gains on the characterized vehicle.
+    pub gains: Gains,
 }
 
 impl Default for CampaignConfig {
@@ -83,6 +85,7 @@ impl Default for CampaignConfig {
             tol_uv_m_s: 0.1,
             tol_r_rad_s: 0.02,
             altitude_m: 30.0,
+            gains: Gains::default(),
         }
     }
 }
@@ -157,7 +160,7 @@ impl Flight {
         let lp = ClosedLoop::new(
             sim,
             Sensors::new(cfg.sensors, seed),
-            VelocityController::new(Gains::default()),
+            VelocityController::new(cfg.gains),
         );
         Self {
             lp,

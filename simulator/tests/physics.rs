@@ -195,3 +195,52 @@ fn same_seed_same_flight() {
     let b = settle_time_s(cmd, spec(0.0, 0.0, 0.0), 0.0, 7);
     assert_eq!(a, b);
 }
+
+/// Issue 10's margins: with each loop's feedback gains doubled (6 dB), and separately with
+/// 40 ms more estimator lag, every trim and maneuver of the catalogue still settles (a
+/// short characterization campaign fails with `NoSettle` otherwise).
+#[test]
+fn loops_keep_settling_with_doubled_gains_and_extra_lag() {
+    use simulator::autopilot::Loop;
+    use simulator::characterize::{characterize, CampaignConfig};
+    let base = CampaignConfig {
+        runs: 4,
+        ..CampaignConfig::default()
+    };
+    for which in [Loop::Attitude, Loop::Velocity, Loop::Yaw, Loop::Climb] {
+        let cfg = CampaignConfig {
+            gains: Gains::default().scaled(which, 2.0),
+            ..base.clone()
+        };
+        if let Err(e) = characterize(&cfg, &|_, _| {}) {
+            panic!("{which:?} gains x2: {e}");
+        }
+    }
+    let mut lagged = base.clone();
+    lagged.sensors.lag_steps += 4;
+    if let Err(e) = characterize(&lagged, &|_, _| {}) {
+        panic!("40 ms more lag: {e}");
+    }
+}
+
+/// Issue 10's responses, from the committed (100-run) library: hover to 3 m/s within 30 %
+/// of the paper's 3.2 s and 3.78 m, and a stop from 3 m/s under 2.5 s.
+#[test]
+fn committed_library_accelerates_like_the_paper_and_stops_from_3_m_s_under_2_5_s() {
+    let lib = automaton::Library::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../cost-tables/library/xcell.toml"
+    ))
+    .unwrap();
+    let m = |from: u32, to: u32| {
+        lib.maneuvers
+            .iter()
+            .find(|m| m.from == from && m.to == to)
+            .unwrap()
+    };
+    let go = m(1, 4);
+    assert!((go.duration / 3.2 - 1.0).abs() <= 0.3, "{go:?}");
+    assert!((go.dx / 3.78 - 1.0).abs() <= 0.3, "{go:?}");
+    let stop = m(4, 1);
+    assert!(stop.duration < 2.5, "{stop:?}");
+}

@@ -1,0 +1,130 @@
+//! Tuning aid for the velocity control system: runs a short characterization campaign with
+//! the gains given as JSON (fields of `autopilot::Gains`, missing ones default) and prints
+//! the paper's sample maneuvers and trims beside ours.
+//!
+//! `cargo run --release -p simulator --example tune -- '{"k_u":0.1}' [RUNS]`
+use simulator::autopilot::Gains;
+use simulator::characterize::{characterize, comparison_markdown, CampaignConfig};
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let gains_json = args.next().unwrap_or_else(|| "{}".into());
+    let runs: usize = args.next().map_or(8, |r| r.parse().expect("RUNS"));
+    let mut g = serde_json::to_value(Gains::default()).expect("gains to JSON");
+    let over: serde_json::Value = serde_json::from_str(&gains_json).expect("gains JSON");
+    for (k, v) in over.as_object().expect("a JSON object") {
+        g[k] = v.clone();
+    }
+    let mut gains: Gains = serde_json::from_value(g).expect("gains");
+    // SCALE=attitude:2 (or velocity, yaw, climb): that loop's feedback gains times 2.
+    if let Ok(sc) = std::env::var("SCALE") {
+        use simulator::autopilot::Loop;
+        let (name, f) = sc.split_once(':').expect("SCALE=LOOP:FACTOR");
+        let which = match name {
+            "attitude" => Loop::Attitude,
+            "velocity" => Loop::Velocity,
+            "yaw" => Loop::Yaw,
+            _ => Loop::Climb,
+        };
+        gains = gains.scaled(which, f.parse().expect("factor"));
+    }
+    let mut sensors = simulator::sensors::SensorConfig::default();
+    if let Ok(l) = std::env::var("LAG_STEPS") {
+        sensors.lag_steps = l.parse().expect("LAG_STEPS");
+    }
+    let cfg = CampaignConfig {
+        runs,
+        gains,
+        sensors,
+        ..CampaignConfig::default()
+    };
+    if let Some(pair) = args.next() {
+        trace(gains, &pair);
+        return;
+    }
+    let t0 = std::time::Instant::now();
+    match characterize(&cfg, &|_, _| {}) {
+        Ok(lib) => {
+            let paper = automaton::Library::parse(
+                include_str!("../../automaton/tests/fixtures/paper-samples.toml"),
+                std::path::Path::new("paper-samples.toml"),
+            )
+            .expect("paper samples");
+            let md = comparison_markdown(&lib, &paper, &cfg);
+            for line in md.lines().filter(|l| l.starts_with("| ")) {
+                println!("{line}");
+            }
+            for m in &lib.maneuvers {
+                if [(1, 4), (4, 1), (4, 20), (20, 4), (1, 3), (3, 1)].contains(&(m.from, m.to)) {
+                    println!(
+                        "maneuver {} {}->{}: T {:.2} (+{:.2}) s, dx {:.2} dy {:.2} m, dpsi {:.1} deg",
+                        m.id, m.from, m.to, m.duration, m.eps_duration, m.dx, m.dy, m.dpsi_deg
+                    );
+                }
+            }
+            println!("gains {gains:?}\n{:.1} s", t0.elapsed().as_secs_f64());
+        }
+        Err(e) => println!("FAILED: {e}"),
+    }
+}
+
+/// One run of FROM,TO trims (catalogue ids), nominal model, perfect sensors, no wind.
+fn trace(gains: Gains, pair: &str) {
+    use automaton::catalog::TRIMS;
+    use simulator::autopilot::{VelocityCommand, VelocityController};
+    use simulator::disturbance::DisturbanceConfig;
+    use simulator::model::{Model, DT_S};
+    use simulator::sensors::{Estimate, SensorConfig, Sensors};
+    use simulator::sim::{ClosedLoop, Sim};
+    use simulator::trim::{trim, TrimSpec};
+    let ids: Vec<u32> = pair.split(',').map(|x| x.parse().expect("id")).collect();
+    let spec = |id: u32| TRIMS.iter().find(|t| t.0 == id).expect("trim id");
+    let (a, b) = (spec(ids[0]), spec(ids[1]));
+    let m = Model::default();
+    let t = trim(
+        &m,
+        TrimSpec {
+            u_m_s: a.2,
+            v_m_s: a.3,
+            r_rad_s: a.4,
+        },
+    )
+    .expect("trim");
+    let mut s = t.state;
+    s.set_pos([0.0, 0.0, -30.0]);
+    let mut sim = Sim::new(m, s, &DisturbanceConfig::default(), 1);
+    sim.on_ground = false;
+    let sensors = if std::env::var("PERFECT").is_ok() {
+        SensorConfig::perfect()
+    } else {
+        SensorConfig::default()
+    };
+    let mut lp = ClosedLoop::new(
+        sim,
+        Sensors::new(sensors, 1),
+        VelocityController::new(gains),
+    );
+    let cmd = |x: &(u32, &str, f64, f64, f64)| VelocityCommand {
+        u_m_s: x.2,
+        v_m_s: x.3,
+        h_m: 30.0,
+        r_rad_s: x.4,
+    };
+    for _ in 0..500 {
+        lp.step(&cmd(a));
+    }
+    let p0 = lp.sim.state.pos();
+    for k in 0..400 {
+        lp.step(&cmd(b));
+        if k % 5 == 4 {
+            let tr = Estimate::of(&lp.sim.state);
+            let (u, v) = tr.vel_heading();
+            let p = lp.sim.state.pos() - p0;
+            println!(
+                "{:.2} u {:+.3} v {:+.3} r {:+.3} roll {:+.1} pitch {:+.1} h {:+.2} pos {:+.2},{:+.2}",
+                (k + 1) as f64 * DT_S, u, v, lp.sim.state.heading_rate(),
+                tr.roll_rad.to_degrees(), tr.pitch_rad.to_degrees(), tr.altitude_m() - 30.0, p[0], p[1]
+            );
+        }
+    }
+}
