@@ -32,7 +32,8 @@ def test_setpoints_and_safety_behaviour(tmp_path):
             assert m.coordinate_frame == 9 and m.type_mask == 1479
             assert m.target_system == 1 and m.target_component == 1
             assert all(math.isfinite(x) for x in (m.vx, m.vy, m.vz, m.yaw_rate))
-            assert abs(m.vx) <= 3.5 and abs(m.vy) <= 1.5 and abs(m.yaw_rate) <= 1.3 and abs(m.vz) <= 1.5
+            # inside the default (full-envelope) library's commands plus the agent's 20 % margin
+            assert abs(m.vx) <= 12.1 and abs(m.vy) <= 1.3 and abs(m.yaw_rate) <= 1.55 and abs(m.vz) <= 1.5
         assert any(m.vx > 0.4 for m in sps), "it should head for the waypoint 20 m north"
         # Time-to-go and distance go to the ground station; events as STATUSTEXT.
         ttg = [n for n in v.named if n.name == "MA_TTG"]

@@ -380,7 +380,13 @@ pub fn planned_and_open_loop(
 /// random direction, turbulence 0.3 m/s, parameter spread 5 %, RTK-grade sensors.
 pub fn paper_cases(lib: &Library, seeds: u64) -> Vec<Case> {
     use rand::{Rng, SeedableRng};
-    let trim4 = lib.trim_index(4).expect("trim 4 in the catalogue");
+    // The paper's trim 4; found by its commands so that any library with a 3 m/s forward
+    // trim (the full-envelope one too) runs the scenario.
+    let trim4 = lib
+        .trims
+        .iter()
+        .position(|t| t.u_cmd == 3.0 && t.v_cmd == 0.0 && t.r_cmd == 0.0)
+        .expect("the library has forward flight at 3 m/s");
     (1..=seeds)
         .map(|seed| {
             let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 0x6576_616c);
@@ -907,6 +913,7 @@ pub struct MavlinkFlight {
 /// in-process rows of the same seeds.
 pub fn mavlink_sample(
     lib: &Library,
+    library_path: &Path,
     k: u64,
     speedup: f64,
     work: &Path,
@@ -945,6 +952,8 @@ pub fn mavlink_sample(
                     m.to_str().context("a UTF-8 path")?,
                     "--policy",
                     policy,
+                    "--library",
+                    library_path.to_str().context("a UTF-8 library path")?,
                     "--json",
                 ])
                 .output()

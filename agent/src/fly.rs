@@ -21,6 +21,8 @@ pub struct FlyOptions {
     pub connect: Option<String>,
     pub policy: String,
     pub table: Option<PathBuf>,
+    /// The primitive library; None: [`cost_tables::defaults::default_flight_library_path`].
+    pub library: Option<PathBuf>,
     pub radius_m: f64,
     pub speedup: Option<f64>,
     pub max_range_m: f64,
@@ -259,7 +261,11 @@ fn legs_of(
 }
 
 fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
-    let lib = Library::load(cost_tables::defaults::default_library_path())?;
+    let lib = Library::load(
+        opts.library
+            .clone()
+            .unwrap_or_else(cost_tables::defaults::default_flight_library_path),
+    )?;
     let spec = match opts.policy.as_str() {
         "robust" => PolicySpec::robust(),
         "nominal" => PolicySpec::nominal(),

@@ -33,9 +33,15 @@ enum Command {
         /// started on a free loopback port, configured by MISSION's NAME.sim.toml sidecar.
         #[arg(long)]
         connect: Option<String>,
-        /// Cost table file (default: the cached default table for --policy, built on first use).
+        /// Cost table file (default: the cached table of --library for --policy, built on
+        /// first use).
         #[arg(long)]
         table: Option<PathBuf>,
+        /// Primitive library (default: the bundled full-envelope library
+        /// cost-tables/library/xcell-envelope.toml, up to 10 m/s; the paper's 3 m/s library
+        /// is cost-tables/library/xcell.toml).
+        #[arg(long)]
+        library: Option<PathBuf>,
         /// robust (Eq. 15), nominal (Eq. 7), or pursuit (the conventional baseline: turn to
         /// the goal, fly at it, stop).
         #[arg(long, default_value = "robust")]
@@ -94,6 +100,10 @@ enum Command {
         /// Simulator speed-up for the MAVLink sample.
         #[arg(long, default_value_t = 10.0)]
         mavlink_speedup: f64,
+        /// Primitive library (default: the paper's, cost-tables/library/xcell.toml; the
+        /// scenarios need a forward trim at 3 m/s).
+        #[arg(long)]
+        library: Option<PathBuf>,
     },
     /// Guidance-core step cost and state-to-set-point latency over loopback.
     Bench {
@@ -117,6 +127,7 @@ fn main() -> Result<()> {
         trace,
         mavlink,
         mavlink_speedup,
+        library,
     } = &command
     {
         let which: Vec<&str> = match scenario.as_str() {
@@ -131,7 +142,10 @@ fn main() -> Result<()> {
                 "--mavlink flies seeds of the paper scenario: use --scenario paper or all"
             );
         }
-        let lib = automaton::Library::load(cost_tables::defaults::default_library_path())?;
+        let library_path = library
+            .clone()
+            .unwrap_or_else(cost_tables::defaults::default_library_path);
+        let lib = automaton::Library::load(&library_path)?;
         let load =
             |spec: automaton::PolicySpec, grid: automaton::GridSpec| -> Result<automaton::Policy> {
                 let settings = automaton::SolverSettings::default();
@@ -188,8 +202,13 @@ fn main() -> Result<()> {
             let rows = agent::eval::run(s, &lib, sn, sr, n, out)?;
             if let (Some(k), "paper") = (mavlink, s) {
                 let k = (*k).clamp(1, n);
-                let flights =
-                    agent::eval::mavlink_sample(&lib, k, *mavlink_speedup, &out.join("mavlink"))?;
+                let flights = agent::eval::mavlink_sample(
+                    &lib,
+                    &library_path,
+                    k,
+                    *mavlink_speedup,
+                    &out.join("mavlink"),
+                )?;
                 let md = agent::eval::mavlink_report(&flights, &rows, *mavlink_speedup);
                 let path = out.join("paper.md");
                 let mut text = std::fs::read_to_string(&path)?;
@@ -211,6 +230,7 @@ fn main() -> Result<()> {
         from_vehicle: _,
         connect,
         table,
+        library,
         policy,
         radius,
         speedup,
@@ -239,6 +259,7 @@ fn main() -> Result<()> {
         connect,
         policy,
         table,
+        library,
         radius_m: radius,
         speedup,
         max_range_m: max_range,

@@ -100,6 +100,181 @@ pub const PAPER_SAMPLE_MANEUVERS: [(u32, u32, u32); 8] = [
 /// Trims printed in the paper's Table 1.
 pub const PAPER_SAMPLE_TRIMS: [u32; 8] = [1, 3, 4, 6, 8, 9, 13, 20];
 
+/// One trim of a catalogue: id, meaning and the velocity-control-system commands.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CatalogTrim {
+    pub id: u32,
+    pub description: String,
+    pub u_cmd: f64,
+    pub v_cmd: f64,
+    pub r_cmd: f64,
+}
+
+/// One maneuver of a catalogue: id, meaning, start and end trim ids.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CatalogManeuver {
+    pub id: u32,
+    pub description: String,
+    pub from: u32,
+    pub to: u32,
+}
+
+/// Which primitives a library is made of: the input of a characterization campaign.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Catalog {
+    /// The library name the campaign writes (`meta.name`; table cache files key on it).
+    pub name: String,
+    pub trims: Vec<CatalogTrim>,
+    pub maneuvers: Vec<CatalogManeuver>,
+}
+
+/// Forward speeds of the full-envelope catalogue, m/s: creep for the last metre, the
+/// paper's 0.5-3 m/s, and the fast range up to the 10 m/s of ArduPilot's WPNAV_SPEED.
+pub const ENVELOPE_FORWARD_M_S: [f64; 8] = [0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0];
+/// Largest bank of the envelope's coordinated turns, rad (30 deg: the ANGLE_MAX of the
+/// simulated vehicle, less room for the velocity loop).
+pub const ENVELOPE_MAX_BANK_RAD: f64 = 0.4;
+/// Turn rates of the envelope's turns, rad/s, before the bank limit.
+pub const ENVELOPE_TURN_RATES_RAD_S: [f64; 2] = [0.2, 1.2];
+
+impl Catalog {
+    /// The paper's catalogue ([`TRIMS`], [`MANEUVERS`]): the reproduction's library.
+    pub fn paper() -> Catalog {
+        Catalog {
+            name: "xcell".into(),
+            trims: TRIMS
+                .iter()
+                .map(|&(id, d, u, v, r)| CatalogTrim {
+                    id,
+                    description: d.into(),
+                    u_cmd: u,
+                    v_cmd: v,
+                    r_cmd: r,
+                })
+                .collect(),
+            maneuvers: MANEUVERS
+                .iter()
+                .map(|&(id, d, from, to)| CatalogManeuver {
+                    id,
+                    description: d.into(),
+                    from,
+                    to,
+                })
+                .collect(),
+        }
+    }
+
+    /// The full-envelope catalogue for users: hover; forward trims from a 0.2 m/s creep to
+    /// 10 m/s ([`ENVELOPE_FORWARD_M_S`]); backward and sideways at 1 m/s and sideways creeps;
+    /// turns on the spot at 0.2 and 1.2 rad/s; coordinated turns left and right at 1, 3, 5,
+    /// 7 and 10 m/s, at 0.2 and 1.2 rad/s where the bank stays under
+    /// [`ENVELOPE_MAX_BANK_RAD`] (else at the bank limit, r = g tan(bank) / u, and once).
+    /// Maneuvers between neighbours: up and down the forward ladder one step, hover to every
+    /// speed up to 3 m/s, every speed to hover, each turn from and to the straight trim of
+    /// its speed, and the hover-based ones (turns on the spot, sideways, backward).
+    pub fn envelope() -> Catalog {
+        let mut trims: Vec<CatalogTrim> = Vec::new();
+        let mut add = |d: String, u: f64, v: f64, r: f64| -> u32 {
+            let id = trims.len() as u32 + 1;
+            trims.push(CatalogTrim {
+                id,
+                description: d,
+                u_cmd: u,
+                v_cmd: v,
+                r_cmd: r,
+            });
+            id
+        };
+        let hover = add("hover".into(), 0.0, 0.0, 0.0);
+        let forward: Vec<u32> = ENVELOPE_FORWARD_M_S
+            .iter()
+            .map(|&u| add(format!("forward at {u} m/s"), u, 0.0, 0.0))
+            .collect();
+        let around_hover = [
+            add("backward at 1 m/s".into(), -1.0, 0.0, 0.0),
+            add("right sideways at 1 m/s".into(), 0.0, 1.0, 0.0),
+            add("left sideways at 1 m/s".into(), 0.0, -1.0, 0.0),
+            add("right sideways creep at 0.2 m/s".into(), 0.0, 0.2, 0.0),
+            add("left sideways creep at 0.2 m/s".into(), 0.0, -0.2, 0.0),
+            add("right turn on the spot".into(), 0.0, 0.0, 0.2),
+            add("left turn on the spot".into(), 0.0, 0.0, -0.2),
+            add("fast right turn on the spot".into(), 0.0, 0.0, 1.2),
+            add("fast left turn on the spot".into(), 0.0, 0.0, -1.2),
+        ];
+        // Coordinated turns: (trim id, straight trim id at the same speed).
+        let mut turns: Vec<(u32, u32)> = Vec::new();
+        for (k, &u) in ENVELOPE_FORWARD_M_S.iter().enumerate() {
+            if u < 1.0 {
+                continue;
+            }
+            let r_bank = (9.81 * ENVELOPE_MAX_BANK_RAD.tan() / u * 100.0).floor() / 100.0;
+            let mut rates: Vec<f64> = ENVELOPE_TURN_RATES_RAD_S
+                .iter()
+                .map(|&r| r.min(r_bank))
+                .collect();
+            rates.dedup();
+            for r in rates {
+                for (side, sign) in [("right", 1.0), ("left", -1.0)] {
+                    let id = add(
+                        format!("{side} turn at {u} m/s, {r} rad/s"),
+                        u,
+                        0.0,
+                        sign * r,
+                    );
+                    turns.push((id, forward[k]));
+                }
+            }
+        }
+        let name_of = |id: u32, trims: &[CatalogTrim]| trims[id as usize - 1].description.clone();
+        let mut maneuvers: Vec<CatalogManeuver> = Vec::new();
+        let mut link = |from: u32, to: u32| {
+            let id = maneuvers.len() as u32 + 1;
+            maneuvers.push(CatalogManeuver {
+                id,
+                description: format!("{} to {}", name_of(from, &trims), name_of(to, &trims)),
+                from,
+                to,
+            });
+        };
+        for (k, &u) in ENVELOPE_FORWARD_M_S.iter().enumerate() {
+            if u <= 3.0 {
+                link(hover, forward[k]);
+            }
+            link(forward[k], hover);
+            if k + 1 < forward.len() {
+                link(forward[k], forward[k + 1]);
+                link(forward[k + 1], forward[k]);
+            }
+        }
+        for &t in &around_hover {
+            link(hover, t);
+            link(t, hover);
+        }
+        for &(turn, straight) in &turns {
+            link(straight, turn);
+            link(turn, straight);
+        }
+        Catalog {
+            name: "xcell-envelope".into(),
+            trims,
+            maneuvers,
+        }
+    }
+
+    /// A catalogue by name: `paper` or `envelope`.
+    pub fn by_name(name: &str) -> Option<Catalog> {
+        match name {
+            "paper" => Some(Catalog::paper()),
+            "envelope" => Some(Catalog::envelope()),
+            _ => None,
+        }
+    }
+
+    pub fn trim(&self, id: u32) -> Option<&CatalogTrim> {
+        self.trims.iter().find(|t| t.id == id)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -117,5 +292,30 @@ mod tests {
         for id in PAPER_SAMPLE_TRIMS {
             assert!(TRIMS.iter().any(|t| t.0 == id), "trim {id}");
         }
+    }
+
+    #[test]
+    fn the_envelope_reaches_10_m_s_with_creeps_and_coordinated_turns() {
+        let c = Catalog::envelope();
+        let fastest = c.trims.iter().map(|t| t.u_cmd).fold(0.0, f64::max);
+        assert_eq!(fastest, 10.0);
+        assert!(c.trims.iter().any(|t| t.u_cmd == 0.2 && t.r_cmd == 0.0));
+        for t in &c.trims {
+            // every coordinated turn within the bank limit
+            let bank = (t.u_cmd * t.r_cmd / 9.81).atan().abs();
+            assert!(bank <= ENVELOPE_MAX_BANK_RAD + 1e-9, "{t:?}");
+        }
+        // ids are 1..n, every maneuver links existing trims, every trim can be left and
+        // entered
+        for (k, t) in c.trims.iter().enumerate() {
+            assert_eq!(t.id, k as u32 + 1);
+            assert!(c.maneuvers.iter().any(|m| m.from == t.id), "{t:?}");
+            assert!(c.maneuvers.iter().any(|m| m.to == t.id), "{t:?}");
+        }
+        for m in &c.maneuvers {
+            assert!(c.trim(m.from).is_some() && c.trim(m.to).is_some(), "{m:?}");
+        }
+        let paper = Catalog::paper();
+        assert_eq!((paper.trims.len(), paper.maneuvers.len()), (20, 48));
     }
 }

@@ -6,8 +6,11 @@ use std::path::{Path, PathBuf};
 
 use automaton::{CostTable, GridSpec, Library, PolicySpec, SolverSettings};
 
-/// Default primitive library (relative to the repository root).
+/// Default primitive library of the reproduction, `cost-tables` and `ma-agent eval`: the
+/// paper's 20 trims and 48 maneuvers up to 3 m/s (relative to the repository root).
 pub const DEFAULT_LIBRARY: &str = "cost-tables/library/xcell.toml";
+/// Default library of `ma-agent fly`: the full envelope up to 10 m/s.
+pub const DEFAULT_FLIGHT_LIBRARY: &str = "cost-tables/library/xcell-envelope.toml";
 pub const DEFAULT_DMAX_M: f64 = 40.0;
 pub const DEFAULT_DD_M: f64 = 0.25;
 pub const DEFAULT_BEARINGS: usize = 72;
@@ -24,6 +27,11 @@ pub fn repo_root() -> PathBuf {
 /// Resolves the default library path.
 pub fn default_library_path() -> PathBuf {
     repo_root().join(DEFAULT_LIBRARY)
+}
+
+/// Resolves the default flight library path.
+pub fn default_flight_library_path() -> PathBuf {
+    repo_root().join(DEFAULT_FLIGHT_LIBRARY)
 }
 
 /// Directory of cached tables: `$MA_TABLE_CACHE`, else `<repo>/target/cost-tables`.

@@ -34,7 +34,7 @@ use crate::params::Params;
 use crate::sensors::{Estimate, SensorConfig, Sensors};
 use crate::sim::{ClosedLoop, Sim};
 use crate::trim::{trim, TrimSpec};
-use automaton::catalog::{MANEUVERS, TRIMS};
+use automaton::catalog::Catalog;
 use automaton::frame::wrap_pi;
 use automaton::library::{Library, LibraryError, Maneuver, Meta, Trim};
 use rand::{Rng, SeedableRng};
@@ -66,6 +66,8 @@ pub struct CampaignConfig {
     pub altitude_m: f64,
     /// The velocity control system's gains on the characterized vehicle.
     pub gains: Gains,
+    /// Which primitives to fly (default: the paper's catalogue).
+    pub catalog: Catalog,
 }
 
 impl Default for CampaignConfig {
@@ -86,6 +88,7 @@ impl Default for CampaignConfig {
             tol_r_rad_s: 0.02,
             altitude_m: 30.0,
             gains: Gains::default(),
+            catalog: Catalog::paper(),
         }
     }
 }
@@ -323,7 +326,8 @@ pub fn characterize(
     progress: Progress,
 ) -> Result<Library, CharacterizeError> {
     let nominal = Model::default();
-    let total = ((TRIMS.len() + MANEUVERS.len()) * cfg.runs) as u64;
+    let catalog = &cfg.catalog;
+    let total = ((catalog.trims.len() + catalog.maneuvers.len()) * cfg.runs) as u64;
     let done = std::sync::atomic::AtomicU64::new(0);
     let tick = || {
         let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
@@ -332,7 +336,8 @@ pub fn characterize(
 
     // Start states: the nominal model's trims.
     let mut starts = BTreeMap::new();
-    for &(id, what, u, v, r) in &TRIMS {
+    for ct in &catalog.trims {
+        let (id, what, u, v, r) = (ct.id, &ct.description, ct.u_cmd, ct.v_cmd, ct.r_cmd);
         let t = trim(
             &nominal,
             TrimSpec {
@@ -350,13 +355,14 @@ pub fn characterize(
     }
 
     // Trims.
-    let jobs: Vec<(usize, usize)> = (0..TRIMS.len())
+    let jobs: Vec<(usize, usize)> = (0..catalog.trims.len())
         .flat_map(|i| (0..cfg.runs).map(move |r| (i, r)))
         .collect();
     let blocks: Vec<Vec<[f64; 3]>> = jobs
         .par_iter()
         .map(|&(i, run)| {
-            let (id, _, u, v, r) = TRIMS[i];
+            let t = &catalog.trims[i];
+            let (id, u, v, r) = (t.id, t.u_cmd, t.v_cmd, t.r_cmd);
             let out = trim_run(
                 cfg,
                 &starts[&id],
@@ -367,8 +373,9 @@ pub fn characterize(
             out
         })
         .collect();
-    let mut trims = Vec::with_capacity(TRIMS.len());
-    for (i, &(id, what, u, v, r)) in TRIMS.iter().enumerate() {
+    let mut trims = Vec::with_capacity(catalog.trims.len());
+    for (i, ct) in catalog.trims.iter().enumerate() {
+        let (id, what, u, v, r) = (ct.id, &ct.description, ct.u_cmd, ct.v_cmd, ct.r_cmd);
         let rows: Vec<[f64; 3]> = blocks[i * cfg.runs..(i + 1) * cfg.runs]
             .iter()
             .flatten()
@@ -397,13 +404,14 @@ pub fn characterize(
     };
 
     // Maneuvers.
-    let jobs: Vec<(usize, usize)> = (0..MANEUVERS.len())
+    let jobs: Vec<(usize, usize)> = (0..catalog.maneuvers.len())
         .flat_map(|i| (0..cfg.runs).map(move |r| (i, r)))
         .collect();
     let results: Vec<Option<[f64; 4]>> = jobs
         .par_iter()
         .map(|&(i, run)| {
-            let (id, _, from, to) = MANEUVERS[i];
+            let cm = &catalog.maneuvers[i];
+            let (id, from, to) = (cm.id, cm.from, cm.to);
             let (a, b) = (trim_of(from), trim_of(to));
             let band = (
                 [b.u, b.v, b.r],
@@ -425,8 +433,9 @@ pub fn characterize(
             out
         })
         .collect();
-    let mut maneuvers = Vec::with_capacity(MANEUVERS.len());
-    for (i, &(id, what, from, to)) in MANEUVERS.iter().enumerate() {
+    let mut maneuvers = Vec::with_capacity(catalog.maneuvers.len());
+    for (i, cm) in catalog.maneuvers.iter().enumerate() {
+        let (id, what, from, to) = (cm.id, &cm.description, cm.from, cm.to);
         let runs = &results[i * cfg.runs..(i + 1) * cfg.runs];
         let ok: Vec<[f64; 4]> = runs.iter().flatten().copied().collect();
         if ok.len() < runs.len() {
@@ -465,8 +474,14 @@ pub fn characterize(
     extra.insert(
         "generator".to_owned(),
         s(format!(
-            "xcell-sim characterize --runs {} --seed {}",
-            cfg.runs, cfg.seed
+            "xcell-sim characterize --runs {} --seed {}{}",
+            cfg.runs,
+            cfg.seed,
+            if catalog.name == Catalog::paper().name {
+                String::new()
+            } else {
+                format!(" --catalog {}", catalog.name.trim_start_matches("xcell-"))
+            }
         )),
     );
     extra.insert(
@@ -484,7 +499,7 @@ pub fn characterize(
         s("see simulator/src/characterize.rs: trims from 1-s block means, maneuvers from command steps until settled in the end trim's band for 1 s".to_owned()),
     );
     let meta = Meta {
-        name: "xcell".into(),
+        name: catalog.name.clone(),
         vehicle: "X-Cell 60 (Gavrilets model, velocity control system, characterized by xcell-sim)"
             .into(),
         complete: true,
@@ -497,6 +512,64 @@ pub fn characterize(
         maneuvers,
         Path::new("<characterized>"),
     )?)
+}
+
+/// Every primitive of a characterized library, as markdown (for catalogues the paper has
+/// no rows for).
+pub fn summary_markdown(lib: &Library, cfg: &CampaignConfig) -> String {
+    use std::fmt::Write;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# Characterized library `{}`\n\nGenerated by `{}`; {} trims, {} maneuvers, {} runs each \
+         ({}). Trims: means and maximal deviations of 1-s block means; maneuvers: time to settle \
+         in the end trim's band for {} s, displacement and heading change at that time \
+         (simulator/src/characterize.rs).\n",
+        lib.meta.name,
+        lib.meta
+            .extra
+            .get("generator")
+            .and_then(|g| g.as_str())
+            .unwrap_or("xcell-sim characterize"),
+        lib.trims.len(),
+        lib.maneuvers.len(),
+        cfg.runs,
+        lib.meta
+            .extra
+            .get("disturbances")
+            .and_then(|g| g.as_str())
+            .unwrap_or(""),
+        cfg.hold_s
+    );
+    md.push_str("## Trims (commands; means; maximal deviations)\n\n| id | trim | u_cmd | v_cmd | r_cmd | u | v | r | eps_u | eps_v | eps_r |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for t in &lib.trims {
+        let _ =
+            writeln!(
+            md,
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} | {:.4} | {:.3} | {:.3} | {:.4} |",
+            t.id, t.description, t.u_cmd, t.v_cmd, t.r_cmd, t.u, t.v, t.r, t.eps_u, t.eps_v, t.eps_r
+        );
+    }
+    md.push_str("\n## Maneuvers (T s; dx, dy m; dpsi deg; and maximal deviations)\n\n| id | maneuver | from-to | T | dx | dy | dpsi | eps_T | eps_dx | eps_dy | eps_dpsi |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for m in &lib.maneuvers {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {}-{} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.2} | {:.1} |",
+            m.id,
+            m.description,
+            m.from,
+            m.to,
+            m.duration,
+            m.dx,
+            m.dy,
+            m.dpsi_deg,
+            m.eps_duration,
+            m.eps_dx,
+            m.eps_dy,
+            m.eps_dpsi_deg
+        );
+    }
+    md
 }
 
 /// The sample rows of the paper next to ours, as markdown; `notes` explains rows by id.

@@ -120,6 +120,11 @@ struct CharacterizeArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Which primitives: `paper` (the reproduction's 20 trims and 48 maneuvers, compared
+    /// with the paper's sample rows in NAME-vs-paper.md) or `envelope` (the full-envelope
+    /// catalogue up to 10 m/s, listed in NAME.md).
+    #[arg(long, default_value = "paper")]
+    catalog: String,
 }
 
 #[derive(Args, Debug)]
@@ -304,10 +309,16 @@ const PAPER_SAMPLES: &str = include_str!(concat!(
 ));
 
 fn characterize_cmd(a: CharacterizeArgs) -> Result<()> {
-    use simulator::characterize::{characterize, comparison_markdown, CampaignConfig};
+    use simulator::characterize::{
+        characterize, comparison_markdown, summary_markdown, CampaignConfig,
+    };
     if !(2..=10_000).contains(&a.runs) {
         bail!("--runs must be within 2..10000");
     }
+    let Some(catalog) = automaton::catalog::Catalog::by_name(&a.catalog) else {
+        bail!("--catalog {:?}: expected paper or envelope", a.catalog);
+    };
+    let paper_catalog = a.catalog == "paper";
     if let Some(t) = a.threads {
         rayon::ThreadPoolBuilder::new()
             .num_threads(t.max(1))
@@ -317,6 +328,7 @@ fn characterize_cmd(a: CharacterizeArgs) -> Result<()> {
     let cfg = CampaignConfig {
         runs: a.runs,
         seed: a.seed,
+        catalog,
         ..Default::default()
     };
     let bar = indicatif::ProgressBar::new(0);
@@ -339,19 +351,27 @@ fn characterize_cmd(a: CharacterizeArgs) -> Result<()> {
     }
     std::fs::write(&a.out, lib.to_toml())
         .with_context(|| format!("writing {}", a.out.display()))?;
-    let paper = automaton::library::Library::parse(
-        PAPER_SAMPLES,
-        std::path::Path::new("paper-samples.toml"),
-    )?;
-    let md_path = a.out.with_file_name(format!(
-        "{}-vs-paper.md",
-        a.out
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("library")
-    ));
-    std::fs::write(&md_path, comparison_markdown(&lib, &paper, &cfg))
-        .with_context(|| format!("writing {}", md_path.display()))?;
+    let stem = a
+        .out
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("library");
+    let (md_path, md) = if paper_catalog {
+        let paper = automaton::library::Library::parse(
+            PAPER_SAMPLES,
+            std::path::Path::new("paper-samples.toml"),
+        )?;
+        (
+            a.out.with_file_name(format!("{stem}-vs-paper.md")),
+            comparison_markdown(&lib, &paper, &cfg),
+        )
+    } else {
+        (
+            a.out.with_file_name(format!("{stem}.md")),
+            summary_markdown(&lib, &cfg),
+        )
+    };
+    std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))?;
     let runs = (lib.trims.len() + lib.maneuvers.len()) * a.runs;
     eprintln!(
         "characterized {} trims and {} maneuvers ({runs} runs) in {wall:.1} s on {} threads; wrote {} and {}",

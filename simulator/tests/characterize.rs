@@ -26,6 +26,32 @@ fn committed_library_is_what_the_campaign_writes() {
 }
 
 #[test]
+fn committed_envelope_library_is_what_the_campaign_writes() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../cost-tables/library/xcell-envelope.toml"
+    );
+    let cfg = CampaignConfig {
+        catalog: automaton::catalog::Catalog::envelope(),
+        ..CampaignConfig::default()
+    };
+    let lib = characterize(&cfg, &|_, _| {}).unwrap();
+    assert_eq!(
+        lib.to_toml(),
+        std::fs::read_to_string(path).unwrap(),
+        "regenerate with `xcell-sim characterize --catalog envelope --out cost-tables/library/xcell-envelope.toml`"
+    );
+    // It flies what it was asked: every trim within 0.05 m/s and 0.01 rad/s of its commands.
+    for t in &lib.trims {
+        assert!(
+            (t.u - t.u_cmd).abs() < 0.05 && (t.v - t.v_cmd).abs() < 0.05,
+            "{t:?}"
+        );
+        assert!((t.r - t.r_cmd).abs() < 0.01, "{t:?}");
+    }
+}
+
+#[test]
 fn same_seed_same_library_on_one_and_two_threads() {
     let cfg = CampaignConfig {
         runs: 3,
