@@ -649,13 +649,13 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             let _ = link.named_value("MA_DIST", out.distance_m, ms).await;
             let _ = link.named_value("MA_WP", (out.leg + 1) as f64, ms).await;
             eprintln!(
-                "ma-agent: t {:6.1} s  waypoint {}/{}  distance {:6.2} m  time-to-go {:6.2} s  {:?}",
+                "ma-agent: t {:6.1} s  waypoint {}/{}  distance {:6.2} m  time-to-go {:6.2} s  {}",
                 est.t_s - t_start,
                 out.leg + 1,
                 n_legs,
                 out.distance_m,
                 out.time_to_go_s,
-                out.activity
+                out.activity.describe(&lib, est.t_s)
             );
         }
         if est.t_s - t_start > opts.timeout_s {

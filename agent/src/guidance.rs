@@ -75,6 +75,37 @@ pub enum Activity {
     Done,
 }
 
+impl Activity {
+    /// In words, for progress lines: times relative to `now_s` (the estimate's clock).
+    pub fn describe(&self, lib: &Library, now_s: f64) -> String {
+        match *self {
+            Activity::Coast { trim_id } => {
+                let what = lib
+                    .trim_index(trim_id)
+                    .map_or("?", |q| lib.trims[q].description.as_str());
+                format!("coasting in trim {trim_id} ({what})")
+            }
+            Activity::Maneuver {
+                maneuver_id,
+                until_s,
+            } => {
+                let what = lib
+                    .maneuver_index(maneuver_id)
+                    .map_or("?", |p| lib.maneuvers[p].description.as_str());
+                format!(
+                    "maneuver {maneuver_id} ({what}), {:.1} s left",
+                    (until_s - now_s).max(0.0)
+                )
+            }
+            Activity::Holding { until_s } => {
+                format!("holding, {:.1} s left", (until_s - now_s).max(0.0))
+            }
+            Activity::Pursuit => "pursuit".into(),
+            Activity::Done => "done".into(),
+        }
+    }
+}
+
 /// Pursuit baseline: heading gain (1/s), turn-rate limit, alignment before flying forward,
 /// and the deceleration it plans its stop with (the velocity loop stops from 3 m/s in about
 /// 4 s, so 0.5 m/s^2 leaves margin).
@@ -108,8 +139,16 @@ pub struct Output {
 
 enum Phase {
     Coast,
-    Maneuver { p: usize, until_s: f64 },
-    Holding { until_s: f64 },
+    /// `after_s`: the table's time-to-go from the maneuver's expected end state (the
+    /// decision's value less T_p), so the time-to-go counts down through the maneuver.
+    Maneuver {
+        p: usize,
+        until_s: f64,
+        after_s: f64,
+    },
+    Holding {
+        until_s: f64,
+    },
 }
 
 /// The core's state.
@@ -367,7 +406,12 @@ impl<'a> Guidance<'a> {
             return self.reach(est, d, t0, predicted);
         }
         // A running maneuver goes on until T_p.
-        if let Phase::Maneuver { p, until_s } = self.phase {
+        if let Phase::Maneuver {
+            p,
+            until_s,
+            after_s,
+        } = self.phase
+        {
             if est.t_s < until_s {
                 let to = self.lib.to_of(p);
                 return Output {
@@ -378,7 +422,7 @@ impl<'a> Guidance<'a> {
                     },
                     leg: self.leg,
                     distance_m: d,
-                    time_to_go_s: ttg_now,
+                    time_to_go_s: (until_s - est.t_s) + after_s,
                     reached: None,
                 };
             }
@@ -427,8 +471,13 @@ impl<'a> Guidance<'a> {
         }
         let p = best.maneuver;
         self.guard.started(self.lib, p, pose_now, grid.dd_m);
-        let until_s = est.t_s + self.lib.maneuvers[p].duration;
-        self.phase = Phase::Maneuver { p, until_s };
+        let duration = self.lib.maneuvers[p].duration;
+        let until_s = est.t_s + duration;
+        self.phase = Phase::Maneuver {
+            p,
+            until_s,
+            after_s: (best.time_to_go_s - duration).max(0.0),
+        };
         Output {
             setpoint: self.trim_setpoint(self.lib.to_of(p), leg.alt_m),
             activity: Activity::Maneuver {
@@ -474,6 +523,39 @@ mod tests {
             v_m_s: 0.0,
             r_rad_s: 0.0,
         }
+    }
+
+    /// Issue 13: during a maneuver the time-to-go counts down from the decision's value
+    /// (the maneuver's remaining time plus the table value after it), not the start
+    /// trim's value at the moving position.
+    #[test]
+    fn time_to_go_counts_down_through_a_maneuver() {
+        let lib = lib();
+        let policy = robust(&lib);
+        let legs = vec![Leg {
+            north_m: 20.0,
+            east_m: 0.0,
+            alt_m: 10.0,
+            radius_m: 0.5,
+            hold_s: 0.0,
+            pass_through: false,
+        }];
+        let mut g = Guidance::new(&policy, &lib, legs, 0.05);
+        let first = g.step(&at(0.0, 0.0, 0.0));
+        let Activity::Maneuver { until_s, .. } = first.activity else {
+            panic!("from hover 20 m short it starts a maneuver: {first:?}");
+        };
+        assert!(first.time_to_go_s.is_finite() && until_s > 0.2);
+        let mid = g.step(&at(until_s / 2.0, 0.3, 0.0));
+        assert!(matches!(mid.activity, Activity::Maneuver { .. }));
+        assert!(
+            (first.time_to_go_s - mid.time_to_go_s - until_s / 2.0).abs() < 1e-9,
+            "{first:?} {mid:?}"
+        );
+        assert!(mid
+            .activity
+            .describe(&lib, until_s / 2.0)
+            .starts_with("maneuver "));
     }
 
     #[test]

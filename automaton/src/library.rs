@@ -29,7 +29,7 @@ pub const MAX_HEADING_CHANGE_DEG: f64 = 720.0;
 /// applies the entry (`trim 3`, `maneuver 17`) and the field.
 #[derive(Debug, thiserror::Error)]
 pub enum LibraryError {
-    #[error("{file}: cannot read: {source}")]
+    #[error("{file}: cannot read")]
     Io {
         file: PathBuf,
         source: std::io::Error,

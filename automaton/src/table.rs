@@ -79,7 +79,7 @@ pub struct TableHeader {
 
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
-    #[error("{file}: cannot read: {source}")]
+    #[error("{file}: cannot read")]
     Io {
         file: PathBuf,
         source: std::io::Error,

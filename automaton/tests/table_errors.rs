@@ -56,6 +56,27 @@ fn round_trip_is_exact() {
     assert_eq!(back.to_bytes(), t.to_bytes());
 }
 
+/// The header's floats come back bit for bit, also those with no short decimal form (the
+/// full-envelope library's extension speed 9.999 m/s): the table cache compares headers,
+/// and a last-bit difference rebuilt the default table on every flight.
+#[test]
+fn header_floats_round_trip_to_the_bit() {
+    let lib = samples();
+    let mut t = table(&lib);
+    for v in [
+        9.999,
+        0.1 + 0.2,
+        std::f64::consts::PI,
+        1.0 / 3.0,
+        2.999_999_999_999_999_6,
+    ] {
+        t.header.grid.v_ext_m_s = v;
+        t.header.grid.radius_m = v / 7.0;
+        let back = CostTable::from_bytes(&t.to_bytes(), Path::new("t.mat")).unwrap();
+        assert_eq!(back.header.grid, t.header.grid, "{v}");
+    }
+}
+
 #[test]
 fn wrong_magic() {
     let mut b = table(&samples()).to_bytes();

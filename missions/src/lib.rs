@@ -76,7 +76,7 @@ pub struct Mission {
 /// Why a mission file was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum MissionError {
-    #[error("{file}: {source}")]
+    #[error("{file}")]
     Io {
         file: PathBuf,
         source: std::io::Error,

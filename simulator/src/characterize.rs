@@ -96,7 +96,7 @@ impl Default for CampaignConfig {
 /// Why a campaign failed.
 #[derive(Debug, thiserror::Error)]
 pub enum CharacterizeError {
-    #[error("trim {id} ({what}): the model has no trim for its commands: {source}")]
+    #[error("trim {id} ({what}): the model has no trim for its commands")]
     NoTrim {
         id: u32,
         what: String,

@@ -388,7 +388,19 @@ fn bench(a: BenchArgs) -> Result<()> {
     simulator::bench::physics(a.seconds)
 }
 
-fn main() -> Result<()> {
+/// Errors print as one line with their cause chain (`{:#}`), whatever RUST_BACKTRACE says:
+/// they are expected outcomes (a refused arming, a bad mission file), not crashes.
+fn main() -> std::process::ExitCode {
+    match real_main() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xcell-sim: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn real_main() -> Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
