@@ -28,3 +28,16 @@ def cost_tables():
         return proc
 
     return run
+
+
+@pytest.fixture(scope="session", autouse=True)
+def default_flight_tables():
+    """Build (or find cached) the default flight library's tables once, before any test
+    starts a flight: a first-use build takes tens of seconds, during which an agent sends
+    nothing, which tests of its timing would misread."""
+    exe = binary("cost-tables")
+    env = {**os.environ, "MA_TABLE_CACHE": os.environ.get("MA_TABLE_CACHE", str(ROOT / "target" / "cost-tables"))}
+    for policy in ("robust", "nominal"):
+        subprocess.run([str(exe), "plan", "--library", str(ROOT / "cost-tables" / "library" / "xcell-envelope.toml"),
+                        "--policy", policy, "--start", "0,0,0,1", "--goal", "5,5"],
+                       check=True, capture_output=True, timeout=900, env=env)

@@ -92,6 +92,47 @@ def test_from_vehicle_downloads_the_uploaded_mission_and_flies_it():
         sim.close()
 
 
+def test_waits_for_a_booting_vehicle_and_retries_arming_until_the_pre_arm_checks_pass():
+    """Issue 13: a vehicle with no position estimate for its first 40 s (as ArduPilot's EKF)
+    and a transient arming refusal until 75 s: the agent waits, says what for, retries
+    arming with the vehicle's reason, then flies the mission a ground station uploaded."""
+    from groundstation import Sim, M
+    sim = Sim(binary("xcell-sim"), "--param", "H_RSC_RUNUP_TIME=3", "--ekf-delay", "40", "--prearm-fail", "75",
+              speedup=5.0)
+    try:
+        lat, lon = -35.363262, 149.165237
+        items = [
+            dict(frame=0, command=16, x=int(lat * 1e7), y=int(lon * 1e7), z=584.0),
+            dict(frame=3, command=22, x=0, y=0, z=8.0),
+            dict(frame=3, command=16, p2=1.0, x=int((lat + 0.00005) * 1e7), y=int(lon * 1e7), z=8.0),
+        ]
+        assert sim.upload(items) == M.MAV_MISSION_ACCEPTED
+        proc = subprocess.run([str(binary("ma-agent")), "fly", "--from-vehicle", "--connect",
+                               f"tcp:127.0.0.1:{sim.port}", "--json"], capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        out = json.loads(proc.stdout)
+        assert out["reached"], out
+        assert "waiting for the vehicle" in proc.stderr and "position estimate" in proc.stderr, proc.stderr
+        assert "arming refused (MAV_RESULT_FAILED): Arm: Gyros inconsistent" in proc.stderr, proc.stderr
+    finally:
+        sim.close()
+
+
+def test_not_ready_vehicle_is_given_up_at_the_ready_timeout():
+    from groundstation import Sim
+    sim = Sim(binary("xcell-sim"), "--ekf-delay", "1000", speedup=1.0)
+    try:
+        proc = subprocess.run([str(binary("ma-agent")), "fly", str(ROOT / "missions" / "survey.waypoints"),
+                               "--connect", f"tcp:127.0.0.1:{sim.port}", "--ready-timeout", "6"],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 1
+        assert proc.stderr.strip().splitlines()[-1] == (
+            "ma-agent: error: the vehicle was not ready within 6 s (--ready-timeout): no position estimate "
+            "(LOCAL_POSITION_NED, ATTITUDE), no home position"), proc.stderr
+    finally:
+        sim.close()
+
+
 def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
     proc = subprocess.run([str(binary("ma-agent")), "eval", "--scenario", "all", "--seeds", "5", "--mavlink", "2",
                            "--out", str(tmp_path)],

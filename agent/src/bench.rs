@@ -134,7 +134,13 @@ pub async fn run(samples: usize) -> Result<()> {
     fn s2_insert(sent: &Arc<Mutex<HashMap<u32, Instant>>>, k: u32) {
         sent.lock().expect("lock").insert(k, Instant::now());
     }
-    let link = Link::connect(&format!("tcp:127.0.0.1:{port}"), 1, 191).await?;
+    let link = Link::connect(
+        &format!("tcp:127.0.0.1:{port}"),
+        1,
+        191,
+        std::time::Duration::from_secs(15),
+    )
+    .await?;
     let mut g = Guidance::new(&policy, &lib, legs, 0.05);
     let mut ticks = link.ticks.clone();
     let agent = async {

@@ -36,6 +36,8 @@ pub struct FlyOptions {
     pub rate_hz: f64,
     /// Reach every waypoint in hover (no pass-through, see `guidance::Leg::pass_through`).
     pub stop_at_waypoints: bool,
+    /// Longest wait for the vehicle to be flyable (heartbeat, home, position, pre-arm).
+    pub ready_timeout: Duration,
 }
 
 /// The sidecar `NAME.sim.toml` beside a mission: how the bundled simulator starts.
@@ -318,7 +320,153 @@ fn estimate(link: &Link) -> Option<Estimate> {
     })
 }
 
-async fn prepare(link: &Link, takeoff_alt: f64) -> Result<()> {
+/// Wait until the vehicle is flyable: a position estimate (LOCAL_POSITION_NED and
+/// ATTITUDE) and a home position, re-requesting the streams and HOME_POSITION every 2 s as
+/// a ground station does (a lost frame or a vehicle still booting is not an error), with a
+/// progress line every 5 s saying what is missing. Returns home (lat, lon deg, alt AMSL m).
+async fn wait_ready(
+    link: &Link,
+    period: Duration,
+    deadline: tokio::time::Instant,
+    timeout: Duration,
+) -> Result<(f64, f64, f64)> {
+    use tokio::time::Instant;
+    let started = Instant::now();
+    let mut next_request = started;
+    let mut next_report = started + Duration::from_secs(5);
+    let interval =
+        |id: f32, every: Duration| [id, every.as_micros() as f32, 0.0, 0.0, 0.0, 0.0, 0.0];
+    loop {
+        let (home, local, attitude, global, landed, sys) = {
+            let s = link.state.lock().expect("state lock");
+            (
+                s.home.clone(),
+                s.local.is_some(),
+                s.attitude.is_some(),
+                s.global.is_some(),
+                s.landed.is_some(),
+                s.sys_status.is_some(),
+            )
+        };
+        if let (Some(h), true, true) = (&home, local, attitude) {
+            return Ok((
+                h.latitude as f64 / 1e7,
+                h.longitude as f64 / 1e7,
+                h.altitude as f64 / 1000.0,
+            ));
+        }
+        let now = Instant::now();
+        if now >= next_request {
+            use MavCmd::{MAV_CMD_REQUEST_MESSAGE, MAV_CMD_SET_MESSAGE_INTERVAL};
+            let ms = Duration::from_millis;
+            let wanted = [
+                (!local, 32.0, period),
+                (!attitude, 30.0, period),
+                (!global, 33.0, ms(200)),
+                (!landed, 245.0, ms(500)),
+                (!sys, 1.0, ms(1000)),
+            ];
+            for (missing, id, every) in wanted {
+                if missing {
+                    link.command_nowait(MAV_CMD_SET_MESSAGE_INTERVAL, interval(id, every))
+                        .await?;
+                }
+            }
+            if home.is_none() {
+                link.command_nowait(
+                    MAV_CMD_REQUEST_MESSAGE,
+                    [242.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                )
+                .await?;
+            }
+            next_request = now + Duration::from_secs(2);
+        }
+        let mut missing = Vec::new();
+        if !(local && attitude) {
+            missing.push("position estimate (LOCAL_POSITION_NED, ATTITUDE)");
+        }
+        if home.is_none() {
+            missing.push("home position");
+        }
+        if now >= deadline {
+            bail!(
+                "the vehicle was not ready within {:.0} s (--ready-timeout): no {}",
+                timeout.as_secs_f64(),
+                missing.join(", no ")
+            );
+        }
+        if now >= next_report {
+            eprintln!(
+                "ma-agent: waiting for the vehicle ({:.0} s): {}",
+                (now - started).as_secs_f64(),
+                missing.join(", ")
+            );
+            next_report = now + Duration::from_secs(5);
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// Arm, retrying while the vehicle refuses for a pre-arm check (SITL's "Gyros
+/// inconsistent" clears after a few seconds), until `deadline`; waits first for the
+/// pre-arm bit of SYS_STATUS where the vehicle reports it. Prints the vehicle's reason.
+async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<()> {
+    let mut last_report = None::<String>;
+    let mut try_anyway_at = tokio::time::Instant::now() + Duration::from_secs(5);
+    loop {
+        let (prearm, why) = {
+            let s = link.state.lock().expect("state lock");
+            (
+                s.prearm_ok(),
+                s.last_text(&["PreArm"])
+                    .or(s.texts.last().map(String::as_str))
+                    .unwrap_or("no reason given")
+                    .to_owned(),
+            )
+        };
+        let now = tokio::time::Instant::now();
+        // Wait for the pre-arm bit, but try arming at least every 5 s: the attempt is what
+        // makes a vehicle say why it refuses.
+        if prearm == Some(false) && now < try_anyway_at {
+            if now >= deadline {
+                bail!("pre-arm checks still failing at --ready-timeout: {why}");
+            }
+            if last_report.as_deref() != Some(why.as_str()) {
+                eprintln!("ma-agent: waiting for the pre-arm checks: {why}");
+                last_report = Some(why);
+            }
+            tokio::time::sleep(Duration::from_millis(500)).await;
+            continue;
+        }
+        try_anyway_at = now + Duration::from_secs(5);
+        let r = link
+            .command(
+                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                Duration::from_secs(5),
+            )
+            .await?;
+        if r == MavResult::MAV_RESULT_ACCEPTED {
+            return Ok(());
+        }
+        // The reason arrives as STATUSTEXT just before the ACK; give it a moment.
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        let why = {
+            let s = link.state.lock().expect("state lock");
+            s.last_text(&["PreArm", "Arm"])
+                .or(s.texts.last().map(String::as_str))
+                .unwrap_or("no reason given")
+                .to_owned()
+        };
+        if tokio::time::Instant::now() >= deadline {
+            bail!("arming refused ({r:?}) until --ready-timeout: {why}");
+        }
+        eprintln!("ma-agent: arming refused ({r:?}): {why}; retrying in 2 s");
+        tokio::time::sleep(Duration::from_secs(2)).await;
+    }
+}
+
+async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Instant) -> Result<()> {
     let (armed, landed, mode) = {
         let s = link.state.lock().expect("state lock");
         let alt = s
@@ -358,24 +506,7 @@ async fn prepare(link: &Link, takeoff_alt: f64) -> Result<()> {
         )
         .await?;
     if !armed {
-        let r = link
-            .command(
-                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                Duration::from_secs(5),
-            )
-            .await?;
-        if r != MavResult::MAV_RESULT_ACCEPTED {
-            let why = link
-                .state
-                .lock()
-                .expect("state lock")
-                .texts
-                .last()
-                .cloned()
-                .unwrap_or_default();
-            bail!("arming refused ({r:?}): {why}");
-        }
+        arm_when_ready(link, ready_by).await?;
     }
     if interlock == MavResult::MAV_RESULT_ACCEPTED {
         eprintln!("ma-agent: motor interlock on; waiting for the rotor run-up");
@@ -444,39 +575,13 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             (Some(sim), url)
         }
     };
-    let mut link = Link::connect(&url, opts.system_id, opts.component_id).await?;
+    let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
+    let mut link =
+        Link::connect(&url, opts.system_id, opts.component_id, opts.ready_timeout).await?;
     link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib));
     eprintln!("ma-agent: connected to system {} on {url}", link.target());
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
-    link.stream(32, period).await?;
-    link.stream(30, period).await?;
-    link.stream(33, Duration::from_millis(200)).await?;
-    link.stream(245, Duration::from_millis(500)).await?;
-    let r = link
-        .command(
-            MavCmd::MAV_CMD_REQUEST_MESSAGE,
-            [242.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            Duration::from_secs(5),
-        )
-        .await?;
-    if r != MavResult::MAV_RESULT_ACCEPTED {
-        bail!("the vehicle did not send its home position ({r:?})");
-    }
-    let deadline = tokio::time::Instant::now() + Duration::from_secs(5);
-    let home = loop {
-        let h = link.state.lock().expect("state lock").home.clone();
-        if let Some(h) = h {
-            break (
-                h.latitude as f64 / 1e7,
-                h.longitude as f64 / 1e7,
-                h.altitude as f64 / 1000.0,
-            );
-        }
-        if tokio::time::Instant::now() > deadline {
-            bail!("no HOME_POSITION from the vehicle");
-        }
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    };
+    let home = wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
     let mission = match file_mission {
         Some(m) => m,
         None => {
@@ -507,15 +612,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         }
     };
     let (legs, takeoff_alt, land_at_end) = legs_of(&mission, home, &opts)?;
-    // Wait for the first state.
-    let deadline = tokio::time::Instant::now() + Duration::from_secs(5);
-    while estimate(&link).is_none() {
-        if tokio::time::Instant::now() > deadline {
-            bail!("no LOCAL_POSITION_NED / ATTITUDE from the vehicle");
-        }
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-    prepare(&link, takeoff_alt.unwrap_or(legs[0].alt_m)).await?;
+    prepare(&link, takeoff_alt.unwrap_or(legs[0].alt_m), ready_by).await?;
     link.statustext(&format!(
         "ma-agent: flying {} waypoints ({})",
         legs.len(),

@@ -39,6 +39,7 @@ pub struct VehicleState {
     pub global: Option<GLOBAL_POSITION_INT_DATA>,
     pub home: Option<HOME_POSITION_DATA>,
     pub landed: Option<MavLandedState>,
+    pub sys_status: Option<SYS_STATUS_DATA>,
     pub acks: Vec<COMMAND_ACK_DATA>,
     pub texts: Vec<String>,
     /// Mission-protocol messages addressed to us, oldest first.
@@ -49,6 +50,26 @@ pub struct VehicleState {
 }
 
 impl VehicleState {
+    /// The pre-arm checks as SYS_STATUS reports them (MAV_SYS_STATUS_PREARM_CHECK): None
+    /// when the vehicle does not report the bit (then only an arming attempt tells).
+    pub fn prearm_ok(&self) -> Option<bool> {
+        let st = self.sys_status.as_ref()?;
+        let bit = MavSysStatusSensor::from_bits_truncate(0x1000_0000);
+        st.onboard_control_sensors_present
+            .contains(bit)
+            .then(|| st.onboard_control_sensors_health.contains(bit))
+    }
+
+    /// The vehicle's last STATUSTEXT that starts with one of `prefixes` (e.g. ArduPilot's
+    /// "PreArm" and "Arm" reasons).
+    pub fn last_text(&self, prefixes: &[&str]) -> Option<&str> {
+        self.texts
+            .iter()
+            .rev()
+            .find(|t| prefixes.iter().any(|p| t.starts_with(p)))
+            .map(String::as_str)
+    }
+
     pub fn armed(&self) -> bool {
         self.heartbeat.as_ref().is_some_and(|h| {
             h.base_mode
@@ -132,6 +153,7 @@ fn absorb(
             Err(why) => s.rejected.count(why),
         },
         MavMessage::EXTENDED_SYS_STATE(e) => s.landed = Some(e.landed_state),
+        MavMessage::SYS_STATUS(st) => s.sys_status = Some(st),
         MavMessage::COMMAND_ACK(a) => s.acks.push(a),
         m @ (MavMessage::MISSION_COUNT(_)
         | MavMessage::MISSION_ITEM_INT(_)
@@ -152,8 +174,14 @@ fn absorb(
 }
 
 impl Link {
-    /// Connect, start the heartbeat and reader tasks, wait for the vehicle's heartbeat.
-    pub async fn connect(url: &str, system_id: u8, component_id: u8) -> Result<Link> {
+    /// Connect, start the heartbeat and reader tasks, wait up to `heartbeat_timeout` for
+    /// the vehicle's heartbeat.
+    pub async fn connect(
+        url: &str,
+        system_id: u8,
+        component_id: u8,
+        heartbeat_timeout: Duration,
+    ) -> Result<Link> {
         let addr = to_crate_address(url)?;
         let state = Arc::new(Mutex::new(VehicleState::default()));
         let (tick_tx, ticks) = watch::channel(0u64);
@@ -269,10 +297,13 @@ impl Link {
                 }
             });
         }
-        let deadline = tokio::time::Instant::now() + Duration::from_secs(15);
+        let deadline = tokio::time::Instant::now() + heartbeat_timeout;
         while link.state.lock().expect("state lock").heartbeat.is_none() {
             if tokio::time::Instant::now() > deadline {
-                bail!("no HEARTBEAT from a vehicle on {url} within 15 s");
+                bail!(
+                    "no HEARTBEAT from a vehicle on {url} within {:.0} s",
+                    heartbeat_timeout.as_secs_f64()
+                );
             }
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
@@ -342,6 +373,25 @@ impl Link {
             }
         }
         bail!("no COMMAND_ACK for {command:?} within {timeout:?}")
+    }
+
+    /// COMMAND_LONG without waiting for the ACK: for requests that are repeated until
+    /// their effect shows (a stream starts, a HOME_POSITION arrives), as ground stations do.
+    pub async fn command_nowait(&self, command: MavCmd, p: [f32; 7]) -> Result<()> {
+        let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command,
+            target_system: self.target(),
+            target_component: 1,
+            confirmation: 0,
+        });
+        self.send(&msg).await
     }
 
     /// Ask for a message at an interval (vehicle time).

@@ -77,6 +77,11 @@ enum Command {
         /// time is passed through: reached on entering its acceptance radius at any speed.
         #[arg(long)]
         stop_at_waypoints: bool,
+        /// How long to wait for the vehicle to be flyable, s: heartbeat, home position,
+        /// position estimate (ArduPilot has none for its first 20-40 s), pre-arm checks;
+        /// arming is retried on pre-arm failures until then.
+        #[arg(long, default_value_t = 120.0)]
+        ready_timeout: f64,
     },
     /// The paper's experiment in-process (simulated time): planned, open-loop and closed-loop
     /// flights over many seeds; writes DIR/<scenario>.csv and .md.
@@ -254,6 +259,7 @@ fn real_main() -> Result<()> {
         record,
         rate,
         stop_at_waypoints,
+        ready_timeout,
     } = command
     else {
         unreachable!("bench handled above")
@@ -281,6 +287,12 @@ fn real_main() -> Result<()> {
         record,
         rate_hz: rate,
         stop_at_waypoints,
+        ready_timeout: std::time::Duration::try_from_secs_f64(ready_timeout)
+            .ok()
+            .filter(|d| !d.is_zero())
+            .ok_or_else(|| {
+                anyhow::anyhow!("--ready-timeout must be a positive number of seconds")
+            })?,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

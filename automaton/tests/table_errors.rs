@@ -57,7 +57,7 @@ fn round_trip_is_exact() {
 }
 
 /// The header's floats come back bit for bit, also those with no short decimal form (the
-/// full-envelope library's extension speed 9.999 m/s): the table cache compares headers,
+/// full-envelope library's extension speed, 10.000000199999999 m/s): the table cache compares headers,
 /// and a last-bit difference rebuilt the default table on every flight.
 #[test]
 fn header_floats_round_trip_to_the_bit() {
@@ -65,6 +65,8 @@ fn header_floats_round_trip_to_the_bit() {
     let mut t = table(&lib);
     for v in [
         9.999,
+        // the full-envelope library's extension speed, hypot(u, v) of its fastest trim
+        10.000_000_199_999_999,
         0.1 + 0.2,
         std::f64::consts::PI,
         1.0 / 3.0,

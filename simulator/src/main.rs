@@ -88,6 +88,13 @@ struct RunArgs {
     /// Stop after this many simulated seconds.
     #[arg(long, value_name = "SECONDS")]
     duration: Option<f64>,
+    /// No position estimate (LOCAL_POSITION_NED, GLOBAL_POSITION_INT, HOME_POSITION) and
+    /// no arming for this long after boot, s of vehicle time (ArduPilot's EKF takes 20-40 s).
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+    ekf_delay: f64,
+    /// Arming refused ("Arm: Gyros inconsistent") for this long after boot, s of vehicle time.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+    prearm_fail: f64,
 }
 
 #[derive(Args, Debug)]
@@ -152,8 +159,13 @@ fn vehicle_config(a: &RunArgs) -> Result<VehicleConfig> {
         seed: a.seed,
         system_id: a.sysid,
         mission_request_int: a.mission_request_int,
+        ekf_ready_after_s: a.ekf_delay,
+        prearm_fail_until_s: a.prearm_fail,
         ..Default::default()
     };
+    if !(a.ekf_delay >= 0.0 && a.prearm_fail >= 0.0) {
+        bail!("--ekf-delay and --prearm-fail must be non-negative seconds");
+    }
     if let Some(h) = &a.home {
         let v = numbers(h, &[3, 4], "--home")?;
         if v[0].abs() > 90.0 || v[1].abs() > 180.0 {

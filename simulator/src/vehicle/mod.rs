@@ -185,6 +185,13 @@ pub struct VehicleConfig {
     /// Request mission items with MISSION_REQUEST_INT instead of ArduPilot's MISSION_REQUEST.
     pub mission_request_int: bool,
     pub system_id: u8,
+    /// Vehicle time, s, before the navigation filter has a position: until then no
+    /// LOCAL_POSITION_NED, GLOBAL_POSITION_INT or HOME_POSITION, and arming is refused
+    /// ("PreArm: Need Position Estimate"), as ArduPilot behaves for its first 20-40 s.
+    pub ekf_ready_after_s: f64,
+    /// Vehicle time, s, during which a transient pre-arm check fails ("PreArm: Gyros
+    /// inconsistent", as ArduPilot's SITL reports while its IMUs warm up).
+    pub prearm_fail_until_s: f64,
 }
 
 impl Default for VehicleConfig {
@@ -198,6 +205,8 @@ impl Default for VehicleConfig {
             airborne: None,
             mission_request_int: false,
             system_id: 1,
+            ekf_ready_after_s: 0.0,
+            prearm_fail_until_s: 0.0,
         }
     }
 }
@@ -285,6 +294,8 @@ pub struct Vehicle {
     nav: Nav,
     h_cmd_m: f64,
     idle_since_s: f64,
+    /// When the failing pre-arm check was last reported (ArduPilot repeats it every 30 s).
+    prearm_reported_s: Option<f64>,
     pub last_command: VelocityCommand,
     pub last_controls: Controls,
     guided_speed_m_s: Option<f64>,
@@ -423,6 +434,7 @@ impl Vehicle {
             nav: Nav::Ground,
             h_cmd_m: 0.0,
             idle_since_s: 0.0,
+            prearm_reported_s: None,
             last_command: VelocityCommand::default(),
             last_controls: Controls::default(),
             guided_speed_m_s: None,
@@ -843,11 +855,13 @@ impl Vehicle {
                     MAV_RESULT_DENIED
                 }
             }
-            MAV_CMD_GET_HOME_POSITION => {
-                let h = self.home_position();
-                self.outbox.push(Outgoing::to(peer.link, h));
-                MAV_RESULT_ACCEPTED
-            }
+            MAV_CMD_GET_HOME_POSITION => match self.message(telemetry::id::HOME_POSITION) {
+                Some(h) => {
+                    self.outbox.push(Outgoing::to(peer.link, h));
+                    MAV_RESULT_ACCEPTED
+                }
+                None => MAV_RESULT_FAILED,
+            },
             MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
                 let v = self.autopilot_version();
                 self.outbox.push(Outgoing::to(peer.link, v));
@@ -858,6 +872,9 @@ impl Vehicle {
                     self.outbox.push(Outgoing::to(peer.link, m));
                     MAV_RESULT_ACCEPTED
                 }
+                // A message it has, but not yet (no position estimate): a refusal, not
+                // "unsupported", so a client knows to ask again.
+                None if !self.position_ok() => MAV_RESULT_FAILED,
                 None => MAV_RESULT_UNSUPPORTED,
             },
             _ => MAV_RESULT_UNSUPPORTED,
@@ -874,11 +891,34 @@ impl Vehicle {
         }
     }
 
+    /// Has the navigation filter a position yet (see [`VehicleConfig::ekf_ready_after_s`])?
+    pub fn position_ok(&self) -> bool {
+        self.time_s() >= self.cfg.ekf_ready_after_s
+    }
+
+    /// The failing pre-arm check, if any (ArduPilot's STATUSTEXT wording): what the
+    /// SYS_STATUS pre-arm bit and the periodic "PreArm:" messages report.
+    pub fn prearm_failure(&self) -> Option<&'static str> {
+        (!self.position_ok()).then_some("PreArm: Need Position Estimate")
+    }
+
+    /// Why an arming attempt fails now, if it does: the pre-arm checks, and the IMU
+    /// consistency check that ArduPilot runs again at arming and that flickers while its
+    /// SITL IMUs warm up ("Arm: Gyros inconsistent", [`VehicleConfig::prearm_fail_until_s`]).
+    pub fn arm_check_failure(&self) -> Option<&'static str> {
+        self.prearm_failure()
+            .or((self.time_s() < self.cfg.prearm_fail_until_s).then_some("Arm: Gyros inconsistent"))
+    }
+
     fn arm(&mut self, force: bool) -> MavResult {
         if self.armed {
             return MavResult::MAV_RESULT_ACCEPTED;
         }
         if !force {
+            if let Some(why) = self.arm_check_failure() {
+                self.statustext(MavSeverity::MAV_SEVERITY_CRITICAL, why);
+                return MavResult::MAV_RESULT_FAILED;
+            }
             if !self.mode.armable() {
                 self.statustext(MavSeverity::MAV_SEVERITY_CRITICAL, "Arm: Mode not armable");
                 return MavResult::MAV_RESULT_FAILED;
@@ -1240,6 +1280,14 @@ impl Vehicle {
     /// Advance the vehicle by one physics step (0.01 s of simulated time).
     pub fn step(&mut self) {
         let now = self.time_s();
+        // Failing pre-arm checks are announced, disarmed, every 30 s (ArduPilot's
+        // PREARM_DISPLAY_PERIOD), so a ground station shows why it cannot arm.
+        if let (false, Some(why)) = (self.armed, self.prearm_failure()) {
+            if self.prearm_reported_s.is_none_or(|t| now - t >= 30.0) {
+                self.prearm_reported_s = Some(now);
+                self.statustext(MavSeverity::MAV_SEVERITY_CRITICAL, why);
+            }
+        }
         // RC override timeout (RC_OVERRIDE_TIME, -1 = never): channel 8 falls back low.
         let override_time = self.params.get("RC_OVERRIDE_TIME") as f64;
         if let Some((_, since)) = self.rc8_override {

@@ -159,6 +159,8 @@ const SENSORS: u32 = 0x1
     | 0x2000000;
 /// Like ArduPilot: the geofence is present and healthy (not breached) but not enabled.
 const GEOFENCE: u32 = 0x100000;
+/// MAV_SYS_STATUS_PREARM_CHECK.
+const PREARM: u32 = 0x1000_0000;
 
 fn sensors(bits: u32) -> MavSysStatusSensor {
     MavSysStatusSensor::from_bits_truncate(bits)
@@ -247,6 +249,14 @@ impl Vehicle {
 
     /// Build one telemetry message by id (None if this vehicle does not produce it).
     pub fn message(&self, msg_id: u32) -> Option<MavMessage> {
+        if !self.position_ok()
+            && matches!(
+                msg_id,
+                id::LOCAL_POSITION_NED | id::GLOBAL_POSITION_INT | id::HOME_POSITION
+            )
+        {
+            return None; // no position estimate yet, so neither a position nor a home
+        }
         let e = &self.est;
         let t = self.time_boot_ms();
         let home = self.cfg.home;
@@ -256,9 +266,19 @@ impl Vehicle {
         Some(match msg_id {
             id::HEARTBEAT => self.heartbeat(),
             id::SYS_STATUS => MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-                onboard_control_sensors_present: sensors(SENSORS | GEOFENCE),
-                onboard_control_sensors_enabled: sensors(SENSORS),
-                onboard_control_sensors_health: sensors(SENSORS | GEOFENCE),
+                // The pre-arm bit, as ArduPilot: present and enabled always, healthy once
+                // the pre-arm checks pass (ground stations and MAVSDK wait for it).
+                onboard_control_sensors_present: sensors(SENSORS | GEOFENCE | PREARM),
+                onboard_control_sensors_enabled: sensors(SENSORS | PREARM),
+                onboard_control_sensors_health: sensors(
+                    SENSORS
+                        | GEOFENCE
+                        | if self.prearm_failure().is_none() {
+                            PREARM
+                        } else {
+                            0
+                        },
+                ),
                 load: 200,
                 voltage_battery: 22_200,
                 current_battery: (self.sim.aux.throttle * 6000.0) as i16,
