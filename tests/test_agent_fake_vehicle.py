@@ -118,3 +118,43 @@ def test_hostile_state_samples_are_dropped_not_flown(tmp_path):
         if agent.poll() is None:
             agent.kill()
         v.close()
+
+
+def test_sigkill_leaves_a_readable_record_and_sigterm_in_set_up_a_summary(tmp_path):
+    """Issue 15: the record is streamed (flushed every second), so a killed agent leaves
+    what it flew; SIGTERM while the agent still waits for the vehicle ends with a summary."""
+    mission = tmp_path / "north.waypoints"
+    mission.write_text(MISSION)
+    v = FakeVehicle(rate_hz=20.0)
+    rec = tmp_path / "rec"
+    agent = subprocess.Popen([str(binary("ma-agent")), "fly", str(mission), "--connect", f"tcp:127.0.0.1:{v.port}",
+                              "--record", str(rec)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(4.0)
+        agent.kill()
+        agent.wait(timeout=10)
+        lines = (rec / "flight.csv").read_text().splitlines()
+        assert lines[0].startswith("t_s,north_m,east_m") and len(lines) > 30, len(lines)
+        # every complete row parses (the last one may be cut by the kill)
+        for row in lines[1:-1]:
+            cells = row.split(",")
+            assert len(cells) == 16 and float(cells[0]) >= 0.0, row
+    finally:
+        if agent.poll() is None:
+            agent.kill()
+        v.close()
+    v = FakeVehicle(rate_hz=20.0)
+    v.stream_state = False  # never ready: no position estimate
+    agent = subprocess.Popen([str(binary("ma-agent")), "fly", str(mission), "--connect", f"tcp:127.0.0.1:{v.port}",
+                              "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(3.0)
+        agent.send_signal(signal.SIGTERM)
+        out, err = agent.communicate(timeout=10)
+        assert agent.returncode == 2, err
+        summary = json.loads(out)
+        assert summary["reached"] is False and summary["message"] == "interrupted during set-up", summary
+    finally:
+        if agent.poll() is None:
+            agent.kill()
+        v.close()

@@ -565,63 +565,89 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         Some(p) => load_sidecar(p)?,
         None => SimSidecar::default(),
     };
-    let (lib, policy) = load_policy(&opts)?;
-    let (_sim, url) = match &opts.connect {
-        Some(u) => (None, u.clone()),
-        None => {
-            let speedup = opts.speedup.or(side.speedup).unwrap_or(10.0);
-            let (sim, url) = start_bundled_sim(&side, speedup).await?;
-            eprintln!("ma-agent: started the bundled simulator on {url} (speed-up {speedup})");
-            (Some(sim), url)
+    // SIGINT or SIGTERM at any stage: set-up is abandoned with a summary; in flight the
+    // loop commands a hover first.
+    let mut stop = shutdown_signal();
+    let mut record = match &opts.record {
+        Some(dir) => Some(Record::create(dir)?),
+        None => None,
+    };
+    let setup = async {
+        let o = opts.clone();
+        let (lib, policy) = tokio::task::spawn_blocking(move || load_policy(&o))
+            .await
+            .context("building the table")??;
+        let (_sim, url) = match &opts.connect {
+            Some(u) => (None, u.clone()),
+            None => {
+                let speedup = opts.speedup.or(side.speedup).unwrap_or(10.0);
+                let (sim, url) = start_bundled_sim(&side, speedup).await?;
+                eprintln!("ma-agent: started the bundled simulator on {url} (speed-up {speedup})");
+                (Some(sim), url)
+            }
+        };
+        let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
+        let mut link =
+            Link::connect(&url, opts.system_id, opts.component_id, opts.ready_timeout).await?;
+        link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib));
+        eprintln!("ma-agent: connected to system {} on {url}", link.target());
+        let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
+        let home = wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
+        let mission = match file_mission {
+            Some(m) => m,
+            None => {
+                let items = link.download_mission().await?;
+                let ardupilot = link
+                    .state
+                    .lock()
+                    .expect("state lock")
+                    .heartbeat
+                    .as_ref()
+                    .is_some_and(|h| h.autopilot == mavlink::dialects::ardupilotmega::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+                // ArduPilot's item 0 is home; PX4 has no home slot.
+                let items = if ardupilot && !items.is_empty() {
+                    &items[1..]
+                } else {
+                    &items[..]
+                };
+                eprintln!(
+                    "ma-agent: downloaded {} mission items from the vehicle",
+                    items.len()
+                );
+                let home_geo = missions::GeoPoint {
+                    lat_deg: home.0,
+                    lon_deg: home.1,
+                    alt_amsl_m: home.2,
+                };
+                missions::from_items(items, Some(home_geo), &format!("vehicle {url}"))?
+            }
+        };
+        let (legs, takeoff_alt, land_at_end) = legs_of(&mission, home, &opts)?;
+        prepare(&link, takeoff_alt.unwrap_or(legs[0].alt_m), ready_by).await?;
+        link.statustext(&format!(
+            "ma-agent: flying {} waypoints ({})",
+            legs.len(),
+            opts.policy
+        ))
+        .await?;
+        Ok::<_, anyhow::Error>((lib, policy, _sim, link, legs, land_at_end, period))
+    };
+    let (lib, policy, _sim, link, legs, land_at_end, period) = tokio::select! {
+        r = setup => r?,
+        _ = stop.wait_for(|&s| s) => {
+            eprintln!("ma-agent: interrupted during set-up");
+            return Ok(FlightSummary {
+                reached: false,
+                flight_time_s: 0.0,
+                final_error_m: None,
+                policy: opts.policy.clone(),
+                waypoints: Vec::new(),
+                message: "interrupted during set-up".into(),
+                rejected_samples: Default::default(),
+            });
         }
     };
-    let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
-    let mut link =
-        Link::connect(&url, opts.system_id, opts.component_id, opts.ready_timeout).await?;
-    link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib));
-    eprintln!("ma-agent: connected to system {} on {url}", link.target());
-    let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
-    let home = wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
-    let mission = match file_mission {
-        Some(m) => m,
-        None => {
-            let items = link.download_mission().await?;
-            let ardupilot = link
-                .state
-                .lock()
-                .expect("state lock")
-                .heartbeat
-                .as_ref()
-                .is_some_and(|h| h.autopilot == mavlink::dialects::ardupilotmega::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
-            // ArduPilot's item 0 is home; PX4 has no home slot.
-            let items = if ardupilot && !items.is_empty() {
-                &items[1..]
-            } else {
-                &items[..]
-            };
-            eprintln!(
-                "ma-agent: downloaded {} mission items from the vehicle",
-                items.len()
-            );
-            let home_geo = missions::GeoPoint {
-                lat_deg: home.0,
-                lon_deg: home.1,
-                alt_amsl_m: home.2,
-            };
-            missions::from_items(items, Some(home_geo), &format!("vehicle {url}"))?
-        }
-    };
-    let (legs, takeoff_alt, land_at_end) = legs_of(&mission, home, &opts)?;
-    prepare(&link, takeoff_alt.unwrap_or(legs[0].alt_m), ready_by).await?;
-    link.statustext(&format!(
-        "ma-agent: flying {} waypoints ({})",
-        legs.len(),
-        opts.policy
-    ))
-    .await?;
-
     let n_legs = legs.len();
-    let mut rows: Vec<String> = Vec::new();
     let first_plan = match (&policy, estimate(&link)) {
         (Some(p), Some(e)) => {
             let q = Guidance::nearest_trim(&lib, e.u_m_s, e.v_m_s, e.r_rad_s);
@@ -656,11 +682,9 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     let mut paused = false;
     let mut link_lost = false;
     let mut message = String::new();
-    let ctrl_c = tokio::signal::ctrl_c();
-    tokio::pin!(ctrl_c);
     loop {
         tokio::select! {
-            _ = &mut ctrl_c => {
+            _ = stop.wait_for(|&s| s) => {
                 message = "interrupted: commanded hover".into();
                 let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
                 break;
@@ -723,19 +747,22 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             break;
         }
         let sp = out.setpoint;
-        if opts.record.is_some() {
-            rows.push(format!(
+        if let Some(rec) = record.as_mut() {
+            rec.row(est.north_m, est.east_m, &format!(
                 "{:.3},{:.3},{:.3},{:.3},{:.2},{:.3},{:.3},{:.4},{:.3},{:.3},{:.3},{:.4},{},{:.3},{:.3},{:?}",
                 est.t_s, est.north_m, est.east_m, est.alt_m, est.heading_rad.to_degrees(), est.u_m_s, est.v_m_s,
                 est.r_rad_s, sp.u_m_s, sp.v_m_s, sp.alt_m, sp.r_rad_s, out.leg + 1, out.distance_m,
                 out.time_to_go_s, format!("{:?}", out.activity).replace(',', ";")
-            ));
+            ))?;
         }
         let vz = -(1.0 * (sp.alt_m - est.alt_m)).clamp(-1.5, 1.5);
         link.velocity_body(sp.u_m_s, sp.v_m_s, vz, sp.r_rad_s)
             .await?;
         if est.t_s - last_print >= 1.0 {
             last_print = est.t_s;
+            if let Some(rec) = record.as_mut() {
+                rec.flush()?;
+            }
             let ttg = if out.time_to_go_s.is_finite() {
                 out.time_to_go_s
             } else {
@@ -762,8 +789,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         }
     }
     let t_end = estimate(&link).map_or(t_start, |e| e.t_s);
-    if let Some(dir) = &opts.record {
-        write_record(dir, &rows, first_plan.as_ref(), &goals, &opts.policy)?;
+    if let Some(rec) = record.take() {
+        rec.finish(first_plan.as_ref(), &goals, &opts.policy)?;
     }
     if land_at_end && results.len() == n_legs {
         let r = link
@@ -811,48 +838,104 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     })
 }
 
-fn write_record(
-    dir: &Path,
-    rows: &[String],
-    plan: Option<&automaton::plan::Plan>,
-    goals: &[(f64, f64, f64)],
-    policy: &str,
-) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let csv = dir.join("flight.csv");
-    let mut text = String::from(
-        "t_s,north_m,east_m,alt_m,heading_deg,u_m_s,v_m_s,r_rad_s,cmd_u_m_s,cmd_v_m_s,cmd_alt_m,cmd_r_rad_s,waypoint,distance_m,time_to_go_s,activity\n",
-    );
-    for r in rows {
-        text.push_str(r);
-        text.push('\n');
+/// The flight record, streamed: `flight.csv` is created with its header before the
+/// vehicle is contacted and gets a row per control step, flushed every second of flight,
+/// so a killed agent leaves what it flew; `flight.svg` is drawn at the end.
+struct Record {
+    dir: PathBuf,
+    csv: std::io::BufWriter<std::fs::File>,
+    /// (east, north) of every row, for the figure.
+    flown: Vec<(f64, f64)>,
+}
+
+impl Record {
+    const HEADER: &'static str = "t_s,north_m,east_m,alt_m,heading_deg,u_m_s,v_m_s,r_rad_s,cmd_u_m_s,cmd_v_m_s,cmd_alt_m,cmd_r_rad_s,waypoint,distance_m,time_to_go_s,activity\n";
+
+    fn create(dir: &Path) -> Result<Record> {
+        use std::io::Write;
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let path = dir.join("flight.csv");
+        let file =
+            std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+        let mut csv = std::io::BufWriter::new(file);
+        csv.write_all(Self::HEADER.as_bytes())
+            .and_then(|()| csv.flush())
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(Record {
+            dir: dir.to_owned(),
+            csv,
+            flown: Vec::new(),
+        })
     }
-    std::fs::write(&csv, text).with_context(|| format!("writing {}", csv.display()))?;
-    let flown: Vec<(f64, f64)> = rows
-        .iter()
-        .filter_map(|r| {
-            let mut f = r.split(',').skip(1);
-            let n: f64 = f.next()?.parse().ok()?;
-            let e: f64 = f.next()?.parse().ok()?;
-            Some((e, n))
-        })
-        .collect();
-    let svg = dir.join("flight.svg");
-    let plans: Vec<cost_tables::figures::PlanFigure> = plan
-        .map(|p| cost_tables::figures::PlanFigure {
-            label: "planned, first waypoint",
-            plan: p,
-        })
-        .into_iter()
-        .collect();
-    cost_tables::figures::flight_svg(
-        &svg,
-        &format!("ma-agent flight ({policy})"),
-        &plans,
-        &[("flown", flown)],
-        goals,
-    )
-    .map_err(|e| anyhow::anyhow!("drawing {}: {e}", svg.display()))?;
-    eprintln!("ma-agent: recorded {} and {}", csv.display(), svg.display());
-    Ok(())
+
+    fn row(&mut self, north_m: f64, east_m: f64, line: &str) -> Result<()> {
+        use std::io::Write;
+        self.flown.push((east_m, north_m));
+        writeln!(self.csv, "{line}").context("writing flight.csv")
+    }
+
+    fn flush(&mut self) -> Result<()> {
+        use std::io::Write;
+        self.csv.flush().context("writing flight.csv")
+    }
+
+    /// Flush the CSV and draw the flown path over the planned one.
+    fn finish(
+        mut self,
+        plan: Option<&automaton::plan::Plan>,
+        goals: &[(f64, f64, f64)],
+        policy: &str,
+    ) -> Result<()> {
+        self.flush()?;
+        let svg = self.dir.join("flight.svg");
+        let plans: Vec<cost_tables::figures::PlanFigure> = plan
+            .map(|p| cost_tables::figures::PlanFigure {
+                label: "planned, first waypoint",
+                plan: p,
+            })
+            .into_iter()
+            .collect();
+        cost_tables::figures::flight_svg(
+            &svg,
+            &format!("ma-agent flight ({policy})"),
+            &plans,
+            &[("flown", std::mem::take(&mut self.flown))],
+            goals,
+        )
+        .map_err(|e| anyhow::anyhow!("drawing {}: {e}", svg.display()))?;
+        eprintln!(
+            "ma-agent: recorded {} and {}",
+            self.dir.join("flight.csv").display(),
+            svg.display()
+        );
+        Ok(())
+    }
+}
+
+/// Becomes true on SIGINT or SIGTERM.
+fn shutdown_signal() -> tokio::sync::watch::Receiver<bool> {
+    let (tx, rx) = tokio::sync::watch::channel(false);
+    tokio::spawn(async move {
+        #[cfg(unix)]
+        {
+            use tokio::signal::unix::{signal, SignalKind};
+            match signal(SignalKind::terminate()) {
+                Ok(mut term) => {
+                    tokio::select! {
+                        _ = tokio::signal::ctrl_c() => {}
+                        _ = term.recv() => {}
+                    }
+                }
+                Err(_) => {
+                    let _ = tokio::signal::ctrl_c().await;
+                }
+            }
+        }
+        #[cfg(not(unix))]
+        {
+            let _ = tokio::signal::ctrl_c().await;
+        }
+        let _ = tx.send(true);
+    });
+    rx
 }
