@@ -157,6 +157,10 @@ async fn start_bundled_sim(side: &SimSidecar, speedup: f64) -> Result<(BundledSi
 
 const EARTH_RADIUS_M: f64 = 6_378_137.0;
 
+/// How long a command is re-sent (once a second) while its COMMAND_ACK does not come:
+/// at 30 % loss each way a round trip succeeds half the time, and ten tries fail one
+/// time in a thousand.
+pub const COMMAND_TIMEOUT: Duration = Duration::from_secs(10);
 /// No state for this long (wall time): command a hover.
 pub const STALE_STATE: Duration = Duration::from_secs(1);
 /// No HEARTBEAT for this long: the link is lost; stop streaming and wait.
@@ -443,7 +447,7 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
             .command(
                 MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
                 [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                Duration::from_secs(5),
+                COMMAND_TIMEOUT,
             )
             .await?;
         if r == MavResult::MAV_RESULT_ACCEPTED {
@@ -484,7 +488,7 @@ async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Instant) 
             .command(
                 MavCmd::MAV_CMD_DO_SET_MODE,
                 [1.0, MODE_GUIDED as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
-                Duration::from_secs(5),
+                COMMAND_TIMEOUT,
             )
             .await?;
         if r != MavResult::MAV_RESULT_ACCEPTED {
@@ -499,23 +503,15 @@ async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Instant) 
     eprintln!("ma-agent: on the ground: arming and taking off to {takeoff_alt:.1} m");
     let aux = |pos: f32| [32.0, pos, 0.0, 0.0, 0.0, 0.0, 0.0];
     let interlock = link
-        .command(
-            MavCmd::MAV_CMD_DO_AUX_FUNCTION,
-            aux(0.0),
-            Duration::from_secs(5),
-        )
+        .command(MavCmd::MAV_CMD_DO_AUX_FUNCTION, aux(0.0), COMMAND_TIMEOUT)
         .await?;
     if !armed {
         arm_when_ready(link, ready_by).await?;
     }
     if interlock == MavResult::MAV_RESULT_ACCEPTED {
         eprintln!("ma-agent: motor interlock on; waiting for the rotor run-up");
-        link.command(
-            MavCmd::MAV_CMD_DO_AUX_FUNCTION,
-            aux(2.0),
-            Duration::from_secs(5),
-        )
-        .await?;
+        link.command(MavCmd::MAV_CMD_DO_AUX_FUNCTION, aux(2.0), COMMAND_TIMEOUT)
+            .await?;
     }
     let deadline = tokio::time::Instant::now() + Duration::from_secs(90);
     loop {
@@ -523,7 +519,7 @@ async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Instant) 
             .command(
                 MavCmd::MAV_CMD_NAV_TAKEOFF,
                 [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, takeoff_alt as f32],
-                Duration::from_secs(5),
+                COMMAND_TIMEOUT,
             )
             .await?;
         if r == MavResult::MAV_RESULT_ACCEPTED {
@@ -794,7 +790,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     }
     if land_at_end && results.len() == n_legs {
         let r = link
-            .command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7], Duration::from_secs(5))
+            .command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7], COMMAND_TIMEOUT)
             .await
             .unwrap_or(MavResult::MAV_RESULT_FAILED);
         eprintln!("ma-agent: landing ({r:?})");

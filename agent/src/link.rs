@@ -106,6 +106,9 @@ pub struct Link {
     pub ticks: watch::Receiver<u64>,
 }
 
+/// Requests per mission-protocol step before the download is given up.
+pub const MISSION_TRIES: usize = 12;
+
 /// ArduCopter mode numbers used here.
 pub const MODE_GUIDED: u32 = 4;
 
@@ -477,8 +480,9 @@ impl Link {
         None
     }
 
-    /// Download the mission (mission protocol, with the spec's timeouts and retries:
-    /// 1.5 s for the count, 250 ms per item, 5 retries). Items come back in MISSION_ITEM_INT
+    /// Download the mission (mission protocol, with the spec's timeouts: 1.5 s for the
+    /// count, 250 ms per item; [`MISSION_TRIES`] requests each, more than the spec's 5
+    /// retries so that a link losing a third of its frames still transfers). Items come back in MISSION_ITEM_INT
     /// or MISSION_ITEM form; positions in degrees. Item 0 (ArduPilot's home) is included.
     pub async fn download_mission(&self) -> Result<Vec<missions::RawItem>> {
         let target = self.target();
@@ -489,7 +493,7 @@ impl Link {
             mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
         });
         let mut count = None;
-        for _ in 0..=5 {
+        for _ in 0..MISSION_TRIES {
             self.send(&list).await?;
             if let Some(MavMessage::MISSION_COUNT(c)) = self
                 .wait_mission(Duration::from_millis(1500), |m| {
@@ -501,7 +505,9 @@ impl Link {
                 break;
             }
         }
-        let count = count.context("no MISSION_COUNT from the vehicle after 6 requests")?;
+        let count = count.with_context(|| {
+            format!("no MISSION_COUNT from the vehicle after {MISSION_TRIES} requests")
+        })?;
         let mut items = Vec::with_capacity(count as usize);
         for seq in 0..count {
             let req = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
@@ -511,7 +517,7 @@ impl Link {
                 mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
             });
             let mut got = None;
-            for _ in 0..=5 {
+            for _ in 0..MISSION_TRIES {
                 self.send(&req).await?;
                 let is_item = |m: &MavMessage| match m {
                     MavMessage::MISSION_ITEM_INT(i) => i.seq == seq,
@@ -523,33 +529,20 @@ impl Link {
                     break;
                 }
             }
-            let raw =
-                match got.with_context(|| format!("mission item {seq} never came (6 requests)"))? {
-                    MavMessage::MISSION_ITEM_INT(i) => {
-                        let global = !matches!(
-                            i.frame,
-                            MavFrame::MAV_FRAME_LOCAL_NED | MavFrame::MAV_FRAME_MISSION
-                        );
-                        let (x, y) = if global {
-                            (i.x as f64 / 1e7, i.y as f64 / 1e7)
-                        } else {
-                            (i.x as f64 / 1e4, i.y as f64 / 1e4)
-                        };
-                        missions::RawItem {
-                            command: i.command as u32,
-                            frame: i.frame as u32,
-                            params: [
-                                i.param1 as f64,
-                                i.param2 as f64,
-                                i.param3 as f64,
-                                i.param4 as f64,
-                                x,
-                                y,
-                                i.z as f64,
-                            ],
-                        }
-                    }
-                    MavMessage::MISSION_ITEM(i) => missions::RawItem {
+            let raw = match got.with_context(|| {
+                format!("mission item {seq} never came ({MISSION_TRIES} requests)")
+            })? {
+                MavMessage::MISSION_ITEM_INT(i) => {
+                    let global = !matches!(
+                        i.frame,
+                        MavFrame::MAV_FRAME_LOCAL_NED | MavFrame::MAV_FRAME_MISSION
+                    );
+                    let (x, y) = if global {
+                        (i.x as f64 / 1e7, i.y as f64 / 1e7)
+                    } else {
+                        (i.x as f64 / 1e4, i.y as f64 / 1e4)
+                    };
+                    missions::RawItem {
                         command: i.command as u32,
                         frame: i.frame as u32,
                         params: [
@@ -557,13 +550,27 @@ impl Link {
                             i.param2 as f64,
                             i.param3 as f64,
                             i.param4 as f64,
-                            i.x as f64,
-                            i.y as f64,
+                            x,
+                            y,
                             i.z as f64,
                         ],
-                    },
-                    _ => unreachable!("filtered above"),
-                };
+                    }
+                }
+                MavMessage::MISSION_ITEM(i) => missions::RawItem {
+                    command: i.command as u32,
+                    frame: i.frame as u32,
+                    params: [
+                        i.param1 as f64,
+                        i.param2 as f64,
+                        i.param3 as f64,
+                        i.param4 as f64,
+                        i.x as f64,
+                        i.y as f64,
+                        i.z as f64,
+                    ],
+                },
+                _ => unreachable!("filtered above"),
+            };
             items.push(raw);
         }
         self.send(&MavMessage::MISSION_ACK(MISSION_ACK_DATA {
