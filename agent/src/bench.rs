@@ -33,7 +33,7 @@ fn frame(seq: u8, msg: &MavMessage) -> Vec<u8> {
 }
 
 pub async fn run(samples: usize) -> Result<()> {
-    let lib = automaton::Library::load(cost_tables::defaults::default_library_path())?;
+    let lib = cost_tables::defaults::Builtin::Paper.load()?;
     let grid = cost_tables::defaults::default_grid(&lib, 0.5);
     let spec = automaton::PolicySpec::robust();
     let settings = automaton::SolverSettings::default();

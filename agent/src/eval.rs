@@ -919,16 +919,15 @@ pub fn mavlink_sample(
     work: &Path,
 ) -> Result<Vec<MavlinkFlight>> {
     let exe = std::env::current_exe().context("locating ma-agent")?;
-    let mission = cost_tables::defaults::repo_root().join("missions/paper-example.waypoints");
-    let text = std::fs::read_to_string(&mission)
-        .with_context(|| format!("reading {}", mission.display()))?;
+    // The shipped mission, built in so an installed binary needs no checkout.
+    let text = include_str!("../../missions/paper-example.waypoints");
     std::fs::create_dir_all(work).with_context(|| format!("creating {}", work.display()))?;
     let mut out = Vec::new();
     for case in paper_cases(lib, k) {
         let dir = work.join(format!("seed-{}", case.seed));
         std::fs::create_dir_all(&dir)?;
         let m = dir.join("paper-example.waypoints");
-        std::fs::write(&m, &text)?;
+        std::fs::write(&m, text)?;
         let w = case.disturbances.wind_ned_m_s;
         let speed = w[0].hypot(w[1]);
         // The wind blows FROM the opposite of its velocity.

@@ -21,7 +21,7 @@ pub struct FlyOptions {
     pub connect: Option<String>,
     pub policy: String,
     pub table: Option<PathBuf>,
-    /// The primitive library; None: [`cost_tables::defaults::default_flight_library_path`].
+    /// The primitive library (`paper`, `envelope` or a file); None: the built-in envelope.
     pub library: Option<PathBuf>,
     pub radius_m: f64,
     pub speedup: Option<f64>,
@@ -108,14 +108,17 @@ impl Drop for BundledSim {
 
 async fn start_bundled_sim(side: &SimSidecar, speedup: f64) -> Result<(BundledSim, String)> {
     let exe = std::env::current_exe().context("locating ma-agent")?;
-    let sim = exe.with_file_name("xcell-sim");
-    if !sim.exists() {
-        bail!(
-            "the bundled simulator {} is missing: build it with `cargo build --release --workspace --bins`",
-            sim.display()
-        );
-    }
-    let mut cmd = tokio::process::Command::new(&sim);
+    // The xcell-sim binary next to ma-agent (a workspace build), else the same simulator
+    // built into ma-agent (an installed ma-agent alone).
+    let sibling = exe.with_file_name(format!("xcell-sim{}", std::env::consts::EXE_SUFFIX));
+    let mut cmd = if sibling.exists() {
+        tokio::process::Command::new(&sibling)
+    } else {
+        let mut c = tokio::process::Command::new(&exe);
+        c.arg("xcell-sim");
+        c
+    };
+    let sim = if sibling.exists() { sibling } else { exe };
     cmd.args(["--tcp", "127.0.0.1:0", "--speedup", &speedup.to_string()]);
     if let Some(a) = &side.airborne {
         cmd.args(["--airborne", a]);
@@ -267,10 +270,9 @@ fn legs_of(
 }
 
 fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
-    let lib = Library::load(
-        opts.library
-            .clone()
-            .unwrap_or_else(cost_tables::defaults::default_flight_library_path),
+    let lib = cost_tables::defaults::load_library(
+        opts.library.as_deref(),
+        cost_tables::defaults::Builtin::Envelope,
     )?;
     let spec = match opts.policy.as_str() {
         "robust" => PolicySpec::robust(),

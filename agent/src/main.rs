@@ -37,9 +37,9 @@ enum Command {
         /// first use).
         #[arg(long)]
         table: Option<PathBuf>,
-        /// Primitive library (default: the bundled full-envelope library
-        /// cost-tables/library/xcell-envelope.toml, up to 10 m/s; the paper's 3 m/s library
-        /// is cost-tables/library/xcell.toml).
+        /// Primitive library: `envelope` (default: the built-in full-envelope library up to
+        /// 10 m/s, cost-tables/library/xcell-envelope.toml), `paper` (the paper's 3 m/s
+        /// library, cost-tables/library/xcell.toml) or a library file.
         #[arg(long)]
         library: Option<PathBuf>,
         /// robust (Eq. 15), nominal (Eq. 7), or pursuit (the conventional baseline: turn to
@@ -105,8 +105,8 @@ enum Command {
         /// Simulator speed-up for the MAVLink sample.
         #[arg(long, default_value_t = 10.0)]
         mavlink_speedup: f64,
-        /// Primitive library (default: the paper's, cost-tables/library/xcell.toml; the
-        /// scenarios need a forward trim at 3 m/s).
+        /// Primitive library: `paper` (default, built in), `envelope` or a library file; the
+        /// scenarios need a forward trim at 3 m/s.
         #[arg(long)]
         library: Option<PathBuf>,
     },
@@ -130,6 +130,12 @@ fn main() -> std::process::ExitCode {
 }
 
 fn real_main() -> Result<()> {
+    // `ma-agent xcell-sim ARGS`: the bundled simulator inside this binary, started by
+    // `fly` when no `xcell-sim` lies next to it (e.g. after `cargo install --path agent`).
+    if std::env::args_os().nth(1).is_some_and(|a| a == "xcell-sim") {
+        let code = simulator::app::main_from(std::env::args_os().skip(1));
+        std::process::exit(if code == std::process::ExitCode::SUCCESS { 0 } else { 1 });
+    }
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
@@ -159,10 +165,14 @@ fn real_main() -> Result<()> {
                 "--mavlink flies seeds of the paper scenario: use --scenario paper or all"
             );
         }
+        let lib = cost_tables::defaults::load_library(
+            library.as_deref(),
+            cost_tables::defaults::Builtin::Paper,
+        )?;
+        // What the MAVLink sample's `ma-agent fly` subprocesses are told to fly.
         let library_path = library
             .clone()
-            .unwrap_or_else(cost_tables::defaults::default_library_path);
-        let lib = automaton::Library::load(&library_path)?;
+            .unwrap_or_else(|| PathBuf::from(cost_tables::defaults::Builtin::Paper.name()));
         let load =
             |spec: automaton::PolicySpec, grid: automaton::GridSpec| -> Result<automaton::Policy> {
                 let settings = automaton::SolverSettings::default();

@@ -34,11 +34,62 @@ pub fn default_flight_library_path() -> PathBuf {
     repo_root().join(DEFAULT_FLIGHT_LIBRARY)
 }
 
-/// Directory of cached tables: `$MA_TABLE_CACHE`, else `<repo>/target/cost-tables`.
+/// The libraries built into the binaries, so that an installed or copied binary needs no
+/// checkout: the same bytes as the files under `cost-tables/library/`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Builtin {
+    /// The paper's 20 trims and 48 maneuvers (`xcell.toml`).
+    Paper,
+    /// The full envelope up to 10 m/s (`xcell-envelope.toml`).
+    Envelope,
+}
+
+impl Builtin {
+    pub fn name(self) -> &'static str {
+        match self {
+            Builtin::Paper => "paper",
+            Builtin::Envelope => "envelope",
+        }
+    }
+
+    pub fn text(self) -> &'static str {
+        match self {
+            Builtin::Paper => include_str!("../library/xcell.toml"),
+            Builtin::Envelope => include_str!("../library/xcell-envelope.toml"),
+        }
+    }
+
+    pub fn load(self) -> Result<Library, automaton::library::LibraryError> {
+        let file = match self {
+            Builtin::Paper => "xcell.toml (built in)",
+            Builtin::Envelope => "xcell-envelope.toml (built in)",
+        };
+        Library::parse(self.text(), Path::new(file))
+    }
+}
+
+/// The library a command line names: `paper` or `envelope` (built in), else a file; none:
+/// `default`.
+pub fn load_library(
+    arg: Option<&Path>,
+    default: Builtin,
+) -> Result<Library, automaton::library::LibraryError> {
+    match arg {
+        None => default.load(),
+        Some(p) if p == Path::new(Builtin::Paper.name()) => Builtin::Paper.load(),
+        Some(p) if p == Path::new(Builtin::Envelope.name()) => Builtin::Envelope.load(),
+        Some(p) => Library::load(p),
+    }
+}
+
+/// Directory of cached tables: `$MA_TABLE_CACHE`, else the user's cache directory
+/// (`$XDG_CACHE_HOME/ma-guidance/tables`, `~/.cache/ma-guidance/tables` on Linux), else
+/// `.ma-guidance-tables` in the working directory.
 pub fn cache_dir() -> PathBuf {
     std::env::var_os("MA_TABLE_CACHE")
         .map(PathBuf::from)
-        .unwrap_or_else(|| repo_root().join("target/cost-tables"))
+        .or_else(|| dirs::cache_dir().map(|d| d.join("ma-guidance").join("tables")))
+        .unwrap_or_else(|| PathBuf::from(".ma-guidance-tables"))
 }
 
 /// The default grid for a library.

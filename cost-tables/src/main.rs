@@ -77,7 +77,8 @@ enum RiskArg {
 
 #[derive(Args, Clone)]
 struct SpecArgs {
-    /// Primitive library (TOML). Default: the bundled X-Cell library.
+    /// Primitive library: `paper` (default: the built-in paper library,
+    /// cost-tables/library/xcell.toml), `envelope` (built-in, up to 10 m/s) or a TOML file.
     #[arg(long)]
     library: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "robust")]
@@ -174,13 +175,11 @@ fn parse_numbers(s: &str, n: usize, what: &str) -> Result<Vec<f64>> {
 }
 
 impl SpecArgs {
-    fn library(&self) -> Result<(Library, PathBuf)> {
-        let path = self
-            .library
-            .clone()
-            .unwrap_or_else(defaults::default_library_path);
-        let lib = Library::load(&path)?;
-        Ok((lib, path))
+    fn library(&self) -> Result<Library> {
+        Ok(defaults::load_library(
+            self.library.as_deref(),
+            defaults::Builtin::Paper,
+        )?)
     }
 
     fn policy(&self) -> Result<PolicySpec> {
@@ -295,7 +294,7 @@ fn build_table(spec: &SpecArgs, lib: &Library) -> Result<(CostTable, Stats)> {
 }
 
 fn cmd_build(a: BuildArgs) -> Result<()> {
-    let (lib, _) = a.spec.library()?;
+    let lib = a.spec.library()?;
     let (table, stats) = build_table(&a.spec, &lib)?;
     table
         .save(&a.out)
@@ -429,7 +428,7 @@ fn plan_json(p: &Plan, lib: &Library, policy: &Policy, goal: (f64, f64)) -> serd
 }
 
 fn cmd_plan(a: PlanArgs) -> Result<()> {
-    let (lib, _) = a.spec.library()?;
+    let lib = a.spec.library()?;
     let start = parse_numbers(&a.start, 4, "--start")?;
     let goal = parse_numbers(&a.goal, 2, "--goal")?;
     let trim_id = start[3];
@@ -534,7 +533,7 @@ fn print_plan(p: &Plan, lib: &Library, policy: &Policy, start: &[f64], goal: &[f
 }
 
 fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
-    let lib = Library::load(defaults::default_library_path())?;
+    let lib = defaults::Builtin::Paper.load()?;
     let spec = |p: PolicySpec| {
         (
             default_grid(&lib, defaults::DEFAULT_RADIUS_M),

@@ -7,6 +7,7 @@
 //! north. Nothing here is async except the `link` module (the I/O edge).
 
 pub mod airframe;
+pub mod app;
 pub mod autopilot;
 pub mod bench;
 pub mod characterize;

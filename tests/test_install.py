@@ -1,0 +1,31 @@
+"""Issue 13: an installed ma-agent needs no checkout: `cargo install --path agent --root DIR`
+(sharing the workspace's release build), then a flight from an empty directory, with the
+built-in library and the simulator built into ma-agent (no xcell-sim beside it)."""
+import json
+import os
+import shutil
+import subprocess
+
+from conftest import ROOT
+
+
+def test_installed_agent_flies_from_an_empty_directory(tmp_path):
+    root = tmp_path / "inst"
+    subprocess.run(["cargo", "install", "--quiet", "--locked", "--offline", "--path", str(ROOT / "agent"),
+                    "--root", str(root), "--target-dir", str(ROOT / "target")], check=True, timeout=1800)
+    exe = root / "bin" / "ma-agent"
+    assert exe.exists() and not (root / "bin" / "xcell-sim").exists()
+    work = tmp_path / "empty"
+    work.mkdir()
+    mission = work / "example.waypoints"
+    shutil.copy(ROOT / "missions" / "paper-example.waypoints", mission)
+    shutil.copy(ROOT / "missions" / "paper-example.sim.toml", work / "example.sim.toml")
+    env = {k: v for k, v in os.environ.items() if k != "CARGO_MANIFEST_DIR"}
+    env["MA_TABLE_CACHE"] = os.environ.get("MA_TABLE_CACHE", str(ROOT / "target" / "cost-tables"))
+    proc = subprocess.run([str(exe), "fly", "example.waypoints", "--json"], cwd=work, capture_output=True,
+                          text=True, timeout=600, env=env)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["reached"] and out["final_error_m"] <= 0.5, out
+    assert os.listdir(work) == sorted(os.listdir(work)) and set(os.listdir(work)) == {
+        "example.waypoints", "example.sim.toml"}, "nothing written into the working directory"
