@@ -31,6 +31,10 @@ class FakeVehicle:
         self.named = []  # NAMED_VALUE_FLOAT
         self.nan_z = False  # hostile: LOCAL_POSITION_NED with z = NaN
         self.jump_once_ms = 0  # hostile: one LOCAL_POSITION_NED stamped this far ahead
+        # A lossy link's effect: the first N SET_MESSAGE_INTERVAL requests for
+        # LOCAL_POSITION_NED are lost; until one arrives, state streams at `default_hz`.
+        self.lose_interval_requests = 0
+        self.default_hz = None
         self.texts = []  # STATUSTEXT
         self.t0 = time.time()
         self._stop = False
@@ -60,7 +64,7 @@ class FakeVehicle:
                     self.m.mav.heartbeat_send(M.MAV_TYPE_HELICOPTER, M.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
                                               self.mode, M.MAV_STATE_ACTIVE)
                 if self.stream_state and now >= next_state:
-                    next_state = now + 1.0 / self.rate_hz
+                    next_state = now + 1.0 / (self.default_hz or self.rate_hz)
                     t = self.boot_ms()
                     t_local, self.jump_once_ms = t + self.jump_once_ms, 0
                     z = float("nan") if self.nan_z else -10.0
@@ -84,6 +88,11 @@ class FakeVehicle:
             elif kind == "STATUSTEXT":
                 self.texts.append(msg.text)
             elif kind == "COMMAND_LONG":
+                if msg.command == M.MAV_CMD_SET_MESSAGE_INTERVAL and int(msg.param1) == 32:
+                    if self.lose_interval_requests > 0:
+                        self.lose_interval_requests -= 1
+                        continue
+                    self.default_hz = None
                 self.commands.append(msg)
                 self.m.mav.command_ack_send(msg.command, M.MAV_RESULT_ACCEPTED, 0, 0, msg.get_srcSystem(),
                                             msg.get_srcComponent())

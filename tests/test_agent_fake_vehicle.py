@@ -158,3 +158,23 @@ def test_sigkill_leaves_a_readable_record_and_sigterm_in_set_up_a_summary(tmp_pa
         if agent.poll() is None:
             agent.kill()
         v.close()
+
+
+def test_a_lost_stream_request_is_sent_again_until_state_comes_at_the_control_rate(tmp_path):
+    """The vehicle streams its state at 4 Hz by default and the first two requests for
+    20 Hz are lost: the agent notices the low rate in flight and asks again."""
+    mission = tmp_path / "north.waypoints"
+    mission.write_text(MISSION)
+    v = FakeVehicle(rate_hz=20.0)
+    v.default_hz = 4.0
+    v.lose_interval_requests = 2
+    agent = subprocess.Popen([str(binary("ma-agent")), "fly", str(mission), "--connect", f"tcp:127.0.0.1:{v.port}",
+                              "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(7.0)
+        assert v.lose_interval_requests == 0 and v.default_hz is None, "the request was not sent again"
+        late = v.setpoints_between(5.0, 7.0)
+        assert len(late) >= 30, len(late)  # 20 Hz again (one set-point per state message)
+    finally:
+        agent.kill()
+        v.close()

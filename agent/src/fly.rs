@@ -372,8 +372,12 @@ async fn wait_ready(
                 (!landed, 245.0, ms(500)),
                 (!sys, 1.0, ms(1000)),
             ];
+            // The first round asks for every stream at its rate (a vehicle may already
+            // send some, but slower than the control rate); later rounds for what is
+            // still missing.
+            let first = next_request == started;
             for (missing, id, every) in wanted {
-                if missing {
+                if missing || first {
                     link.command_nowait(MAV_CMD_SET_MESSAGE_INTERVAL, interval(id, every))
                         .await?;
                 }
@@ -410,6 +414,58 @@ async fn wait_ready(
             next_report = now + Duration::from_secs(5);
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// Checks, during the first seconds of the flight, that state arrives at the control rate,
+/// re-sending the stream requests (which a lossy link may have eaten, while the vehicle's
+/// default streams kept the state coming, slower) once a second up to five times; then
+/// says at what rate it flies if the vehicle stays slower. Does not hold the flight up.
+struct StateRate {
+    want_hz: f64,
+    interval_us: f32,
+    since: (std::time::Instant, u64),
+    rounds: u32,
+}
+
+impl StateRate {
+    const ROUNDS: u32 = 5;
+
+    fn new(link: &Link, period: Duration) -> StateRate {
+        StateRate {
+            want_hz: 1.0 / period.as_secs_f64(),
+            interval_us: period.as_micros() as f32,
+            since: (std::time::Instant::now(), *link.ticks.borrow()),
+            rounds: 0,
+        }
+    }
+
+    async fn check(&mut self, link: &Link) -> Result<()> {
+        let elapsed = self.since.0.elapsed().as_secs_f64();
+        if self.rounds >= Self::ROUNDS || elapsed < 1.0 {
+            return Ok(());
+        }
+        let n = *link.ticks.borrow();
+        let hz = (n - self.since.1) as f64 / elapsed;
+        self.since = (std::time::Instant::now(), n);
+        self.rounds += 1;
+        if hz >= 0.6 * self.want_hz {
+            self.rounds = Self::ROUNDS;
+            return Ok(());
+        }
+        if self.rounds == Self::ROUNDS {
+            eprintln!(
+                "ma-agent: the vehicle sends its state at {hz:.1} Hz (asked for {:.0} Hz): flying at that rate",
+                self.want_hz
+            );
+            return Ok(());
+        }
+        for id in [32.0, 30.0] {
+            let p = [id, self.interval_us, 0.0, 0.0, 0.0, 0.0, 0.0];
+            link.command_nowait(MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, p)
+                .await?;
+        }
+        Ok(())
     }
 }
 
@@ -675,6 +731,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     };
     let mut results: Vec<LegResult> = Vec::new();
     let mut ticks = link.ticks.clone();
+    let mut state_rate = StateRate::new(&link, period);
     let t_start = estimate(&link).map_or(0.0, |e| e.t_s);
     let mut last_print = f64::NEG_INFINITY;
     let mut paused = false;
@@ -756,6 +813,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         let vz = -(1.0 * (sp.alt_m - est.alt_m)).clamp(-1.5, 1.5);
         link.velocity_body(sp.u_m_s, sp.v_m_s, vz, sp.r_rad_s)
             .await?;
+        state_rate.check(&link).await?;
         if est.t_s - last_print >= 1.0 {
             last_print = est.t_s;
             if let Some(rec) = record.as_mut() {

@@ -339,19 +339,7 @@ impl Link {
         p: [f32; 7],
         timeout: Duration,
     ) -> Result<MavResult> {
-        let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
-            command,
-            target_system: self.target(),
-            target_component: 1,
-            confirmation: 0,
-        });
+        let msg = self.command_long(command, p);
         self.state
             .lock()
             .expect("state lock")
@@ -381,7 +369,12 @@ impl Link {
     /// COMMAND_LONG without waiting for the ACK: for requests that are repeated until
     /// their effect shows (a stream starts, a HOME_POSITION arrives), as ground stations do.
     pub async fn command_nowait(&self, command: MavCmd, p: [f32; 7]) -> Result<()> {
-        let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        self.send(&self.command_long(command, p)).await
+    }
+
+    /// A COMMAND_LONG to the vehicle's autopilot.
+    fn command_long(&self, command: MavCmd, p: [f32; 7]) -> MavMessage {
+        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             param1: p[0],
             param2: p[1],
             param3: p[2],
@@ -393,8 +386,7 @@ impl Link {
             target_system: self.target(),
             target_component: 1,
             confirmation: 0,
-        });
-        self.send(&msg).await
+        })
     }
 
     /// Ask for a message at an interval (vehicle time).

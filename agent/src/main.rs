@@ -134,7 +134,11 @@ fn real_main() -> Result<()> {
     // `fly` when no `xcell-sim` lies next to it (e.g. after `cargo install --path agent`).
     if std::env::args_os().nth(1).is_some_and(|a| a == "xcell-sim") {
         let code = simulator::app::main_from(std::env::args_os().skip(1));
-        std::process::exit(if code == std::process::ExitCode::SUCCESS { 0 } else { 1 });
+        std::process::exit(if code == std::process::ExitCode::SUCCESS {
+            0
+        } else {
+            1
+        });
     }
     tracing_subscriber::fmt()
         .with_env_filter(

@@ -2,15 +2,15 @@
 //! its tools. A library module so that `ma-agent` can run the same simulator as its bundled
 //! vehicle when installed alone (`ma-agent xcell-sim ...`).
 
-use anyhow::{bail, Context, Result};
-use clap::{Args, Parser, Subcommand};
-use serde_json::json;
 use crate::disturbance::DisturbanceConfig;
 use crate::link::{serve, LinkConfig};
 use crate::model::Model;
 use crate::sensors::SensorConfig;
 use crate::trim::{modes, trim, TrimSpec};
 use crate::vehicle::{Airborne, Home, Vehicle, VehicleConfig};
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use serde_json::json;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 
