@@ -330,6 +330,15 @@ def test_stream_rates_follow_requests(sim):
     assert abs(home.latitude / 1e7 - HOME_LAT) < 1e-6
 
 
+def test_battery_status_streams_on_set_message_interval(sim):
+    """MAVSDK's telemetry.set_rate_battery: SET_MESSAGE_INTERVAL for BATTERY_STATUS (147)."""
+    assert sim.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 147, 200_000) == M.MAV_RESULT_ACCEPTED
+    b = sim.recv("BATTERY_STATUS", 2.0)
+    assert b is not None and b.type == M.MAV_BATTERY_TYPE_LIPO and b.battery_remaining > 0
+    assert 3000 < b.voltages[0] < 4300 and b.voltages[6] == 65535, b
+    assert sim.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 9999, 200_000) == M.MAV_RESULT_FAILED
+
+
 def test_params_list_read_set(sim):
     sim.m.mav.param_request_list_send(1, 1)
     seen = {}

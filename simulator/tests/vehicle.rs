@@ -164,3 +164,108 @@ fn absurd_guided_targets_are_limited_to_the_navigation_limits() {
         "turned at {mean_rate:.2} rad/s, {top_rate:.2} at most (limit {yaw_max:.2})"
     );
 }
+
+fn command_int(
+    v: &mut Vehicle,
+    command: MavCmd,
+    frame: MavFrame,
+    p: [f32; 4],
+    x: i32,
+    y: i32,
+    z: f32,
+) -> MavResult {
+    v.handle(
+        GCS,
+        &MavMessage::COMMAND_INT(COMMAND_INT_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            x,
+            y,
+            z,
+            command,
+            target_system: 1,
+            target_component: 1,
+            frame,
+            ..Default::default()
+        }),
+    );
+    v.drain()
+        .iter()
+        .find_map(|o| match &o.msg {
+            MavMessage::COMMAND_ACK(a) if a.command == command => Some(a.result),
+            _ => None,
+        })
+        .expect("an ACK")
+}
+
+/// Issue 16: MAVSDK's `action.goto_location` is DO_REPOSITION as COMMAND_INT in GUIDED;
+/// ArduCopter flies there and holds. As COMMAND_LONG it is not supported.
+#[test]
+fn do_reposition_flies_to_the_point_and_holds() {
+    let mut v = airborne_hover();
+    let (lat, lon) = v.cfg.home.to_geo(20.0, -10.0);
+    let r = command_int(
+        &mut v,
+        MavCmd::MAV_CMD_DO_REPOSITION,
+        MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        [-1.0, 0.0, 0.0, f32::NAN],
+        (lat * 1e7).round() as i32,
+        (lon * 1e7).round() as i32,
+        12.0,
+    );
+    assert_eq!(r, MavResult::MAV_RESULT_ACCEPTED);
+    run(&mut v, 25.0, |_, _| {});
+    let p = v.true_state().pos();
+    assert!(
+        (p[0] - 20.0).abs() < 0.5 && (p[1] + 10.0).abs() < 0.5,
+        "{p:?}"
+    );
+    assert!((v.est.altitude_m() - 12.0).abs() < 0.5);
+    assert_eq!(
+        cmd(
+            &mut v,
+            MavCmd::MAV_CMD_DO_REPOSITION,
+            [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 10.0]
+        ),
+        MavResult::MAV_RESULT_UNSUPPORTED
+    );
+}
+
+/// Issue 16: BATTERY_STATUS on request, with a pack that drains with the rotor power;
+/// SYS_STATUS reports the same pack. (The stream path, SET_MESSAGE_INTERVAL 147 as MAVSDK's
+/// `telemetry.set_rate_battery` sends it, is in tests/test_simulator_vehicle.py.)
+#[test]
+fn battery_status_follows_the_rotor_power() {
+    let mut v = airborne_hover();
+    let battery = |v: &mut Vehicle| {
+        v.handle(
+            GCS,
+            &MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                param1: 147.0,
+                command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+        );
+        v.drain()
+            .into_iter()
+            .find_map(|o| match o.msg {
+                MavMessage::BATTERY_STATUS(b) => Some(b),
+                _ => None,
+            })
+            .expect("a BATTERY_STATUS")
+    };
+    let first = battery(&mut v);
+    run(&mut v, 30.0, |_, _| {});
+    let last = battery(&mut v);
+    // Hover draws about 36 A: 30 s take 300 mAh and sag the cells.
+    assert!(
+        (last.current_consumed - first.current_consumed - 300).abs() < 30,
+        "{first:?} {last:?}"
+    );
+    assert!(last.current_battery > 3000 && last.voltages[0] < first.voltages[0]);
+    assert!(last.battery_remaining < first.battery_remaining && last.voltages[6] == u16::MAX);
+}

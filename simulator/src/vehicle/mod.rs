@@ -18,6 +18,7 @@
 // SET_MODE, the *_INT global frames, BODY_OFFSET_NED), so a faithful vehicle uses them.
 #![allow(deprecated)]
 
+pub mod battery;
 pub mod mission;
 pub mod params;
 pub mod telemetry;
@@ -296,6 +297,7 @@ pub struct Vehicle {
     idle_since_s: f64,
     /// When the failing pre-arm check was last reported (ArduPilot repeats it every 30 s).
     prearm_reported_s: Option<f64>,
+    pub battery: battery::Battery,
     pub last_command: VelocityCommand,
     pub last_controls: Controls,
     guided_speed_m_s: Option<f64>,
@@ -435,6 +437,7 @@ impl Vehicle {
             h_cmd_m: 0.0,
             idle_since_s: 0.0,
             prearm_reported_s: None,
+            battery: battery::Battery::default(),
             last_command: VelocityCommand::default(),
             last_controls: Controls::default(),
             guided_speed_m_s: None,
@@ -847,6 +850,11 @@ impl Vehicle {
                     MAV_RESULT_ACCEPTED
                 }
             }
+            MAV_CMD_DO_REPOSITION => match as_int {
+                Some(c) => self.reposition(c),
+                // ArduCopter takes DO_REPOSITION as COMMAND_INT only.
+                None => MAV_RESULT_UNSUPPORTED,
+            },
             MAV_CMD_DO_CHANGE_SPEED => {
                 if p[1] > 0.0 && p[1].is_finite() {
                     self.guided_speed_m_s = Some(p[1] as f64);
@@ -889,6 +897,51 @@ impl Vehicle {
             | Nav::Velocity { yaw: y, .. } => *y = yaw,
             _ => {}
         }
+    }
+
+    /// DO_REPOSITION (COMMAND_INT), as ArduCopter's `handle_command_int_do_reposition`: in
+    /// GUIDED (or switching to it when param2 has MAV_DO_REPOSITION_FLAGS_CHANGE_MODE) fly
+    /// to the point and hold there; param1 > 0 sets the speed, z NaN keeps the altitude.
+    fn reposition(&mut self, c: &COMMAND_INT_DATA) -> MavResult {
+        use MavResult::*;
+        let change_mode = (c.param2 as u32) & 1 != 0;
+        if self.mode != Mode::Guided {
+            if !change_mode {
+                return MAV_RESULT_DENIED;
+            }
+            if self.set_mode(Mode::Guided).is_err() {
+                return MAV_RESULT_FAILED;
+            }
+        }
+        if !self.position_ok() || self.sim.on_ground {
+            return MAV_RESULT_DENIED;
+        }
+        if c.x.unsigned_abs() > 900_000_000 || c.y.unsigned_abs() > 1_800_000_000 {
+            return MAV_RESULT_DENIED;
+        }
+        let (north_m, east_m) = self.cfg.home.to_ned(c.x as f64 / 1e7, c.y as f64 / 1e7);
+        let alt_m = if !c.z.is_finite() {
+            self.est.altitude_m()
+        } else {
+            match c.frame {
+                MavFrame::MAV_FRAME_GLOBAL | MavFrame::MAV_FRAME_GLOBAL_INT => {
+                    c.z as f64 - self.cfg.home.alt_amsl_m
+                }
+                MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
+                | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT => c.z as f64,
+                _ => return MAV_RESULT_DENIED,
+            }
+        };
+        if c.param1.is_finite() && c.param1 > 0.0 {
+            self.guided_speed_m_s = Some(c.param1 as f64);
+        }
+        self.nav = Nav::Position {
+            north_m,
+            east_m,
+            alt_m,
+            yaw: Yaw::Hold(self.est.yaw_rad),
+        };
+        MAV_RESULT_ACCEPTED
     }
 
     /// Has the navigation filter a position yet (see [`VehicleConfig::ekf_ready_after_s`])?
@@ -1280,6 +1333,12 @@ impl Vehicle {
     /// Advance the vehicle by one physics step (0.01 s of simulated time).
     pub fn step(&mut self) {
         let now = self.time_s();
+        let throttle = if self.armed {
+            self.sim.aux.throttle
+        } else {
+            0.0
+        };
+        self.battery.step(throttle, DT_S);
         // Failing pre-arm checks are announced, disarmed, every 30 s (ArduPilot's
         // PREARM_DISPLAY_PERIOD), so a ground station shows why it cannot arm.
         if let (false, Some(why)) = (self.armed, self.prearm_failure()) {

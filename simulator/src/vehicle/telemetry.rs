@@ -6,6 +6,7 @@
 // SET_MODE, the *_INT global frames, BODY_OFFSET_NED), so a faithful vehicle uses them.
 #![allow(deprecated)]
 
+use super::battery;
 use super::{Landed, LinkId, Mode, Nav, Outgoing, Peer, Vehicle};
 use mavlink::dialects::ardupilotmega::*;
 use std::collections::{BTreeMap, HashMap};
@@ -23,10 +24,30 @@ pub mod id {
     pub const RC_CHANNELS: u32 = 65;
     pub const VFR_HUD: u32 = 74;
     pub const POSITION_TARGET_LOCAL_NED: u32 = 85;
+    pub const BATTERY_STATUS: u32 = 147;
     pub const AUTOPILOT_VERSION: u32 = 148;
     pub const EKF_STATUS_REPORT: u32 = 193;
     pub const HOME_POSITION: u32 = 242;
     pub const EXTENDED_SYS_STATE: u32 = 245;
+    /// Every message this vehicle can stream (a SET_MESSAGE_INTERVAL for another is FAILED).
+    pub const STREAMABLE: [u32; 16] = [
+        HEARTBEAT,
+        SYS_STATUS,
+        SYSTEM_TIME,
+        GPS_RAW_INT,
+        ATTITUDE,
+        LOCAL_POSITION_NED,
+        GLOBAL_POSITION_INT,
+        MISSION_CURRENT,
+        RC_CHANNELS,
+        VFR_HUD,
+        POSITION_TARGET_LOCAL_NED,
+        BATTERY_STATUS,
+        AUTOPILOT_VERSION,
+        EKF_STATUS_REPORT,
+        HOME_POSITION,
+        EXTENDED_SYS_STATE,
+    ];
 }
 
 /// ArduPilot stream groups (ids of MAV_DATA_STREAM) and the messages we send in each.
@@ -280,9 +301,9 @@ impl Vehicle {
                         },
                 ),
                 load: 200,
-                voltage_battery: 22_200,
-                current_battery: (self.sim.aux.throttle * 6000.0) as i16,
-                battery_remaining: 100,
+                voltage_battery: (self.battery.voltage_v() * 1000.0).round() as u16,
+                current_battery: (self.battery.current_a * 100.0).round() as i16,
+                battery_remaining: (self.battery.remaining() * 100.0).round() as i8,
                 ..Default::default()
             }),
             id::SYSTEM_TIME => MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
@@ -367,6 +388,24 @@ impl Vehicle {
                 airspeed_variance: 0.0,
             }),
             id::HOME_POSITION => self.home_position(),
+            id::BATTERY_STATUS => {
+                let b = &self.battery;
+                let mut voltages = [u16::MAX; 10];
+                let cell_mv = (b.cell_v() * 1000.0).round() as u16;
+                voltages[..battery::CELLS].fill(cell_mv);
+                MavMessage::BATTERY_STATUS(BATTERY_STATUS_DATA {
+                    current_consumed: b.consumed_mah.round() as i32,
+                    energy_consumed: (b.energy_j / 100.0).round() as i32,
+                    temperature: i16::MAX,
+                    voltages,
+                    current_battery: (b.current_a * 100.0).round() as i16,
+                    id: 0,
+                    battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
+                    mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
+                    battery_remaining: (b.remaining() * 100.0).round() as i8,
+                    ..Default::default()
+                })
+            }
             id::EXTENDED_SYS_STATE => MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
                 vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
                 landed_state: match self.landed() {
@@ -444,7 +483,9 @@ impl Vehicle {
                 let msg_id = c.param1 as u32;
                 let interval_us = c.param2;
                 let result =
-                    if self.message(msg_id).is_none() && msg_id != id::POSITION_TARGET_LOCAL_NED {
+                    // Known messages are accepted even when they cannot be sent yet (no
+                    // position estimate), as ArduPilot does.
+                    if !id::STREAMABLE.contains(&msg_id) {
                         MavResult::MAV_RESULT_FAILED
                     } else {
                         if interval_us < 0.0 {
