@@ -2,10 +2,15 @@
 import os
 import pathlib
 import subprocess
+import tempfile
 
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+# Flight journals of this test session in a directory of their own, so that a flight a test
+# interrupts on purpose is not resumed by another test (nor by the user's next flight).
+os.environ.setdefault("MA_JOURNAL_DIR", tempfile.mkdtemp(prefix="ma-journal-"))
 RELEASE = ROOT / "target" / "release"
 
 

@@ -133,6 +133,39 @@ def test_not_ready_vehicle_is_given_up_at_the_ready_timeout():
         sim.close()
 
 
+def test_a_killed_flight_resumes_at_the_next_waypoint_and_restart_flies_it_all(tmp_path):
+    """Issue 15: SIGKILL after waypoint 1 of 2; the restarted agent does not fly waypoint 1
+    again (journal), and --restart does."""
+    mission = tmp_path / "two.waypoints"
+    mission.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584\t1\n"
+                       "1\t0\t3\t16\t0\t1.0\t0\t0\t-35.363172\t149.165237\t10\t1\n"
+                       "2\t0\t3\t16\t0\t1.0\t0\t0\t-35.363172\t149.165347\t10\t1\n")
+    (tmp_path / "two.sim.toml").write_text('airborne = "0,0,10,0,0"\nseed = 5\nspeedup = 2\n')
+    env = {**os.environ, "MA_JOURNAL_DIR": str(tmp_path / "journal")}
+    agent = subprocess.Popen([str(binary("ma-agent")), "fly", str(mission), "--json"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        for line in agent.stderr:
+            if "waypoint 1/2 reached" in line:
+                agent.kill()
+                break
+        agent.wait(timeout=30)
+    finally:
+        if agent.poll() is None:
+            agent.kill()
+    proc = subprocess.run([str(binary("ma-agent")), "fly", str(mission), "--json"], capture_output=True, text=True,
+                          timeout=300, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert "resuming at waypoint 2/2" in proc.stderr, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["reached"] and [w["earlier_run"] for w in out["waypoints"]] == [True, False], out
+    assert "waypoint 1/2 reached" not in proc.stderr
+    assert not list((tmp_path / "journal").glob("*.json")), "the journal of a finished mission is removed"
+    proc = subprocess.run([str(binary("ma-agent")), "fly", str(mission), "--json", "--restart"], capture_output=True,
+                          text=True, timeout=300, env=env)
+    assert proc.returncode == 0 and "waypoint 1/2 reached" in proc.stderr, proc.stderr
+
+
 def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
     proc = subprocess.run([str(binary("ma-agent")), "eval", "--scenario", "all", "--seeds", "5", "--mavlink", "2",
                            "--out", str(tmp_path)],

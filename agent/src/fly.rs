@@ -38,6 +38,8 @@ pub struct FlyOptions {
     pub stop_at_waypoints: bool,
     /// Longest wait for the vehicle to be flyable (heartbeat, home, position, pre-arm).
     pub ready_timeout: Duration,
+    /// Fly the whole mission even if the journal says an earlier run reached waypoints.
+    pub restart: bool,
 }
 
 /// The sidecar `NAME.sim.toml` beside a mission: how the bundled simulator starts.
@@ -77,6 +79,8 @@ fn load_sidecar(mission: &Path) -> Result<SimSidecar> {
 pub struct WaypointSummary {
     pub index: usize,
     pub reached: bool,
+    /// Reached by an earlier run of the same mission (journal), not flown this time.
+    pub earlier_run: bool,
     pub flown_time_s: Option<f64>,
     pub predicted_time_s: Option<f64>,
     pub error_m: Option<f64>,
@@ -677,6 +681,16 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             }
         };
         let (legs, takeoff_alt, land_at_end) = legs_of(&mission, home, &opts)?;
+        let journal = crate::journal::Journal::open(&legs, opts.restart)?;
+        if journal.reached() > 0 {
+            eprintln!(
+                "ma-agent: resuming at waypoint {}/{}: an earlier run reached {} (journal {}; --restart flies them again)",
+                journal.reached() + 1,
+                legs.len(),
+                journal.reached(),
+                journal.path().display()
+            );
+        }
         prepare(&link, takeoff_alt.unwrap_or(legs[0].alt_m), ready_by).await?;
         link.statustext(&format!(
             "ma-agent: flying {} waypoints ({})",
@@ -684,9 +698,9 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             opts.policy
         ))
         .await?;
-        Ok::<_, anyhow::Error>((lib, policy, _sim, link, legs, land_at_end, period))
+        Ok::<_, anyhow::Error>((lib, policy, _sim, link, legs, land_at_end, period, journal))
     };
-    let (lib, policy, _sim, link, legs, land_at_end, period) = tokio::select! {
+    let (lib, policy, _sim, link, legs, land_at_end, period, mut journal) = tokio::select! {
         r = setup => r?,
         _ = stop.wait_for(|&s| s) => {
             eprintln!("ma-agent: interrupted during set-up");
@@ -702,13 +716,15 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         }
     };
     let n_legs = legs.len();
+    // Waypoints an earlier run reached (journal): not flown again.
+    let skip = journal.reached();
     let first_plan = match (&policy, estimate(&link)) {
         (Some(p), Some(e)) => {
             let q = Guidance::nearest_trim(&lib, e.u_m_s, e.v_m_s, e.r_rad_s);
             let goal = automaton::plan::Goal {
-                north_m: legs[0].north_m,
-                east_m: legs[0].east_m,
-                radius_m: legs[0].radius_m,
+                north_m: legs[skip].north_m,
+                east_m: legs[skip].east_m,
+                radius_m: legs[skip].radius_m,
             };
             Some(automaton::plan::plan(
                 p,
@@ -726,8 +742,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         .map(|l| (l.north_m, l.east_m, l.radius_m))
         .collect();
     let mut guidance = match &policy {
-        Some(p) => Guidance::new(p, &lib, legs, period.as_secs_f64()),
-        None => Guidance::pursuit(&lib, legs, period.as_secs_f64()),
+        Some(p) => Guidance::new(p, &lib, legs[skip..].to_vec(), period.as_secs_f64()),
+        None => Guidance::pursuit(&lib, legs[skip..].to_vec(), period.as_secs_f64()),
     };
     let mut results: Vec<LegResult> = Vec::new();
     let mut ticks = link.ticks.clone();
@@ -784,7 +800,9 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         }
         let Some(est) = estimate(&link) else { continue };
         let out = guidance.step(&est);
-        if let Some(r) = out.reached {
+        if let Some(mut r) = out.reached {
+            r.index += skip;
+            journal.record(r.index + 1)?;
             eprintln!(
                 "ma-agent: waypoint {}/{} reached in {:.2} s (table predicted {:.2} s), error {:.2} m",
                 r.index + 1,
@@ -848,7 +866,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     if let Some(rec) = record.take() {
         rec.finish(first_plan.as_ref(), &goals, &opts.policy)?;
     }
-    if land_at_end && results.len() == n_legs {
+    if land_at_end && skip + results.len() == n_legs {
         let r = link
             .command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7], COMMAND_TIMEOUT)
             .await
@@ -863,7 +881,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             rejected_samples.total()
         );
     }
-    let reached = results.len() == n_legs;
+    let reached = skip + results.len() == n_legs;
     if message.is_empty() {
         message = if reached {
             "all waypoints reached".into()
@@ -876,7 +894,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             let r = results.iter().find(|r| r.index == i);
             WaypointSummary {
                 index: i,
-                reached: r.is_some(),
+                reached: r.is_some() || i < skip,
+                earlier_run: i < skip,
                 flown_time_s: r.map(|r| r.flown_time_s),
                 predicted_time_s: r.map(|r| r.predicted_time_s),
                 error_m: r.map(|r| r.error_m),

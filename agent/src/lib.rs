@@ -5,6 +5,7 @@ pub mod bench;
 pub mod eval;
 pub mod fly;
 pub mod guidance;
+pub mod journal;
 pub mod link;
 pub mod stats;
 pub mod telemetry;

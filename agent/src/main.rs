@@ -82,6 +82,10 @@ enum Command {
         /// arming is retried on pre-arm failures until then.
         #[arg(long, default_value_t = 120.0)]
         ready_timeout: f64,
+        /// Fly the whole mission even if the journal ($MA_JOURNAL_DIR, default
+        /// ~/.cache/ma-guidance/journal) says an earlier, interrupted run reached some of it.
+        #[arg(long)]
+        restart: bool,
     },
     /// The paper's experiment in-process (simulated time): planned, open-loop and closed-loop
     /// flights over many seeds; writes DIR/<scenario>.csv and .md.
@@ -274,6 +278,7 @@ fn real_main() -> Result<()> {
         rate,
         stop_at_waypoints,
         ready_timeout,
+        restart,
     } = command
     else {
         unreachable!("bench handled above")
@@ -307,6 +312,7 @@ fn real_main() -> Result<()> {
             .ok_or_else(|| {
                 anyhow::anyhow!("--ready-timeout must be a positive number of seconds")
             })?,
+        restart,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
