@@ -17,20 +17,19 @@ pub fn dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(".ma-guidance-journal"))
 }
 
-/// A mission's key: FNV-1a over its legs (positions to the millimetre, radii, holds).
+/// A mission's key: the cache's fingerprint over its legs (positions to the millimetre,
+/// radii, holds).
 pub fn key(legs: &[Leg]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for l in legs {
-        let text = format!(
-            "{:.3},{:.3},{:.3},{:.3},{:.3},{};",
-            l.north_m, l.east_m, l.alt_m, l.radius_m, l.hold_s, l.pass_through
-        );
-        for b in text.bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    format!("{h:016x}")
+    let text: String = legs
+        .iter()
+        .map(|l| {
+            format!(
+                "{:.3},{:.3},{:.3},{:.3},{:.3},{};",
+                l.north_m, l.east_m, l.alt_m, l.radius_m, l.hold_s, l.pass_through
+            )
+        })
+        .collect();
+    cost_tables::defaults::fingerprint(text.as_bytes())
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]

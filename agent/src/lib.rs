@@ -7,5 +7,7 @@ pub mod fly;
 pub mod guidance;
 pub mod journal;
 pub mod link;
+pub mod ready;
+pub mod record;
 pub mod stats;
 pub mod telemetry;

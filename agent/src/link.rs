@@ -389,29 +389,6 @@ impl Link {
         })
     }
 
-    /// Ask for a message at an interval (vehicle time).
-    pub async fn stream(&self, msg_id: u32, interval: Duration) -> Result<()> {
-        let r = self
-            .command(
-                MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
-                [
-                    msg_id as f32,
-                    interval.as_micros() as f32,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                ],
-                Duration::from_secs(5),
-            )
-            .await?;
-        if r != MavResult::MAV_RESULT_ACCEPTED {
-            bail!("the vehicle refused to stream message {msg_id}: {r:?}");
-        }
-        Ok(())
-    }
-
     /// Body-frame velocity and yaw rate, the way ArduCopter takes them (frame 9, mask
     /// velocity + yaw rate, mavlink.md 3.1). `time_boot_ms` echoes the vehicle time of the
     /// state the set-point answers (ArduPilot ignores the field; logs and the latency

@@ -161,7 +161,7 @@ pub fn load_or_solve(
 
 /// 64-bit FNV-1a as hex: a short, stable cache-file key (not a security hash; the table
 /// header's SHA-256 library hash is what guards against a wrong table).
-fn fingerprint(bytes: &[u8]) -> String {
+pub fn fingerprint(bytes: &[u8]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for &b in bytes {
         h ^= b as u64;

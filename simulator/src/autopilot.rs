@@ -336,9 +336,8 @@ struct Reference {
     r: Shaper,
     pitch_ff_rad: f64,
     roll_ff_rad: f64,
-    /// The turn rate for the yaw loop: `r` through [`Gains::yaw_lag_s`], and its rate.
+    /// The turn rate for the yaw loop: `r` through [`Gains::yaw_lag_s`].
     r_yaw: f64,
-    r_yaw_rate: f64,
 }
 
 /// Integrator states, the command references and the trim table reference.
@@ -392,11 +391,6 @@ impl VelocityController {
         let (n, e) = (self.int_u, self.int_v);
         self.int_u = c * n - s * e;
         self.int_v = s * n + c * e;
-    }
-
-    /// Feed-forward for a command (the trim the loops start from).
-    pub fn feed_forward(&self, cmd: &VelocityCommand) -> TrimFeedForward {
-        self.table.at(cmd.u_m_s, cmd.v_m_s, cmd.r_rad_s)
     }
 
     /// One control update of `dt` seconds (see the module doc).
@@ -463,8 +457,7 @@ impl VelocityController {
         rf.roll_ff_rad = roll_ff;
         let r_yaw_prev = rf.r_yaw;
         rf.r_yaw += (rf.r.x - rf.r_yaw) * (dt / g.yaw_lag_s.max(dt)).min(1.0);
-        rf.r_yaw_rate = (rf.r_yaw - r_yaw_prev) / dt;
-        let r_accel_ff = rf.r_yaw_rate;
+        let r_accel_ff = (rf.r_yaw - r_yaw_prev) / dt;
         let (u_ref, v_ref, r_ref) = (rf.u.x, rf.v.x, rf.r_yaw);
 
         // 2. Velocity error against the reference, and its integral, in NED (see the module

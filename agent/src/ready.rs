@@ -1,0 +1,293 @@
+//! Making the vehicle flyable before a flight: waiting for its position estimate and home,
+//! the pre-arm checks and arming (with retries), the trad-heli take-off, and, in flight,
+//! the check that state comes at the control rate. Every request is repeated as a ground
+//! station does, so a lossy link or a vehicle still booting is not an error.
+
+use crate::link::{Link, MODE_GUIDED};
+use anyhow::{bail, Result};
+use mavlink::dialects::ardupilotmega::{MavCmd, MavLandedState, MavResult};
+use std::time::Duration;
+
+/// How long a command is re-sent (once a second) while its COMMAND_ACK does not come:
+/// at 30 % loss each way a round trip succeeds half the time, and ten tries fail one
+/// time in a thousand.
+pub const COMMAND_TIMEOUT: Duration = Duration::from_secs(10);
+/// Wait until the vehicle is flyable: a position estimate (LOCAL_POSITION_NED and
+/// ATTITUDE) and a home position, re-requesting the streams and HOME_POSITION every 2 s as
+/// a ground station does (a lost frame or a vehicle still booting is not an error), with a
+/// progress line every 5 s saying what is missing. Returns home (lat, lon deg, alt AMSL m).
+pub async fn wait_ready(
+    link: &Link,
+    period: Duration,
+    deadline: tokio::time::Instant,
+    timeout: Duration,
+) -> Result<(f64, f64, f64)> {
+    use tokio::time::Instant;
+    let started = Instant::now();
+    let mut next_request = started;
+    let mut next_report = started + Duration::from_secs(5);
+    let interval =
+        |id: f32, every: Duration| [id, every.as_micros() as f32, 0.0, 0.0, 0.0, 0.0, 0.0];
+    loop {
+        let (home, local, attitude, global, landed, sys) = {
+            let s = link.state.lock().expect("state lock");
+            (
+                s.home.clone(),
+                s.local.is_some(),
+                s.attitude.is_some(),
+                s.global.is_some(),
+                s.landed.is_some(),
+                s.sys_status.is_some(),
+            )
+        };
+        if let (Some(h), true, true) = (&home, local, attitude) {
+            return Ok((
+                h.latitude as f64 / 1e7,
+                h.longitude as f64 / 1e7,
+                h.altitude as f64 / 1000.0,
+            ));
+        }
+        let now = Instant::now();
+        if now >= next_request {
+            use MavCmd::{MAV_CMD_REQUEST_MESSAGE, MAV_CMD_SET_MESSAGE_INTERVAL};
+            let ms = Duration::from_millis;
+            let wanted = [
+                (!local, 32.0, period),
+                (!attitude, 30.0, period),
+                (!global, 33.0, ms(200)),
+                (!landed, 245.0, ms(500)),
+                (!sys, 1.0, ms(1000)),
+            ];
+            // The first round asks for every stream at its rate (a vehicle may already
+            // send some, but slower than the control rate); later rounds for what is
+            // still missing.
+            let first = next_request == started;
+            for (missing, id, every) in wanted {
+                if missing || first {
+                    link.command_nowait(MAV_CMD_SET_MESSAGE_INTERVAL, interval(id, every))
+                        .await?;
+                }
+            }
+            if home.is_none() {
+                link.command_nowait(
+                    MAV_CMD_REQUEST_MESSAGE,
+                    [242.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                )
+                .await?;
+            }
+            next_request = now + Duration::from_secs(2);
+        }
+        let mut missing = Vec::new();
+        if !(local && attitude) {
+            missing.push("position estimate (LOCAL_POSITION_NED, ATTITUDE)");
+        }
+        if home.is_none() {
+            missing.push("home position");
+        }
+        if now >= deadline {
+            bail!(
+                "the vehicle was not ready within {:.0} s (--ready-timeout): no {}",
+                timeout.as_secs_f64(),
+                missing.join(", no ")
+            );
+        }
+        if now >= next_report {
+            eprintln!(
+                "ma-agent: waiting for the vehicle ({:.0} s): {}",
+                (now - started).as_secs_f64(),
+                missing.join(", ")
+            );
+            next_report = now + Duration::from_secs(5);
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+/// Checks, during the first seconds of the flight, that state arrives at the control rate,
+/// re-sending the stream requests (which a lossy link may have eaten, while the vehicle's
+/// default streams kept the state coming, slower) once a second up to five times; then
+/// says at what rate it flies if the vehicle stays slower. Does not hold the flight up.
+pub struct StateRate {
+    want_hz: f64,
+    interval_us: f32,
+    since: (std::time::Instant, u64),
+    rounds: u32,
+}
+
+impl StateRate {
+    const ROUNDS: u32 = 5;
+
+    pub fn new(link: &Link, period: Duration) -> StateRate {
+        StateRate {
+            want_hz: 1.0 / period.as_secs_f64(),
+            interval_us: period.as_micros() as f32,
+            since: (std::time::Instant::now(), *link.ticks.borrow()),
+            rounds: 0,
+        }
+    }
+
+    pub async fn check(&mut self, link: &Link) -> Result<()> {
+        let elapsed = self.since.0.elapsed().as_secs_f64();
+        if self.rounds >= Self::ROUNDS || elapsed < 1.0 {
+            return Ok(());
+        }
+        let n = *link.ticks.borrow();
+        let hz = (n - self.since.1) as f64 / elapsed;
+        self.since = (std::time::Instant::now(), n);
+        self.rounds += 1;
+        if hz >= 0.6 * self.want_hz {
+            self.rounds = Self::ROUNDS;
+            return Ok(());
+        }
+        if self.rounds == Self::ROUNDS {
+            eprintln!(
+                "ma-agent: the vehicle sends its state at {hz:.1} Hz (asked for {:.0} Hz): flying at that rate",
+                self.want_hz
+            );
+            return Ok(());
+        }
+        for id in [32.0, 30.0] {
+            let p = [id, self.interval_us, 0.0, 0.0, 0.0, 0.0, 0.0];
+            link.command_nowait(MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, p)
+                .await?;
+        }
+        Ok(())
+    }
+}
+
+/// Arm, retrying while the vehicle refuses for a pre-arm check (SITL's "Gyros
+/// inconsistent" clears after a few seconds), until `deadline`; waits first for the
+/// pre-arm bit of SYS_STATUS where the vehicle reports it. Prints the vehicle's reason.
+async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<()> {
+    let mut last_report = None::<String>;
+    let mut try_anyway_at = tokio::time::Instant::now() + Duration::from_secs(5);
+    loop {
+        let (prearm, why) = {
+            let s = link.state.lock().expect("state lock");
+            (
+                s.prearm_ok(),
+                s.last_text(&["PreArm"])
+                    .or(s.texts.last().map(String::as_str))
+                    .unwrap_or("no reason given")
+                    .to_owned(),
+            )
+        };
+        let now = tokio::time::Instant::now();
+        // Wait for the pre-arm bit, but try arming at least every 5 s: the attempt is what
+        // makes a vehicle say why it refuses.
+        if prearm == Some(false) && now < try_anyway_at {
+            if now >= deadline {
+                bail!("pre-arm checks still failing at --ready-timeout: {why}");
+            }
+            if last_report.as_deref() != Some(why.as_str()) {
+                eprintln!("ma-agent: waiting for the pre-arm checks: {why}");
+                last_report = Some(why);
+            }
+            tokio::time::sleep(Duration::from_millis(500)).await;
+            continue;
+        }
+        try_anyway_at = now + Duration::from_secs(5);
+        let r = link
+            .command(
+                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                COMMAND_TIMEOUT,
+            )
+            .await?;
+        if r == MavResult::MAV_RESULT_ACCEPTED {
+            return Ok(());
+        }
+        // The reason arrives as STATUSTEXT just before the ACK; give it a moment.
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        let why = {
+            let s = link.state.lock().expect("state lock");
+            s.last_text(&["PreArm", "Arm"])
+                .or(s.texts.last().map(String::as_str))
+                .unwrap_or("no reason given")
+                .to_owned()
+        };
+        if tokio::time::Instant::now() >= deadline {
+            bail!("arming refused ({r:?}) until --ready-timeout: {why}");
+        }
+        eprintln!("ma-agent: arming refused ({r:?}): {why}; retrying in 2 s");
+        tokio::time::sleep(Duration::from_secs(2)).await;
+    }
+}
+
+pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Instant) -> Result<()> {
+    let (armed, landed, mode) = {
+        let s = link.state.lock().expect("state lock");
+        let alt = s
+            .global
+            .as_ref()
+            .map_or(0.0, |g| g.relative_alt as f64 / 1000.0);
+        let landed = s.landed.map_or(alt < 0.5, |l| {
+            l == MavLandedState::MAV_LANDED_STATE_ON_GROUND
+        });
+        (s.armed(), landed, s.mode())
+    };
+    if mode != Some(MODE_GUIDED) {
+        eprintln!("ma-agent: switching to GUIDED");
+        let r = link
+            .command(
+                MavCmd::MAV_CMD_DO_SET_MODE,
+                [1.0, MODE_GUIDED as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
+                COMMAND_TIMEOUT,
+            )
+            .await?;
+        if r != MavResult::MAV_RESULT_ACCEPTED {
+            bail!("the vehicle refused GUIDED ({r:?})");
+        }
+    }
+    if !landed {
+        return Ok(());
+    }
+    // Trad-heli sequence (mavlink.md 2.5): interlock low, arm, interlock high, wait for the
+    // rotor run-up (take-off is refused until then), take off.
+    eprintln!("ma-agent: on the ground: arming and taking off to {takeoff_alt:.1} m");
+    let aux = |pos: f32| [32.0, pos, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let interlock = link
+        .command(MavCmd::MAV_CMD_DO_AUX_FUNCTION, aux(0.0), COMMAND_TIMEOUT)
+        .await?;
+    if !armed {
+        arm_when_ready(link, ready_by).await?;
+    }
+    if interlock == MavResult::MAV_RESULT_ACCEPTED {
+        eprintln!("ma-agent: motor interlock on; waiting for the rotor run-up");
+        link.command(MavCmd::MAV_CMD_DO_AUX_FUNCTION, aux(2.0), COMMAND_TIMEOUT)
+            .await?;
+    }
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(90);
+    loop {
+        let r = link
+            .command(
+                MavCmd::MAV_CMD_NAV_TAKEOFF,
+                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, takeoff_alt as f32],
+                COMMAND_TIMEOUT,
+            )
+            .await?;
+        if r == MavResult::MAV_RESULT_ACCEPTED {
+            break;
+        }
+        if tokio::time::Instant::now() > deadline {
+            bail!("take-off refused for 90 s ({r:?})");
+        }
+        tokio::time::sleep(Duration::from_millis(500)).await;
+    }
+    loop {
+        let alt = link
+            .state
+            .lock()
+            .expect("state lock")
+            .local
+            .as_ref()
+            .map_or(0.0, |l| -l.z as f64);
+        if alt >= takeoff_alt - 0.5 {
+            return Ok(());
+        }
+        if tokio::time::Instant::now() > deadline {
+            bail!("did not reach the take-off altitude");
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
