@@ -246,19 +246,24 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
     // rotor run-up (take-off is refused until then), take off.
     eprintln!("ma-agent: on the ground: arming and taking off to {takeoff_alt:.1} m");
     let aux = |pos: f32| [32.0, pos, 0.0, 0.0, 0.0, 0.0, 0.0];
-    let interlock = link
-        .command(MavCmd::MAV_CMD_DO_AUX_FUNCTION, aux(0.0), COMMAND_TIMEOUT)
-        .await?;
-    if !armed {
-        arm_when_ready(link, ready_by).await?;
-    }
-    if interlock == MavResult::MAV_RESULT_ACCEPTED {
-        eprintln!("ma-agent: motor interlock on; waiting for the rotor run-up");
-        link.command(MavCmd::MAV_CMD_DO_AUX_FUNCTION, aux(2.0), COMMAND_TIMEOUT)
-            .await?;
-    }
     let deadline = tokio::time::Instant::now() + Duration::from_secs(90);
+    let (mut armed, mut sequence) = (armed, true);
     loop {
+        if sequence {
+            // Interlock low, arm, interlock high; again if the vehicle disarmed on its own
+            // meanwhile (ArduPilot's DISARM_DELAY, when a lossy link slows the sequence).
+            let interlock = link
+                .command(MavCmd::MAV_CMD_DO_AUX_FUNCTION, aux(0.0), COMMAND_TIMEOUT)
+                .await?;
+            if !armed {
+                arm_when_ready(link, ready_by).await?;
+            }
+            if interlock == MavResult::MAV_RESULT_ACCEPTED {
+                eprintln!("ma-agent: motor interlock on; waiting for the rotor run-up");
+                link.command(MavCmd::MAV_CMD_DO_AUX_FUNCTION, aux(2.0), COMMAND_TIMEOUT)
+                    .await?;
+            }
+        }
         let r = link
             .command(
                 MavCmd::MAV_CMD_NAV_TAKEOFF,
@@ -273,6 +278,11 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
             bail!("take-off refused for 90 s ({r:?})");
         }
         tokio::time::sleep(Duration::from_millis(500)).await;
+        armed = link.state.lock().expect("state lock").armed();
+        sequence = !armed;
+        if !armed {
+            eprintln!("ma-agent: the vehicle disarmed before take-off: arming again");
+        }
     }
     loop {
         let alt = link
