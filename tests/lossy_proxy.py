@@ -2,7 +2,9 @@
 vehicle (xcell-sim) that parses the byte stream into MAVLink frames with pymavlink and,
 per frame and direction, drops it with probability `loss`, delays it by a uniform jitter
 of up to `jitter_s` (order kept, as on a serial radio), and duplicates it with
-probability `dup`. Bytes that are not a whole frame are dropped. The random draws are
+probability `dup`. Bytes that are not a whole frame are dropped. `drop_first` names frames
+to lose deterministically, once each: a list of predicates on the pymavlink message (e.g.
+the first COMMAND_ACK of NAV_TAKEOFF toward the client). The random draws are
 seeded per connection and direction, so a run can be replayed."""
 import os
 import random
@@ -22,8 +24,10 @@ def free_port():
 
 
 class LossyProxy:
-    def __init__(self, target_port, loss=0.3, jitter_s=0.1, dup=0.02, seed=1):
+    def __init__(self, target_port, loss=0.3, jitter_s=0.1, dup=0.02, seed=1, drop_first=()):
         self.target_port = target_port
+        self.drop_first = list(drop_first)
+        self.dropped_first = []
         self.loss, self.jitter_s, self.dup = loss, jitter_s, dup
         self.seed = seed
         self.port = free_port()
@@ -96,9 +100,16 @@ class LossyProxy:
                 msgs = parser.parse_buffer(chunk) or []
             except Exception:  # noqa: BLE001 - a garbled frame is passed as bytes below
                 msgs = []
-            frames = [m.get_msgbuf() for m in msgs if hasattr(m, "get_msgbuf")]
-            for frame in frames:
+            for m in msgs:
+                if not hasattr(m, "get_msgbuf"):
+                    continue
+                frame = m.get_msgbuf()
                 self.stats[name][0] += 1
+                hit = next((p for p in self.drop_first if p(name, m)), None)
+                if hit is not None:
+                    self.drop_first.remove(hit)
+                    self.dropped_first.append(m.get_type())
+                    continue
                 if rng.random() < self.loss:
                     self.stats[name][1] += 1
                     continue

@@ -339,7 +339,7 @@ impl Link {
         p: [f32; 7],
         timeout: Duration,
     ) -> Result<MavResult> {
-        let msg = self.command_long(command, p);
+        let mut msg = self.command_long(command, p);
         self.state
             .lock()
             .expect("state lock")
@@ -348,6 +348,10 @@ impl Link {
         let deadline = tokio::time::Instant::now() + timeout;
         while tokio::time::Instant::now() < deadline {
             self.send(&msg).await?;
+            // MAVLink command protocol: each retransmission increments `confirmation`.
+            if let MavMessage::COMMAND_LONG(c) = &mut msg {
+                c.confirmation = c.confirmation.saturating_add(1);
+            }
             let retry = tokio::time::Instant::now() + Duration::from_secs(1);
             while tokio::time::Instant::now() < retry.min(deadline) {
                 if let Some(a) = self

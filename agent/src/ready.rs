@@ -274,10 +274,21 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
         if r == MavResult::MAV_RESULT_ACCEPTED {
             break;
         }
-        if tokio::time::Instant::now() > deadline {
-            bail!("take-off refused for 90 s ({r:?})");
-        }
         tokio::time::sleep(Duration::from_millis(500)).await;
+        if leaving_ground(link) {
+            // ArduCopter refuses a second NAV_TAKEOFF once off the ground ("Takeoff:
+            // already flying"): the first was accepted and its ACK lost on the link.
+            eprintln!("ma-agent: take-off under way (its acceptance was lost on the link)");
+            break;
+        }
+        if tokio::time::Instant::now() > deadline {
+            let s = link.state.lock().expect("state lock");
+            let why = s.last_text(&["Takeoff", "RSC", "Auto disarm", "Arm", "PreArm"]);
+            bail!(
+                "take-off refused for 90 s ({r:?}): {}",
+                why.unwrap_or("no reason given")
+            );
+        }
         armed = link.state.lock().expect("state lock").armed();
         sequence = !armed;
         if !armed {
@@ -300,4 +311,21 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
         }
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
+}
+
+/// The vehicle has begun its take-off: EXTENDED_SYS_STATE says taking off or in the air,
+/// or (without it) the relative altitude is above half a metre.
+fn leaving_ground(link: &Link) -> bool {
+    let s = link.state.lock().expect("state lock");
+    let alt_m = s
+        .global
+        .as_ref()
+        .map_or(0.0, |g| g.relative_alt as f64 / 1000.0);
+    s.armed()
+        && (matches!(
+            s.landed,
+            Some(
+                MavLandedState::MAV_LANDED_STATE_TAKEOFF | MavLandedState::MAV_LANDED_STATE_IN_AIR
+            )
+        ) || alt_m > 0.5)
 }
