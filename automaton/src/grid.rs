@@ -207,6 +207,16 @@ impl Stencil {
         v + self.extra_s
     }
 
+    /// Interpolates value `j` of `n` interleaved values per node.
+    #[inline]
+    pub fn apply_strided(&self, values: &[f32], n: usize, j: usize) -> f32 {
+        let v = self.w[0] * values[self.idx[0] as usize * n + j]
+            + self.w[1] * values[self.idx[1] as usize * n + j]
+            + self.w[2] * values[self.idx[2] as usize * n + j]
+            + self.w[3] * values[self.idx[3] as usize * n + j];
+        v + self.extra_s
+    }
+
     /// Interpolates `n` interleaved values per node (node i holds `values[i*n .. i*n+n]`)
     /// into `out[..n]`.
     #[inline]

@@ -28,7 +28,15 @@
 //!
 //! Sweeps are block Gauss-Seidel over trims in a fixed order (trims fewest maneuvers away
 //! from hover first, hover last), each trim updated Jacobi-style: its M_p tables from the
-//! current J, then its J nodes in parallel. A trim's backup never reads its own J (every
+//! current J, then its J nodes in parallel. After each full sweep (a Bellman backup of
+//! every node, which records each node's best action), up to `EVALUATIONS_PER_SWEEP`
+//! policy evaluations re-value every node with its recorded action only (modified policy
+//! iteration, Puterman 1994 ch. 6.5): a few stencils per node instead of the search over
+//! all (tau, p), and they contract the robust retry loops (J = c + w J, which the backups
+//! alone shrink by only w per sweep). Two exact prunings keep the search cheap: a distance
+//! bound, and the interpolated minimum over p of M_p (see `Sweeper::update_m`).
+//! Measured (`cost-tables bench`, 2 cores): default robust table 9.96 s -> 4.5 s, 16 -> 8
+//! full sweeps, values within 2.3e-4 s of the previous solver's. A trim's backup never reads its own J (every
 //! maneuver changes trim), so nodes are independent within a block, the order is fixed,
 //! and the residual is a max: the output is bit-identical for any thread count. The inner
 //! loop works on stack arrays and allocates nothing.
@@ -44,7 +52,7 @@
 use std::time::Instant;
 
 use automaton::frame::{goal_after, RigidF32};
-use automaton::grid::{GridSpec, BIG_S, UNREACHABLE_ABOVE};
+use automaton::grid::{GridSpec, Stencil, BIG_S, UNREACHABLE_ABOVE};
 use automaton::model::Model;
 use automaton::table::{hex, Convergence, CostTable, SolverSettings, TableHeader};
 use automaton::{Library, PolicySpec};
@@ -54,6 +62,8 @@ use rayon::prelude::*;
 pub const MAX_MANEUVERS_PER_TRIM: usize = 32;
 /// Most perturbation points of one trim (7 for the `axes` expectation).
 const MAX_TRIM_POINTS: usize = 8;
+/// Policy evaluations after each full sweep, at most (fewer once they stop changing J).
+const EVALUATIONS_PER_SWEEP: u32 = 4;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SolveError {
@@ -71,7 +81,10 @@ pub enum SolveError {
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct Stats {
     pub states: u64,
+    /// Full sweeps (Bellman backups of every node).
     pub sweeps: u32,
+    /// Policy-evaluation sweeps between them (modified policy iteration).
+    pub evaluation_sweeps: u32,
     pub residual: f64,
     pub wall_s: f64,
     /// Node backups done (nodes x sweeps).
@@ -207,9 +220,260 @@ pub fn solve(
     Ok((CostTable { header, values }, stats))
 }
 
-/// The sweeps on one grid, from J = +inf outside the goal.
-// Index loops: several parallel arrays share one index in the hot loop.
-#[allow(clippy::needless_range_loop)]
+/// No action recorded for a node yet (it has never improved from BIG).
+const NO_ACTION: u32 = u32::MAX;
+
+/// A node's best action, packed: maneuver position in its trim's list in the low 8 bits,
+/// coast sample index + 1 above (0: start the maneuver now).
+fn pack_action(coast_sample: Option<usize>, pi: usize) -> u32 {
+    (coast_sample.map_or(0, |t| t as u32 + 1) << 8) | pi as u32
+}
+
+/// Everything a sweep reads that does not change between sweeps.
+struct Sweeper<'a> {
+    model: &'a Model,
+    grid: GridSpec,
+    work: &'a [TrimWork],
+    /// Goal position of every node of a slab in the body frame.
+    node_xy: Vec<(f32, f32)>,
+    radius_sq: f32,
+    goal_rows: usize,
+    last_row: usize,
+    inv_dd: f32,
+    inv_speed: f32,
+    hover: usize,
+}
+
+/// Per trim: the M_p tables (interleaved per node), which distance rows hold any value
+/// below BIG, and the per-node minimum over p (the pruning bound).
+struct MTables {
+    values: Vec<f32>,
+    rows: Vec<bool>,
+    mins: Vec<f32>,
+}
+
+impl Sweeper<'_> {
+    /// Phase A: M_p for the maneuvers leaving q, from the current J.
+    fn update_m(&self, q: usize, j: &[f32], m: &mut MTables) {
+        let w = &self.work[q];
+        let np = w.maneuvers.len();
+        if np == 0 {
+            return;
+        }
+        let (grid, nb, slab) = (&self.grid, self.grid.n_bearing, self.grid.slab());
+        let agg = self.model.agg;
+        m.values
+            .par_chunks_mut(nb * np)
+            .enumerate()
+            .for_each(|(k, row)| {
+                for b in 0..nb {
+                    let (gx, gy) = self.node_xy[k * nb + b];
+                    for (pi, &p) in w.maneuvers.iter().enumerate() {
+                        let man = &self.model.maneuvers[p];
+                        let to_slab = &j[man.to * slab..(man.to + 1) * slab];
+                        let (to_hover, to_stationary) =
+                            (man.to == self.hover, self.model.stationary[man.to]);
+                        let mut acc = agg.init();
+                        for pt in &man.points {
+                            let (x, y) = goal_after(gx, gy, &pt.motion);
+                            let jv = if to_hover && x * x + y * y <= self.radius_sq {
+                                0.0
+                            } else {
+                                grid.stencil_for(to_stationary, x, y).apply(to_slab)
+                            };
+                            acc = agg.fold(acc, pt.w, pt.cost_s + jv);
+                        }
+                        row[b * np + pi] = acc.min(BIG_S);
+                    }
+                }
+            });
+        for (k, f) in m.rows.iter_mut().enumerate() {
+            *f = m.values[k * nb * np..(k + 1) * nb * np]
+                .iter()
+                .any(|&v| v < BIG_S);
+        }
+        // Bilinear weights are >= 0 and the aggregations are monotone, so AGG_i
+        // interp(min_p M_p) <= AGG_i interp(M_p) for every p, also in floats (each
+        // rounding is monotone in its operands): a coast sample whose bound is not below
+        // the best so far is skipped exactly, for one scalar stencil per trim point
+        // instead of an np-wide one.
+        for (mn, ms) in m.mins.iter_mut().zip(m.values.chunks_exact(np)) {
+            *mn = ms.iter().copied().fold(BIG_S, f32::min);
+        }
+    }
+
+    /// Phase B, the Bellman backup: J_q from M_q (coast tau, then maneuver), in place
+    /// (J_q is not read by its own backup: a maneuver always changes trim), recording each
+    /// improved node's action. Returns (residual over reachable nodes, nodes improving
+    /// while still above the reachability threshold).
+    // Index loops: several parallel arrays share one index in the hot loop.
+    #[allow(clippy::needless_range_loop)]
+    fn backup(&self, q: usize, m: &MTables, jq: &mut [f32], aq: &mut [u32]) -> (f64, u64) {
+        let w = &self.work[q];
+        let np = w.maneuvers.len();
+        let (grid, nb) = (&self.grid, self.grid.n_bearing);
+        let agg = self.model.agg;
+        let stationary = self.model.stationary[q];
+        let radius = grid.radius_m as f32;
+        jq.par_chunks_mut(nb)
+            .zip(aq.par_chunks_mut(nb))
+            .enumerate()
+            .map(|(k, (out, act))| {
+                let mut res = 0.0f64;
+                let mut newly = 0u64;
+                if q == self.hover && k < self.goal_rows {
+                    return (res, newly);
+                }
+                let mut acc = [0.0f32; MAX_MANEUVERS_PER_TRIM];
+                let mut tmp = [0.0f32; MAX_MANEUVERS_PER_TRIM];
+                let mut ends = [(0.0f32, 0.0f32); MAX_TRIM_POINTS];
+                let mut stencils = [Stencil::default(); MAX_TRIM_POINTS];
+                let ni = w.coast.weights.len();
+                for b in 0..nb {
+                    let node = k * nb + b;
+                    // From J = +inf the iteration decreases monotonically (also in floats:
+                    // positive weights, monotone rounding), so the backup is <= the old
+                    // value and candidates >= it can be skipped exactly.
+                    let old = out[b];
+                    let mut best = old;
+                    let mut action = NO_ACTION;
+                    for pi in 0..np {
+                        let v = m.values[node * np + pi];
+                        if v < best {
+                            (best, action) = (v, pack_action(None, pi));
+                        }
+                    }
+                    let (gx, gy) = self.node_xy[node];
+                    for (t, &tau) in w.coast.taus.iter().enumerate() {
+                        if tau + w.min_cost_s >= best {
+                            break;
+                        }
+                        // Coast end points and the distance lower bound.
+                        let mut lb = agg.init();
+                        for i in 0..ni {
+                            let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
+                            ends[i] = (x, y);
+                            let mut d = (x * x + y * y).sqrt();
+                            if stationary {
+                                d = grid.same_side_m(d);
+                            }
+                            let k0 = ((d * self.inv_dd) as usize).min(self.last_row);
+                            let lbi = if m.rows[k0] || m.rows[k0 + 1] {
+                                ((d - radius) * self.inv_speed).max(w.min_cost_s)
+                            } else {
+                                BIG_S // every M value around this end point is unreachable
+                            };
+                            lb = agg.fold(lb, w.coast.weights[i], lbi);
+                        }
+                        if tau + lb >= best || lb >= UNREACHABLE_ABOVE {
+                            continue;
+                        }
+                        let mut lb = agg.init();
+                        for i in 0..ni {
+                            let (x, y) = ends[i];
+                            stencils[i] = grid.stencil_for(stationary, x, y);
+                            lb = agg.fold(lb, w.coast.weights[i], stencils[i].apply(&m.mins));
+                        }
+                        if tau + lb >= best {
+                            continue;
+                        }
+                        acc[..np].fill(agg.init());
+                        for i in 0..ni {
+                            stencils[i].apply_interleaved(&m.values, np, &mut tmp);
+                            let wi = w.coast.weights[i];
+                            for pi in 0..np {
+                                acc[pi] = agg.fold(acc[pi], wi, tmp[pi]);
+                            }
+                        }
+                        for pi in 0..np {
+                            let v = tau + acc[pi];
+                            if v < best {
+                                (best, action) = (v, pack_action(Some(t), pi));
+                            }
+                        }
+                    }
+                    let v = best.min(BIG_S);
+                    out[b] = v;
+                    if action != NO_ACTION {
+                        act[b] = action;
+                    }
+                    if old >= UNREACHABLE_ABOVE {
+                        // Not reachable yet, but improving: a retry loop (J = c + w J, w < 1:
+                        // some perturbed ends miss the goal and start over) shrinks from BIG
+                        // geometrically before it turns finite.
+                        if v < old {
+                            newly += 1;
+                        }
+                    } else {
+                        res = res.max((old - v).abs() as f64);
+                    }
+                }
+                (res, newly)
+            })
+            .reduce(|| (0.0, 0), |a, b| (a.0.max(b.0), a.1 + b.1))
+    }
+
+    /// Policy evaluation (modified policy iteration): J_q from M_q with every node's
+    /// recorded action instead of the minimum over all actions, a few stencils per node.
+    /// Starting from values the backups made (J >= T J), min(J, T_mu J) keeps decreasing
+    /// monotonically towards the fixed point from above, so the backups' exact pruning
+    /// stays valid; it contracts the robust retry loops (J = c + w J) many times per full
+    /// sweep. Returns the largest decrease.
+    fn evaluate(&self, q: usize, m: &MTables, jq: &mut [f32], aq: &[u32]) -> f64 {
+        let w = &self.work[q];
+        let np = w.maneuvers.len();
+        let (grid, nb) = (&self.grid, self.grid.n_bearing);
+        let agg = self.model.agg;
+        let stationary = self.model.stationary[q];
+        let ni = w.coast.weights.len();
+        jq.par_chunks_mut(nb)
+            .zip(aq.par_chunks(nb))
+            .enumerate()
+            .map(|(k, (out, act))| {
+                let mut res = 0.0f64;
+                if q == self.hover && k < self.goal_rows {
+                    return res;
+                }
+                for b in 0..nb {
+                    if act[b] == NO_ACTION {
+                        continue;
+                    }
+                    let node = k * nb + b;
+                    let pi = (act[b] & 0xff) as usize;
+                    let v = match (act[b] >> 8) as usize {
+                        0 => m.values[node * np + pi],
+                        t1 => {
+                            let t = t1 - 1;
+                            let (gx, gy) = self.node_xy[node];
+                            let mut acc = agg.init();
+                            for i in 0..ni {
+                                let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
+                                let st = grid.stencil_for(stationary, x, y);
+                                acc = agg.fold(
+                                    acc,
+                                    w.coast.weights[i],
+                                    st.apply_strided(&m.values, np, pi),
+                                );
+                            }
+                            w.coast.taus[t] + acc
+                        }
+                    };
+                    let old = out[b];
+                    if v < old {
+                        out[b] = v.min(BIG_S);
+                        if old < UNREACHABLE_ABOVE {
+                            res = res.max((old - v) as f64);
+                        }
+                    }
+                }
+                res
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+}
+
+/// The sweeps on one grid, from J = +inf outside the goal: full backups, each followed by
+/// up to `EVALUATIONS_PER_SWEEP` policy evaluations (see [`Sweeper::evaluate`]).
 fn iterate(
     lib: &Library,
     grid: GridSpec,
@@ -242,7 +506,6 @@ fn iterate(
         });
     }
 
-    // Goal position of every node in the body frame.
     let mut node_xy = Vec::with_capacity(slab);
     for k in 0..grid.n_d {
         for m in 0..nb {
@@ -251,35 +514,44 @@ fn iterate(
             node_xy.push(((d * c) as f32, (d * s) as f32));
         }
     }
-    let radius_sq = (grid.radius_m * grid.radius_m) as f32;
     let goal_rows = (0..grid.n_d)
         .filter(|&k| grid.distance(k) <= grid.radius_m)
         .count();
+    let sweeper = Sweeper {
+        model: &model,
+        grid,
+        work: &work,
+        node_xy,
+        radius_sq: (grid.radius_m * grid.radius_m) as f32,
+        goal_rows,
+        last_row: grid.n_d - 2,
+        inv_dd: (1.0 / grid.dd_m) as f32,
+        inv_speed: 1.0 / speed_bound(&model),
+        hover: lib.hover,
+    };
 
     let mut j = vec![BIG_S; grid.len()];
     for k in 0..goal_rows {
         let i = grid.index(lib.hover, k, 0);
         j[i..i + nb].fill(0.0);
     }
-    let mut m_bufs: Vec<Vec<f32>> = work
-        .iter()
-        .map(|w| vec![BIG_S; slab * w.maneuvers.len()])
-        .collect();
+    let mut actions = vec![NO_ACTION; grid.len()];
     // Per trim and distance row: whether any M value of the row is below BIG (reachable,
     // or on its way: see the convergence note). Flagging only rows below the reachability
     // threshold is 8 % faster on the default robust table (43.9 s against 47.5 s) but can
     // skip a coast whose value is still shrinking from BIG, which delays (and in a loop
     // that needs the coast, would block) its turning finite.
-    let mut m_rows: Vec<Vec<bool>> = vec![vec![false; grid.n_d]; nq];
+    let mut m_tables: Vec<MTables> = work
+        .iter()
+        .map(|w| MTables {
+            values: vec![BIG_S; slab * w.maneuvers.len()],
+            rows: vec![false; grid.n_d],
+            mins: vec![BIG_S; slab],
+        })
+        .collect();
     let order = update_order(lib);
-    let last_row = grid.n_d - 2;
-    let inv_dd = (1.0 / grid.dd_m) as f32;
-
-    let agg = model.agg;
-    let hover = lib.hover;
-    let inv_speed = 1.0 / speed_bound(&model);
-    let radius = grid.radius_m as f32;
     let mut sweeps = 0;
+    let mut evaluations = 0;
     let mut residual = f64::INFINITY;
     let mut converged = false;
     while sweeps < settings.max_sweeps {
@@ -287,130 +559,13 @@ fn iterate(
         let mut sweep_res = 0.0f64;
         let mut sweep_newly = 0u64;
         for &q in &order {
-            let w = &work[q];
-            let np = w.maneuvers.len();
-            // Phase A: M_p for the maneuvers leaving q, from the current J (trims earlier
-            // in the order already hold this sweep's values).
-            if np > 0 {
-                let j_ref = &j;
-                m_bufs[q]
-                    .par_chunks_mut(nb * np)
-                    .enumerate()
-                    .for_each(|(k, row)| {
-                        for m in 0..nb {
-                            let (gx, gy) = node_xy[k * nb + m];
-                            for (pi, &p) in w.maneuvers.iter().enumerate() {
-                                let man = &model.maneuvers[p];
-                                let to_slab = &j_ref[man.to * slab..(man.to + 1) * slab];
-                                let (to_hover, to_stationary) =
-                                    (man.to == hover, model.stationary[man.to]);
-                                let mut acc = agg.init();
-                                for pt in &man.points {
-                                    let (x, y) = goal_after(gx, gy, &pt.motion);
-                                    let jv = if to_hover && x * x + y * y <= radius_sq {
-                                        0.0
-                                    } else {
-                                        grid.stencil_for(to_stationary, x, y).apply(to_slab)
-                                    };
-                                    acc = agg.fold(acc, pt.w, pt.cost_s + jv);
-                                }
-                                row[m * np + pi] = acc.min(BIG_S);
-                            }
-                        }
-                    });
-                for (k, f) in m_rows[q].iter_mut().enumerate() {
-                    *f = m_bufs[q][k * nb * np..(k + 1) * nb * np]
-                        .iter()
-                        .any(|&v| v < BIG_S);
-                }
-            }
-            // Phase B: J_q from M_q (coast tau, then maneuver), in place: J_q is not read
-            // by its own backup (a maneuver always changes trim).
-            let mbuf = &m_bufs[q];
-            let rows = &m_rows[q];
-            let node_ref = &node_xy;
-            let (res, newly) = j[q * slab..(q + 1) * slab]
-                .par_chunks_mut(nb)
-                .enumerate()
-                .map(|(k, out)| {
-                    let mut res = 0.0f64;
-                    let mut newly = 0u64;
-                    let is_goal_row = q == hover && k < goal_rows;
-                    let stationary = model.stationary[q];
-                    let mut acc = [0.0f32; MAX_MANEUVERS_PER_TRIM];
-                    let mut tmp = [0.0f32; MAX_MANEUVERS_PER_TRIM];
-                    let mut ends = [(0.0f32, 0.0f32); MAX_TRIM_POINTS];
-                    let ni = w.coast.weights.len();
-                    for m in 0..nb {
-                        if is_goal_row {
-                            continue;
-                        }
-                        let node = k * nb + m;
-                        // From J = +inf the iteration decreases monotonically (also in
-                        // floats: positive weights, monotone rounding), so the backup is
-                        // <= the old value and candidates >= it can be skipped exactly.
-                        let old = out[m];
-                        let mut best = old;
-                        for pi in 0..np {
-                            best = best.min(mbuf[node * np + pi]);
-                        }
-                        let (gx, gy) = node_ref[node];
-                        if np > 0 {
-                            for (t, &tau) in w.coast.taus.iter().enumerate() {
-                                if tau + w.min_cost_s >= best {
-                                    break;
-                                }
-                                // Coast end points and the distance lower bound.
-                                let mut lb = agg.init();
-                                for i in 0..ni {
-                                    let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
-                                    ends[i] = (x, y);
-                                    let mut d = (x * x + y * y).sqrt();
-                                    if stationary {
-                                        d = grid.same_side_m(d);
-                                    }
-                                    let k0 = ((d * inv_dd) as usize).min(last_row);
-                                    let lbi = if rows[k0] || rows[k0 + 1] {
-                                        ((d - radius) * inv_speed).max(w.min_cost_s)
-                                    } else {
-                                        BIG_S // every M value around this end point is unreachable
-                                    };
-                                    lb = agg.fold(lb, w.coast.weights[i], lbi);
-                                }
-                                if tau + lb >= best || lb >= UNREACHABLE_ABOVE {
-                                    continue;
-                                }
-                                acc[..np].fill(agg.init());
-                                for i in 0..ni {
-                                    let (x, y) = ends[i];
-                                    let st = grid.stencil_for(stationary, x, y);
-                                    st.apply_interleaved(mbuf, np, &mut tmp);
-                                    let wi = w.coast.weights[i];
-                                    for pi in 0..np {
-                                        acc[pi] = agg.fold(acc[pi], wi, tmp[pi]);
-                                    }
-                                }
-                                for &a in &acc[..np] {
-                                    best = best.min(tau + a);
-                                }
-                            }
-                        }
-                        let v = best.min(BIG_S);
-                        out[m] = v;
-                        if old >= UNREACHABLE_ABOVE {
-                            // Not reachable yet, but improving: a retry loop (J = c + w J,
-                            // w < 1: some perturbed ends miss the goal and start over)
-                            // shrinks from BIG geometrically before it turns finite.
-                            if v < old {
-                                newly += 1;
-                            }
-                        } else {
-                            res = res.max((old - v).abs() as f64);
-                        }
-                    }
-                    (res, newly)
-                })
-                .reduce(|| (0.0, 0), |a, b| (a.0.max(b.0), a.1 + b.1));
+            sweeper.update_m(q, &j, &mut m_tables[q]);
+            let (res, newly) = sweeper.backup(
+                q,
+                &m_tables[q],
+                &mut j[q * slab..(q + 1) * slab],
+                &mut actions[q * slab..(q + 1) * slab],
+            );
             sweep_res = sweep_res.max(res);
             sweep_newly += newly;
         }
@@ -420,12 +575,30 @@ fn iterate(
             converged = true;
             break;
         }
+        for _ in 0..EVALUATIONS_PER_SWEEP {
+            evaluations += 1;
+            let mut eval_res = 0.0f64;
+            for &q in &order {
+                sweeper.update_m(q, &j, &mut m_tables[q]);
+                let res = sweeper.evaluate(
+                    q,
+                    &m_tables[q],
+                    &mut j[q * slab..(q + 1) * slab],
+                    &actions[q * slab..(q + 1) * slab],
+                );
+                eval_res = eval_res.max(res);
+            }
+            if eval_res < settings.tolerance_s * 0.1 {
+                break;
+            }
+        }
     }
     let unreachable_nodes = j.iter().filter(|&&v| v >= UNREACHABLE_ABOVE).count() as u64;
     let states = grid.len() as u64;
     let stats = Stats {
         states,
         sweeps,
+        evaluation_sweeps: evaluations,
         residual,
         wall_s: 0.0,
         backups: states * sweeps as u64,

@@ -151,13 +151,15 @@ fn robust_with_zero_eps_equals_nominal() {
         },
     ] {
         let r = build(&lib, grid, spec);
+        // Both tables stop within the solver's tolerance (1 ms) of the same fixed point,
+        // by different paths (other sweeps, evaluations, float fold orders).
         let worst = n
             .values
             .iter()
             .zip(&r.values)
-            .map(|(a, b)| (a - b).abs() / a.max(1.0))
+            .map(|(a, b)| (a - b).abs())
             .fold(0.0f32, f32::max);
-        assert!(worst < 1e-5, "{spec:?}: relative difference {worst}");
+        assert!(worst < 2e-3, "{spec:?}: largest difference {worst} s");
     }
 }
 
