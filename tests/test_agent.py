@@ -1,6 +1,8 @@
 """ma-agent flying the shipped missions on the bundled simulator, as a user runs it."""
 import json
 import os
+import socket
+import time
 import subprocess
 
 import pytest
@@ -144,8 +146,11 @@ def test_a_killed_flight_resumes_at_the_next_waypoint_and_restart_flies_it_all(t
     env = {**os.environ, "MA_JOURNAL_DIR": str(tmp_path / "journal")}
     agent = subprocess.Popen([str(binary("ma-agent")), "fly", str(mission), "--json"], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True, env=env)
+    sim_port = None
     try:
         for line in agent.stderr:
+            if "started the bundled simulator on tcp:" in line:
+                sim_port = int(line.split("tcp:", 1)[1].split()[0].rsplit(":", 1)[1])
             if "waypoint 1/2 reached" in line:
                 agent.kill()
                 break
@@ -153,6 +158,17 @@ def test_a_killed_flight_resumes_at_the_next_waypoint_and_restart_flies_it_all(t
     finally:
         if agent.poll() is None:
             agent.kill()
+    # The bundled simulator does not outlive its SIGKILLed parent (--exit-with-stdin).
+    assert sim_port is not None
+    deadline = time.time() + 10
+    while time.time() < deadline:
+        try:
+            socket.create_connection(("127.0.0.1", sim_port), timeout=0.5).close()
+        except OSError:
+            break
+        time.sleep(0.2)
+    else:
+        raise AssertionError(f"the bundled simulator on port {sim_port} still runs after its parent died")
     proc = subprocess.run([str(binary("ma-agent")), "fly", str(mission), "--json"], capture_output=True, text=True,
                           timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr

@@ -125,7 +125,14 @@ async fn start_bundled_sim(side: &SimSidecar, speedup: f64) -> Result<(BundledSi
         c
     };
     let sim = if sibling.exists() { sibling } else { exe };
-    cmd.args(["--tcp", "127.0.0.1:0", "--speedup", &speedup.to_string()]);
+    // --exit-with-stdin and a piped stdin: the simulator goes with us even after SIGKILL.
+    cmd.args([
+        "--tcp",
+        "127.0.0.1:0",
+        "--speedup",
+        &speedup.to_string(),
+        "--exit-with-stdin",
+    ]);
     if let Some(a) = &side.airborne {
         cmd.args(["--airborne", a]);
     }
@@ -141,7 +148,8 @@ async fn start_bundled_sim(side: &SimSidecar, speedup: f64) -> Result<(BundledSi
     if let Some(p) = side.param_spread {
         cmd.args(["--param-spread", &p.to_string()]);
     }
-    cmd.stdout(Stdio::piped())
+    cmd.stdin(Stdio::piped())
+        .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .kill_on_drop(true);
     let mut child = cmd

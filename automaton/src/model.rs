@@ -2,7 +2,8 @@
 //! perturbed trim (Eqs. 8-10) as ready-to-use numbers, shared by the offline solver and
 //! the online policy so that both evaluate exactly the same backup.
 
-use crate::frame::{coast, Motion, RigidF32};
+use crate::frame::{coast, goal_after, Motion, RigidF32};
+use crate::grid::GridSpec;
 use crate::library::Library;
 use crate::perturbation::{Aggregate, PolicySpec};
 
@@ -71,6 +72,56 @@ pub struct Model {
 }
 
 impl Model {
+    /// Value of starting maneuver position `p` with the goal at body coordinates
+    /// (gx, gy): `AGG_j [T_p + j eps_T + J(m_j(s), to(p))]` (Eq. 15's inner term), J read
+    /// from `values` (all trims' slabs, as in [`crate::table::CostTable`]) and exactly 0
+    /// for hover within the target radius. The solver's M_p tables and the online policy
+    /// both evaluate it here.
+    #[inline]
+    pub fn maneuver_value(
+        &self,
+        grid: &GridSpec,
+        values: &[f32],
+        gx: f32,
+        gy: f32,
+        p: usize,
+    ) -> f32 {
+        let m = &self.maneuvers[p];
+        let slab = grid.slab();
+        let to_slab = &values[m.to * slab..(m.to + 1) * slab];
+        let (to_hover, to_stationary) = (m.to == self.hover, self.stationary[m.to]);
+        let radius_sq = (grid.radius_m * grid.radius_m) as f32;
+        let mut acc = self.agg.init();
+        for pt in &m.points {
+            let (x, y) = goal_after(gx, gy, &pt.motion);
+            let jv = if to_hover && x * x + y * y <= radius_sq {
+                0.0
+            } else {
+                grid.stencil_for(to_stationary, x, y).apply(to_slab)
+            };
+            acc = self.agg.fold(acc, pt.w, pt.cost_s + jv);
+        }
+        acc
+    }
+
+    /// Largest speed any primitive point can make good: trim speeds, and maneuver
+    /// displacement over duration. `(d - radius) / speed` is then a lower bound on the time
+    /// to reach the goal from distance d, which lets the solver and the policy skip coast
+    /// samples that cannot beat the best action found so far (exact pruning).
+    pub fn speed_bound(&self) -> f32 {
+        let trims = self
+            .trim_points
+            .iter()
+            .flatten()
+            .map(|p| p.u_m_s.hypot(p.v_m_s) as f32);
+        let mans = self.maneuvers.iter().flat_map(|m| {
+            m.points
+                .iter()
+                .map(|p| p.motion.dx.hypot(p.motion.dy) / p.cost_s.max(1e-3))
+        });
+        trims.chain(mans).fold(0.1f32, f32::max) * 1.01
+    }
+
     pub fn new(lib: &Library, spec: PolicySpec) -> Model {
         let maneuvers = lib
             .maneuvers

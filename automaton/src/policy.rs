@@ -78,7 +78,22 @@ pub struct Policy {
     coast_taus: Vec<Vec<f32>>,
     coast_motions: Vec<Vec<RigidF32>>,
     radius_sq: f32,
+    /// Per trim: the solver's M_p tables at the grid nodes (maneuvers leaving the trim
+    /// interleaved per node), their per-node minimum over p, and the smallest time cost
+    /// of any maneuver point leaving it: the bounds that let a query skip coast samples.
+    m_values: Vec<Vec<f32>>,
+    m_mins: Vec<Vec<f32>>,
+    min_cost_s: Vec<f32>,
+    inv_speed: f32,
 }
+
+/// Most maneuvers leaving one trim that a query handles (stack arrays).
+pub const MAX_QUERY_MANEUVERS: usize = 64;
+/// Most perturbation points of one trim.
+const MAX_POINTS: usize = 8;
+/// Coast samples per maneuver that a query values exactly: the best by the solver's
+/// interpolated backup (see `Policy::decide_inner`).
+pub const CANDIDATES: usize = 3;
 
 impl Policy {
     /// Pairs a table with its library (refusing a table built from another library) for
@@ -100,14 +115,58 @@ impl Policy {
             coast_taus.push(taus.iter().map(|&t| t as f32).collect());
             coast_motions.push(motions);
         }
+        if let Some(q) =
+            (0..lib.trims.len()).find(|&q| model.outgoing[q].len() > MAX_QUERY_MANEUVERS)
+        {
+            return Err(TableError::Header {
+                file: "<table>".into(),
+                message: format!(
+                    "trim {}: {} maneuvers leave it; a policy handles at most {MAX_QUERY_MANEUVERS}",
+                    lib.trims[q].id,
+                    model.outgoing[q].len()
+                ),
+            });
+        }
         let r = table.header.grid.radius_m as f32;
+        let (mut m_values, mut m_mins, mut min_cost_s) = (Vec::new(), Vec::new(), Vec::new());
+        let nb = grid.n_bearing;
+        for q in 0..lib.trims.len() {
+            let out = &model.outgoing[q];
+            let mut vals = Vec::with_capacity(grid.slab() * out.len());
+            let mut mins = Vec::with_capacity(grid.slab());
+            for k in 0..grid.n_d {
+                for b in 0..nb {
+                    let (sb, cb) = grid.bearing(b).sin_cos();
+                    let d = grid.distance(k);
+                    let (gx, gy) = ((d * cb) as f32, (d * sb) as f32);
+                    let mut mn = f32::INFINITY;
+                    for &p in out {
+                        let v = model.maneuver_value(&grid, &table.values, gx, gy, p);
+                        vals.push(v);
+                        mn = mn.min(v);
+                    }
+                    mins.push(mn);
+                }
+            }
+            m_values.push(vals);
+            m_mins.push(mins);
+            min_cost_s.push(
+                out.iter()
+                    .flat_map(|&p| model.maneuvers[p].points.iter().map(|pt| pt.cost_s))
+                    .fold(f32::INFINITY, f32::min),
+            );
+        }
         Ok(Policy {
             table,
-            model,
             dt_s,
             coast_taus,
             coast_motions,
             radius_sq: r * r,
+            m_values,
+            m_mins,
+            min_cost_s,
+            inv_speed: 1.0 / model.speed_bound(),
+            model,
         })
     }
 
@@ -132,15 +191,11 @@ impl Policy {
     }
 
     /// Value of starting maneuver position `p` now.
+    #[inline]
     fn maneuver_value(&self, gx: f32, gy: f32, p: usize) -> f32 {
-        let m = &self.model.maneuvers[p];
-        let agg = self.model.agg;
-        let mut acc = agg.init();
-        for pt in &m.points {
-            let (x, y) = goal_after(gx, gy, &pt.motion);
-            acc = agg.fold(acc, pt.w, pt.cost_s + self.lookup(x, y, m.to));
-        }
-        acc
+        let grid = &self.table.header.grid;
+        self.model
+            .maneuver_value(grid, &self.table.values, gx, gy, p)
     }
 
     /// Best action (tau, p) and the best one ending in another maneuver, at (d, b, q).
@@ -179,7 +234,127 @@ impl Policy {
         }
     }
 
+    /// The search of [`Policy::decide`] over every (tau, p), exact and without pruning:
+    /// the reference the pruned query is tested and benchmarked against.
+    pub fn decide_exhaustive(&self, d_m: f64, b_rad: f64, q: usize) -> Decision {
+        self.decide_all(d_m, b_rad, q, &[], &[])
+    }
+
+    /// Pruned search in two passes. "Start now" is valued exactly for every maneuver. The
+    /// first pass scans the coast samples with the solver's own backup (M_p interpolated
+    /// at the coast end points), skipping exactly a sample whose distance bound or whose
+    /// interpolated minimum over p cannot beat the runner-up, and keeps each maneuver's
+    /// [`CANDIDATES`] best samples; the second values those exactly, as the exhaustive
+    /// search does. Coasting stops once tau plus the cheapest maneuver cannot beat the
+    /// runner-up.
+    // Index loops: several stack arrays share one index.
+    #[allow(clippy::needless_range_loop)]
     fn decide_inner(
+        &self,
+        d_m: f64,
+        b_rad: f64,
+        q: usize,
+        not_now: &[usize],
+        banned: &[usize],
+    ) -> Decision {
+        let out = &self.model.outgoing[q];
+        let np = out.len();
+        let ni = self.model.trim_points[q].len();
+        if ni > MAX_POINTS {
+            return self.decide_all(d_m, b_rad, q, not_now, banned);
+        }
+        let (s, c) = b_rad.sin_cos();
+        let (gx, gy) = ((d_m * c) as f32, (d_m * s) as f32);
+        if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
+            return at_goal();
+        }
+        let agg = self.model.agg;
+        let grid = &self.table.header.grid;
+        let stationary = self.model.stationary[q];
+        let radius = grid.radius_m as f32;
+        // Per maneuver: its best exact (tau, value), and its best first-pass values.
+        let mut mine = [(0.0f32, f32::INFINITY); MAX_QUERY_MANEUVERS];
+        let mut scan = [f32::INFINITY; MAX_QUERY_MANEUVERS];
+        let mut cands = [[(f32::INFINITY, 0u32); CANDIDATES]; MAX_QUERY_MANEUVERS];
+        let mut allowed = [false; MAX_QUERY_MANEUVERS];
+        for (pi, &p) in out.iter().enumerate() {
+            allowed[pi] = !banned.contains(&p);
+            if allowed[pi] && !not_now.contains(&p) {
+                mine[pi].1 = self.maneuver_value(gx, gy, p);
+                scan[pi] = mine[pi].1;
+            }
+        }
+        let (mvals, mmins) = (&self.m_values[q], &self.m_mins[q]);
+        let weights = &self.model.trim_points[q];
+        let motions = &self.coast_motions[q];
+        let mut stencils = [crate::grid::Stencil::default(); MAX_POINTS];
+        let mut ends = [(0.0f32, 0.0f32); MAX_POINTS];
+        let mut tmp = [0.0f32; MAX_QUERY_MANEUVERS];
+        let mut acc = [0.0f32; MAX_QUERY_MANEUVERS];
+        for (t, &tau) in self.coast_taus[q].iter().enumerate() {
+            let (_, b2) = two_smallest(&scan[..np]);
+            if tau + self.min_cost_s[q] >= b2 {
+                break; // coasting longer cannot beat the runner-up
+            }
+            // Exact bound first: no primitive makes good more than the speed bound.
+            let mut lb = agg.init();
+            for i in 0..ni {
+                let (x, y) = goal_after(gx, gy, &motions[t * ni + i]);
+                ends[i] = (x, y);
+                let reach_s = ((x * x + y * y).sqrt() - radius) * self.inv_speed;
+                lb = agg.fold(lb, weights[i].w, reach_s.max(self.min_cost_s[q]));
+            }
+            if tau + lb >= b2 {
+                continue;
+            }
+            let mut lb = agg.init();
+            for i in 0..ni {
+                let (x, y) = ends[i];
+                stencils[i] = grid.stencil_for(stationary, x, y);
+                lb = agg.fold(lb, weights[i].w, stencils[i].apply(mmins));
+            }
+            if tau + lb >= b2 {
+                continue;
+            }
+            acc[..np].fill(agg.init());
+            for i in 0..ni {
+                stencils[i].apply_interleaved(mvals, np, &mut tmp);
+                for pi in 0..np {
+                    acc[pi] = agg.fold(acc[pi], weights[i].w, tmp[pi]);
+                }
+            }
+            for pi in 0..np {
+                let v = tau + acc[pi];
+                // Worth an exact look: could matter (below the runner-up) and among the
+                // maneuver's best samples so far.
+                if !allowed[pi] || v >= b2 || v >= cands[pi][CANDIDATES - 1].0 {
+                    continue;
+                }
+                scan[pi] = scan[pi].min(v);
+                insert_candidate(&mut cands[pi], (v, t as u32));
+            }
+        }
+        for pi in 0..np {
+            for &(v, t) in &cands[pi] {
+                if !v.is_finite() {
+                    break;
+                }
+                let t = t as usize;
+                let tau = self.coast_taus[q][t];
+                let mut acc = agg.init();
+                for i in 0..ni {
+                    let (x, y) = goal_after(gx, gy, &motions[t * ni + i]);
+                    acc = agg.fold(acc, weights[i].w, self.maneuver_value(x, y, out[pi]));
+                }
+                if tau + acc < mine[pi].1 {
+                    mine[pi] = (tau, tau + acc);
+                }
+            }
+        }
+        decision_from(out, &mine[..np], &allowed)
+    }
+
+    fn decide_all(
         &self,
         d_m: f64,
         b_rad: f64,
@@ -190,33 +365,23 @@ impl Policy {
         let (s, c) = b_rad.sin_cos();
         let (gx, gy) = ((d_m * c) as f32, (d_m * s) as f32);
         if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
-            let best = Choice {
-                coast_s: 0.0,
-                maneuver: usize::MAX,
-                time_to_go_s: 0.0,
-            };
-            return Decision {
-                best,
-                runner_up: None,
-                at_goal: true,
-            };
+            return at_goal();
         }
-        // Per maneuver: its best (tau, value).
-        let mut best: Option<(f32, usize, f32)> = None;
-        let mut second: Option<(f32, usize, f32)> = None;
+        let out = &self.model.outgoing[q];
+        let mut mine = [(0.0f32, f32::INFINITY); MAX_QUERY_MANEUVERS];
+        let mut allowed = [false; MAX_QUERY_MANEUVERS];
         let agg = self.model.agg;
-        for &p in &self.model.outgoing[q] {
-            if banned.contains(&p) {
+        let pts = &self.model.trim_points[q];
+        for (pi, &p) in out.iter().enumerate() {
+            allowed[pi] = !banned.contains(&p);
+            if !allowed[pi] {
                 continue;
             }
-            let mut mine = if not_now.contains(&p) {
-                (0.0f32, f32::INFINITY)
-            } else {
-                (0.0f32, self.maneuver_value(gx, gy, p))
-            };
-            let pts = &self.model.trim_points[q];
+            if !not_now.contains(&p) {
+                mine[pi].1 = self.maneuver_value(gx, gy, p);
+            }
             for (k, &tau) in self.coast_taus[q].iter().enumerate() {
-                if tau >= mine.1 {
+                if tau >= mine[pi].1 {
                     break; // coasting longer than the best value cannot win
                 }
                 let mut acc = agg.init();
@@ -226,38 +391,87 @@ impl Policy {
                     acc = agg.fold(acc, pt.w, self.maneuver_value(x, y, p));
                 }
                 let v = tau + acc;
-                if v < mine.1 {
-                    mine = (tau, v);
+                if v < mine[pi].1 {
+                    mine[pi] = (tau, v);
                 }
             }
-            let cand = (mine.0, p, mine.1);
-            if best.is_none_or(|b| cand.2 < b.2) {
-                second = best;
-                best = Some(cand);
-            } else if second.is_none_or(|s| cand.2 < s.2) {
-                second = Some(cand);
-            }
         }
-        let to_choice = |(tau, p, v): (f32, usize, f32)| Choice {
-            coast_s: tau as f64,
-            maneuver: p,
-            time_to_go_s: finite_or_inf(v),
-        };
-        let best = best.map(to_choice).unwrap_or(Choice {
-            coast_s: 0.0,
-            maneuver: usize::MAX,
-            time_to_go_s: f64::INFINITY,
-        });
-        Decision {
-            best,
-            runner_up: second.map(to_choice),
-            at_goal: false,
-        }
+        decision_from(out, &mine[..out.len()], &allowed)
     }
 
     /// The nominal motion of coasting `tau_s` in trim position q.
     pub fn coast_motion(&self, lib: &Library, q: usize, tau_s: f64) -> Motion {
         self.model.mean_trim(lib, q).coast(tau_s)
+    }
+}
+
+fn at_goal() -> Decision {
+    Decision {
+        best: Choice {
+            coast_s: 0.0,
+            maneuver: usize::MAX,
+            time_to_go_s: 0.0,
+        },
+        runner_up: None,
+        at_goal: true,
+    }
+}
+
+/// Keeps the smallest values, sorted.
+#[inline]
+fn insert_candidate(c: &mut [(f32, u32); CANDIDATES], x: (f32, u32)) {
+    let mut x = x;
+    for slot in c.iter_mut() {
+        if x.0 < slot.0 {
+            std::mem::swap(slot, &mut x);
+        }
+    }
+}
+
+/// The smallest and second smallest values of per-maneuver bests.
+#[inline]
+fn two_smallest(values: &[f32]) -> (f32, f32) {
+    let (mut a, mut b) = (f32::INFINITY, f32::INFINITY);
+    for &v in values {
+        if v < a {
+            (a, b) = (v, a);
+        } else if v < b {
+            b = v;
+        }
+    }
+    (a, b)
+}
+
+/// Best and runner-up from per-maneuver bests (ties: the earlier maneuver), as the
+/// exhaustive search picks them.
+fn decision_from(out: &[usize], mine: &[(f32, f32)], allowed: &[bool]) -> Decision {
+    let mut best: Option<(f32, usize, f32)> = None;
+    let mut second: Option<(f32, usize, f32)> = None;
+    for (pi, &(tau, v)) in mine.iter().enumerate() {
+        if !allowed[pi] {
+            continue;
+        }
+        let cand = (tau, out[pi], v);
+        if best.is_none_or(|b| cand.2 < b.2) {
+            second = best;
+            best = Some(cand);
+        } else if second.is_none_or(|s| cand.2 < s.2) {
+            second = Some(cand);
+        }
+    }
+    let to_choice = |(tau, p, v): (f32, usize, f32)| Choice {
+        coast_s: tau as f64,
+        maneuver: p,
+        time_to_go_s: finite_or_inf(v),
+    };
+    Decision {
+        best: best.map(to_choice).unwrap_or(Choice {
+            coast_s: 0.0,
+            maneuver: usize::MAX,
+            time_to_go_s: f64::INFINITY,
+        }),
+        runner_up: second.map(to_choice),
+        at_goal: false,
     }
 }
 

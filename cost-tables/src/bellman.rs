@@ -110,24 +110,6 @@ struct TrimWork {
     min_cost_s: f32,
 }
 
-/// Largest speed any primitive point can make good: trim speeds, and maneuver
-/// displacement over duration. `(d - radius) / speed` is then a lower bound on the time
-/// to reach the goal from distance d, which lets the coast loop skip samples that cannot
-/// beat the best action found so far (exact pruning: the result is unchanged).
-fn speed_bound(model: &Model) -> f32 {
-    let trims = model
-        .trim_points
-        .iter()
-        .flatten()
-        .map(|p| p.u_m_s.hypot(p.v_m_s) as f32);
-    let mans = model.maneuvers.iter().flat_map(|m| {
-        m.points
-            .iter()
-            .map(|p| p.motion.dx.hypot(p.motion.dy) / p.cost_s.max(1e-3))
-    });
-    trims.chain(mans).fold(0.1f32, f32::max) * 1.01
-}
-
 fn coast_samples(
     model: &Model,
     q: usize,
@@ -236,7 +218,6 @@ struct Sweeper<'a> {
     work: &'a [TrimWork],
     /// Goal position of every node of a slab in the body frame.
     node_xy: Vec<(f32, f32)>,
-    radius_sq: f32,
     goal_rows: usize,
     last_row: usize,
     inv_dd: f32,
@@ -260,8 +241,7 @@ impl Sweeper<'_> {
         if np == 0 {
             return;
         }
-        let (grid, nb, slab) = (&self.grid, self.grid.n_bearing, self.grid.slab());
-        let agg = self.model.agg;
+        let nb = self.grid.n_bearing;
         m.values
             .par_chunks_mut(nb * np)
             .enumerate()
@@ -269,21 +249,8 @@ impl Sweeper<'_> {
                 for b in 0..nb {
                     let (gx, gy) = self.node_xy[k * nb + b];
                     for (pi, &p) in w.maneuvers.iter().enumerate() {
-                        let man = &self.model.maneuvers[p];
-                        let to_slab = &j[man.to * slab..(man.to + 1) * slab];
-                        let (to_hover, to_stationary) =
-                            (man.to == self.hover, self.model.stationary[man.to]);
-                        let mut acc = agg.init();
-                        for pt in &man.points {
-                            let (x, y) = goal_after(gx, gy, &pt.motion);
-                            let jv = if to_hover && x * x + y * y <= self.radius_sq {
-                                0.0
-                            } else {
-                                grid.stencil_for(to_stationary, x, y).apply(to_slab)
-                            };
-                            acc = agg.fold(acc, pt.w, pt.cost_s + jv);
-                        }
-                        row[b * np + pi] = acc.min(BIG_S);
+                        let v = self.model.maneuver_value(&self.grid, j, gx, gy, p);
+                        row[b * np + pi] = v.min(BIG_S);
                     }
                 }
             });
@@ -522,11 +489,10 @@ fn iterate(
         grid,
         work: &work,
         node_xy,
-        radius_sq: (grid.radius_m * grid.radius_m) as f32,
         goal_rows,
         last_row: grid.n_d - 2,
         inv_dd: (1.0 / grid.dd_m) as f32,
-        inv_speed: 1.0 / speed_bound(&model),
+        inv_speed: 1.0 / model.speed_bound(),
         hover: lib.hover,
     };
 

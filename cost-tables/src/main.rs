@@ -550,29 +550,8 @@ fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
         tables.push(t);
     }
     let policy = Policy::new(tables.pop().expect("robust table"), &lib, 0.01)?;
-    // Seeded LCG for reproducible query points.
-    let mut seed: u64 = 0x5eed;
-    let mut next = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut lat = Vec::with_capacity(queries);
-    let mut sink = 0.0;
-    for _ in 0..queries {
-        let (d, b, q) = (
-            next() * 45.0,
-            (next() - 0.5) * std::f64::consts::TAU,
-            (next() * lib.trims.len() as f64) as usize,
-        );
-        let t = Instant::now();
-        let dec = policy.decide(d, b, q.min(lib.trims.len() - 1));
-        lat.push(t.elapsed().as_nanos() as f64 / 1e3);
-        sink += dec.best.time_to_go_s.min(1e3);
-    }
-    lat.sort_by(f64::total_cmp);
-    let pct = |p: f64| lat[((lat.len() - 1) as f64 * p) as usize];
+    let qb = query_bench(&policy, lib.trims.len(), queries);
+    let pct = |lat: &[f64], p: f64| lat[((lat.len() - 1) as f64 * p) as usize];
     let t0 = Instant::now();
     let n_load = 20;
     let path = std::env::temp_dir().join(format!("ma-bench-{}.mat", std::process::id()));
@@ -585,7 +564,16 @@ fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
     let out = json!({
         "threads": rayon::current_num_threads(),
         "builds": builds.iter().map(|(k, s)| json!({"policy": k, "stats": s})).collect::<Vec<_>>(),
-        "query_us": {"p50": pct(0.5), "p99": pct(0.99), "max": pct(1.0), "n": queries},
+        "query_us": {"p50": pct(&qb.pruned_us, 0.5), "p99": pct(&qb.pruned_us, 0.99),
+                     "max": pct(&qb.pruned_us, 1.0), "n": queries},
+        "reference_query_us": {"p50": pct(&qb.exhaustive_us, 0.5),
+                               "p99": pct(&qb.exhaustive_us, 0.99),
+                               "max": pct(&qb.exhaustive_us, 1.0)},
+        "query_speedup_p50": pct(&qb.exhaustive_us, 0.5) / pct(&qb.pruned_us, 0.5),
+        "query_speedup_p99": pct(&qb.exhaustive_us, 0.99) / pct(&qb.pruned_us, 0.99),
+        "same_action_fraction": qb.same_action as f64 / queries as f64,
+        "regret_s": {"mean": qb.regret_s.iter().sum::<f64>() / queries as f64,
+                     "p99": pct(&qb.regret_s, 0.99), "max": pct(&qb.regret_s, 1.0)},
         "load_ms": load_ms,
     });
     if json_out {
@@ -605,14 +593,83 @@ fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
         println!(
             "query latency (robust, {} queries): p50 {:.2} us, p99 {:.2} us, max {:.1} us",
             queries,
-            pct(0.5),
-            pct(0.99),
-            pct(1.0)
+            pct(&qb.pruned_us, 0.5),
+            pct(&qb.pruned_us, 0.99),
+            pct(&qb.pruned_us, 1.0)
+        );
+        println!(
+            "reference (exhaustive search, same points): p50 {:.2} us, p99 {:.2} us; speed-up {:.1}x (p50), {:.1}x (p99)",
+            pct(&qb.exhaustive_us, 0.5),
+            pct(&qb.exhaustive_us, 0.99),
+            pct(&qb.exhaustive_us, 0.5) / pct(&qb.pruned_us, 0.5),
+            pct(&qb.exhaustive_us, 0.99) / pct(&qb.pruned_us, 0.99),
+        );
+        println!(
+            "same action as the exhaustive search: {:.2} %; value regret p99 {:.4} s, max {:.4} s",
+            100.0 * qb.same_action as f64 / queries as f64,
+            pct(&qb.regret_s, 0.99),
+            pct(&qb.regret_s, 1.0)
         );
         println!("table load: {load_ms:.1} ms");
     }
-    std::hint::black_box(sink);
     Ok(())
+}
+
+/// Query latencies of the pruned policy and of the exhaustive reference search on the
+/// same seeded states, and how the two decisions compare.
+struct QueryBench {
+    pruned_us: Vec<f64>,
+    exhaustive_us: Vec<f64>,
+    /// Decisions with the same action now (coast, or which maneuver).
+    same_action: usize,
+    /// Exact value of the pruned choice minus the exhaustive optimum, s (sorted).
+    regret_s: Vec<f64>,
+}
+
+fn query_bench(policy: &Policy, n_trims: usize, queries: usize) -> QueryBench {
+    // Seeded LCG for reproducible query points.
+    let mut seed: u64 = 0x5eed;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let points: Vec<(f64, f64, usize)> = (0..queries)
+        .map(|_| {
+            let d = next() * 45.0;
+            let b = (next() - 0.5) * std::f64::consts::TAU;
+            (d, b, ((next() * n_trims as f64) as usize).min(n_trims - 1))
+        })
+        .collect();
+    let time = |f: &dyn Fn(f64, f64, usize) -> automaton::policy::Decision| {
+        let mut lat = Vec::with_capacity(queries);
+        let mut out = Vec::with_capacity(queries);
+        for &(d, b, q) in &points {
+            let t = Instant::now();
+            let dec = std::hint::black_box(f(d, b, q));
+            lat.push(t.elapsed().as_nanos() as f64 / 1e3);
+            out.push(dec);
+        }
+        lat.sort_by(f64::total_cmp);
+        (lat, out)
+    };
+    let (pruned_us, fast) = time(&|d, b, q| policy.decide(d, b, q));
+    let (exhaustive_us, exact) = time(&|d, b, q| policy.decide_exhaustive(d, b, q));
+    let mut same_action = 0;
+    let mut regret_s = Vec::with_capacity(queries);
+    for ((f, e), &(_, _, q)) in fast.iter().zip(&exact).zip(&points) {
+        same_action += usize::from(f.best.action(q) == e.best.action(q));
+        let r = f.best.time_to_go_s - e.best.time_to_go_s;
+        regret_s.push(if r.is_finite() { r.max(0.0) } else { 0.0 });
+    }
+    regret_s.sort_by(f64::total_cmp);
+    QueryBench {
+        pruned_us,
+        exhaustive_us,
+        same_action,
+        regret_s,
+    }
 }
 
 fn main() -> std::process::ExitCode {

@@ -283,3 +283,40 @@ fn paper_example_and_plan_matches_table() {
         "plan vs table: worst {worst:.3} s, median {median:.3} s"
     );
 }
+
+/// The pruned online query (`Policy::decide`) against the exhaustive search over every
+/// (tau, p) on seeded random states: the same action nearly always, and when not, a
+/// choice whose exact value is within a small regret of the optimum.
+#[test]
+fn pruned_queries_match_the_exhaustive_search() {
+    let lib = default_lib();
+    let grid = GridSpec::new(20.0, 0.25, 72, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    let policy = Policy::new(build(&lib, grid, PolicySpec::robust()), &lib, 0.05).unwrap();
+    let mut seed: u64 = 7;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (n, mut same, mut regrets) = (20_000, 0, Vec::new());
+    for _ in 0..n {
+        let (d, b) = (next() * 24.0, (next() - 0.5) * std::f64::consts::TAU);
+        let q = ((next() * lib.trims.len() as f64) as usize).min(lib.trims.len() - 1);
+        let (fast, exact) = (policy.decide(d, b, q), policy.decide_exhaustive(d, b, q));
+        same += usize::from(fast.best.action(q) == exact.best.action(q));
+        let r = fast.best.time_to_go_s - exact.best.time_to_go_s;
+        assert!(
+            r >= -1e-4 || !r.is_finite(),
+            "pruned value below the optimum at {d} {b} {q}: {r}"
+        );
+        regrets.push(if r.is_finite() { r } else { 0.0 });
+    }
+    regrets.sort_by(f64::total_cmp);
+    let (p99, max) = (regrets[n * 99 / 100], regrets[n - 1]);
+    assert!(
+        same as f64 >= 0.995 * n as f64,
+        "same action in {same} of {n}"
+    );
+    assert!(p99 <= 0.01 && max <= 1.0, "regret p99 {p99} s, max {max} s");
+}

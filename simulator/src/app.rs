@@ -97,6 +97,11 @@ struct RunArgs {
     /// Arming refused ("Arm: Gyros inconsistent") for this long after boot, s of vehicle time.
     #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
     prearm_fail: f64,
+    /// Exit when standard input closes: for a parent process that runs the simulator
+    /// (ma-agent's bundled vehicle), so that it does not outlive a parent killed with
+    /// SIGKILL (the pipe closes with the parent, whatever killed it).
+    #[arg(long)]
+    exit_with_stdin: bool,
 }
 
 #[derive(Args, Debug)]
@@ -254,6 +259,15 @@ fn run(a: RunArgs) -> Result<()> {
         tlog: a.tlog.clone(),
         duration_s: a.duration,
     };
+    if a.exit_with_stdin {
+        std::thread::spawn(|| {
+            let mut sink = [0u8; 256];
+            let mut stdin = std::io::stdin();
+            while matches!(std::io::Read::read(&mut stdin, &mut sink), Ok(n) if n > 0) {}
+            eprintln!("xcell-sim: standard input closed (--exit-with-stdin): exiting");
+            std::process::exit(0);
+        });
+    }
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
