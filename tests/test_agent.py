@@ -231,3 +231,22 @@ def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
     for fig in ["paper-fig1-planned.svg", "paper-fig2-open-loop.svg", "paper-fig3-closed-loop.svg"]:
         svg = (tmp_path / fig).read_text()
         assert svg.startswith("<svg") and "Fig." in svg
+
+
+def test_missions_scenario_passes_through_every_waypoint(tmp_path):
+    """Issue 11: random 3-6 waypoint missions in-process; the robust policy finishes every
+    mission with no waypoint missed (true closest approach within its 1 m radius), and
+    passing through is not slower than stopping at each waypoint."""
+    proc = subprocess.run([str(binary("ma-agent")), "eval", "--scenario", "missions", "--seeds", "8",
+                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    rows = (tmp_path / "missions.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    body = [dict(zip(header, r.split(","))) for r in rows[1:]]
+    assert {r["policy"] for r in body} == {"robust", "robust-stop", "nominal", "wpnav", "pursuit"} and len(body) == 40
+    robust = [r for r in body if r["policy"] == "robust"]
+    assert all(r["reached"] == "true" and float(r["worst_miss_m"]) <= 1.0 for r in robust), robust
+    stop = {r["seed"]: float(r["mission_time_s"]) for r in body if r["policy"] == "robust-stop"}
+    mean = lambda v: sum(v) / len(v)  # noqa: E731
+    assert mean([float(r["mission_time_s"]) for r in robust]) < mean(list(stop.values()))
+    assert "| robust faster than pursuit |" in (tmp_path / "missions.md").read_text()

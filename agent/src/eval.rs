@@ -63,11 +63,11 @@ pub struct OpenLoop {
 }
 
 const ALT_M: f64 = 20.0;
-const CONTROL_DT_S: f64 = 0.05;
+pub(crate) const CONTROL_DT_S: f64 = 0.05;
 const MAX_FLIGHT_S: f64 = 120.0;
 
 /// A simulated vehicle at the start of a case, in trim `start_trim` of the library.
-fn start(case: &Case, lib: &Library) -> Result<ClosedLoop> {
+pub(crate) fn start(case: &Case, lib: &Library) -> Result<ClosedLoop> {
     let t = &lib.trims[case.start_trim];
     let nominal = Model::default();
     let tr = trim(
@@ -117,10 +117,20 @@ fn start(case: &Case, lib: &Library) -> Result<ClosedLoop> {
     Ok(lp)
 }
 
+/// The guidance core's set-point as the velocity control system's command.
+pub(crate) fn velocity_command(sp: &crate::guidance::Setpoint) -> VelocityCommand {
+    VelocityCommand {
+        u_m_s: sp.u_m_s,
+        v_m_s: sp.v_m_s,
+        h_m: sp.alt_m,
+        r_rad_s: sp.r_rad_s,
+    }
+}
+
 /// Flight in the start trim before a case starts, s.
 const WARM_UP_S: f64 = 5.0;
 
-fn to_estimate(sim_t: f64, e: &simulator::sensors::Estimate) -> Estimate {
+pub(crate) fn to_estimate(sim_t: f64, e: &simulator::sensors::Estimate) -> Estimate {
     let (u, v) = e.vel_heading();
     Estimate {
         t_s: sim_t,
@@ -235,13 +245,7 @@ pub fn closed_loop_traced(
             if out.activity == Activity::Done {
                 break;
             }
-            let sp = out.setpoint;
-            cmd = VelocityCommand {
-                u_m_s: sp.u_m_s,
-                v_m_s: sp.v_m_s,
-                h_m: sp.alt_m,
-                r_rad_s: sp.r_rad_s,
-            };
+            cmd = velocity_command(&out.setpoint);
         }
         lp.step(&cmd);
         let p = lp.sim.state.pos();
@@ -277,6 +281,7 @@ impl Trace {
             }
             Activity::Holding { .. } => "holding".into(),
             Activity::Pursuit => "pursuit".into(),
+            Activity::Wpnav => "wpnav".into(),
             Activity::Done => "done".into(),
         };
         if what == self.last {
@@ -411,7 +416,8 @@ pub fn paper_cases(lib: &Library, seeds: u64) -> Vec<Case> {
         .collect()
 }
 
-fn stats(v: &[f64]) -> (f64, f64, f64) {
+/// Mean, sample standard deviation and 95th percentile of the finite values.
+pub(crate) fn stats(v: &[f64]) -> (f64, f64, f64) {
     let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
         return (f64::NAN, f64::NAN, f64::NAN);

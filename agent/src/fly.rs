@@ -287,8 +287,8 @@ fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
     let spec = match opts.policy.as_str() {
         "robust" => PolicySpec::robust(),
         "nominal" => PolicySpec::nominal(),
-        "pursuit" => return Ok((lib, None)),
-        other => bail!("--policy {other:?}: expected robust, nominal or pursuit"),
+        "pursuit" | "wpnav" => return Ok((lib, None)),
+        other => bail!("--policy {other:?}: expected robust, nominal, wpnav or pursuit"),
     };
     let table = match &opts.table {
         Some(p) => automaton::CostTable::load_for(p, &lib)?,
@@ -469,6 +469,12 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         .collect();
     let mut guidance = match &policy {
         Some(p) => Guidance::new(p, &lib, legs[skip..].to_vec(), period.as_secs_f64()),
+        None if opts.policy == "wpnav" => Guidance::wpnav(
+            &lib,
+            legs[skip..].to_vec(),
+            period.as_secs_f64(),
+            crate::wpnav::WpnavParams::default(),
+        ),
         None => Guidance::pursuit(&lib, legs[skip..].to_vec(), period.as_secs_f64()),
     };
     let mut results: Vec<LegResult> = Vec::new();

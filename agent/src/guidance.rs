@@ -15,6 +15,7 @@
 //! library trim nearest to the measured velocity and turn rate. Altitude is held at the
 //! leg's altitude by the autopilot, as in the paper.
 
+use crate::wpnav::WpnavParams;
 use automaton::frame::Pose;
 use automaton::{Library, Policy};
 
@@ -72,6 +73,8 @@ pub enum Activity {
     },
     /// The pursuit baseline is flying.
     Pursuit,
+    /// The ArduPilot-like waypoint-navigation baseline is flying.
+    Wpnav,
     Done,
 }
 
@@ -101,6 +104,7 @@ impl Activity {
                 format!("holding, {:.1} s left", (until_s - now_s).max(0.0))
             }
             Activity::Pursuit => "pursuit".into(),
+            Activity::Wpnav => "waypoint navigation (ArduPilot-like)".into(),
             Activity::Done => "done".into(),
         }
     }
@@ -153,8 +157,10 @@ enum Phase {
 
 /// The core's state.
 pub struct Guidance<'a> {
-    /// None: the pursuit baseline (see [`Guidance::pursuit`]).
+    /// None: a baseline (see [`Guidance::pursuit`], [`Guidance::wpnav`]).
     policy: Option<&'a Policy>,
+    /// With no policy: the ArduPilot-like baseline's parameters, else pursuit.
+    wpnav: Option<WpnavParams>,
     lib: &'a Library,
     legs: Vec<Leg>,
     leg: usize,
@@ -163,7 +169,21 @@ pub struct Guidance<'a> {
     dt_s: f64,
     leg_start: Option<(f64, f64)>,
     guard: RoundTripGuard,
+    /// Deciding for the next waypoint while passing through the active one (see
+    /// [`Guidance::aim_through`]).
+    aiming_next: bool,
 }
+
+/// Flying through a pass-through waypoint on the way to the next: the policy decides for
+/// the next waypoint as soon as its open-loop plan from the current state passes within
+/// this fraction of the active waypoint's radius (the rest is margin for the flown path's
+/// deviation from the plan), and keeps doing so while the plan passes within
+/// [`PASS_KEEP`] of it. Otherwise it decides for the active waypoint, in hover, as before.
+pub const PASS_SWITCH: f64 = 0.5;
+/// See [`PASS_SWITCH`].
+pub const PASS_KEEP: f64 = 0.9;
+/// Planned time the pass-through test looks ahead, s.
+pub const PASS_HORIZON_S: f64 = 60.0;
 
 /// Guard against no-progress round trips, the closed-loop form of the open-loop planner's
 /// rule (`automaton::plan`). Maneuvers between hover and the turns on the spot last under
@@ -227,6 +247,7 @@ impl<'a> Guidance<'a> {
     pub fn new(policy: &'a Policy, lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
         Self {
             policy: Some(policy),
+            wpnav: None,
             lib,
             legs,
             leg: 0,
@@ -235,6 +256,7 @@ impl<'a> Guidance<'a> {
             dt_s,
             leg_start: None,
             guard: RoundTripGuard::default(),
+            aiming_next: false,
         }
     }
 
@@ -245,6 +267,7 @@ impl<'a> Guidance<'a> {
     pub fn pursuit(lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
         Self {
             policy: None,
+            wpnav: None,
             lib,
             legs,
             leg: 0,
@@ -253,6 +276,59 @@ impl<'a> Guidance<'a> {
             dt_s,
             leg_start: None,
             guard: RoundTripGuard::default(),
+            aiming_next: false,
+        }
+    }
+
+    /// The ArduPilot-like waypoint-navigation baseline (`crate::wpnav`).
+    pub fn wpnav(lib: &'a Library, legs: Vec<Leg>, dt_s: f64, params: WpnavParams) -> Self {
+        let mut g = Self::pursuit(lib, legs, dt_s);
+        g.wpnav = Some(params);
+        g
+    }
+
+    fn wpnav_step(&mut self, est: &Estimate, p: WpnavParams) -> Output {
+        let leg = self.legs[self.leg];
+        let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
+        let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
+        let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, d / p.speed_m_s));
+        if let Phase::Holding { until_s } = self.phase {
+            return self.hold(est, d, until_s);
+        }
+        let passes = self.passes();
+        let speed = est.u_m_s.hypot(est.v_m_s);
+        if (passes && d <= p.radius_m.max(leg.radius_m))
+            || (!passes && d <= leg.radius_m && speed < 0.2)
+        {
+            return self.reach(est, d, t0, predicted);
+        }
+        let turn = passes.then(|| {
+            let next = self.legs[self.leg + 1];
+            let (prev_n, prev_e) = (est.north_m, est.east_m);
+            let inbound = (leg.east_m - prev_e).atan2(leg.north_m - prev_n);
+            let outbound = (next.east_m - leg.east_m).atan2(next.north_m - leg.north_m);
+            automaton::frame::wrap_pi(outbound - inbound)
+        });
+        let arrive = crate::wpnav::corner_speed_m_s(&p, turn);
+        let v_side = self
+            .lib
+            .trims
+            .iter()
+            .map(|t| t.v_cmd.abs())
+            .fold(0.0, f64::max);
+        let (u, v, r) = crate::wpnav::setpoint(&p, d, b, arrive, v_side);
+        Output {
+            setpoint: Setpoint {
+                u_m_s: u,
+                v_m_s: v,
+                alt_m: leg.alt_m,
+                r_rad_s: r,
+            },
+            activity: Activity::Wpnav,
+            leg: self.leg,
+            distance_m: d,
+            time_to_go_s: d / p.speed_m_s,
+            reached: None,
         }
     }
 
@@ -308,6 +384,7 @@ impl<'a> Guidance<'a> {
             self.leg += 1;
             self.leg_start = None;
             self.guard.clear();
+            self.aiming_next = false;
         }
         let mut out = self.step(est);
         out.reached = Some(result);
@@ -350,6 +427,39 @@ impl<'a> Guidance<'a> {
             .expect("a library has trims")
     }
 
+    /// Whether to decide for the next waypoint now: the active one is passed through and
+    /// the policy's plan for the next, from here, flies through its radius (see
+    /// [`PASS_SWITCH`]).
+    fn aim_through(&self, policy: &Policy, pose: Pose, q: usize) -> bool {
+        if !self.passes() {
+            return false;
+        }
+        let (leg, next) = (self.legs[self.leg], self.legs[self.leg + 1]);
+        let goal = automaton::plan::Goal {
+            north_m: next.north_m,
+            east_m: next.east_m,
+            radius_m: next.radius_m,
+        };
+        let share = if self.aiming_next {
+            PASS_KEEP
+        } else {
+            PASS_SWITCH
+        };
+        automaton::plan::passes_via(
+            policy,
+            self.lib,
+            pose,
+            q,
+            goal,
+            automaton::plan::Goal {
+                north_m: leg.north_m,
+                east_m: leg.east_m,
+                radius_m: share * leg.radius_m,
+            },
+            PASS_HORIZON_S,
+        )
+    }
+
     /// Whether the active leg is passed through (see [`Leg::pass_through`]).
     fn passes(&self) -> bool {
         let leg = &self.legs[self.leg];
@@ -390,7 +500,10 @@ impl<'a> Guidance<'a> {
             };
         }
         let Some(policy) = self.policy else {
-            return self.pursuit_step(est);
+            return match self.wpnav {
+                Some(p) => self.wpnav_step(est, p),
+                None => self.pursuit_step(est),
+            };
         };
         let leg = self.legs[self.leg];
         let q = *self
@@ -441,7 +554,14 @@ impl<'a> Guidance<'a> {
         let pose_now = [est.north_m, est.east_m, est.heading_rad];
         self.guard
             .release(pose_now, grid.dd_m, grid.bearing_step_rad());
-        let decision = policy.decide_avoiding(d, b, q, &self.guard.banned);
+        self.aiming_next = self.aim_through(policy, pose, q);
+        let (dg, bg) = if self.aiming_next {
+            let next = self.legs[self.leg + 1];
+            pose.relative_goal(next.north_m, next.east_m)
+        } else {
+            (d, b)
+        };
+        let decision = policy.decide_avoiding(dg, bg, q, &self.guard.banned);
         let best = decision.best;
         if !best.time_to_go_s.is_finite() {
             // Nothing in the table reaches the goal from here: hover and say so upstream.

@@ -42,8 +42,9 @@ enum Command {
         /// library, cost-tables/library/xcell.toml) or a library file.
         #[arg(long)]
         library: Option<PathBuf>,
-        /// robust (Eq. 15), nominal (Eq. 7), or pursuit (the conventional baseline: turn to
-        /// the goal, fly at it, stop).
+        /// robust (Eq. 15), nominal (Eq. 7), wpnav (ArduPilot-like waypoint navigation:
+        /// WPNAV_SPEED 10 m/s, WPNAV_ACCEL 2.5 m/s^2, corners at WPNAV_RADIUS 2 m) or pursuit
+        /// (the conventional baseline: turn to the goal, fly at it, stop).
         #[arg(long, default_value = "robust")]
         policy: String,
         /// Acceptance radius when the mission gives none, m.
@@ -90,7 +91,8 @@ enum Command {
     /// The paper's experiment in-process (simulated time): planned, open-loop and closed-loop
     /// flights over many seeds; writes DIR/<scenario>.csv and .md.
     Eval {
-        /// Scenario set: paper, random, small-target, wind or all.
+        /// Scenario set: paper, random, small-target, wind, missions (random multi-waypoint
+        /// missions, DIR/missions.csv and .md) or all.
         #[arg(long, default_value = "paper")]
         scenario: String,
         #[arg(long, default_value_t = 200)]
@@ -162,12 +164,15 @@ fn real_main() -> Result<()> {
     } = &command
     {
         let which: Vec<&str> = match scenario.as_str() {
-            "all" => vec!["paper", "random", "small-target", "wind"],
-            s @ ("paper" | "random" | "small-target" | "wind") => vec![s],
+            "all" => vec!["paper", "random", "small-target", "wind", "missions"],
+            s @ ("paper" | "random" | "small-target" | "wind" | "missions") => vec![s],
             other => anyhow::bail!(
-                "--scenario {other:?}: expected paper, random, small-target, wind or all"
+                "--scenario {other:?}: expected paper, random, small-target, wind, missions or all"
             ),
         };
+        if trace.is_some() && which == ["missions"] {
+            anyhow::bail!("--trace replays seeds of the single-goal scenarios, not missions");
+        }
         if mavlink.is_some() && !which.contains(&"paper") {
             anyhow::bail!(
                 "--mavlink flies seeds of the paper scenario: use --scenario paper or all"
@@ -219,7 +224,7 @@ fn real_main() -> Result<()> {
             _ => (&nominal, &robust),
         };
         if let Some(seed) = trace {
-            for s in which {
+            for s in which.into_iter().filter(|s| *s != "missions") {
                 let (n, r) = tables(s);
                 let text = agent::eval::trace(s, *seed, &lib, n, r)?;
                 use std::io::Write;
@@ -233,6 +238,10 @@ fn real_main() -> Result<()> {
         }
         for s in which {
             let n = (*seeds).max(1);
+            if s == "missions" {
+                agent::missions_eval::run(&lib, &nominal, &robust, n, out)?;
+                continue;
+            }
             let (sn, sr) = tables(s);
             let rows = agent::eval::run(s, &lib, sn, sr, n, out)?;
             if let (Some(k), "paper") = (mavlink, s) {

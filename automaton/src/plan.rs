@@ -38,6 +38,62 @@ pub struct Goal {
     pub radius_m: f64,
 }
 
+/// Whether the policy's open-loop plan from `start` (trim position `trim`) to `goal`
+/// passes within `via.radius_m` of `via`: the test behind flying through an
+/// intermediate waypoint on the way to the next one. Path segments are coast samples
+/// (one per decision period) and maneuvers as straight segments, as in [`plan`]. Stops
+/// early, false, once the plan has moved `give_up_m` beyond its closest approach to
+/// `via`, or after `max_time_s` of planned time.
+pub fn passes_via(
+    policy: &Policy,
+    lib: &Library,
+    start: Pose,
+    trim: usize,
+    goal: Goal,
+    via: Goal,
+    max_time_s: f64,
+) -> bool {
+    let within_m = via.radius_m;
+    let via = (via.north_m, via.east_m);
+    let give_up_m = 2.0;
+    let dist =
+        |a: &Pose, b: &Pose| segment_distance(via, (a.north_m, a.east_m), (b.north_m, b.east_m));
+    let mut closest = f64::INFINITY;
+    let mut last = start;
+    let mut passes = false;
+    rollout(
+        policy,
+        lib,
+        start,
+        trim,
+        goal,
+        max_time_s,
+        &mut |_, pose| {
+            let d = dist(&last, &pose);
+            last = pose;
+            if d <= within_m {
+                passes = true;
+                return false;
+            }
+            closest = closest.min(d);
+            d <= closest + give_up_m
+        },
+    );
+    passes
+}
+
+/// Distance from `p` to the segment a-b.
+fn segment_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let len_sq = dx * dx + dy * dy;
+    let t = if len_sq > 0.0 {
+        (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len_sq).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
+}
+
 /// Plans from `start` in trim position `trim` to hover within the goal's radius.
 /// Gives up (reached = false) after `max_time_s` of planned time.
 pub fn plan(
@@ -48,18 +104,59 @@ pub fn plan(
     goal: Goal,
     max_time_s: f64,
 ) -> Plan {
+    let mut path = vec![(0.0, start)];
+    let r = rollout(
+        policy,
+        lib,
+        start,
+        trim,
+        goal,
+        max_time_s,
+        &mut |t, pose| {
+            path.push((t, pose));
+            true
+        },
+    );
+    let (d0, b0) = start.relative_goal(goal.north_m, goal.east_m);
+    Plan {
+        actions: r.actions,
+        path,
+        predicted_time_s: r.time_s,
+        table_time_s: policy.time_to_go(d0, b0, trim),
+        final_pose: r.pose,
+        final_trim: r.trim,
+        reached: r.reached,
+    }
+}
+
+struct Rollout {
+    actions: Vec<PlannedAction>,
+    time_s: f64,
+    pose: Pose,
+    trim: usize,
+    reached: bool,
+}
+
+/// Rolls the policy forward, calling `visit(t, pose)` at every path point (see
+/// [`Plan::path`]); stops when `visit` returns false.
+fn rollout(
+    policy: &Policy,
+    lib: &Library,
+    start: Pose,
+    trim: usize,
+    goal: Goal,
+    max_time_s: f64,
+    visit: &mut dyn FnMut(f64, Pose) -> bool,
+) -> Rollout {
     let Goal {
         north_m: goal_north_m,
         east_m: goal_east_m,
         radius_m,
     } = goal;
-    let (d0, b0) = start.relative_goal(goal_north_m, goal_east_m);
-    let table_time_s = policy.time_to_go(d0, b0, trim);
     let mut pose = start;
     let mut q = trim;
     let mut t = 0.0;
     let mut actions: Vec<PlannedAction> = Vec::new();
-    let mut path = vec![(0.0, start)];
     let dt = policy.dt_s;
     let mut reached = false;
     // Maneuvers that started a round trip back to the same trim without coasting and
@@ -68,7 +165,7 @@ pub fn plan(
     // it for ever; they are left out until the vehicle coasts or moves.
     let mut tabu: Vec<usize> = Vec::new();
     let dd = policy.table.header.grid.dd_m;
-    while t <= max_time_s {
+    'plan: while t <= max_time_s {
         let (d, b) = pose.relative_goal(goal_north_m, goal_east_m);
         if q == lib.hover && d <= radius_m {
             reached = true;
@@ -86,7 +183,11 @@ pub fn plan(
             for k in 1..=steps {
                 let tk = (k as f64 * dt).min(tau);
                 let next = start_pose.apply(&policy.coast_motion(lib, q, tk));
-                path.push((t + tk, next));
+                if !visit(t + tk, next) {
+                    pose = next;
+                    t += tk;
+                    break 'plan;
+                }
             }
             let end = start_pose.apply(&policy.coast_motion(lib, q, tau));
             actions.push(PlannedAction {
@@ -128,15 +229,15 @@ pub fn plan(
         pose = next;
         q = m.to;
         t += m.mean_duration_s;
-        path.push((t, pose));
+        if !visit(t, pose) {
+            break;
+        }
     }
-    Plan {
+    Rollout {
         actions,
-        path,
-        predicted_time_s: t,
-        table_time_s,
-        final_pose: pose,
-        final_trim: q,
+        time_s: t,
+        pose,
+        trim: q,
         reached,
     }
 }

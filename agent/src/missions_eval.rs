@@ -1,0 +1,321 @@
+//! `ma-agent eval --scenario missions` (issue 11): random multi-waypoint missions flown
+//! in-process, the way `eval` flies single goals (`eval`: the guidance core on the
+//! simulator's velocity control system and noisy estimate, 100 Hz physics, 20 Hz
+//! decisions, the paper's disturbances per seed).
+//!
+//! Each seed: from hover at the origin, 3-6 waypoints with legs of 5-60 m in random
+//! directions, acceptance radius 1 m, no hold; the last is reached in hover. Policies:
+//! `robust` and `nominal` passing through the intermediate waypoints (the agent's default),
+//! `robust-stop` stopping at each (`ma-agent fly --stop-at-waypoints`), `wpnav` (the
+//! ArduPilot-like baseline, `crate::wpnav`) and `pursuit`.
+//! Per flight: the mission time, the worst miss (the true position's closest approach to
+//! each waypoint while it was active; a waypoint is missed beyond its radius), and the
+//! predicted time (the sum of the table's time-to-go at each leg's start).
+
+use crate::eval::{start, stats, to_estimate, velocity_command, Case, CONTROL_DT_S};
+use crate::guidance::{Activity, Guidance, Leg};
+use crate::stats::{mean_difference_ci, wilcoxon};
+use crate::wpnav::WpnavParams;
+use anyhow::{Context, Result};
+use automaton::plan::Goal;
+use automaton::{Library, Policy};
+use rayon::prelude::*;
+use serde::Serialize;
+use simulator::autopilot::VelocityCommand;
+use simulator::disturbance::DisturbanceConfig;
+use simulator::model::DT_S;
+use std::fmt::Write;
+use std::path::Path;
+
+/// Altitude of the missions, m.
+const ALT_M: f64 = 20.0;
+/// A mission not finished in this much flight time counts as failed, s.
+pub const MAX_MISSION_S: f64 = 400.0;
+/// Acceptance radius of every waypoint, m.
+pub const RADIUS_M: f64 = 1.0;
+
+/// One random mission.
+#[derive(Clone, Debug)]
+pub struct MissionCase {
+    pub seed: u64,
+    pub waypoints: Vec<Goal>,
+    pub disturbances: DisturbanceConfig,
+}
+
+/// One flight of the report's CSV.
+#[derive(Clone, Debug, Serialize)]
+pub struct MissionRow {
+    pub seed: u64,
+    pub policy: String,
+    pub waypoints: usize,
+    pub length_m: f64,
+    pub reached: bool,
+    pub mission_time_s: f64,
+    pub predicted_time_s: f64,
+    pub worst_miss_m: f64,
+}
+
+/// Seeded random missions: 3-6 waypoints, legs 5-60 m, radius [`RADIUS_M`].
+pub fn mission_cases(seeds: u64) -> Vec<MissionCase> {
+    use rand::{Rng, SeedableRng};
+    (1..=seeds)
+        .map(|seed| {
+            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 0x6d69_7373);
+            let n = rng.random_range(3..=6);
+            let (mut north, mut east) = (0.0, 0.0);
+            let waypoints = (0..n)
+                .map(|_| {
+                    let d = 5.0 + 55.0 * rng.random::<f64>();
+                    let b = std::f64::consts::TAU * rng.random::<f64>();
+                    north += d * b.cos();
+                    east += d * b.sin();
+                    Goal {
+                        north_m: north,
+                        east_m: east,
+                        radius_m: RADIUS_M,
+                    }
+                })
+                .collect();
+            let w = rng.random::<f64>();
+            let from = std::f64::consts::TAU * rng.random::<f64>();
+            MissionCase {
+                seed,
+                waypoints,
+                disturbances: DisturbanceConfig {
+                    wind_ned_m_s: [-w * from.cos(), -w * from.sin(), 0.0],
+                    gust_sigma_m_s: 0.3,
+                    param_spread: 0.05,
+                },
+            }
+        })
+        .collect()
+}
+
+/// Flies one mission; `policy` None flies a baseline: `name` "wpnav" the ArduPilot-like
+/// one, else pursuit.
+pub fn fly_mission(
+    case: &MissionCase,
+    lib: &Library,
+    policy: Option<&Policy>,
+    name: &str,
+    pass_through: bool,
+) -> Result<MissionRow> {
+    let start_case = Case {
+        seed: case.seed,
+        start_heading_rad: 0.0,
+        start_trim: lib.hover,
+        goal: case.waypoints[0],
+        disturbances: case.disturbances,
+    };
+    let mut lp = start(&start_case, lib)?;
+    let legs: Vec<Leg> = case
+        .waypoints
+        .iter()
+        .map(|w| Leg {
+            north_m: w.north_m,
+            east_m: w.east_m,
+            alt_m: ALT_M,
+            radius_m: w.radius_m,
+            hold_s: 0.0,
+            pass_through,
+        })
+        .collect();
+    let mut g = match policy {
+        Some(p) => Guidance::new(p, lib, legs, CONTROL_DT_S),
+        None if name == "wpnav" => Guidance::wpnav(lib, legs, CONTROL_DT_S, WpnavParams::default()),
+        None => Guidance::pursuit(lib, legs, CONTROL_DT_S),
+    };
+    let per = (CONTROL_DT_S / DT_S).round() as usize;
+    let mut cmd = VelocityCommand {
+        h_m: ALT_M,
+        ..Default::default()
+    };
+    let mut closest = vec![f64::INFINITY; case.waypoints.len()];
+    let mut active = 0;
+    let mut predicted = 0.0;
+    let mut done_at = None;
+    for k in 0..(MAX_MISSION_S / DT_S) as usize {
+        if k % per == 0 {
+            let est = to_estimate(lp.sim.time_s, &lp.est);
+            let out = g.step(&est);
+            if let Some(r) = out.reached {
+                predicted += r.predicted_time_s;
+            }
+            if out.activity == Activity::Done {
+                done_at = Some(lp.sim.time_s);
+                break;
+            }
+            active = out.leg;
+            cmd = velocity_command(&out.setpoint);
+        }
+        lp.step(&cmd);
+        let p = lp.sim.state.pos();
+        let w = &case.waypoints[active];
+        closest[active] = closest[active].min((p[0] - w.north_m).hypot(p[1] - w.east_m));
+    }
+    let mut length_m = 0.0;
+    let mut last = (0.0, 0.0);
+    for w in &case.waypoints {
+        length_m += (w.north_m - last.0).hypot(w.east_m - last.1);
+        last = (w.north_m, w.east_m);
+    }
+    Ok(MissionRow {
+        seed: case.seed,
+        policy: name.into(),
+        waypoints: case.waypoints.len(),
+        length_m,
+        reached: done_at.is_some(),
+        mission_time_s: done_at.unwrap_or(f64::NAN),
+        predicted_time_s: predicted,
+        worst_miss_m: closest.iter().copied().fold(0.0, f64::max),
+    })
+}
+
+/// Runs the scenario and writes `DIR/missions.csv` and `DIR/missions.md`.
+pub fn run(
+    lib: &Library,
+    nominal: &Policy,
+    robust: &Policy,
+    seeds: u64,
+    out: &Path,
+) -> Result<Vec<MissionRow>> {
+    let cases = mission_cases(seeds);
+    let t0 = std::time::Instant::now();
+    let rows: Vec<MissionRow> = cases
+        .par_iter()
+        .map(|c| -> Result<Vec<MissionRow>> {
+            Ok(vec![
+                fly_mission(c, lib, Some(robust), "robust", true)?,
+                fly_mission(c, lib, Some(robust), "robust-stop", false)?,
+                fly_mission(c, lib, Some(nominal), "nominal", true)?,
+                fly_mission(c, lib, None, "pursuit", true)?,
+                fly_mission(c, lib, None, "wpnav", true)?,
+            ])
+        })
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    let wall = t0.elapsed().as_secs_f64();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut csv = String::from(
+        "seed,policy,waypoints,length_m,reached,mission_time_s,predicted_time_s,worst_miss_m\n",
+    );
+    for r in &rows {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{:.2},{},{:.3},{:.3},{:.3}",
+            r.seed,
+            r.policy,
+            r.waypoints,
+            r.length_m,
+            r.reached,
+            r.mission_time_s,
+            r.predicted_time_s,
+            r.worst_miss_m
+        );
+    }
+    std::fs::write(out.join("missions.csv"), csv).context("writing missions.csv")?;
+    let md = report(&rows, seeds, wall);
+    std::fs::write(out.join("missions.md"), md).context("writing missions.md")?;
+    eprintln!(
+        "ma-agent eval: {} mission flights in {wall:.1} s; wrote {}/missions.csv and missions.md",
+        rows.len(),
+        out.display()
+    );
+    Ok(rows)
+}
+
+fn report(rows: &[MissionRow], seeds: u64, wall_s: f64) -> String {
+    let pick = |p: &str| rows.iter().filter(|r| r.policy == p).collect::<Vec<_>>();
+    // A failed mission counts as MAX_MISSION_S in the paired tests.
+    let times = |p: &str| {
+        pick(p)
+            .iter()
+            .map(|r| {
+                if r.reached {
+                    r.mission_time_s
+                } else {
+                    MAX_MISSION_S
+                }
+            })
+            .collect::<Vec<f64>>()
+    };
+    let mut md = format!(
+        "# Scenario missions, {seeds} seeds\n\nRandom missions from hover at the origin: 3-6 waypoints, legs of 5-60 m \
+         in random directions, {RADIUS_M} m acceptance radius, no hold, the last reached in hover; the paper's \
+         disturbances per seed. `ma-agent eval --scenario missions --seeds {seeds}`. In-process flights, \
+         {wall_s:.1} s on {} threads.\n\n\
+         | policy | mission time mean (s) | sd | p95 | finished | missed a waypoint (worst miss > {RADIUS_M} m) | worst miss mean (m) | abs(predicted - flown) mean (s) |\n\
+         |---|---|---|---|---|---|---|---|\n",
+        rayon::current_num_threads()
+    );
+    for p in ["robust", "robust-stop", "nominal", "wpnav", "pursuit"] {
+        let rs = pick(p);
+        let t: Vec<f64> = rs
+            .iter()
+            .filter(|r| r.reached)
+            .map(|r| r.mission_time_s)
+            .collect();
+        let (m, sd, p95) = stats(&t);
+        let missed = rs.iter().filter(|r| r.worst_miss_m > RADIUS_M).count();
+        let miss: Vec<f64> = rs
+            .iter()
+            .map(|r| r.worst_miss_m)
+            .filter(|x| x.is_finite())
+            .collect();
+        let err: Vec<f64> = rs
+            .iter()
+            .filter(|r| r.reached)
+            .map(|r| (r.predicted_time_s - r.mission_time_s).abs())
+            .collect();
+        let _ = writeln!(
+            md,
+            "| {p} | {m:.2} | {sd:.2} | {p95:.2} | {}/{} | {missed} | {:.2} | {:.2} |",
+            t.len(),
+            rs.len(),
+            stats(&miss).0,
+            stats(&err).0
+        );
+    }
+    md.push_str(
+        "\nPaired by seed, one-sided Wilcoxon signed-rank test (as in the paper scenarios; a mission not \
+         finished counts as 400 s), mean difference with a bootstrap 95 % interval:\n\n\
+         | comparison | mean difference (s) [95 % CI] | pairs | p | verdict |\n|---|---|---|---|---|\n",
+    );
+    for (label, a, b) in [
+        (
+            "robust faster than wpnav (ArduPilot-like)",
+            "robust",
+            "wpnav",
+        ),
+        ("robust faster than pursuit", "robust", "pursuit"),
+        (
+            "passing through faster than stopping (robust < robust-stop)",
+            "robust",
+            "robust-stop",
+        ),
+        ("robust faster than nominal", "robust", "nominal"),
+    ] {
+        let (ta, tb) = (times(a), times(b));
+        let t = wilcoxon(&ta, &tb);
+        let (m, lo, hi) = mean_difference_ci(&ta, &tb, 2000, 1);
+        let verdict = if t.p_less < 0.05 {
+            "holds"
+        } else if t.p_greater < 0.05 {
+            "the opposite holds"
+        } else {
+            "not shown"
+        };
+        let _ = writeln!(
+            md,
+            "| {label} | {m:+.2} [{lo:+.2}, {hi:+.2}] | {} | {:.2e} | {verdict} |",
+            t.n, t.p_less
+        );
+    }
+    md.push_str(
+        "\nThe predicted time of a mission is the sum of the table's time-to-go at each leg's start, each \
+         leg valued as a hover goal, so passing through makes the flights shorter than predicted.\n",
+    );
+    md
+}
