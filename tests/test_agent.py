@@ -48,6 +48,19 @@ def test_survey_takes_off_from_the_ground_and_lands():
     assert "landing (MAV_RESULT_ACCEPTED)" in proc.stderr
 
 
+def test_rectangle_flies_through_its_corners_faster_than_stopping_at_them():
+    """Issue 11: the pass-through tables (default) fly the 97 m rectangle through every
+    1 m corner radius, faster than the hover table's look-ahead and than stopping."""
+    times = {}
+    for mode, args in [("pass", []), ("look-ahead", ["--no-pass-tables"]), ("stop", ["--stop-at-waypoints"])]:
+        proc = fly("rectangle.waypoints", *args)
+        assert proc.returncode == 0, proc.stderr
+        out = json.loads(proc.stdout)
+        assert out["reached"] and all(w["reached"] and w["error_m"] <= 1.0 for w in out["waypoints"]), out
+        times[mode] = out["flight_time_s"]
+    assert times["pass"] < times["look-ahead"] <= times["stop"] + 1.0, times
+
+
 def test_bad_missions_are_refused_before_take_off(tmp_path):
     bad = tmp_path / "bad.waypoints"
     bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584\t1\n"

@@ -42,6 +42,9 @@ pub struct FlyOptions {
     pub ready_timeout: Duration,
     /// Fly the whole mission even if the journal says an earlier run reached waypoints.
     pub restart: bool,
+    /// Build a pass-through table for every intermediate waypoint without a hold
+    /// (`cost_tables::passthrough`) before take-off, cached like the others.
+    pub pass_tables: bool,
 }
 
 /// The sidecar `NAME.sim.toml` beside a mission: how the bundled simulator starts.
@@ -407,6 +410,15 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             }
         };
         let (legs, takeoff_alt, land_at_end) = legs_of(&mission, home, &opts)?;
+        let pass = match (&policy, opts.pass_tables) {
+            (Some(p), true) => {
+                let (l, p, g) = (lib.clone(), p.clone(), legs.clone());
+                tokio::task::spawn_blocking(move || crate::pass_tables::build(&l, &p, &g, true))
+                    .await
+                    .context("building the pass-through tables")??
+            }
+            _ => Vec::new(),
+        };
         let journal = crate::journal::Journal::open(&legs, opts.restart)?;
         if journal.reached() > 0 {
             eprintln!(
@@ -424,9 +436,19 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             opts.policy
         ))
         .await?;
-        Ok::<_, anyhow::Error>((lib, policy, _sim, link, legs, land_at_end, period, journal))
+        Ok::<_, anyhow::Error>((
+            lib,
+            policy,
+            pass,
+            _sim,
+            link,
+            legs,
+            land_at_end,
+            period,
+            journal,
+        ))
     };
-    let (lib, policy, _sim, link, legs, land_at_end, period, mut journal) = tokio::select! {
+    let (lib, policy, pass, _sim, link, legs, land_at_end, period, mut journal) = tokio::select! {
         r = setup => r?,
         _ = stop.wait_for(|&s| s) => {
             eprintln!("ma-agent: interrupted during set-up");
@@ -468,7 +490,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         .map(|l| (l.north_m, l.east_m, l.radius_m))
         .collect();
     let mut guidance = match &policy {
-        Some(p) => Guidance::new(p, &lib, legs[skip..].to_vec(), period.as_secs_f64()),
+        Some(p) => Guidance::new(p, &lib, legs[skip..].to_vec(), period.as_secs_f64())
+            .with_pass_tables(pass.iter().skip(skip).map(Option::as_ref).collect()),
         None if opts.policy == "wpnav" => Guidance::wpnav(
             &lib,
             legs[skip..].to_vec(),

@@ -172,6 +172,8 @@ pub struct Guidance<'a> {
     /// Deciding for the next waypoint while passing through the active one (see
     /// [`Guidance::aim_through`]).
     aiming_next: bool,
+    /// Per leg: its pass-through table, if built (see [`Guidance::with_pass_tables`]).
+    pass_tables: Vec<Option<&'a Policy>>,
 }
 
 /// Flying through a pass-through waypoint on the way to the next: the policy decides for
@@ -257,6 +259,7 @@ impl<'a> Guidance<'a> {
             leg_start: None,
             guard: RoundTripGuard::default(),
             aiming_next: false,
+            pass_tables: Vec::new(),
         }
     }
 
@@ -277,7 +280,20 @@ impl<'a> Guidance<'a> {
             leg_start: None,
             guard: RoundTripGuard::default(),
             aiming_next: false,
+            pass_tables: Vec::new(),
         }
+    }
+
+    /// Pass-through tables, one per leg (None: the leg uses the hover table): a leg with
+    /// one decides with it (goal: enter the circle, valued by the rest of the mission,
+    /// `cost_tables::passthrough`) instead of looking ahead with the hover table.
+    pub fn with_pass_tables(mut self, tables: Vec<Option<&'a Policy>>) -> Self {
+        self.pass_tables = tables;
+        self
+    }
+
+    fn pass_table(&self) -> Option<&'a Policy> {
+        self.pass_tables.get(self.leg).copied().flatten()
     }
 
     /// The ArduPilot-like waypoint-navigation baseline (`crate::wpnav`).
@@ -505,6 +521,8 @@ impl<'a> Guidance<'a> {
                 None => self.pursuit_step(est),
             };
         };
+        let pass_table = self.pass_table().filter(|_| self.passes());
+        let policy = pass_table.unwrap_or(policy);
         let leg = self.legs[self.leg];
         let q = *self
             .trim
@@ -516,6 +534,12 @@ impl<'a> Guidance<'a> {
 
         // Pass-through waypoint: reached on entering the radius, whatever the trim.
         if d <= leg.radius_m && self.passes() && !matches!(self.phase, Phase::Holding { .. }) {
+            // A pass-through table's value includes the rest of the mission (its terminal
+            // cost): this leg's share is the start value less the terminal at entry.
+            let predicted = match pass_table {
+                Some(_) => predicted - ttg_now,
+                None => predicted,
+            };
             return self.reach(est, d, t0, predicted);
         }
         // A running maneuver goes on until T_p.
@@ -554,7 +578,7 @@ impl<'a> Guidance<'a> {
         let pose_now = [est.north_m, est.east_m, est.heading_rad];
         self.guard
             .release(pose_now, grid.dd_m, grid.bearing_step_rad());
-        self.aiming_next = self.aim_through(policy, pose, q);
+        self.aiming_next = pass_table.is_none() && self.aim_through(policy, pose, q);
         let (dg, bg) = if self.aiming_next {
             let next = self.legs[self.leg + 1];
             pose.relative_goal(next.north_m, next.east_m)

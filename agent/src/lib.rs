@@ -8,6 +8,7 @@ pub mod guidance;
 pub mod journal;
 pub mod link;
 pub mod missions_eval;
+pub mod pass_tables;
 pub mod ready;
 pub mod record;
 pub mod stats;

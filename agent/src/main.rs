@@ -87,6 +87,13 @@ enum Command {
         /// ~/.cache/ma-guidance/journal) says an earlier, interrupted run reached some of it.
         #[arg(long)]
         restart: bool,
+        /// Fly intermediate waypoints with the hover table and a look-ahead instead of
+        /// their own pass-through tables. By default, before take-off, a pass-through table
+        /// is built (first use; cached) for every intermediate waypoint without a hold: its
+        /// goal is entering the waypoint's circle at any speed, valued by the rest of the
+        /// mission.
+        #[arg(long)]
+        no_pass_tables: bool,
     },
     /// The paper's experiment in-process (simulated time): planned, open-loop and closed-loop
     /// flights over many seeds; writes DIR/<scenario>.csv and .md.
@@ -115,6 +122,10 @@ enum Command {
         /// scenarios need a forward trim at 3 m/s.
         #[arg(long)]
         library: Option<PathBuf>,
+        /// Missions scenario: also fly `robust-pass`, robust with a pass-through table per
+        /// intermediate waypoint (each mission's own, solved in memory: slow).
+        #[arg(long)]
+        pass_tables: bool,
     },
     /// Guidance-core step cost and state-to-set-point latency over loopback.
     Bench {
@@ -161,6 +172,7 @@ fn real_main() -> Result<()> {
         mavlink,
         mavlink_speedup,
         library,
+        pass_tables,
     } = &command
     {
         let which: Vec<&str> = match scenario.as_str() {
@@ -239,7 +251,7 @@ fn real_main() -> Result<()> {
         for s in which {
             let n = (*seeds).max(1);
             if s == "missions" {
-                agent::missions_eval::run(&lib, &nominal, &robust, n, out)?;
+                agent::missions_eval::run(&lib, &nominal, &robust, n, *pass_tables, out)?;
                 continue;
             }
             let (sn, sr) = tables(s);
@@ -288,6 +300,7 @@ fn real_main() -> Result<()> {
         stop_at_waypoints,
         ready_timeout,
         restart,
+        no_pass_tables,
     } = command
     else {
         unreachable!("bench handled above")
@@ -322,6 +335,7 @@ fn real_main() -> Result<()> {
                 anyhow::anyhow!("--ready-timeout must be a positive number of seconds")
             })?,
         restart,
+        pass_tables: !no_pass_tables && !stop_at_waypoints,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

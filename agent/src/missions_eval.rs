@@ -7,7 +7,8 @@
 //! directions, acceptance radius 1 m, no hold; the last is reached in hover. Policies:
 //! `robust` and `nominal` passing through the intermediate waypoints (the agent's default),
 //! `robust-stop` stopping at each (`ma-agent fly --stop-at-waypoints`), `wpnav` (the
-//! ArduPilot-like baseline, `crate::wpnav`) and `pursuit`.
+//! ArduPilot-like baseline, `crate::wpnav`) and `pursuit`; with `--pass-tables` also
+//! `robust-pass`, each mission with its own pass-through tables (`crate::pass_tables`).
 //! Per flight: the mission time, the worst miss (the true position's closest approach to
 //! each waypoint while it was active; a waypoint is missed beyond its radius), and the
 //! predicted time (the sum of the table's time-to-go at each leg's start).
@@ -100,16 +101,17 @@ pub fn fly_mission(
     name: &str,
     pass_through: bool,
 ) -> Result<MissionRow> {
-    let start_case = Case {
-        seed: case.seed,
-        start_heading_rad: 0.0,
-        start_trim: lib.hover,
-        goal: case.waypoints[0],
-        disturbances: case.disturbances,
+    let legs = legs_of(case, pass_through);
+    let g = match policy {
+        Some(p) => Guidance::new(p, lib, legs, CONTROL_DT_S),
+        None if name == "wpnav" => Guidance::wpnav(lib, legs, CONTROL_DT_S, WpnavParams::default()),
+        None => Guidance::pursuit(lib, legs, CONTROL_DT_S),
     };
-    let mut lp = start(&start_case, lib)?;
-    let legs: Vec<Leg> = case
-        .waypoints
+    fly_legs(case, lib, g, name)
+}
+
+fn legs_of(case: &MissionCase, pass_through: bool) -> Vec<Leg> {
+    case.waypoints
         .iter()
         .map(|w| Leg {
             north_m: w.north_m,
@@ -119,12 +121,24 @@ pub fn fly_mission(
             hold_s: 0.0,
             pass_through,
         })
-        .collect();
-    let mut g = match policy {
-        Some(p) => Guidance::new(p, lib, legs, CONTROL_DT_S),
-        None if name == "wpnav" => Guidance::wpnav(lib, legs, CONTROL_DT_S, WpnavParams::default()),
-        None => Guidance::pursuit(lib, legs, CONTROL_DT_S),
+        .collect()
+}
+
+/// Flies a mission with a ready guidance core.
+fn fly_legs(
+    case: &MissionCase,
+    lib: &Library,
+    mut g: Guidance<'_>,
+    name: &str,
+) -> Result<MissionRow> {
+    let start_case = Case {
+        seed: case.seed,
+        start_heading_rad: 0.0,
+        start_trim: lib.hover,
+        goal: case.waypoints[0],
+        disturbances: case.disturbances,
     };
+    let mut lp = start(&start_case, lib)?;
     let per = (CONTROL_DT_S / DT_S).round() as usize;
     let mut cmd = VelocityCommand {
         h_m: ALT_M,
@@ -177,6 +191,7 @@ pub fn run(
     nominal: &Policy,
     robust: &Policy,
     seeds: u64,
+    pass_tables: bool,
     out: &Path,
 ) -> Result<Vec<MissionRow>> {
     let cases = mission_cases(seeds);
@@ -184,13 +199,22 @@ pub fn run(
     let rows: Vec<MissionRow> = cases
         .par_iter()
         .map(|c| -> Result<Vec<MissionRow>> {
-            Ok(vec![
+            let mut rows = Vec::new();
+            if pass_tables {
+                let legs = legs_of(c, true);
+                let tables = crate::pass_tables::build(lib, robust, &legs, false)?;
+                let refs = tables.iter().map(Option::as_ref).collect();
+                let g = Guidance::new(robust, lib, legs, CONTROL_DT_S).with_pass_tables(refs);
+                rows.push(fly_legs(c, lib, g, "robust-pass")?);
+            }
+            rows.extend([
                 fly_mission(c, lib, Some(robust), "robust", true)?,
                 fly_mission(c, lib, Some(robust), "robust-stop", false)?,
                 fly_mission(c, lib, Some(nominal), "nominal", true)?,
                 fly_mission(c, lib, None, "pursuit", true)?,
                 fly_mission(c, lib, None, "wpnav", true)?,
-            ])
+            ]);
+            Ok(rows)
         })
         .collect::<Result<Vec<_>>>()?
         .into_iter()
@@ -250,8 +274,18 @@ fn report(rows: &[MissionRow], seeds: u64, wall_s: f64) -> String {
          |---|---|---|---|---|---|---|---|\n",
         rayon::current_num_threads()
     );
-    for p in ["robust", "robust-stop", "nominal", "wpnav", "pursuit"] {
+    for p in [
+        "robust-pass",
+        "robust",
+        "robust-stop",
+        "nominal",
+        "wpnav",
+        "pursuit",
+    ] {
         let rs = pick(p);
+        if rs.is_empty() {
+            continue;
+        }
         let t: Vec<f64> = rs
             .iter()
             .filter(|r| r.reached)
@@ -285,6 +319,16 @@ fn report(rows: &[MissionRow], seeds: u64, wall_s: f64) -> String {
     );
     for (label, a, b) in [
         (
+            "robust with pass-through tables faster than wpnav (ArduPilot-like)",
+            "robust-pass",
+            "wpnav",
+        ),
+        (
+            "pass-through tables faster than the look-ahead (robust-pass < robust)",
+            "robust-pass",
+            "robust",
+        ),
+        (
             "robust faster than wpnav (ArduPilot-like)",
             "robust",
             "wpnav",
@@ -298,6 +342,9 @@ fn report(rows: &[MissionRow], seeds: u64, wall_s: f64) -> String {
         ("robust faster than nominal", "robust", "nominal"),
     ] {
         let (ta, tb) = (times(a), times(b));
+        if ta.is_empty() || tb.is_empty() {
+            continue;
+        }
         let t = wilcoxon(&ta, &tb);
         let (m, lo, hi) = mean_difference_ci(&ta, &tb, 2000, 1);
         let verdict = if t.p_less < 0.05 {
@@ -314,8 +361,12 @@ fn report(rows: &[MissionRow], seeds: u64, wall_s: f64) -> String {
         );
     }
     md.push_str(
-        "\nThe predicted time of a mission is the sum of the table's time-to-go at each leg's start, each \
-         leg valued as a hover goal, so passing through makes the flights shorter than predicted.\n",
+        "\nThe predicted time of a mission is the sum of each leg's predicted time: the table's \
+         time-to-go at the leg's start, a hover goal's for the hover tables (so passing through with \
+         them flies shorter than predicted), and for a pass-through table its value less its terminal \
+         cost at entry. `robust-pass` (with `--pass-tables`): each mission's own pass-through tables, \
+         solved in memory. With the paper's 3 m/s library the table policies fly at up to 3 m/s, \
+         wpnav at up to 10 m/s: compare with `--library envelope`.\n",
     );
     md
 }

@@ -6,6 +6,7 @@ use crate::frame::{coast, goal_after, Motion, RigidF32};
 use crate::grid::GridSpec;
 use crate::library::Library;
 use crate::perturbation::{Aggregate, PolicySpec};
+use crate::table::Terminal;
 
 /// A trim slower than this, and turning slower than [`MIN_COAST_RATE_RAD_S`], is treated as
 /// stationary: coasting in it makes no progress. A characterized hover has a mean drift of
@@ -72,15 +73,39 @@ pub struct Model {
 }
 
 impl Model {
+    /// The value of being at body goal coordinates (gx, gy) in trim q if that is in the
+    /// goal set: hover inside the target radius (0), or, with a pass-through
+    /// [`Terminal`], any trim inside it (the terminal cost). None: not in the goal set.
+    #[inline]
+    pub fn goal_value(
+        &self,
+        grid: &GridSpec,
+        terminal: Option<&Terminal>,
+        q: usize,
+        gx: f32,
+        gy: f32,
+    ) -> Option<f32> {
+        let r = grid.radius_m as f32;
+        if gx * gx + gy * gy > r * r {
+            return None;
+        }
+        match terminal {
+            Some(t) => Some(t.at(grid, q, gx, gy)),
+            None if q == self.hover => Some(0.0),
+            None => None,
+        }
+    }
+
     /// Value of starting maneuver position `p` with the goal at body coordinates
     /// (gx, gy): `AGG_j [T_p + j eps_T + J(m_j(s), to(p))]` (Eq. 15's inner term), J read
-    /// from `values` (all trims' slabs, as in [`crate::table::CostTable`]) and exactly 0
-    /// for hover within the target radius. The solver's M_p tables and the online policy
-    /// both evaluate it here.
+    /// from `values` (all trims' slabs, as in [`crate::table::CostTable`]) or, in the goal
+    /// set, its value ([`Model::goal_value`]). The solver's M_p tables and the online
+    /// policy both evaluate it here.
     #[inline]
     pub fn maneuver_value(
         &self,
         grid: &GridSpec,
+        terminal: Option<&Terminal>,
         values: &[f32],
         gx: f32,
         gy: f32,
@@ -89,15 +114,13 @@ impl Model {
         let m = &self.maneuvers[p];
         let slab = grid.slab();
         let to_slab = &values[m.to * slab..(m.to + 1) * slab];
-        let (to_hover, to_stationary) = (m.to == self.hover, self.stationary[m.to]);
-        let radius_sq = (grid.radius_m * grid.radius_m) as f32;
+        let to_stationary = self.stationary[m.to];
         let mut acc = self.agg.init();
         for pt in &m.points {
             let (x, y) = goal_after(gx, gy, &pt.motion);
-            let jv = if to_hover && x * x + y * y <= radius_sq {
-                0.0
-            } else {
-                grid.stencil_for(to_stationary, x, y).apply(to_slab)
+            let jv = match self.goal_value(grid, terminal, m.to, x, y) {
+                Some(v) => v,
+                None => grid.stencil_for(to_stationary, x, y).apply(to_slab),
             };
             acc = self.agg.fold(acc, pt.w, pt.cost_s + jv);
         }

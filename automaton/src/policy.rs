@@ -77,7 +77,6 @@ pub struct Policy {
     /// coast motion (row-major: duration, then point).
     coast_taus: Vec<Vec<f32>>,
     coast_motions: Vec<Vec<RigidF32>>,
-    radius_sq: f32,
     /// Per trim: the solver's M_p tables at the grid nodes (maneuvers leaving the trim
     /// interleaved per node), their per-node minimum over p, and the smallest time cost
     /// of any maneuver point leaving it: the bounds that let a query skip coast samples.
@@ -127,7 +126,6 @@ impl Policy {
                 ),
             });
         }
-        let r = table.header.grid.radius_m as f32;
         let (mut m_values, mut m_mins, mut min_cost_s) = (Vec::new(), Vec::new(), Vec::new());
         let nb = grid.n_bearing;
         for q in 0..lib.trims.len() {
@@ -141,7 +139,14 @@ impl Policy {
                     let (gx, gy) = ((d * cb) as f32, (d * sb) as f32);
                     let mut mn = f32::INFINITY;
                     for &p in out {
-                        let v = model.maneuver_value(&grid, &table.values, gx, gy, p);
+                        let v = model.maneuver_value(
+                            &grid,
+                            table.header.terminal.as_ref(),
+                            &table.values,
+                            gx,
+                            gy,
+                            p,
+                        );
                         vals.push(v);
                         mn = mn.min(v);
                     }
@@ -150,10 +155,17 @@ impl Policy {
             }
             m_values.push(vals);
             m_mins.push(mins);
+            // A pass-through goal can end a coast with no maneuver: its terminal cost
+            // bounds from below too.
+            let t_min = table
+                .header
+                .terminal
+                .as_ref()
+                .map_or(f32::INFINITY, |t| t.min_s(nb, q));
             min_cost_s.push(
                 out.iter()
                     .flat_map(|&p| model.maneuvers[p].points.iter().map(|pt| pt.cost_s))
-                    .fold(f32::INFINITY, f32::min),
+                    .fold(t_min, f32::min),
             );
         }
         Ok(Policy {
@@ -161,7 +173,6 @@ impl Policy {
             dt_s,
             coast_taus,
             coast_motions,
-            radius_sq: r * r,
             m_values,
             m_mins,
             min_cost_s,
@@ -170,11 +181,19 @@ impl Policy {
         })
     }
 
-    /// J at a goal position (body coordinates) in trim q; 0 in the goal set.
+    /// The goal set's value at a goal position (body coordinates) in trim q, if there.
+    #[inline]
+    fn goal_value(&self, gx: f32, gy: f32, q: usize) -> Option<f32> {
+        let h = &self.table.header;
+        self.model
+            .goal_value(&h.grid, h.terminal.as_ref(), q, gx, gy)
+    }
+
+    /// J at a goal position (body coordinates) in trim q; the goal set's value there.
     #[inline]
     fn lookup(&self, gx: f32, gy: f32, q: usize) -> f32 {
-        if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
-            return 0.0;
+        if let Some(v) = self.goal_value(gx, gy, q) {
+            return v;
         }
         let st = self
             .table
@@ -193,9 +212,9 @@ impl Policy {
     /// Value of starting maneuver position `p` now.
     #[inline]
     fn maneuver_value(&self, gx: f32, gy: f32, p: usize) -> f32 {
-        let grid = &self.table.header.grid;
+        let h = &self.table.header;
         self.model
-            .maneuver_value(grid, &self.table.values, gx, gy, p)
+            .maneuver_value(&h.grid, h.terminal.as_ref(), &self.table.values, gx, gy, p)
     }
 
     /// Best action (tau, p) and the best one ending in another maneuver, at (d, b, q).
@@ -265,7 +284,7 @@ impl Policy {
         }
         let (s, c) = b_rad.sin_cos();
         let (gx, gy) = ((d_m * c) as f32, (d_m * s) as f32);
-        if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
+        if self.goal_value(gx, gy, q).is_some() {
             return at_goal();
         }
         let agg = self.model.agg;
@@ -289,6 +308,7 @@ impl Policy {
         let motions = &self.coast_motions[q];
         let mut stencils = [crate::grid::Stencil::default(); MAX_POINTS];
         let mut ends = [(0.0f32, 0.0f32); MAX_POINTS];
+        let mut goals = [None; MAX_POINTS];
         let mut tmp = [0.0f32; MAX_QUERY_MANEUVERS];
         let mut acc = [0.0f32; MAX_QUERY_MANEUVERS];
         for (t, &tau) in self.coast_taus[q].iter().enumerate() {
@@ -296,13 +316,16 @@ impl Policy {
             if tau + self.min_cost_s[q] >= b2 {
                 break; // coasting longer cannot beat the runner-up
             }
-            // Exact bound first: no primitive makes good more than the speed bound.
+            // Exact bound first: no primitive makes good more than the speed bound. A coast
+            // end in the goal set (a pass-through goal's circle) is worth its goal value.
             let mut lb = agg.init();
             for i in 0..ni {
                 let (x, y) = goal_after(gx, gy, &motions[t * ni + i]);
                 ends[i] = (x, y);
+                goals[i] = self.goal_value(x, y, q);
                 let reach_s = ((x * x + y * y).sqrt() - radius) * self.inv_speed;
-                lb = agg.fold(lb, weights[i].w, reach_s.max(self.min_cost_s[q]));
+                let v = goals[i].unwrap_or(reach_s.max(self.min_cost_s[q]));
+                lb = agg.fold(lb, weights[i].w, v);
             }
             if tau + lb >= b2 {
                 continue;
@@ -311,14 +334,18 @@ impl Policy {
             for i in 0..ni {
                 let (x, y) = ends[i];
                 stencils[i] = grid.stencil_for(stationary, x, y);
-                lb = agg.fold(lb, weights[i].w, stencils[i].apply(mmins));
+                let v = goals[i].unwrap_or_else(|| stencils[i].apply(mmins));
+                lb = agg.fold(lb, weights[i].w, v);
             }
             if tau + lb >= b2 {
                 continue;
             }
             acc[..np].fill(agg.init());
             for i in 0..ni {
-                stencils[i].apply_interleaved(mvals, np, &mut tmp);
+                match goals[i] {
+                    Some(g) => tmp[..np].fill(g),
+                    None => stencils[i].apply_interleaved(mvals, np, &mut tmp),
+                }
                 for pi in 0..np {
                     acc[pi] = agg.fold(acc[pi], weights[i].w, tmp[pi]);
                 }
@@ -344,7 +371,10 @@ impl Policy {
                 let mut acc = agg.init();
                 for i in 0..ni {
                     let (x, y) = goal_after(gx, gy, &motions[t * ni + i]);
-                    acc = agg.fold(acc, weights[i].w, self.maneuver_value(x, y, out[pi]));
+                    let v = self
+                        .goal_value(x, y, q)
+                        .unwrap_or_else(|| self.maneuver_value(x, y, out[pi]));
+                    acc = agg.fold(acc, weights[i].w, v);
                 }
                 if tau + acc < mine[pi].1 {
                     mine[pi] = (tau, tau + acc);
@@ -364,7 +394,7 @@ impl Policy {
     ) -> Decision {
         let (s, c) = b_rad.sin_cos();
         let (gx, gy) = ((d_m * c) as f32, (d_m * s) as f32);
-        if q == self.model.hover && gx * gx + gy * gy <= self.radius_sq {
+        if self.goal_value(gx, gy, q).is_some() {
             return at_goal();
         }
         let out = &self.model.outgoing[q];
@@ -388,7 +418,10 @@ impl Policy {
                 for (i, pt) in pts.iter().enumerate() {
                     let mo = &self.coast_motions[q][k * pts.len() + i];
                     let (x, y) = goal_after(gx, gy, mo);
-                    acc = agg.fold(acc, pt.w, self.maneuver_value(x, y, p));
+                    let v = self
+                        .goal_value(x, y, q)
+                        .unwrap_or_else(|| self.maneuver_value(x, y, p));
+                    acc = agg.fold(acc, pt.w, v);
                 }
                 let v = tau + acc;
                 if v < mine[pi].1 {

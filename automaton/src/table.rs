@@ -64,6 +64,44 @@ pub struct Convergence {
     pub unreachable_nodes: u64,
 }
 
+/// A pass-through goal (issue 11): the leg ends on entering the target circle in any
+/// trim, and what follows is valued by the terminal cost: per trim and grid bearing, the
+/// time to go from entering the circle with the waypoint at that relative bearing (the
+/// next leg's value, `cost-tables`' `passthrough` module). Without it a table's goal is
+/// hover inside the circle, at no cost.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Terminal {
+    /// Trim-major: `values_s[q * n_bearing + m]`, s, finite.
+    pub values_s: Vec<f32>,
+    /// Where it comes from, for people and cache keys: the next waypoint's distance from
+    /// this one, m, and the turn from this leg's direction to the next's, rad (clockwise).
+    pub next_distance_m: f64,
+    pub turn_rad: f64,
+}
+
+impl Terminal {
+    /// The terminal cost in trim q with the waypoint at body coordinates (gx, gy),
+    /// interpolated linearly in bearing (periodic).
+    #[inline]
+    pub fn at(&self, grid: &crate::grid::GridSpec, q: usize, gx: f32, gy: f32) -> f32 {
+        let nb = grid.n_bearing;
+        let row = &self.values_s[q * nb..(q + 1) * nb];
+        let b = crate::frame::fast_atan2(gy, gx);
+        let f = ((b + std::f32::consts::PI) / grid.bearing_step_rad() as f32).rem_euclid(nb as f32);
+        let m0 = (f as usize).min(nb - 1);
+        let w = f - m0 as f32;
+        row[m0] * (1.0 - w) + row[(m0 + 1) % nb] * w
+    }
+
+    /// Smallest value over every trim and bearing of trim q.
+    pub fn min_s(&self, n_bearing: usize, q: usize) -> f32 {
+        self.values_s[q * n_bearing..(q + 1) * n_bearing]
+            .iter()
+            .copied()
+            .fold(f32::INFINITY, f32::min)
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TableHeader {
     pub library_name: String,
@@ -75,6 +113,9 @@ pub struct TableHeader {
     pub policy: PolicySpec,
     pub solver: SolverSettings,
     pub convergence: Convergence,
+    /// Pass-through goal; None: hover inside the target radius (tables before it had none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terminal: Option<Terminal>,
 }
 
 #[derive(Debug, thiserror::Error)]

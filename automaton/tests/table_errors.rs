@@ -29,6 +29,7 @@ fn table(lib: &Library) -> CostTable {
             converged: true,
             unreachable_nodes: 0,
         },
+        terminal: None,
     };
     CostTable { header, values }
 }

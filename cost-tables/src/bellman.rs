@@ -54,7 +54,7 @@ use std::time::Instant;
 use automaton::frame::{goal_after, RigidF32};
 use automaton::grid::{GridSpec, Stencil, BIG_S, UNREACHABLE_ABOVE};
 use automaton::model::Model;
-use automaton::table::{hex, Convergence, CostTable, SolverSettings, TableHeader};
+use automaton::table::{hex, Convergence, CostTable, SolverSettings, TableHeader, Terminal};
 use automaton::{Library, PolicySpec};
 use rayon::prelude::*;
 
@@ -172,7 +172,31 @@ pub fn solve(
     settings: SolverSettings,
     progress: &mut dyn FnMut(u32, f64),
 ) -> Result<(CostTable, Stats), SolveError> {
+    solve_with_terminal(lib, grid, policy, settings, None, progress)
+}
+
+/// [`solve`] for a pass-through goal: entering the target circle in any trim ends the leg
+/// at the terminal's cost (see `automaton::table::Terminal`); None: hover in the circle.
+pub fn solve_with_terminal(
+    lib: &Library,
+    grid: GridSpec,
+    policy: PolicySpec,
+    settings: SolverSettings,
+    terminal: Option<Terminal>,
+    progress: &mut dyn FnMut(u32, f64),
+) -> Result<(CostTable, Stats), SolveError> {
     policy.validate().map_err(SolveError::Policy)?;
+    if let Some(t) = &terminal {
+        if t.values_s.len() != grid.n_bearing * lib.trims.len()
+            || t.values_s.iter().any(|v| !(v.is_finite() && *v >= 0.0))
+        {
+            return Err(SolveError::Grid(format!(
+                "terminal cost: {} values, want {} finite and >= 0",
+                t.values_s.len(),
+                grid.n_bearing * lib.trims.len()
+            )));
+        }
+    }
     if grid.n_d < 2
         || grid.n_bearing < 4
         || !(grid.dd_m > 0.0)
@@ -182,7 +206,7 @@ pub fn solve(
         return Err(SolveError::Grid(format!("{grid:?}")));
     }
     let start = Instant::now();
-    let (values, mut stats) = iterate(lib, grid, policy, settings, progress)?;
+    let (values, mut stats) = iterate(lib, grid, policy, settings, terminal.as_ref(), progress)?;
     stats.wall_s = start.elapsed().as_secs_f64();
     stats.backups_per_s = stats.backups as f64 / stats.wall_s.max(1e-9);
     let header = TableHeader {
@@ -198,6 +222,7 @@ pub fn solve(
             converged: stats.converged,
             unreachable_nodes: stats.unreachable_nodes,
         },
+        terminal,
     };
     Ok((CostTable { header, values }, stats))
 }
@@ -223,6 +248,7 @@ struct Sweeper<'a> {
     inv_dd: f32,
     inv_speed: f32,
     hover: usize,
+    terminal: Option<&'a Terminal>,
 }
 
 /// Per trim: the M_p tables (interleaved per node), which distance rows hold any value
@@ -249,7 +275,9 @@ impl Sweeper<'_> {
                 for b in 0..nb {
                     let (gx, gy) = self.node_xy[k * nb + b];
                     for (pi, &p) in w.maneuvers.iter().enumerate() {
-                        let v = self.model.maneuver_value(&self.grid, j, gx, gy, p);
+                        let v = self
+                            .model
+                            .maneuver_value(&self.grid, self.terminal, j, gx, gy, p);
                         row[b * np + pi] = v.min(BIG_S);
                     }
                 }
@@ -288,13 +316,14 @@ impl Sweeper<'_> {
             .map(|(k, (out, act))| {
                 let mut res = 0.0f64;
                 let mut newly = 0u64;
-                if q == self.hover && k < self.goal_rows {
+                if (q == self.hover || self.terminal.is_some()) && k < self.goal_rows {
                     return (res, newly);
                 }
                 let mut acc = [0.0f32; MAX_MANEUVERS_PER_TRIM];
                 let mut tmp = [0.0f32; MAX_MANEUVERS_PER_TRIM];
                 let mut ends = [(0.0f32, 0.0f32); MAX_TRIM_POINTS];
                 let mut stencils = [Stencil::default(); MAX_TRIM_POINTS];
+                let mut goals = [None; MAX_TRIM_POINTS];
                 let ni = w.coast.weights.len();
                 for b in 0..nb {
                     let node = k * nb + b;
@@ -320,12 +349,16 @@ impl Sweeper<'_> {
                         for i in 0..ni {
                             let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
                             ends[i] = (x, y);
+                            // A coast end in the goal set (a pass-through circle): its value.
+                            goals[i] = self.model.goal_value(grid, self.terminal, q, x, y);
                             let mut d = (x * x + y * y).sqrt();
                             if stationary {
                                 d = grid.same_side_m(d);
                             }
                             let k0 = ((d * self.inv_dd) as usize).min(self.last_row);
-                            let lbi = if m.rows[k0] || m.rows[k0 + 1] {
+                            let lbi = if let Some(g) = goals[i] {
+                                g
+                            } else if m.rows[k0] || m.rows[k0 + 1] {
                                 ((d - radius) * self.inv_speed).max(w.min_cost_s)
                             } else {
                                 BIG_S // every M value around this end point is unreachable
@@ -339,14 +372,18 @@ impl Sweeper<'_> {
                         for i in 0..ni {
                             let (x, y) = ends[i];
                             stencils[i] = grid.stencil_for(stationary, x, y);
-                            lb = agg.fold(lb, w.coast.weights[i], stencils[i].apply(&m.mins));
+                            let v = goals[i].unwrap_or_else(|| stencils[i].apply(&m.mins));
+                            lb = agg.fold(lb, w.coast.weights[i], v);
                         }
                         if tau + lb >= best {
                             continue;
                         }
                         acc[..np].fill(agg.init());
                         for i in 0..ni {
-                            stencils[i].apply_interleaved(&m.values, np, &mut tmp);
+                            match goals[i] {
+                                Some(g) => tmp[..np].fill(g),
+                                None => stencils[i].apply_interleaved(&m.values, np, &mut tmp),
+                            }
                             let wi = w.coast.weights[i];
                             for pi in 0..np {
                                 acc[pi] = agg.fold(acc[pi], wi, tmp[pi]);
@@ -398,7 +435,7 @@ impl Sweeper<'_> {
             .enumerate()
             .map(|(k, (out, act))| {
                 let mut res = 0.0f64;
-                if q == self.hover && k < self.goal_rows {
+                if (q == self.hover || self.terminal.is_some()) && k < self.goal_rows {
                     return res;
                 }
                 for b in 0..nb {
@@ -415,12 +452,13 @@ impl Sweeper<'_> {
                             let mut acc = agg.init();
                             for i in 0..ni {
                                 let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
-                                let st = grid.stencil_for(stationary, x, y);
-                                acc = agg.fold(
-                                    acc,
-                                    w.coast.weights[i],
-                                    st.apply_strided(&m.values, np, pi),
-                                );
+                                let v = match self.model.goal_value(grid, self.terminal, q, x, y) {
+                                    Some(g) => g,
+                                    None => grid
+                                        .stencil_for(stationary, x, y)
+                                        .apply_strided(&m.values, np, pi),
+                                };
+                                acc = agg.fold(acc, w.coast.weights[i], v);
                             }
                             w.coast.taus[t] + acc
                         }
@@ -446,6 +484,7 @@ fn iterate(
     grid: GridSpec,
     policy: PolicySpec,
     settings: SolverSettings,
+    terminal: Option<&Terminal>,
     progress: &mut dyn FnMut(u32, f64),
 ) -> Result<(Vec<f32>, Stats), SolveError> {
     let model = Model::new(lib, policy);
@@ -462,10 +501,12 @@ fn iterate(
                 count: maneuvers.len(),
             });
         }
+        // A pass-through goal can end a coast with no maneuver: its cost bounds too.
+        let t_min = terminal.map_or(f32::INFINITY, |t| t.min_s(nb, q));
         let min_cost_s = maneuvers
             .iter()
             .flat_map(|&p| model.maneuvers[p].points.iter().map(|pt| pt.cost_s))
-            .fold(f32::INFINITY, f32::min);
+            .fold(t_min, f32::min);
         work.push(TrimWork {
             maneuvers,
             coast: coast_samples(&model, q, lib, &grid, &settings),
@@ -494,12 +535,23 @@ fn iterate(
         inv_dd: (1.0 / grid.dd_m) as f32,
         inv_speed: 1.0 / model.speed_bound(),
         hover: lib.hover,
+        terminal,
     };
 
     let mut j = vec![BIG_S; grid.len()];
     for k in 0..goal_rows {
-        let i = grid.index(lib.hover, k, 0);
-        j[i..i + nb].fill(0.0);
+        match terminal {
+            None => {
+                let i = grid.index(lib.hover, k, 0);
+                j[i..i + nb].fill(0.0);
+            }
+            Some(t) => {
+                for q in 0..nq {
+                    let i = grid.index(q, k, 0);
+                    j[i..i + nb].copy_from_slice(&t.values_s[q * nb..(q + 1) * nb]);
+                }
+            }
+        }
     }
     let mut actions = vec![NO_ACTION; grid.len()];
     // Per trim and distance row: whether any M value of the row is below BIG (reachable,

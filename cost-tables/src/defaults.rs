@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use automaton::table::Terminal;
 use automaton::{CostTable, GridSpec, Library, PolicySpec, SolverSettings};
 
 /// Default primitive library of the reproduction, `cost-tables` and `ma-agent eval`: the
@@ -111,14 +112,28 @@ pub fn cached_table_path(
     policy: &PolicySpec,
     solver: &SolverSettings,
 ) -> PathBuf {
+    cached_path(lib, grid, policy, solver, None)
+}
+
+/// [`cached_table_path`] for a table with a pass-through terminal cost (its values are
+/// part of the key).
+fn cached_path(
+    lib: &Library,
+    grid: &GridSpec,
+    policy: &PolicySpec,
+    solver: &SolverSettings,
+    terminal: Option<&Terminal>,
+) -> PathBuf {
     let key = serde_json::to_string(&(grid, policy, solver)).expect("settings serialize");
-    let name = format!(
-        "{}-{:?}-{}.mat",
-        lib.meta.name,
-        policy.kind,
-        fingerprint(&[&lib.content_hash()[..], key.as_bytes()].concat())
-    )
-    .to_lowercase();
+    let mut bytes = [&lib.content_hash()[..], key.as_bytes()].concat();
+    let kind = match terminal {
+        None => format!("{:?}", policy.kind),
+        Some(t) => {
+            bytes.extend(t.values_s.iter().flat_map(|v| v.to_le_bytes()));
+            format!("{:?}-pass", policy.kind)
+        }
+    };
+    let name = format!("{}-{kind}-{}.mat", lib.meta.name, fingerprint(&bytes)).to_lowercase();
     cache_dir().join(name)
 }
 
@@ -131,9 +146,26 @@ pub fn load_or_build(
     solver: SolverSettings,
     build: impl FnOnce() -> anyhow::Result<CostTable>,
 ) -> anyhow::Result<(CostTable, PathBuf, bool)> {
-    let path = cached_table_path(lib, &grid, &policy, &solver);
+    load_or_build_pass(lib, grid, policy, solver, None, build)
+}
+
+/// [`load_or_build`] for a table with a pass-through terminal cost (None: hover goal).
+pub fn load_or_build_pass(
+    lib: &Library,
+    grid: GridSpec,
+    policy: PolicySpec,
+    solver: SolverSettings,
+    terminal: Option<&Terminal>,
+    build: impl FnOnce() -> anyhow::Result<CostTable>,
+) -> anyhow::Result<(CostTable, PathBuf, bool)> {
+    let path = cached_path(lib, &grid, &policy, &solver, terminal);
     if let Ok(t) = CostTable::load_for(&path, lib) {
-        if t.header.grid == grid && t.header.policy == policy && t.header.solver == solver {
+        let h = &t.header;
+        if h.grid == grid
+            && h.policy == policy
+            && h.solver == solver
+            && h.terminal.as_ref() == terminal
+        {
             return Ok((t, path, false));
         }
     }

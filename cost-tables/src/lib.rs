@@ -6,6 +6,7 @@
 pub mod bellman;
 pub mod defaults;
 pub mod figures;
+pub mod passthrough;
 pub mod provisional;
 
-pub use bellman::{solve, SolveError, Stats};
+pub use bellman::{solve, solve_with_terminal, SolveError, Stats};

@@ -320,3 +320,50 @@ fn pruned_queries_match_the_exhaustive_search() {
     );
     assert!(p99 <= 0.01 && max <= 1.0, "regret p99 {p99} s, max {max} s");
 }
+
+/// A pass-through goal (issue 11) with a zero terminal cost is "enter the circle at any
+/// speed": never slower than hovering in it, and much faster from a forward trim; every
+/// trim inside the circle is a goal state for the policy.
+#[test]
+fn pass_through_goal_is_entered_sooner_than_hover_is_reached() {
+    let lib = default_lib();
+    let grid = GridSpec::new(12.0, 0.5, 36, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    let hover = build(&lib, grid, PolicySpec::robust());
+    let terminal = automaton::table::Terminal {
+        values_s: vec![0.0; grid.n_bearing * lib.trims.len()],
+        next_distance_m: 0.0,
+        turn_rad: 0.0,
+    };
+    let (pass, stats) = cost_tables::passthrough::build(
+        &lib,
+        grid,
+        PolicySpec::robust(),
+        SolverSettings::default(),
+        terminal,
+    )
+    .unwrap();
+    assert!(stats.converged, "{stats:?}");
+    let worse = hover
+        .values
+        .iter()
+        .zip(&pass.values)
+        .filter(|(h, p)| **p > **h + 1e-3)
+        .count();
+    assert_eq!(worse, 0, "pass-through values above hover values");
+    let (hp, pp) = (
+        Policy::new(hover, &lib, 0.05).unwrap(),
+        Policy::new(pass, &lib, 0.05).unwrap(),
+    );
+    // Forward at 3 m/s, goal 10 m dead ahead: coast in (about 9.5 / 3 s), no stop.
+    let q = lib
+        .trims
+        .iter()
+        .position(|t| t.u_cmd == 3.0 && t.r_cmd == 0.0 && t.v_cmd == 0.0)
+        .unwrap();
+    let (jh, jp) = (hp.time_to_go(10.0, 0.0, q), pp.time_to_go(10.0, 0.0, q));
+    assert!(
+        (jp - 9.5 / 3.0).abs() < 0.5 && jh > jp + 1.0,
+        "hover {jh} s, pass {jp} s"
+    );
+    assert!(pp.decide(0.3, 1.0, q).at_goal && !hp.decide(0.3, 1.0, q).at_goal);
+}
