@@ -145,7 +145,7 @@ fn coast_samples(
 
 /// Trims in update order: by number of maneuvers needed to reach hover (fewest first),
 /// hover last, ties in library order.
-fn update_order(lib: &Library) -> Vec<usize> {
+pub(crate) fn update_order(lib: &Library) -> Vec<usize> {
     let n = lib.trims.len();
     let mut hops = vec![usize::MAX; n];
     hops[lib.hover] = 0;

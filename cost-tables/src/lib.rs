@@ -8,5 +8,6 @@ pub mod defaults;
 pub mod figures;
 pub mod passthrough;
 pub mod provisional;
+pub mod reference;
 
 pub use bellman::{solve, solve_with_terminal, SolveError, Stats};

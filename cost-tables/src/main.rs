@@ -549,6 +549,34 @@ fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
         builds.push((pol.kind, stats));
         tables.push(t);
     }
+    // The solver against the plain reference loops of the same backup
+    // (`cost_tables::reference`), robust, on a grid small enough for the reference.
+    let small = GridSpec::new(12.0, 0.5, 36, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    let t0 = Instant::now();
+    let (_, ref_sweeps) = cost_tables::reference::solve_reference(
+        &lib,
+        small,
+        PolicySpec::robust(),
+        SolverSettings::default(),
+    );
+    let reference_s = t0.elapsed().as_secs_f64();
+    let (_, fast) = solve(
+        &lib,
+        small,
+        PolicySpec::robust(),
+        SolverSettings::default(),
+        &mut |_, _| {},
+    )?;
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let (_, fast1) = one.install(|| {
+        solve(
+            &lib,
+            small,
+            PolicySpec::robust(),
+            SolverSettings::default(),
+            &mut |_, _| {},
+        )
+    })?;
     let policy = Policy::new(tables.pop().expect("robust table"), &lib, 0.01)?;
     let qb = query_bench(&policy, lib.trims.len(), queries);
     let pct = |lat: &[f64], p: f64| lat[((lat.len() - 1) as f64 * p) as usize];
@@ -575,6 +603,12 @@ fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
         "regret_s": {"mean": qb.regret_s.iter().sum::<f64>() / queries as f64,
                      "p99": pct(&qb.regret_s, 0.99), "max": pct(&qb.regret_s, 1.0)},
         "load_ms": load_ms,
+        "reference_build": {
+            "grid": "robust, D_max 12 m, 0.5 m, 36 bearings",
+            "reference_s": reference_s, "reference_sweeps": ref_sweeps,
+            "solver_s": fast.wall_s, "solver_1_thread_s": fast1.wall_s,
+            "speedup": reference_s / fast.wall_s, "speedup_1_thread": reference_s / fast1.wall_s,
+        },
     });
     if json_out {
         println!("{out}");
@@ -611,6 +645,15 @@ fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
             pct(&qb.regret_s, 1.0)
         );
         println!("table load: {load_ms:.1} ms");
+        println!(
+            "solver vs the reference loops (robust, 12 m / 0.5 m / 36 bearings): reference {reference_s:.2} s \
+             ({ref_sweeps} sweeps), solver {:.3} s ({} threads; {:.1}x), on 1 thread {:.3} s ({:.1}x)",
+            fast.wall_s,
+            rayon::current_num_threads(),
+            reference_s / fast.wall_s,
+            fast1.wall_s,
+            reference_s / fast1.wall_s
+        );
     }
     Ok(())
 }

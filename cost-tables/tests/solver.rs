@@ -367,3 +367,35 @@ fn pass_through_goal_is_entered_sooner_than_hover_is_reached() {
     );
     assert!(pp.decide(0.3, 1.0, q).at_goal && !hp.decide(0.3, 1.0, q).at_goal);
 }
+
+/// The fast solver (pruning, policy evaluations, parallel sweeps) against the plain
+/// reference loops of the same backup: the same values within twice the tolerance, so
+/// the pruning skips nothing that matters.
+#[test]
+fn fast_solver_matches_the_reference_loops() {
+    let lib = default_lib();
+    let grid = GridSpec::new(8.0, 0.5, 24, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    for spec in [PolicySpec::nominal(), PolicySpec::robust()] {
+        let fast = build(&lib, grid, spec);
+        let (reference, _) =
+            cost_tables::reference::solve_reference(&lib, grid, spec, SolverSettings::default());
+        let worst = fast
+            .values
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| if *b > 1e6 { 0.0 } else { (a - b).abs() })
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst < 2e-3,
+            "{:?}: largest difference {worst} s",
+            spec.kind
+        );
+        assert_eq!(
+            fast.values
+                .iter()
+                .filter(|v| !v.is_finite() || **v > 1e6)
+                .count(),
+            reference.iter().filter(|v| **v > 1e6).count()
+        );
+    }
+}
