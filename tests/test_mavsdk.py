@@ -1,6 +1,6 @@
 """Issue 16: MAVSDK-Python (pinned, its C++ core bundled in the wheel) flies the bundled
-simulator as it flies ArduPilot: connection, telemetry (position, battery, health and
-the pre-arm bit), parameters, mission_raw upload and download, arming on the ground,
+simulator as it flies ArduPilot: connection, telemetry rates asked for (nothing streams
+before), telemetry (position, battery, health and the pre-arm bit), parameters, mission_raw upload and download, arming on the ground,
 goto (DO_REPOSITION), offboard body velocity (GUIDED), land and the automatic disarm."""
 import asyncio
 import math
@@ -34,6 +34,10 @@ async def session(port, on_ground):
         system = await mavsdk.first_autopilot(timeout_s=10.0)
         assert system is not None, "MAVSDK found no autopilot"
         tel, act = TelemetryAsync(system), ActionAsync(system)
+        # As on ArduPilot, nothing streams until asked: MAVSDK asks with SET_MESSAGE_INTERVAL.
+        for set_rate in (tel.set_rate_position, tel.set_rate_battery, tel.set_rate_velocity_ned,
+                         tel.set_rate_in_air, tel.set_rate_gps_info, tel.set_rate_health):
+            await set_rate(4.0)
         pos = await first(tel.subscribe_position(), lambda p: not math.isnan(p.latitude_deg), 15)
         battery = await first(tel.subscribe_battery(), lambda b: not math.isnan(b.voltage_v), 15)
         assert 20.0 < battery.voltage_v < 26.0 and battery.remaining_percent > 50, battery

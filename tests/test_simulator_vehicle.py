@@ -402,7 +402,7 @@ def test_udp_out_like_sitl(tmp_path):
 def test_tlog_is_read_back_by_pymavlink(tmp_path):
     tlog = tmp_path / "flight.tlog"
     proc = subprocess.run([str(binary("xcell-sim")), "--tcp", "127.0.0.1:0", "--speedup", "20",
-                           "--duration", "20", "--tlog", str(tlog), "--udp", "127.0.0.1:9"],
+                           "--duration", "20", "--tlog", str(tlog), "--udp", "127.0.0.1:9", "--lenient"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     log = mavutil.mavlink_connection(str(tlog), dialect="ardupilotmega")
@@ -448,3 +448,42 @@ def test_bad_command_line_input_is_refused_clearly():
         p = subprocess.run([exe, "--tcp", "127.0.0.1:0", *args], capture_output=True, text=True, timeout=10)
         assert p.returncode != 0 and needle in p.stderr, (args, p.stderr)
         assert "panicked" not in p.stderr
+
+
+def test_strict_like_ardupilot_streams_rc_and_runup():
+    """Issue 16, --strict (the default) against --lenient: a new link gets HEARTBEAT only
+    until it asks for streams; RC_CHANNELS_OVERRIDE counts only from MAV_GCS_SYSID (255);
+    a mode without manual throttle is refused while the rotor runs up."""
+    sim = Sim(binary("xcell-sim"), "--seed", "4", "--param", "H_RSC_RUNUP_TIME=4", speedup=4.0)
+    lenient = Sim(binary("xcell-sim"), "--seed", "4", "--lenient", speedup=4.0)
+    try:
+        quiet = sim.connect(streams_hz=0)
+        seen = set()
+        deadline = time.time() + 1.5
+        while time.time() < deadline:
+            msg = quiet.recv_match(blocking=True, timeout=0.2)
+            if msg is not None:
+                seen.add(msg.get_type())
+        assert seen <= {"HEARTBEAT", "STATUSTEXT"} and "HEARTBEAT" in seen, seen
+        chatty = lenient.connect(streams_hz=0)
+        assert lenient.recv("ATTITUDE", 2.0, m=chatty) is not None, "--lenient streams unasked"
+        quiet.mav.request_data_stream_send(1, 1, M.MAV_DATA_STREAM_ALL, 4, 1)
+        assert sim.recv("ATTITUDE", 2.0, m=quiet) is not None, "streams once asked"
+        # RC 8 high (interlock on) from system 42 is ignored; from 255 it counts.
+        other = sim.connect(source_system=42)
+        other.mav.rc_channels_override_send(1, 1, *([65535] * 7), 2000)
+        assert sim.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED, \
+            "an interlock raised by a non-GCS system must not block arming"
+        assert sim.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0) == M.MAV_RESULT_ACCEPTED
+        # GUIDED refused while the rotor spools up, accepted once it has.
+        assert sim.set_mode("STABILIZE") == M.MAV_RESULT_ACCEPTED
+        assert sim.interlock(False) == M.MAV_RESULT_ACCEPTED
+        assert sim.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+        assert sim.interlock(True) == M.MAV_RESULT_ACCEPTED
+        assert sim.set_mode("GUIDED") == M.MAV_RESULT_FAILED
+        assert sim.statustext("runup not complete", 2.0) is not None
+        assert sim.statustext("run-up complete", 10.0) is not None
+        assert sim.set_mode("GUIDED") == M.MAV_RESULT_ACCEPTED
+    finally:
+        sim.close()
+        lenient.close()

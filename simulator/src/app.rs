@@ -102,6 +102,11 @@ struct RunArgs {
     /// SIGKILL (the pipe closes with the parent, whatever killed it).
     #[arg(long)]
     exit_with_stdin: bool,
+    /// Laxer than ArduPilot, for quick experiments: stream telemetry to a new link before it
+    /// asks, take RC overrides from any system id, allow GUIDED while the rotor runs up.
+    /// Without it the simulator is as strict as ArduCopter.
+    #[arg(long)]
+    lenient: bool,
 }
 
 #[derive(Args, Debug)]
@@ -168,6 +173,7 @@ fn vehicle_config(a: &RunArgs) -> Result<VehicleConfig> {
         mission_request_int: a.mission_request_int,
         ekf_ready_after_s: a.ekf_delay,
         prearm_fail_until_s: a.prearm_fail,
+        lenient: a.lenient,
         ..Default::default()
     };
     if !(a.ekf_delay >= 0.0 && a.prearm_fail >= 0.0) {

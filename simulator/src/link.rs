@@ -224,6 +224,7 @@ pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> 
     };
     let mut links: HashMap<LinkId, Link> = HashMap::new();
     let mut streams = LinkStreams::default();
+    streams.lenient = vehicle.cfg.lenient;
     let start = Instant::now();
     let speedup = cfg.speedup.max(1e-3);
     let sim_t0 = vehicle.time_s();

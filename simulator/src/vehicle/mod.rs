@@ -194,6 +194,13 @@ pub struct VehicleConfig {
     /// Vehicle time, s, during which a transient pre-arm check fails ("PreArm: Gyros
     /// inconsistent", as ArduPilot's SITL reports while its IMUs warm up).
     pub prearm_fail_until_s: f64,
+    /// Laxer than ArduPilot, for quick experiments: telemetry streams to a new link before
+    /// it asks, RC overrides from any system id, GUIDED while the rotor runs up. Strict
+    /// (false, the default) as ArduCopter: streams at 0 until requested (SRn_ rates),
+    /// RC_CHANNELS_OVERRIDE only from MAV_GCS_SYSID (older SYSID_MYGCS) (`GCS_MAVLINK::handle_rc_channels_override`),
+    /// no mode without manual throttle while spooling up ("runup not complete",
+    /// `Copter::set_mode`, heli frames).
+    pub lenient: bool,
 }
 
 impl Default for VehicleConfig {
@@ -209,6 +216,7 @@ impl Default for VehicleConfig {
             system_id: 1,
             ekf_ready_after_s: 0.0,
             prearm_fail_until_s: 0.0,
+            lenient: false,
         }
     }
 }
@@ -558,6 +566,13 @@ impl Vehicle {
         if mode == self.mode {
             return Ok(());
         }
+        // Heli frames: no mode without manual throttle while the rotor spools up (the
+        // checks are skipped when disarmed, as ArduCopter's `ignore_checks`).
+        let manual_throttle = matches!(mode, Mode::Stabilize);
+        let spooling_up = self.armed && self.interlock_on && !self.runup_complete();
+        if !self.cfg.lenient && self.cfg.interlock && !manual_throttle && spooling_up {
+            return Err("runup not complete".into());
+        }
         self.mode = mode;
         match mode {
             Mode::Rtl => {
@@ -653,6 +668,8 @@ impl Vehicle {
                 self.command_ack_at(mark, peer, MavCmd::MAV_CMD_DO_SET_MODE, r);
             }
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(t) => self.position_target(t),
+            MavMessage::RC_CHANNELS_OVERRIDE(_)
+                if !self.cfg.lenient && peer.system as f32 != self.params.get("MAV_GCS_SYSID") => {}
             MavMessage::RC_CHANNELS_OVERRIDE(rc) => match rc.chan8_raw {
                 u16::MAX => {}
                 0 => {

@@ -74,8 +74,10 @@ pub fn group(stream: u8) -> &'static [u32] {
 
 const ALL_GROUPS: [u8; 6] = [2, 3, 6, 10, 11, 12];
 
-/// Rates a new link starts with, Hz, per group: as if a ground station had asked for the
-/// usual 2-4 Hz (MAVProxy asks for 4 Hz of everything on connect anyway).
+/// Rates a new link starts with under `--lenient`, Hz, per group: as if a ground station
+/// had asked for the usual 2-4 Hz (MAVProxy asks for 4 Hz of everything on connect
+/// anyway). Strict (the default), a new link gets HEARTBEAT only until it asks, as
+/// ArduPilot's SRn_ rates start at 0.
 const DEFAULT_GROUP_HZ: [(u8, f64); 5] = [(2, 2.0), (6, 4.0), (10, 4.0), (11, 4.0), (12, 1.0)];
 
 /// Per-link message intervals (simulated seconds) and when each is next due.
@@ -86,11 +88,13 @@ pub struct Streams {
 }
 
 impl Streams {
-    pub fn with_defaults() -> Self {
+    pub fn with_defaults(lenient: bool) -> Self {
         let mut s = Self::default();
         s.set(id::HEARTBEAT, Some(1.0));
-        for (g, hz) in DEFAULT_GROUP_HZ {
-            s.set_group(g, hz);
+        if lenient {
+            for (g, hz) in DEFAULT_GROUP_HZ {
+                s.set_group(g, hz);
+            }
         }
         s
     }
@@ -144,11 +148,14 @@ impl Streams {
 #[derive(Clone, Debug, Default)]
 pub struct LinkStreams {
     links: HashMap<LinkId, Streams>,
+    /// Streams before being asked (`--lenient`).
+    pub lenient: bool,
 }
 
 impl LinkStreams {
     pub fn open(&mut self, link: LinkId) {
-        self.links.insert(link, Streams::with_defaults());
+        self.links
+            .insert(link, Streams::with_defaults(self.lenient));
     }
     pub fn close(&mut self, link: LinkId) {
         self.links.remove(&link);
