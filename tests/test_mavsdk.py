@@ -1,7 +1,8 @@
 """Issue 16: MAVSDK-Python (pinned, its C++ core bundled in the wheel) flies the bundled
 simulator as it flies ArduPilot: connection, telemetry rates asked for (nothing streams
-before), telemetry (position, battery, health and the pre-arm bit), parameters, mission_raw upload and download, arming on the ground,
-goto (DO_REPOSITION), offboard body velocity (GUIDED), land and the automatic disarm."""
+before), telemetry (position, battery, health and the pre-arm bit), parameters, mission_raw upload and download, arming and take-off from
+the ground (without the heli motor interlock, for which MAVSDK has no call), goto
+(DO_REPOSITION), offboard body velocity (GUIDED), land and the automatic disarm."""
 import asyncio
 import math
 
@@ -57,8 +58,23 @@ async def session(port, on_ground):
         if on_ground:
             await act.arm()
             assert await first(tel.subscribe_armed(), lambda a: a, 10)
-            await act.disarm()
-            assert not await first(tel.subscribe_armed(), lambda a: not a, 10)
+            # Without the motor interlock (`--no-interlock`) the rotor runs up on arming;
+            # MAVSDK's takeoff switches to GUIDED and sends NAV_TAKEOFF, retried here until
+            # the run-up is complete (ArduPilot refuses take-off before).
+            await act.set_takeoff_altitude(5.0)
+            for _ in range(20):
+                try:
+                    await act.takeoff()
+                    break
+                except Exception:  # noqa: BLE001 - "rotor run-up not complete": try again
+                    await asyncio.sleep(0.5)
+            else:
+                raise AssertionError("MAVSDK take-off refused for 10 s")
+            up = await first(tel.subscribe_position(), lambda p: p.relative_altitude_m > 4.0, 30)
+            assert up.relative_altitude_m < 7.0, up
+            await act.land()
+            await first(tel.subscribe_in_air(), lambda air: not air, 60)
+            assert not await first(tel.subscribe_armed(), lambda a: not a, 30)
             return
         # goto: DO_REPOSITION, 11 m north.
         await act.goto_location(pos.latitude_deg + 1e-4, pos.longitude_deg, pos.absolute_altitude_m, 0.0)
@@ -94,8 +110,8 @@ def test_mavsdk_flies_the_simulator_in_the_air():
         sim.close()
 
 
-def test_mavsdk_arms_and_disarms_on_the_ground():
-    sim = Sim(binary("xcell-sim"), "--seed", "3", speedup=4.0)
+def test_mavsdk_takes_off_from_the_ground_and_lands():
+    sim = Sim(binary("xcell-sim"), "--seed", "3", "--no-interlock", "--param", "H_RSC_RUNUP_TIME=2", speedup=4.0)
     try:
         asyncio.run(session(sim.port, on_ground=True))
     finally:
