@@ -454,7 +454,7 @@ def test_strict_like_ardupilot_streams_rc_and_runup():
     """Issue 16, --strict (the default) against --lenient: a new link gets HEARTBEAT only
     until it asks for streams; RC_CHANNELS_OVERRIDE counts only from MAV_GCS_SYSID (255);
     a mode without manual throttle is refused while the rotor runs up."""
-    sim = Sim(binary("xcell-sim"), "--seed", "4", "--param", "H_RSC_RUNUP_TIME=4", speedup=4.0)
+    sim = Sim(binary("xcell-sim"), "--strict", "--seed", "4", "--param", "H_RSC_RUNUP_TIME=4", speedup=4.0)
     lenient = Sim(binary("xcell-sim"), "--seed", "4", "--lenient", speedup=4.0)
     try:
         quiet = sim.connect(streams_hz=0)

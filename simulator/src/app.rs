@@ -105,8 +105,12 @@ struct RunArgs {
     /// Laxer than ArduPilot, for quick experiments: stream telemetry to a new link before it
     /// asks, take RC overrides from any system id, allow GUIDED while the rotor runs up.
     /// Without it the simulator is as strict as ArduCopter.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "strict")]
     lenient: bool,
+    /// As strict as ArduCopter (the default; see --lenient): streams only once asked, per
+    /// link; RC overrides only from MAV_GCS_SYSID; GUIDED refused while the rotor runs up.
+    #[arg(long)]
+    strict: bool,
 }
 
 #[derive(Args, Debug)]
