@@ -127,6 +127,17 @@ impl Model {
         acc
     }
 
+    /// The smallest time any action from trim q can cost: a maneuver point's, or, with a
+    /// pass-through terminal (a coast can end in the circle with no maneuver), its least
+    /// value in q. A pruning bound of the solver and the policy.
+    pub fn min_cost_s(&self, grid: &GridSpec, terminal: Option<&Terminal>, q: usize) -> f32 {
+        let t_min = terminal.map_or(f32::INFINITY, |t| t.min_s(grid.n_bearing, q));
+        self.outgoing[q]
+            .iter()
+            .flat_map(|&p| self.maneuvers[p].points.iter().map(|pt| pt.cost_s))
+            .fold(t_min, f32::min)
+    }
+
     /// Largest speed any primitive point can make good: trim speeds, and maneuver
     /// displacement over duration. `(d - radius) / speed` is then a lower bound on the time
     /// to reach the goal from distance d, which lets the solver and the policy skip coast

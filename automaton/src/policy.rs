@@ -155,18 +155,7 @@ impl Policy {
             }
             m_values.push(vals);
             m_mins.push(mins);
-            // A pass-through goal can end a coast with no maneuver: its terminal cost
-            // bounds from below too.
-            let t_min = table
-                .header
-                .terminal
-                .as_ref()
-                .map_or(f32::INFINITY, |t| t.min_s(nb, q));
-            min_cost_s.push(
-                out.iter()
-                    .flat_map(|&p| model.maneuvers[p].points.iter().map(|pt| pt.cost_s))
-                    .fold(t_min, f32::min),
-            );
+            min_cost_s.push(model.min_cost_s(&grid, table.header.terminal.as_ref(), q));
         }
         Ok(Policy {
             table,

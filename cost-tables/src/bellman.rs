@@ -501,12 +501,7 @@ fn iterate(
                 count: maneuvers.len(),
             });
         }
-        // A pass-through goal can end a coast with no maneuver: its cost bounds too.
-        let t_min = terminal.map_or(f32::INFINITY, |t| t.min_s(nb, q));
-        let min_cost_s = maneuvers
-            .iter()
-            .flat_map(|&p| model.maneuvers[p].points.iter().map(|pt| pt.cost_s))
-            .fold(t_min, f32::min);
+        let min_cost_s = model.min_cost_s(&grid, terminal, q);
         work.push(TrimWork {
             maneuvers,
             coast: coast_samples(&model, q, lib, &grid, &settings),
