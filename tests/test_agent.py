@@ -1,5 +1,6 @@
 """ma-agent flying the shipped missions on the bundled simulator, as a user runs it."""
 import json
+import math
 import os
 import socket
 import time
@@ -59,6 +60,28 @@ def test_rectangle_flies_through_its_corners_faster_than_stopping_at_them():
         assert out["reached"] and all(w["reached"] and w["error_m"] <= 1.0 for w in out["waypoints"]), out
         times[mode] = out["flight_time_s"]
     assert times["pass"] < times["look-ahead"] <= times["stop"] + 1.0, times
+
+
+def test_max_speed_is_never_exceeded_and_costs_time(tmp_path):
+    """Issue 11: --max-speed leaves the library's faster trims out: the flown ground speed
+    stays at the limit (plus the loop's tracking error), every corner is still inside its
+    radius, and the capped flight is slower than the full envelope's."""
+    proc = fly("rectangle.waypoints", "--max-speed", "3", "--record", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["reached"] and all(w["reached"] and w["error_m"] <= 1.0 for w in out["waypoints"]), out
+    rows = (tmp_path / "flight.csv").read_text().splitlines()
+    head = rows[0].split(",")
+    u, v, cu, cv = (head.index(k) for k in ("u_m_s", "v_m_s", "cmd_u_m_s", "cmd_v_m_s"))
+    cells = [r.split(",") for r in rows[1:]]
+    flown = max(math.hypot(float(c[u]), float(c[v])) for c in cells)
+    commanded = max(math.hypot(float(c[cu]), float(c[cv])) for c in cells)
+    assert commanded <= 3.0 + 1e-6 and flown <= 3.3, (commanded, flown)
+    fast = json.loads(fly("rectangle.waypoints").stdout)
+    assert fast["flight_time_s"] < out["flight_time_s"], (fast, out)
+    bad = fly("rectangle.waypoints", "--max-speed", "0.1")
+    assert bad.returncode == 1 and "--max-speed 0.1" in bad.stderr and "no trim that moves" in bad.stderr
+    assert "panicked" not in bad.stderr
 
 
 def test_bad_missions_are_refused_before_take_off(tmp_path):
@@ -238,7 +261,8 @@ def test_eval_quick_mode_writes_a_well_formed_report(tmp_path):
     assert len(per_flight) == 4, mav
     for l in per_flight:
         inproc, mavlink = float(l.split("|")[3]), float(l.split("|")[4])
-        assert 10.0 < mavlink < 120.0 and 10.0 < inproc < 120.0, l
+        # 25.4 m at the paper library's 3 m/s at most: no flight can take under 8.5 s.
+        assert 8.0 < mavlink < 120.0 and 8.0 < inproc < 120.0, l
     small = [dict(zip(header, r.split(","))) for r in (tmp_path / "small-target.csv").read_text().splitlines()[1:]]
     assert small and all(r["reached"] in ("true", "false") for r in small)
     for fig in ["paper-fig1-planned.svg", "paper-fig2-open-loop.svg", "paper-fig3-closed-loop.svg"]:

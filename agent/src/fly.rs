@@ -45,6 +45,9 @@ pub struct FlyOptions {
     /// Build a pass-through table for every intermediate waypoint without a hold
     /// (`cost_tables::passthrough`) before take-off, cached like the others.
     pub pass_tables: bool,
+    /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
+    /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
+    pub max_speed_m_s: Option<f64>,
 }
 
 /// The sidecar `NAME.sim.toml` beside a mission: how the bundled simulator starts.
@@ -287,6 +290,12 @@ fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
         opts.library.as_deref(),
         cost_tables::defaults::Builtin::Envelope,
     )?;
+    let lib = match opts.max_speed_m_s {
+        Some(v) => lib
+            .with_max_speed(v)
+            .with_context(|| format!("--max-speed {v}"))?,
+        None => lib,
+    };
     let spec = match opts.policy.as_str() {
         "robust" => PolicySpec::robust(),
         "nominal" => PolicySpec::nominal(),
@@ -376,7 +385,9 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
         let mut link =
             Link::connect(&url, opts.system_id, opts.component_id, opts.ready_timeout).await?;
-        link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib));
+        link.set_limits(
+            crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s),
+        );
         eprintln!("ma-agent: connected to system {} on {url}", link.target());
         let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
         let home = wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
@@ -496,7 +507,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             &lib,
             legs[skip..].to_vec(),
             period.as_secs_f64(),
-            crate::wpnav::WpnavParams::default(),
+            crate::wpnav::WpnavParams::default().capped(opts.max_speed_m_s),
         ),
         None => Guidance::pursuit(&lib, legs[skip..].to_vec(), period.as_secs_f64()),
     };

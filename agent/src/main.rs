@@ -94,6 +94,12 @@ enum Command {
         /// mission.
         #[arg(long)]
         no_pass_tables: bool,
+        /// The vehicle's speed limit, m/s: trims of the library faster than this are not
+        /// flown (the tables of the reduced library are built on first use and cached),
+        /// set-points are clamped to it, and wpnav's WPNAV_SPEED is at most this. Default:
+        /// the library's envelope (10 m/s for `envelope`, 3 m/s for `paper`).
+        #[arg(long, value_name = "M_S")]
+        max_speed: Option<f64>,
     },
     /// The paper's experiment in-process (simulated time): planned, open-loop and closed-loop
     /// flights over many seeds; writes DIR/<scenario>.csv and .md.
@@ -301,6 +307,7 @@ fn real_main() -> Result<()> {
         ready_timeout,
         restart,
         no_pass_tables,
+        max_speed,
     } = command
     else {
         unreachable!("bench handled above")
@@ -336,6 +343,7 @@ fn real_main() -> Result<()> {
             })?,
         restart,
         pass_tables: !no_pass_tables && !stop_at_waypoints,
+        max_speed_m_s: max_speed,
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

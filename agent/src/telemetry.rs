@@ -187,6 +187,16 @@ impl SetpointLimits {
         }
     }
 
+    /// These limits with the horizontal speeds at most `max_m_s` (a vehicle speed limit), if
+    /// given.
+    pub fn capped(mut self, max_m_s: Option<f64>) -> Self {
+        if let Some(v) = max_m_s {
+            self.u_m_s = self.u_m_s.min(v);
+            self.v_m_s = self.v_m_s.min(v);
+        }
+        self
+    }
+
     /// The set-point that may leave: any non-finite component makes it a hover (all
     /// zero, the safe command in GUIDED); finite components are clamped to the envelope.
     /// Returns the bounded set-point and whether it had to be replaced by a hover.

@@ -32,6 +32,16 @@ impl Default for WpnavParams {
     }
 }
 
+impl WpnavParams {
+    /// With WPNAV_SPEED at most `max_m_s` (the vehicle's speed limit), if given.
+    pub fn capped(mut self, max_m_s: Option<f64>) -> Self {
+        if let Some(v) = max_m_s {
+            self.speed_m_s = self.speed_m_s.min(v);
+        }
+        self
+    }
+}
+
 /// Heading gain toward the waypoint, 1/s.
 const YAW_GAIN: f64 = 2.0;
 

@@ -169,9 +169,9 @@ impl Catalog {
     /// turns on the spot at 0.2 and 1.2 rad/s; coordinated turns left and right at 1, 3, 5,
     /// 7 and 10 m/s, at 0.2 and 1.2 rad/s where the bank stays under
     /// [`ENVELOPE_MAX_BANK_RAD`] (else at the bank limit, r = g tan(bank) / u, and once).
-    /// Maneuvers between neighbours: up and down the forward ladder one step, hover to every
-    /// speed up to 3 m/s, every speed to hover, each turn from and to the straight trim of
-    /// its speed, and the hover-based ones (turns on the spot, sideways, backward).
+    /// Maneuvers: up and down the forward ladder one step, and two steps from 1 m/s up;
+    /// hover to every speed, every speed to hover, each turn from and to the straight trim
+    /// of its speed, and the hover-based ones (turns on the spot, sideways, backward).
     pub fn envelope() -> Catalog {
         let mut trims: Vec<CatalogTrim> = Vec::new();
         let mut add = |d: String, u: f64, v: f64, r: f64| -> u32 {
@@ -253,6 +253,18 @@ impl Catalog {
         for &(turn, straight) in &turns {
             link(straight, turn);
             link(turn, straight);
+        }
+        // Longer speed changes (appended, so the ids above stay): hover to every speed above
+        // 3 m/s and two ladder steps at once from 1 m/s up, so that the velocity loop's
+        // ramp, not a settle in every trim on the way, sets the time to reach speed.
+        for (k, &u) in ENVELOPE_FORWARD_M_S.iter().enumerate() {
+            if u > 3.0 {
+                link(hover, forward[k]);
+            }
+            if u >= 1.0 && k + 2 < forward.len() {
+                link(forward[k], forward[k + 2]);
+                link(forward[k + 2], forward[k]);
+            }
         }
         Catalog {
             name: "xcell-envelope".into(),

@@ -298,6 +298,45 @@ impl Library {
             .fold(0.0, f64::max)
     }
 
+    /// The library without the trims whose commanded ground speed (hypot of u_cmd, v_cmd)
+    /// exceeds `max_m_s`, and without the maneuvers into or out of them: a vehicle speed
+    /// limit (`ma-agent fly --max-speed`). Its name says the limit, so its tables are
+    /// cached apart. Refused when no moving trim is left, or when a kept trim can no longer
+    /// reach hover (the same validation as a file).
+    pub fn with_max_speed(&self, max_m_s: f64) -> Result<Library, LibraryError> {
+        let file = PathBuf::from(format!("{} (max speed {max_m_s} m/s)", self.meta.name));
+        if !(max_m_s.is_finite() && max_m_s > 0.0) {
+            return Err(LibraryError::Library {
+                file,
+                reason: "the speed limit must be a positive number of m/s".into(),
+            });
+        }
+        let keep = |t: &Trim| t.u_cmd.hypot(t.v_cmd) <= max_m_s + 1e-9;
+        let trims: Vec<Trim> = self.trims.iter().filter(|t| keep(t)).cloned().collect();
+        if !trims.iter().any(|t| t.u_cmd != 0.0 || t.v_cmd != 0.0) {
+            let slowest = self
+                .trims
+                .iter()
+                .map(|t| t.u_cmd.hypot(t.v_cmd))
+                .filter(|&s| s > 0.0)
+                .fold(f64::INFINITY, f64::min);
+            return Err(LibraryError::Library {
+                file,
+                reason: format!("no trim that moves is left (the slowest flies {slowest} m/s)"),
+            });
+        }
+        let kept: std::collections::HashSet<u32> = trims.iter().map(|t| t.id).collect();
+        let maneuvers: Vec<Maneuver> = self
+            .maneuvers
+            .iter()
+            .filter(|m| kept.contains(&m.from) && kept.contains(&m.to))
+            .cloned()
+            .collect();
+        let mut meta = self.meta.clone();
+        meta.name = format!("{}-max{max_m_s}", self.meta.name);
+        Library::from_parts(meta, trims, maneuvers, &file)
+    }
+
     /// SHA-256 of the content that determines a cost table: every trim's and
     /// maneuver's id, links and numbers, in file order (descriptions and meta excluded).
     pub fn content_hash(&self) -> [u8; 32] {
@@ -448,5 +487,32 @@ mod tests {
         // Round trip through our own writer keeps the content hash.
         let again = Library::parse(&lib.to_toml(), Path::new("x.toml")).unwrap();
         assert_eq!(again.content_hash(), lib.content_hash());
+    }
+
+    #[test]
+    fn a_speed_limit_drops_the_faster_trims_and_their_maneuvers() {
+        let lib = Library::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../cost-tables/library/xcell-envelope.toml"
+        ))
+        .unwrap();
+        let slow = lib.with_max_speed(3.0).unwrap();
+        assert!(slow.max_speed_m_s() < 3.1, "{}", slow.max_speed_m_s());
+        assert!(slow.trims.len() < lib.trims.len());
+        assert!(slow.trims.iter().any(|t| t.u_cmd == 3.0));
+        let ids: std::collections::HashSet<u32> = slow.trims.iter().map(|t| t.id).collect();
+        assert!(slow
+            .maneuvers
+            .iter()
+            .all(|m| ids.contains(&m.from) && ids.contains(&m.to)));
+        assert_ne!(slow.content_hash(), lib.content_hash());
+        assert_eq!(slow.meta.name, "xcell-envelope-max3");
+        // Nothing left to move with, or no number: a clear refusal.
+        let e = lib.with_max_speed(0.1).unwrap_err().to_string();
+        assert!(
+            e.contains("no trim that moves") && e.contains("0.2 m/s"),
+            "{e}"
+        );
+        assert!(lib.with_max_speed(f64::NAN).is_err());
     }
 }

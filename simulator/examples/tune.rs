@@ -32,10 +32,17 @@ fn main() {
     if let Ok(l) = std::env::var("LAG_STEPS") {
         sensors.lag_steps = l.parse().expect("LAG_STEPS");
     }
+    // CATALOG=envelope: the full-envelope catalogue, every maneuver printed.
+    let envelope = std::env::var("CATALOG").is_ok_and(|c| c == "envelope");
     let cfg = CampaignConfig {
         runs,
         gains,
         sensors,
+        catalog: if envelope {
+            automaton::catalog::Catalog::envelope()
+        } else {
+            automaton::catalog::Catalog::paper()
+        },
         ..CampaignConfig::default()
     };
     if let Some(pair) = args.next() {
@@ -44,6 +51,15 @@ fn main() {
     }
     let t0 = std::time::Instant::now();
     match characterize(&cfg, &|_, _| {}) {
+        Ok(lib) if envelope => {
+            for m in &lib.maneuvers {
+                println!(
+                    "maneuver {} {}->{}: T {:.2} (+{:.2}) s, dx {:.2} dy {:.2} m, dpsi {:.1} deg",
+                    m.id, m.from, m.to, m.duration, m.eps_duration, m.dx, m.dy, m.dpsi_deg
+                );
+            }
+            println!("{:.1} s", t0.elapsed().as_secs_f64());
+        }
         Ok(lib) => {
             let paper = automaton::Library::parse(
                 include_str!("../../automaton/tests/fixtures/paper-samples.toml"),
@@ -70,23 +86,31 @@ fn main() {
 
 /// One run of FROM,TO trims (catalogue ids), nominal model, perfect sensors, no wind.
 fn trace(gains: Gains, pair: &str) {
-    use automaton::catalog::TRIMS;
     use simulator::autopilot::{VelocityCommand, VelocityController};
     use simulator::disturbance::DisturbanceConfig;
     use simulator::model::{Model, DT_S};
     use simulator::sensors::{Estimate, SensorConfig, Sensors};
     use simulator::sim::{ClosedLoop, Sim};
     use simulator::trim::{trim, TrimSpec};
+    // FROM,TO: catalogue trim ids of the paper (or of CATALOG=envelope).
+    let catalog = if std::env::var("CATALOG").is_ok_and(|c| c == "envelope") {
+        automaton::catalog::Catalog::envelope()
+    } else {
+        automaton::catalog::Catalog::paper()
+    };
     let ids: Vec<u32> = pair.split(',').map(|x| x.parse().expect("id")).collect();
-    let spec = |id: u32| TRIMS.iter().find(|t| t.0 == id).expect("trim id");
+    let spec = |id: u32| {
+        let t = catalog.trims.iter().find(|t| t.id == id).expect("trim id");
+        (t.u_cmd, t.v_cmd, t.r_cmd)
+    };
     let (a, b) = (spec(ids[0]), spec(ids[1]));
     let m = Model::default();
     let t = trim(
         &m,
         TrimSpec {
-            u_m_s: a.2,
-            v_m_s: a.3,
-            r_rad_s: a.4,
+            u_m_s: a.0,
+            v_m_s: a.1,
+            r_rad_s: a.2,
         },
     )
     .expect("trim");
@@ -104,11 +128,11 @@ fn trace(gains: Gains, pair: &str) {
         Sensors::new(sensors, 1),
         VelocityController::new(gains),
     );
-    let cmd = |x: &(u32, &str, f64, f64, f64)| VelocityCommand {
-        u_m_s: x.2,
-        v_m_s: x.3,
+    let cmd = |x: (f64, f64, f64)| VelocityCommand {
+        u_m_s: x.0,
+        v_m_s: x.1,
         h_m: 30.0,
-        r_rad_s: x.4,
+        r_rad_s: x.2,
     };
     for _ in 0..500 {
         lp.step(&cmd(a));

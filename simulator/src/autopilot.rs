@@ -8,8 +8,9 @@
 //! (issue 10: the section 2.2 loop took 4.2 s from hover to 3 m/s and 2.5 s into the
 //! 1.2 rad/s turn):
 //! - command shaping ([`Shaper`]): u, v and r follow their commands through jerk-limited
-//!   references (ArduPilot's `shape_vel_accel` idea): 2 m/s^2 and 6 m/s^3 for the
-//!   velocities, 12 1/s for the turn rate with its acceleration limited to g p_max / |u|
+//!   references (ArduPilot's `shape_vel_accel` idea): 4 m/s^2 and 10 m/s^3 for the
+//!   velocities (a 22 deg tilt at most, inside the 0.5 rad pitch limit; 10 m/s^3 keeps
+//!   the reference's pitch rate near 1 rad/s, where 20 m/s^3 overshot the pitch to 40 deg), 12 1/s for the turn rate with its acceleration limited to g p_max / |u|
 //!   (p_max = 1 rad/s: the roll rate a coordinated turn entry may ask);
 //! - trim feed-forward at the *reference* (u, v, r) from a table of trims of the model
 //!   ([`TrimTable`]), plus the tilt that gives the reference's acceleration
@@ -18,7 +19,9 @@
 //!   B_delta / tau_e = 4.2 / 0.12 = 35 rad/s per rad (HB 15.17-15.18 at steady flapping), so
 //!   the reference attitude's rate is fed forward as cyclic with [`Gains::k_att_ff`]
 //!   = 0.028 rad per rad/s (1/35); the yaw loop gets the turn-rate reference's acceleration
-//!   through [`Gains::k_yaw_ff`];
+//!   through [`Gains::k_yaw_ff`], and the collective's departure from its trim value through
+//!   [`Gains::k_col2yaw`] (ArduPilot's H_COL2YAW: the main-rotor torque follows the
+//!   collective, and the 4 m/s^2 accelerations ask for more of it than the trim);
 //! - the feedback loops close on the reference, not the raw command, so a step does not
 //!   wind the integrators up; the velocity error and its integral are formed in NED and
 //!   rotated into the heading frame (in the heading frame the integral of an error that
@@ -34,8 +37,13 @@
 //! (attitude, velocity, yaw, climb: gain margin above 6 dB) and with 40 ms of extra sensor
 //! lag (60 ms in all). The limits, found the same way: at 2.25x the attitude gains or 2.5x
 //! the yaw gains, or with 60 ms of extra lag, some runs no longer settle within 25 s. Responses (100-run campaign,
-//! `cost-tables/library/xcell-vs-paper.md`): hover to 3 m/s 2.5 s and 4.8 m, stop from
-//! 3 m/s 2.0 s, entry into the 1.2 rad/s turn at 3 m/s 0.88 s (mean), exit 1.26 s.
+//! `cost-tables/library/xcell-vs-paper.md`): hover to 3 m/s 2.3 s and 5.2 m, stop from
+//! 3 m/s 1.4 s, from 10 m/s 4.8 s and 14.3 m (was 5.6 s and 26.4 m at 2 m/s^2), entry into
+//! the 1.2 rad/s turn at 3 m/s 0.87 s left / 1.52 s right (means), exits 1.17 / 0.93 s.
+//! What still limits the speed changes at speed: after a fast pitch change the heading
+//! wanders by a few degrees (yaw loop crossover held by its margin), and at 5-10 m/s a
+//! degree of heading is 0.1-0.2 m/s of sideways velocity, which must settle into the end
+//! trim's band; 7 to 10 m/s takes 4.4 s for a 1.4 s ramp.
 //!
 //! The loops read the [`Estimate`] (noisy, lagged), never the true state.
 
@@ -80,6 +88,10 @@ pub struct Gains {
     pub yaw_lag_s: f64,
     /// Yaw-acceleration feed-forward, tail rad per rad/s^2 of the turn-rate reference.
     pub k_yaw_ff: f64,
+    /// Collective-to-yaw feed-forward, tail rad per rad of collective away from the trim
+    /// feed-forward (ArduPilot's H_COL2YAW): the main-rotor torque follows the collective.
+    #[serde(default)]
+    pub k_col2yaw: f64,
     /// Altitude to climb-rate, 1/s, and the climb-rate limit, m/s.
     pub k_h: f64,
     pub climb_limit_m_s: f64,
@@ -105,14 +117,15 @@ impl Default for Gains {
             k_u: 0.15,
             k_ui: 0.05,
             ref_k_1_s: 2.5,
-            ref_accel_m_s2: 2.0,
-            ref_jerk_m_s3: 6.0,
+            ref_accel_m_s2: 4.0,
+            ref_jerk_m_s3: 10.0,
             ref_yaw_k_1_s: 12.0,
             ref_yaw_accel_rad_s2: 3.0,
             ref_yaw_jerk_rad_s3: 40.0,
             ref_roll_rate_rad_s: 1.0,
             yaw_lag_s: 0.02,
             k_yaw_ff: 0.008,
+            k_col2yaw: 1.0,
             k_h: 1.0,
             climb_limit_m_s: 2.0,
             k_w: 0.05,
@@ -503,8 +516,11 @@ impl VelocityController {
         // Yaw rate -> tail pitch, on the shaped turn rate: it rises with the bank (both
         // come from the same reference), so the heading turns with the flight path.
         let e_r = r_ref - psi_dot;
-        let tail_raw =
-            ff.controls.tail_rad + g.k_r * e_r + g.k_ri * self.int_r + g.k_yaw_ff * r_accel_ff;
+        let tail_raw = ff.controls.tail_rad
+            + g.k_r * e_r
+            + g.k_ri * self.int_r
+            + g.k_yaw_ff * r_accel_ff
+            + g.k_col2yaw * (col - ff.controls.col_rad);
         let tail = tail_raw.clamp(-self.limits.tail_rad, self.limits.tail_rad);
         if tail == tail_raw {
             self.int_r += e_r * dt;

@@ -223,8 +223,12 @@ fn loops_keep_settling_with_doubled_gains_and_extra_lag() {
     }
 }
 
-/// Issue 10's responses, from the committed (100-run) library: hover to 3 m/s within 30 %
-/// of the paper's 3.2 s and 3.78 m, and a stop from 3 m/s under 2.5 s.
+/// Issue 10's responses, from the committed (100-run) library: hover to 3 m/s no slower
+/// than the paper's 3.2 s (and not more than 30 % faster), and a stop from 3 m/s under
+/// 2.5 s. The displacement is not held to the paper's 3.78 m +/- 30 %: with the 4 m/s^2
+/// reference the vehicle is at speed sooner and flies the rest of T_p at 3 m/s, so it
+/// lies between the paper's 3.78 m less 30 % and T_p at 3 m/s (the farthest a vehicle
+/// that never exceeds 3 m/s can go).
 #[test]
 fn committed_library_accelerates_like_the_paper_and_stops_from_3_m_s_under_2_5_s() {
     let lib = automaton::Library::load(concat!(
@@ -239,8 +243,8 @@ fn committed_library_accelerates_like_the_paper_and_stops_from_3_m_s_under_2_5_s
             .unwrap()
     };
     let go = m(1, 4);
-    assert!((go.duration / 3.2 - 1.0).abs() <= 0.3, "{go:?}");
-    assert!((go.dx / 3.78 - 1.0).abs() <= 0.3, "{go:?}");
+    assert!(go.duration <= 3.2 && go.duration >= 0.7 * 3.2, "{go:?}");
+    assert!(go.dx >= 0.7 * 3.78 && go.dx <= 3.0 * go.duration, "{go:?}");
     let stop = m(4, 1);
     assert!(stop.duration < 2.5, "{stop:?}");
 }
