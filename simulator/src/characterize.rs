@@ -11,18 +11,13 @@
 //!   u and v, a random heading, then [`CampaignConfig::settle_s`] of flight in the start trim.
 //!
 //! Trims: the mean of u, v (heading frame) and the turn rate over 1-s blocks of a
-//! [`CampaignConfig::window_s`] window after settling; the maximal deviation is the largest
-//! distance of a 1-s block from the mean (coasts last about a second or more, and the
-//! table's Eq. 8 applies a constant deviation over a coast).
-//!
-//! Maneuvers: T_p is the first time after the command step from which the vehicle's centred
-//! 1-s average velocity and turn rate stay for [`CampaignConfig::hold_s`] within the end
-//! trim's band: its mean plus or minus max(tolerance, its maximal deviation), with the
-//! tolerances of xcell-model.md 2.2 (0.1 m/s, 0.02 rad/s), and where the instantaneous
-//! values are inside the band too. The averaging is the one the trim deviations use;
-//! centred (computed after the fact) so it adds no lag to T_p. dx, dy are the displacement at T_p in the heading frame at the
-//! step, dpsi the heading change. Mean over runs; the maximal deviation is signed (the
-//! sign of the largest deviation), as the paper prints it.
+//! [`CampaignConfig::window_s`] window after settling; maneuvers: T_p by the settling
+//! rule, with the tolerances of xcell-model.md 2.2 (0.1 m/s, 0.02 rad/s); dx, dy are the
+//! displacement at T_p in the heading frame at the step, dpsi the heading change. The
+//! rules (block means, the end trim's band, the centred 1-s average that must hold for
+//! [`CampaignConfig::hold_s`], mean and signed maximal deviation over runs) are
+//! [`automaton::steady`], shared with campaigns flown over a link; here they read the
+//! true state at every 10 ms step.
 //!
 //! Deterministic for a seed: each run's seed is derived from (seed, primitive id, run), and
 //! results are reduced in a fixed order whatever the thread count.
@@ -37,6 +32,7 @@ use crate::trim::{trim, TrimSpec};
 use automaton::catalog::Catalog;
 use automaton::frame::wrap_pi;
 use automaton::library::{Library, LibraryError, Maneuver, Meta, Trim};
+use automaton::steady::{mean_and_max_dev, Band, BlockMeans, Rules, Settle};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
@@ -68,6 +64,17 @@ pub struct CampaignConfig {
     pub gains: Gains,
     /// Which primitives to fly (default: the paper's catalogue).
     pub catalog: Catalog,
+}
+
+impl CampaignConfig {
+    /// The steady-state rules of this campaign (shared with campaigns over a link).
+    pub fn rules(&self) -> Rules {
+        Rules {
+            hold_s: self.hold_s,
+            tol_uv_m_s: self.tol_uv_m_s,
+            tol_r_rad_s: self.tol_r_rad_s,
+        }
+    }
 }
 
 impl Default for CampaignConfig {
@@ -206,30 +213,23 @@ fn trim_run(
     for _ in 0..(cfg.settle_s / DT_S).round() as usize {
         f.step(cmd);
     }
-    let per_block = (1.0 / DT_S).round() as usize;
-    let blocks = (cfg.window_s).round() as usize;
-    let mut out = Vec::with_capacity(blocks);
-    for _ in 0..blocks {
-        let mut acc = [0.0; 3];
-        for _ in 0..per_block {
-            f.step(cmd);
-            let t = f.truth();
-            for c in 0..3 {
-                acc[c] += t[c] / per_block as f64;
-            }
-        }
-        out.push(acc);
+    let mut means = BlockMeans::new(DT_S);
+    let steps = (cfg.window_s).round() as usize * (1.0 / DT_S).round() as usize;
+    for _ in 0..steps {
+        f.step(cmd);
+        means.push(f.truth());
     }
-    out
+    means.blocks().to_vec()
 }
 
-/// One maneuver execution: (T_p, dx, dy, dpsi_rad), or None if it did not settle.
+/// One maneuver execution: (T_p, dx, dy, dpsi_rad), or None if it did not settle
+/// ([`automaton::steady::Settle`] on the true state at every step).
 fn maneuver_run(
     cfg: &CampaignConfig,
     start: &State,
     from: &VelocityCommand,
     to: &VelocityCommand,
-    band: ([f64; 3], [f64; 3]),
+    band: Band,
     seed: u64,
 ) -> Option<[f64; 4]> {
     let mut f = Flight::new(cfg, start, seed);
@@ -240,19 +240,12 @@ fn maneuver_run(
     let psi0 = f.heading;
     let (s0, c0) = psi0.sin_cos();
     let n_max = (cfg.max_maneuver_s / DT_S).round() as usize;
-    let hold = (cfg.hold_s / DT_S).round() as usize;
-    let half = (0.5 / DT_S).round() as usize; // centred 1-s average: +/- 0.5 s
-                                              // Pose after each step, and prefix sums of the true (u, v, r), so the centred average at
-                                              // step j is known once step j + half has been flown.
-    let mut poses: Vec<[f64; 3]> = Vec::with_capacity(n_max + hold + half + 1);
-    let mut sums: Vec<[f64; 3]> = Vec::with_capacity(n_max + hold + half + 2);
-    sums.push([0.0; 3]);
-    let mut entered: Option<usize> = None;
-    let (mean, band_half) = band;
-    // Instantaneous values, to require them inside the band at the entry too (a centred
-    // average can enter the band before the vehicle does, for the fastest changes).
-    let mut now: Vec<[f64; 3]> = Vec::with_capacity(n_max + hold + half + 1);
-    for k in 0..n_max + hold + half {
+    let rules = cfg.rules();
+    let mut settle = Settle::new(band, DT_S, &rules, n_max + 200);
+    let steps = n_max + settle.lookahead();
+    // Pose after each step, in the heading frame at the step.
+    let mut poses: Vec<[f64; 3]> = Vec::with_capacity(steps);
+    for _ in 0..steps {
         f.step(to);
         let p = f.lp.sim.state.pos() - p0;
         poses.push([
@@ -260,56 +253,15 @@ fn maneuver_run(
             -s0 * p[0] + c0 * p[1],
             f.heading - psi0,
         ]);
-        let t = f.truth();
-        now.push(t);
-        let last = sums[sums.len() - 1];
-        sums.push([last[0] + t[0], last[1] + t[1], last[2] + t[2]]);
-        if k < half {
-            continue;
+        if let Some(e) = settle.push(f.truth()) {
+            let pose = poses[e];
+            return Some([(e + 1) as f64 * DT_S, pose[0], pose[1], pose[2]]);
         }
-        let j = k - half;
-        let lo = j.saturating_sub(half);
-        let n = (k + 1 - lo) as f64;
-        let inside =
-            (0..3).all(|c| ((sums[k + 1][c] - sums[lo][c]) / n - mean[c]).abs() <= band_half[c]);
-        let inside_now = (0..3).all(|c| (now[j][c] - mean[c]).abs() <= band_half[c]);
-        match (inside, entered) {
-            (true, None) if inside_now => entered = Some(j),
-            (false, Some(_)) => entered = None,
-            _ => {}
-        }
-        if let Some(e) = entered {
-            if j - e >= hold {
-                let pose = poses[e];
-                return Some([(e + 1) as f64 * DT_S, pose[0], pose[1], pose[2]]);
-            }
-        }
-        if entered.is_none() && j >= n_max {
+        if settle.gave_up(n_max) {
             break;
         }
     }
     None
-}
-
-/// Mean and signed maximal deviation of each column.
-fn mean_and_max_dev<const N: usize>(rows: &[[f64; N]]) -> ([f64; N], [f64; N]) {
-    let n = rows.len() as f64;
-    let mut mean = [0.0; N];
-    for r in rows {
-        for c in 0..N {
-            mean[c] += r[c] / n;
-        }
-    }
-    let mut dev = [0.0f64; N];
-    for r in rows {
-        for c in 0..N {
-            let d = r[c] - mean[c];
-            if d.abs() > dev[c].abs() {
-                dev[c] = d;
-            }
-        }
-    }
-    (mean, dev)
 }
 
 fn round(x: f64, digits: i32) -> f64 {
@@ -413,14 +365,7 @@ pub fn characterize(
             let cm = &catalog.maneuvers[i];
             let (id, from, to) = (cm.id, cm.from, cm.to);
             let (a, b) = (trim_of(from), trim_of(to));
-            let band = (
-                [b.u, b.v, b.r],
-                [
-                    b.eps_u.max(cfg.tol_uv_m_s),
-                    b.eps_v.max(cfg.tol_uv_m_s),
-                    b.eps_r.max(cfg.tol_r_rad_s),
-                ],
-            );
+            let band = Band::of(b, &cfg.rules());
             let out = maneuver_run(
                 cfg,
                 &starts[&from],

@@ -1,0 +1,266 @@
+//! The steady-state rules of a characterization, one implementation for every campaign
+//! (the in-process `xcell-sim characterize` and a campaign flown over a link): the paper
+//! "records T_p as the time to reach steady state in the new trim" and keeps "the mean and
+//! the maximal deviation" over many runs (paper-summary.md).
+//!
+//! Samples are (u, v, r): forward and right velocity in the heading frame at the step, m/s,
+//! and the turn rate, rad/s, taken every `dt_s` seconds.
+//! - A trim is measured by 1-s block means ([`BlockMeans`]); its maximal deviation is the
+//!   largest distance of a block from the mean over all runs ([`mean_and_max_dev`]).
+//! - A maneuver has settled ([`Settle`]) from the first sample after the command step from
+//!   which the centred 1-s average of (u, v, r) stays for `hold_s` within the end trim's
+//!   [`Band`] (its mean plus or minus max(tolerance, its maximal deviation)), and where
+//!   the instantaneous sample is inside the band too (a centred average can enter the band
+//!   before the vehicle does, for the fastest changes). The average is centred (decided
+//!   half a second after the fact) so it adds no lag to T_p.
+
+use crate::library::Trim;
+
+/// Tolerances and the hold time of the rules (xcell-model.md 2.2: 0.1 m/s, 0.02 rad/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rules {
+    /// How long the average must stay inside the band, s.
+    pub hold_s: f64,
+    /// Smallest half-width of the band for u and v, m/s.
+    pub tol_uv_m_s: f64,
+    /// Smallest half-width of the band for r, rad/s.
+    pub tol_r_rad_s: f64,
+}
+
+impl Default for Rules {
+    fn default() -> Self {
+        Rules {
+            hold_s: 1.0,
+            tol_uv_m_s: 0.1,
+            tol_r_rad_s: 0.02,
+        }
+    }
+}
+
+/// Where a maneuver ends: (u, v, r) within `half` of `mean`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Band {
+    pub mean: [f64; 3],
+    pub half: [f64; 3],
+}
+
+impl Band {
+    /// The end trim's band: its measured mean, plus or minus max(tolerance, its deviation).
+    pub fn of(trim: &Trim, rules: &Rules) -> Band {
+        Band {
+            mean: [trim.u, trim.v, trim.r],
+            half: [
+                trim.eps_u.max(rules.tol_uv_m_s),
+                trim.eps_v.max(rules.tol_uv_m_s),
+                trim.eps_r.max(rules.tol_r_rad_s),
+            ],
+        }
+    }
+}
+
+/// 1-s block means of a sample stream.
+#[derive(Clone, Debug)]
+pub struct BlockMeans {
+    per_block: usize,
+    acc: [f64; 3],
+    n: usize,
+    blocks: Vec<[f64; 3]>,
+}
+
+impl BlockMeans {
+    pub fn new(dt_s: f64) -> BlockMeans {
+        BlockMeans {
+            per_block: (1.0 / dt_s).round().max(1.0) as usize,
+            acc: [0.0; 3],
+            n: 0,
+            blocks: Vec::new(),
+        }
+    }
+
+    pub fn push(&mut self, s: [f64; 3]) {
+        for (a, x) in self.acc.iter_mut().zip(s) {
+            *a += x / self.per_block as f64;
+        }
+        self.n += 1;
+        if self.n == self.per_block {
+            self.blocks.push(self.acc);
+            self.acc = [0.0; 3];
+            self.n = 0;
+        }
+    }
+
+    /// The complete blocks so far (a partial last block is left out).
+    pub fn blocks(&self) -> &[[f64; 3]] {
+        &self.blocks
+    }
+}
+
+/// Online settling detector for one maneuver run (see the module doc). Feed it the sample
+/// after every step from the command step on; it answers with the entry sample once the
+/// hold is complete: T_p is `(entry + 1) dt`.
+#[derive(Clone, Debug)]
+pub struct Settle {
+    band: Band,
+    /// Half the 1-s averaging window, and the hold, in samples.
+    half: usize,
+    hold: usize,
+    /// Prefix sums of the samples (one more entry than samples) and the samples.
+    sums: Vec<[f64; 3]>,
+    now: Vec<[f64; 3]>,
+    entered: Option<usize>,
+    /// The last sample index decided (the centre of the last complete average).
+    decided: Option<usize>,
+}
+
+impl Settle {
+    /// `capacity`: the most samples the run may take (preallocated).
+    pub fn new(band: Band, dt_s: f64, rules: &Rules, capacity: usize) -> Settle {
+        let mut sums = Vec::with_capacity(capacity + 1);
+        sums.push([0.0; 3]);
+        Settle {
+            band,
+            half: (0.5 / dt_s).round() as usize,
+            hold: (rules.hold_s / dt_s).round() as usize,
+            sums,
+            now: Vec::with_capacity(capacity),
+            entered: None,
+            decided: None,
+        }
+    }
+
+    /// Samples that must follow the last useful one for it to be decided: half the
+    /// averaging window plus the hold.
+    pub fn lookahead(&self) -> usize {
+        self.half + self.hold
+    }
+
+    /// Feed the next sample; Some(entry index) once settled.
+    pub fn push(&mut self, s: [f64; 3]) -> Option<usize> {
+        let k = self.now.len();
+        self.now.push(s);
+        let last = self.sums[k];
+        self.sums
+            .push([last[0] + s[0], last[1] + s[1], last[2] + s[2]]);
+        if k < self.half {
+            return None;
+        }
+        let j = k - self.half;
+        self.decided = Some(j);
+        let lo = j.saturating_sub(self.half);
+        let n = (k + 1 - lo) as f64;
+        let (mean, half) = (self.band.mean, self.band.half);
+        let inside = (0..3)
+            .all(|c| ((self.sums[k + 1][c] - self.sums[lo][c]) / n - mean[c]).abs() <= half[c]);
+        let inside_now = (0..3).all(|c| (self.now[j][c] - mean[c]).abs() <= half[c]);
+        match (inside, self.entered) {
+            (true, None) if inside_now => self.entered = Some(j),
+            (false, Some(_)) => self.entered = None,
+            _ => {}
+        }
+        match self.entered {
+            Some(e) if j - e >= self.hold => Some(e),
+            _ => None,
+        }
+    }
+
+    /// True when no entry is pending and the decided samples reach `max_samples`: the run
+    /// did not settle in time.
+    pub fn gave_up(&self, max_samples: usize) -> bool {
+        self.entered.is_none() && self.decided.is_some_and(|j| j >= max_samples)
+    }
+}
+
+/// Mean and signed maximal deviation of each column (the sign of the largest deviation,
+/// as the paper prints it).
+pub fn mean_and_max_dev<const N: usize>(rows: &[[f64; N]]) -> ([f64; N], [f64; N]) {
+    let n = rows.len() as f64;
+    let mut mean = [0.0; N];
+    for r in rows {
+        for c in 0..N {
+            mean[c] += r[c] / n;
+        }
+    }
+    let mut dev = [0.0f64; N];
+    for r in rows {
+        for c in 0..N {
+            let d = r[c] - mean[c];
+            if d.abs() > dev[c].abs() {
+                dev[c] = d;
+            }
+        }
+    }
+    (mean, dev)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn band() -> Band {
+        Band {
+            mean: [3.0, 0.0, 0.0],
+            half: [0.1, 0.1, 0.02],
+        }
+    }
+
+    #[test]
+    fn a_step_settles_at_its_entry_after_the_hold() {
+        // 100 Hz; u ramps from 0 to 3 m/s over 1 s, then holds.
+        let dt = 0.01;
+        let mut s = Settle::new(band(), dt, &Rules::default(), 1000);
+        let mut got = None;
+        for k in 0..1000 {
+            let t = (k + 1) as f64 * dt;
+            if let Some(e) = s.push([(3.0 * t).min(3.0), 0.0, 0.0]) {
+                got = Some(e);
+                break;
+            }
+        }
+        let e = got.expect("settles");
+        // The instantaneous value enters the band at u = 2.9 (t = 0.967 s); the centred
+        // 1-s average only at t = 1.25 s, when the ramp's part of its window (0.75-1 s)
+        // costs it 3 x 0.25^2 / 2 = 0.094 m/s, inside the 0.1 m/s band.
+        let t_p = (e + 1) as f64 * dt;
+        assert!((1.24..1.27).contains(&t_p), "{t_p}");
+    }
+
+    #[test]
+    fn a_run_that_never_enters_gives_up() {
+        let dt = 0.01;
+        let mut s = Settle::new(band(), dt, &Rules::default(), 400);
+        for _ in 0..400 {
+            assert_eq!(s.push([2.0, 0.0, 0.0]), None);
+        }
+        assert!(s.gave_up(300));
+        assert!(!s.gave_up(400));
+    }
+
+    #[test]
+    fn leaving_the_band_restarts_the_hold() {
+        let dt = 0.01;
+        let mut s = Settle::new(band(), dt, &Rules::default(), 1000);
+        // Inside for 0.8 s, a 0.3 s excursion, then inside: the hold counts from the return.
+        let mut got = None;
+        for k in 0..1000 {
+            let t = k as f64 * dt;
+            let u = if (0.8..1.1).contains(&t) { 3.5 } else { 3.0 };
+            if let Some(e) = s.push([u, 0.0, 0.0]) {
+                got = Some(e);
+                break;
+            }
+        }
+        let t_p = (got.expect("settles") + 1) as f64 * dt;
+        assert!(t_p > 1.1, "{t_p}");
+    }
+
+    #[test]
+    fn block_means_and_deviation() {
+        let mut b = BlockMeans::new(0.5);
+        for x in [1.0, 3.0, 2.0, 2.0, 5.0] {
+            b.push([x, 0.0, 0.0]);
+        }
+        assert_eq!(b.blocks(), &[[2.0, 0.0, 0.0], [2.0, 0.0, 0.0]]);
+        let (m, d) = mean_and_max_dev(&[[1.0], [2.0], [6.0]]);
+        assert_eq!((m[0], d[0]), (3.0, 3.0));
+    }
+}
