@@ -108,7 +108,7 @@ pub struct FlightSummary {
 }
 
 /// The bundled simulator, stopped when dropped.
-struct BundledSim {
+pub(crate) struct BundledSim {
     child: tokio::process::Child,
 }
 
@@ -118,7 +118,10 @@ impl Drop for BundledSim {
     }
 }
 
-async fn start_bundled_sim(side: &SimSidecar, speedup: f64) -> Result<(BundledSim, String)> {
+pub(crate) async fn start_bundled_sim(
+    side: &SimSidecar,
+    speedup: f64,
+) -> Result<(BundledSim, String)> {
     let exe = std::env::current_exe().context("locating ma-agent")?;
     // The xcell-sim binary next to ma-agent (a workspace build), else the same simulator
     // built into ma-agent (an installed ma-agent alone).
@@ -328,7 +331,7 @@ fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
     Ok((lib, Some(policy)))
 }
 
-fn estimate(link: &Link) -> Option<Estimate> {
+pub(crate) fn estimate(link: &Link) -> Option<Estimate> {
     let s = link.state.lock().expect("state lock");
     let (l, a) = (s.local.as_ref()?, s.attitude.as_ref()?);
     let yaw = a.yaw as f64;
@@ -680,7 +683,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
 }
 
 /// Becomes true on SIGINT or SIGTERM.
-fn shutdown_signal() -> tokio::sync::watch::Receiver<bool> {
+pub(crate) fn shutdown_signal() -> tokio::sync::watch::Receiver<bool> {
     let (tx, rx) = tokio::sync::watch::channel(false);
     tokio::spawn(async move {
         #[cfg(unix)]

@@ -2,6 +2,7 @@
 //! MAVLink edge (`link`, tokio) and the mission flight (`fly`).
 
 pub mod bench;
+pub mod characterize;
 pub mod eval;
 pub mod fly;
 pub mod guidance;

@@ -133,6 +133,68 @@ enum Command {
         #[arg(long)]
         pass_tables: bool,
     },
+    /// Characterize a primitive library on a MAVLink vehicle, over the link: every trim and
+    /// maneuver of the catalogue flown RUNS times in GUIDED inside a safety box, measured
+    /// from telemetry with the rules of `xcell-sim characterize`; writes LIB.toml, LIB.md
+    /// and a journal (LIB.toml.journal) that --resume continues from.
+    Characterize {
+        /// Vehicle connection (as `fly --connect`). Without it, the bundled simulator.
+        #[arg(long)]
+        connect: Option<String>,
+        /// The library to write (TOML); the report goes beside it as .md.
+        #[arg(long, value_name = "LIB.toml")]
+        out: PathBuf,
+        /// Which primitives: `paper`, `envelope` or a library file (its trims' commands and
+        /// its maneuvers' links).
+        #[arg(long, default_value = "paper")]
+        catalog: String,
+        /// Only these trim ids (comma-separated) and the maneuvers between them.
+        #[arg(long, value_delimiter = ',', value_name = "IDS")]
+        only: Vec<u32>,
+        /// Executions of each primitive.
+        #[arg(long, default_value_t = 10)]
+        runs: usize,
+        /// Safety box around home: +/- N_M north, +/- E_M east, altitudes ALT_MIN_M to
+        /// ALT_MAX_M above home (the campaign flies at the middle one). Leaving it commands
+        /// a hover, then RTL.
+        #[arg(
+            long = "box",
+            value_name = "N_M,E_M,ALT_MIN_M,ALT_MAX_M",
+            default_value = "60,60,5,30"
+        )]
+        safety_box: agent::characterize::SafetyBox,
+        /// Continue the journal of an interrupted campaign: finished runs are not flown again.
+        #[arg(long)]
+        resume: bool,
+        /// Print the summary as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Speed-up of the bundled simulator.
+        #[arg(long)]
+        speedup: Option<f64>,
+        /// Seed of the bundled simulator.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// State rate asked of the vehicle, Hz (vehicle time).
+        #[arg(long, default_value_t = 50.0)]
+        rate: f64,
+        /// Flight in the start trim before measuring or stepping, s.
+        #[arg(long, default_value_t = 8.0)]
+        settle: f64,
+        /// Trim measurement window, s.
+        #[arg(long, default_value_t = 10.0)]
+        window: f64,
+        /// Longest maneuver before a run counts as not settling, s.
+        #[arg(long, default_value_t = 25.0)]
+        max_maneuver: f64,
+        #[arg(long, default_value_t = 1)]
+        sysid: u8,
+        #[arg(long, default_value_t = 191)]
+        compid: u8,
+        /// How long to wait for the vehicle to be flyable, s.
+        #[arg(long, default_value_t = 120.0)]
+        ready_timeout: f64,
+    },
     /// Guidance-core step cost and state-to-set-point latency over loopback.
     Bench {
         #[arg(long, default_value_t = 1000)]
@@ -277,6 +339,86 @@ fn real_main() -> Result<()> {
                 text.push_str(&md);
                 std::fs::write(&path, text)?;
             }
+        }
+        return Ok(());
+    }
+    if let Command::Characterize {
+        connect,
+        out,
+        catalog,
+        only,
+        runs,
+        safety_box,
+        resume,
+        json,
+        speedup,
+        seed,
+        rate,
+        settle,
+        window,
+        max_maneuver,
+        sysid,
+        compid,
+        ready_timeout,
+    } = command
+    {
+        if runs == 0 {
+            anyhow::bail!("--runs must be at least 1");
+        }
+        if !(1.0..=100.0).contains(&rate) {
+            anyhow::bail!("--rate must be within 1..100 Hz");
+        }
+        for (name, v) in [
+            ("--settle", settle),
+            ("--window", window),
+            ("--max-maneuver", max_maneuver),
+        ] {
+            if !(v.is_finite() && v >= 1.0) {
+                anyhow::bail!("{name} must be at least 1 s");
+            }
+        }
+        let opts = agent::characterize::CharacterizeOptions {
+            connect,
+            out,
+            catalog,
+            only,
+            runs,
+            safety_box,
+            resume,
+            speedup,
+            seed,
+            rate_hz: rate,
+            settle_s: settle,
+            window_s: window,
+            max_maneuver_s: max_maneuver,
+            system_id: sysid,
+            component_id: compid,
+            ready_timeout: std::time::Duration::try_from_secs_f64(ready_timeout)
+                .ok()
+                .filter(|d| !d.is_zero())
+                .ok_or_else(|| {
+                    anyhow::anyhow!("--ready-timeout must be a positive number of seconds")
+                })?,
+        };
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()?;
+        let summary = rt.block_on(agent::characterize::characterize(opts))?;
+        if json {
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+        } else {
+            println!(
+                "{}: {}",
+                if summary.complete { "DONE" } else { "STOPPED" },
+                summary.message
+            );
+            if let (Some(l), Some(r)) = (&summary.library, &summary.report) {
+                println!("  wrote {} and {}", l.display(), r.display());
+            }
+        }
+        if !summary.complete {
+            std::process::exit(2);
         }
         return Ok(());
     }

@@ -14,7 +14,8 @@
 //!   before the vehicle does, for the fastest changes). The average is centred (decided
 //!   half a second after the fact) so it adds no lag to T_p.
 
-use crate::library::Trim;
+use crate::catalog::{CatalogManeuver, CatalogTrim};
+use crate::library::{Maneuver, Trim};
 
 /// Tolerances and the hold time of the rules (xcell-model.md 2.2: 0.1 m/s, 0.02 rad/s).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -190,6 +191,54 @@ pub fn mean_and_max_dev<const N: usize>(rows: &[[f64; N]]) -> ([f64; N], [f64; N
         }
     }
     (mean, dev)
+}
+
+fn round(x: f64, digits: i32) -> f64 {
+    let k = 10f64.powi(digits);
+    (x * k).round() / k
+}
+
+/// A trim's library row from the 1-s block means of all its runs: the means, and the
+/// maximal deviations as magnitudes (rounded to mm/s and 0.1 mrad/s).
+pub fn trim_row(ct: &CatalogTrim, blocks: &[[f64; 3]]) -> Trim {
+    let (mean, dev) = mean_and_max_dev(blocks);
+    Trim {
+        id: ct.id,
+        description: ct.description.clone(),
+        u_cmd: ct.u_cmd,
+        v_cmd: ct.v_cmd,
+        r_cmd: ct.r_cmd,
+        u: round(mean[0], 3),
+        v: round(mean[1], 3),
+        r: round(mean[2], 4),
+        eps_u: round(dev[0].abs(), 3),
+        eps_v: round(dev[1].abs(), 3),
+        eps_r: round(dev[2].abs(), 4),
+    }
+}
+
+/// A maneuver's library row from its runs' (T_p s, dx m, dy m, dpsi rad): means and signed
+/// maximal deviations. The library format requires |eps_duration| < duration (a maneuver
+/// cannot take negative time), and the spread can exceed that for the shortest entries:
+/// the duration is at least `min_duration_s` and its deviation is clamped to 0.95 of it.
+pub fn maneuver_row(cm: &CatalogManeuver, runs: &[[f64; 4]], min_duration_s: f64) -> Maneuver {
+    let (mean, dev) = mean_and_max_dev(runs);
+    let duration = round(mean[0].max(min_duration_s), 3);
+    let eps_duration = round(dev[0].clamp(-0.95 * duration, 0.95 * duration), 3);
+    Maneuver {
+        id: cm.id,
+        description: cm.description.clone(),
+        from: cm.from,
+        to: cm.to,
+        duration,
+        dx: round(mean[1], 3),
+        dy: round(mean[2], 3),
+        dpsi_deg: round(mean[3].to_degrees(), 2),
+        eps_duration,
+        eps_dx: round(dev[1], 3),
+        eps_dy: round(dev[2], 3),
+        eps_dpsi_deg: round(dev[3].to_degrees(), 2),
+    }
 }
 
 #[cfg(test)]

@@ -31,8 +31,8 @@ use crate::sim::{ClosedLoop, Sim};
 use crate::trim::{trim, TrimSpec};
 use automaton::catalog::Catalog;
 use automaton::frame::wrap_pi;
-use automaton::library::{Library, LibraryError, Maneuver, Meta, Trim};
-use automaton::steady::{mean_and_max_dev, Band, BlockMeans, Rules, Settle};
+use automaton::library::{Library, LibraryError, Meta};
+use automaton::steady::{maneuver_row, trim_row, Band, BlockMeans, Rules, Settle};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
@@ -264,11 +264,6 @@ fn maneuver_run(
     None
 }
 
-fn round(x: f64, digits: i32) -> f64 {
-    let k = 10f64.powi(digits);
-    (x * k).round() / k
-}
-
 /// Progress callback: (done, total) jobs.
 pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
 
@@ -327,26 +322,12 @@ pub fn characterize(
         .collect();
     let mut trims = Vec::with_capacity(catalog.trims.len());
     for (i, ct) in catalog.trims.iter().enumerate() {
-        let (id, what, u, v, r) = (ct.id, &ct.description, ct.u_cmd, ct.v_cmd, ct.r_cmd);
         let rows: Vec<[f64; 3]> = blocks[i * cfg.runs..(i + 1) * cfg.runs]
             .iter()
             .flatten()
             .copied()
             .collect();
-        let (mean, dev) = mean_and_max_dev(&rows);
-        trims.push(Trim {
-            id,
-            description: what.to_owned(),
-            u_cmd: u,
-            v_cmd: v,
-            r_cmd: r,
-            u: round(mean[0], 3),
-            v: round(mean[1], 3),
-            r: round(mean[2], 4),
-            eps_u: round(dev[0].abs(), 3),
-            eps_v: round(dev[1].abs(), 3),
-            eps_r: round(dev[2].abs(), 4),
-        });
+        trims.push(trim_row(ct, &rows));
     }
     let trim_of = |id: u32| {
         trims
@@ -380,7 +361,7 @@ pub fn characterize(
         .collect();
     let mut maneuvers = Vec::with_capacity(catalog.maneuvers.len());
     for (i, cm) in catalog.maneuvers.iter().enumerate() {
-        let (id, what, from, to) = (cm.id, &cm.description, cm.from, cm.to);
+        let (id, what, to) = (cm.id, &cm.description, cm.to);
         let runs = &results[i * cfg.runs..(i + 1) * cfg.runs];
         let ok: Vec<[f64; 4]> = runs.iter().flatten().copied().collect();
         if ok.len() < runs.len() {
@@ -393,25 +374,7 @@ pub fn characterize(
                 max_s: cfg.max_maneuver_s,
             });
         }
-        let (mean, dev) = mean_and_max_dev(&ok);
-        // The library format requires |eps_duration| < duration (a maneuver cannot take
-        // negative time); the campaign's spread can exceed that for the shortest entries.
-        let duration = round(mean[0].max(DT_S), 3);
-        let eps_duration = round(dev[0].clamp(-0.95 * duration, 0.95 * duration), 3);
-        maneuvers.push(Maneuver {
-            id,
-            description: what.to_owned(),
-            from,
-            to,
-            duration,
-            dx: round(mean[1], 3),
-            dy: round(mean[2], 3),
-            dpsi_deg: round(mean[3].to_degrees(), 2),
-            eps_duration,
-            eps_dx: round(dev[1], 3),
-            eps_dy: round(dev[2], 3),
-            eps_dpsi_deg: round(dev[3].to_degrees(), 2),
-        });
+        maneuvers.push(maneuver_row(cm, &ok, DT_S));
     }
 
     let mut extra = BTreeMap::new();

@@ -1,0 +1,79 @@
+"""Issue 14: `ma-agent characterize` flies the primitives on a MAVLink vehicle (here the
+bundled xcell-sim over TCP) and measures them from telemetry with the in-process campaign's
+rules; interrupted, it resumes from its journal without flying finished runs again."""
+import json
+import signal
+import subprocess
+import time
+import tomllib
+
+from conftest import ROOT, binary
+
+# Trims hover (1), forward at 1 m/s (3) and at 3 m/s (4) and the 6 maneuvers between them.
+ONLY = "1,3,4"
+RUNS = 2
+
+
+def characterize(out, *args):
+    return [str(binary("ma-agent")), "characterize", "--out", str(out), "--only", ONLY, "--runs", str(RUNS),
+            "--speedup", "20", "--json", *args]
+
+
+def test_over_the_link_agrees_with_the_in_process_library_and_resumes_after_sigint(tmp_path):
+    out = tmp_path / "lib.toml"
+    journal = tmp_path / "lib.toml.journal"
+    proc = subprocess.Popen(characterize(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if journal.exists() and len(journal.read_text().splitlines()) >= 4:
+            break
+        time.sleep(0.1)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 2, stderr
+    first = json.loads(stdout)
+    assert not first["complete"] and "interrupted" in first["message"] and "--resume" in first["message"], first
+    assert not out.exists()
+    done_before = len(journal.read_text().splitlines())
+    assert done_before >= 4
+
+    proc = subprocess.run(characterize(out, "--resume"), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    second = json.loads(proc.stdout)
+    assert second["complete"], second
+    assert second["runs_resumed"] == done_before, second
+    assert second["runs_resumed"] + second["runs_flown"] == (3 + 6) * RUNS, second
+    assert len(journal.read_text().splitlines()) == (3 + 6) * RUNS
+
+    ours = tomllib.loads(out.read_text())
+    assert ours["meta"]["generator"] == "ma-agent characterize" and ours["meta"]["runs"] == RUNS
+    assert ours["meta"]["link"].startswith("tcp:127.0.0.1:") and ours["meta"]["date"].startswith("20")
+    # The same vehicle characterized in-process (true state, 100 runs, cost-tables/library/
+    # xcell.toml): trims within 0.05 m/s; maneuvers within 0.35 s or 20 % of T, and
+    # 0.4 m or 20 % of dx (telemetry at about 40 Hz with the vehicle's estimator lag, 2 runs
+    # of one simulator seed against 100 runs of spread parameters and winds).
+    ref = tomllib.loads((ROOT / "cost-tables" / "library" / "xcell.toml").read_text())
+    rt = {t["id"]: t for t in ref["trim"]}
+    rm = {m["id"]: m for m in ref["maneuver"]}
+    assert sorted(t["id"] for t in ours["trim"]) == [1, 3, 4]
+    assert sorted(m["id"] for m in ours["maneuver"]) == sorted(
+        m["id"] for m in ref["maneuver"] if m["from"] in (1, 3, 4) and m["to"] in (1, 3, 4))
+    for t in ours["trim"]:
+        assert abs(t["u"] - rt[t["id"]]["u"]) < 0.05 and abs(t["v"] - rt[t["id"]]["v"]) < 0.05, t
+    for m in ours["maneuver"]:
+        r = rm[m["id"]]
+        assert abs(m["duration"] - r["duration"]) <= max(0.35, 0.2 * r["duration"]), (m, r)
+        assert abs(m["dx"] - r["dx"]) <= max(0.4, 0.2 * abs(r["dx"])), (m, r)
+    report = out.with_suffix(".md").read_text()
+    assert "characterized over MAVLink" in report and "| 3 | hover to forward" in report
+
+
+def test_a_box_too_small_is_refused_before_take_off(tmp_path):
+    proc = subprocess.run([str(binary("ma-agent")), "characterize", "--out", str(tmp_path / "x.toml"),
+                           "--catalog", "envelope", "--box", "40,40,5,30"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1, proc.stderr
+    assert "do not fit the safety box" in proc.stderr and "forward at 10 m/s" in proc.stderr, proc.stderr
+    assert "started the bundled simulator" not in proc.stderr and "panicked" not in proc.stderr
+    assert not (tmp_path / "x.toml").exists()
