@@ -1,0 +1,280 @@
+//! The flight side of a campaign: state samples with the safety rules, repositioning,
+//! and one trim or maneuver run.
+
+use super::safety::SafetyBox;
+use super::CharacterizeOptions;
+use crate::fly::{estimate, GIVE_UP_LINK};
+use crate::guidance::Estimate;
+use crate::link::{Link, MODE_GUIDED};
+use anyhow::{bail, Result};
+use automaton::catalog::CatalogTrim;
+use automaton::frame::wrap_pi;
+use automaton::steady::{Band, BlockMeans, Rules, Settle};
+use mavlink::dialects::ardupilotmega::{
+    MavFrame, MavMessage, PositionTargetTypemask, SET_POSITION_TARGET_LOCAL_NED_DATA,
+};
+use std::time::Duration;
+
+/// The flight-side state of a campaign.
+pub(super) struct Flyer<'a> {
+    pub(super) link: &'a Link,
+    pub(super) bx: SafetyBox,
+    pub(super) alt_m: f64,
+    pub(super) stop: tokio::sync::watch::Receiver<bool>,
+    pub(super) ticks: tokio::sync::watch::Receiver<u64>,
+    /// Unwrapped heading and the raw one it was unwrapped from.
+    pub(super) heading: f64,
+    pub(super) last_yaw: Option<f64>,
+    /// Sum and count of state-sample intervals.
+    pub(super) intervals: (f64, u64),
+    pub(super) last_t: Option<f64>,
+}
+
+/// Why a campaign stopped early.
+#[derive(Debug)]
+pub(super) enum Halt {
+    Interrupted,
+    LeftBox(String),
+    ModeChanged(Option<u32>),
+    LinkLost,
+}
+
+impl std::fmt::Display for Halt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Halt::Interrupted => write!(f, "interrupted: commanded hover"),
+            Halt::LeftBox(w) => write!(f, "left the safety box ({w}): commanded hover, then RTL"),
+            Halt::ModeChanged(m) => write!(
+                f,
+                "the vehicle left GUIDED (mode {m:?}; the pilot took over?): stopped, no further commands"
+            ),
+            Halt::LinkLost => write!(f, "link lost for {:.0} s", GIVE_UP_LINK.as_secs_f64()),
+        }
+    }
+}
+
+impl<'a> Flyer<'a> {
+    /// The next state sample (the set-point answering it is the caller's), or why not.
+    pub(super) async fn next(&mut self) -> Result<Estimate, Halt> {
+        loop {
+            tokio::select! {
+                _ = self.stop.wait_for(|&s| s) => {
+                    let _ = self.link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+                    return Err(Halt::Interrupted);
+                }
+                r = tokio::time::timeout(crate::fly::STALE_STATE, self.ticks.changed()) => {
+                    let hb_age = self.link.state.lock().expect("state lock").heartbeat_at
+                        .map_or(Duration::MAX, |t| t.elapsed());
+                    if hb_age > GIVE_UP_LINK {
+                        return Err(Halt::LinkLost);
+                    }
+                    if r.is_err() {
+                        eprintln!("ma-agent: no state for 1 s: commanding hover");
+                        let _ = self.link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+                        continue;
+                    }
+                }
+            }
+            let mode = self.link.state.lock().expect("state lock").mode();
+            if mode != Some(MODE_GUIDED) {
+                return Err(Halt::ModeChanged(mode));
+            }
+            let Some(e) = estimate(self.link) else {
+                continue;
+            };
+            if !self.bx.contains(&e) {
+                let _ = self.link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+                return Err(Halt::LeftBox(format!(
+                    "at N {:.1} E {:.1} m, altitude {:.1} m",
+                    e.north_m, e.east_m, e.alt_m
+                )));
+            }
+            self.heading += match self.last_yaw {
+                Some(y) => wrap_pi(e.heading_rad - y),
+                None => e.heading_rad,
+            };
+            self.last_yaw = Some(e.heading_rad);
+            if let Some(t) = self.last_t {
+                if e.t_s > t {
+                    self.intervals.0 += e.t_s - t;
+                    self.intervals.1 += 1;
+                }
+            }
+            self.last_t = Some(e.t_s);
+            return Ok(e);
+        }
+    }
+
+    pub(super) fn dt_s(&self, nominal: f64) -> f64 {
+        if self.intervals.1 < 20 {
+            nominal
+        } else {
+            self.intervals.0 / self.intervals.1 as f64
+        }
+    }
+
+    pub(super) async fn velocity(&self, c: &CatalogTrim, e: &Estimate) -> Result<()> {
+        let vz = -(1.0 * (self.alt_m - e.alt_m)).clamp(-1.5, 1.5);
+        self.link.velocity_body(c.u_cmd, c.v_cmd, vz, c.r_cmd).await
+    }
+
+    /// Fly to (north, east) at the campaign altitude, heading north, and hover there:
+    /// within 1 m, under 0.3 m/s and 3 deg of heading for 1 s (vehicle time).
+    pub(super) async fn reposition(
+        &mut self,
+        north_m: f64,
+        east_m: f64,
+    ) -> Result<Result<(), Halt>> {
+        use PositionTargetTypemask as M;
+        let mask = M::POSITION_TARGET_TYPEMASK_VX_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_VY_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+        let target =
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+                target_system: self.link.target(),
+                target_component: 1,
+                coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+                type_mask: mask,
+                x: north_m as f32,
+                y: east_m as f32,
+                z: -self.alt_m as f32,
+                yaw: 0.0,
+                ..Default::default()
+            });
+        let mut since: Option<f64> = None;
+        let mut started: Option<f64> = None;
+        let mut last_sent = f64::NEG_INFINITY;
+        loop {
+            let e = match self.next().await {
+                Ok(e) => e,
+                Err(h) => return Ok(Err(h)),
+            };
+            let t0 = *started.get_or_insert(e.t_s);
+            if e.t_s - last_sent >= 0.2 {
+                self.link.send(&target).await?;
+                last_sent = e.t_s;
+            }
+            let close = (e.north_m - north_m).hypot(e.east_m - east_m) < 1.0
+                && e.u_m_s.hypot(e.v_m_s) < 0.3
+                && (e.alt_m - self.alt_m).abs() < 1.0
+                && wrap_pi(e.heading_rad).abs() < 3f64.to_radians();
+            match (close, since) {
+                (true, None) => since = Some(e.t_s),
+                (true, Some(s)) if e.t_s - s >= 1.0 => return Ok(Ok(())),
+                (false, _) => since = None,
+                _ => {}
+            }
+            if e.t_s - t0 > 120.0 {
+                bail!("could not hover at the run's start N {north_m:.1} E {east_m:.1} m within 120 s");
+            }
+        }
+    }
+
+    /// Fly `c` for `secs` of vehicle time.
+    pub(super) async fn hold(
+        &mut self,
+        c: &CatalogTrim,
+        secs: f64,
+    ) -> Result<Result<Estimate, Halt>> {
+        let mut t0 = None;
+        loop {
+            let e = match self.next().await {
+                Ok(e) => e,
+                Err(h) => return Ok(Err(h)),
+            };
+            self.velocity(c, &e).await?;
+            if e.t_s - *t0.get_or_insert(e.t_s) >= secs {
+                return Ok(Ok(e));
+            }
+        }
+    }
+}
+
+impl Flyer<'_> {
+    /// One trim run: from a hover at `start`, `settle_s` in the trim, then its 1-s block
+    /// means over `window_s`.
+    pub(super) async fn trim_run(
+        &mut self,
+        t: &CatalogTrim,
+        start: (f64, f64),
+        opts: &CharacterizeOptions,
+    ) -> Result<Result<Vec<[f64; 3]>, Halt>> {
+        if let Err(h) = self.reposition(start.0, start.1).await? {
+            return Ok(Err(h));
+        }
+        let e = match self.hold(t, opts.settle_s).await? {
+            Ok(e) => e,
+            Err(h) => return Ok(Err(h)),
+        };
+        let mut means = BlockMeans::new(self.dt_s(1.0 / opts.rate_hz));
+        let t_end = e.t_s + opts.window_s;
+        loop {
+            let e = match self.next().await {
+                Ok(e) => e,
+                Err(h) => return Ok(Err(h)),
+            };
+            self.velocity(t, &e).await?;
+            if e.t_s > t_end {
+                return Ok(Ok(means.blocks().to_vec()));
+            }
+            means.push(sample(&e));
+        }
+    }
+
+    /// One maneuver run: from a hover at `start`, `settle_s` in trim `a`, then the step to
+    /// `b` until the samples settle in `band` ([`Settle`]): (T_p, dx, dy, dpsi), or None
+    /// after `max_maneuver_s`.
+    pub(super) async fn maneuver_run(
+        &mut self,
+        a: &CatalogTrim,
+        b: &CatalogTrim,
+        band: Band,
+        start: (f64, f64),
+        opts: &CharacterizeOptions,
+    ) -> Result<Result<Option<[f64; 4]>, Halt>> {
+        if let Err(h) = self.reposition(start.0, start.1).await? {
+            return Ok(Err(h));
+        }
+        let e0 = match self.hold(a, opts.settle_s).await? {
+            Ok(e) => e,
+            Err(h) => return Ok(Err(h)),
+        };
+        // The step: the end trim's set-point answers the sample e0.
+        self.velocity(b, &e0).await?;
+        let (psi0, t0) = (self.heading, e0.t_s);
+        let (s0, c0) = psi0.sin_cos();
+        let dt = self.dt_s(1.0 / opts.rate_hz);
+        let n_max = (opts.max_maneuver_s / dt).round() as usize;
+        let mut settle = Settle::new(band, dt, &Rules::default(), n_max + 400);
+        let mut poses: Vec<[f64; 4]> = Vec::with_capacity(n_max + 400);
+        loop {
+            let e = match self.next().await {
+                Ok(e) => e,
+                Err(h) => return Ok(Err(h)),
+            };
+            self.velocity(b, &e).await?;
+            let (dn, de) = (e.north_m - e0.north_m, e.east_m - e0.east_m);
+            poses.push([
+                e.t_s - t0,
+                c0 * dn + s0 * de,
+                -s0 * dn + c0 * de,
+                self.heading - psi0,
+            ]);
+            if let Some(k) = settle.push(sample(&e)) {
+                return Ok(Ok(Some(poses[k])));
+            }
+            if settle.gave_up(n_max) || poses.len() > n_max + settle.lookahead() + 10 {
+                return Ok(Ok(None));
+            }
+        }
+    }
+}
+
+/// (u, v, r) of a state sample.
+fn sample(e: &Estimate) -> [f64; 3] {
+    [e.u_m_s, e.v_m_s, e.r_rad_s]
+}
