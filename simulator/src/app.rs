@@ -69,6 +69,11 @@ struct RunArgs {
     /// Relative spread of the physical parameters (mass, inertias, rotor), e.g. 0.05.
     #[arg(long, default_value_t = 0.0)]
     param_spread: f64,
+    /// The velocity control system's gains as JSON (fields of `autopilot::Gains`; missing
+    /// ones keep their defaults), for a vehicle tuned otherwise, e.g.
+    /// '{"ref_accel_m_s2":2.0,"ref_jerk_m_s3":6.0,"k_col2yaw":0.0}' (the stop-19 loop).
+    #[arg(long, value_name = "JSON")]
+    gains: Option<String>,
     /// Navigation-error model: rtk (default), gps, or perfect.
     #[arg(long, default_value = "rtk")]
     sensors: String,
@@ -226,6 +231,9 @@ fn vehicle_config(a: &RunArgs) -> Result<VehicleConfig> {
     }
     dist.param_spread = a.param_spread;
     cfg.disturbances = dist;
+    if let Some(json) = &a.gains {
+        cfg.gains = gains_from_json(json)?;
+    }
     cfg.sensors = match a.sensors.as_str() {
         "rtk" => SensorConfig::default(),
         "gps" => SensorConfig {
@@ -238,6 +246,27 @@ fn vehicle_config(a: &RunArgs) -> Result<VehicleConfig> {
         other => bail!("--sensors: expected rtk, gps or perfect, got {other:?}"),
     };
     Ok(cfg)
+}
+
+/// `Gains` from JSON: the given fields over the defaults; unknown fields are refused.
+fn gains_from_json(json: &str) -> Result<crate::autopilot::Gains> {
+    use crate::autopilot::Gains;
+    let over: serde_json::Value =
+        serde_json::from_str(json).with_context(|| format!("--gains {json:?}: not JSON"))?;
+    let Some(over) = over.as_object() else {
+        bail!("--gains {json:?}: expected a JSON object of gain names and numbers");
+    };
+    let mut g = serde_json::to_value(Gains::default()).expect("gains to JSON");
+    for (k, v) in over {
+        if g.get(k).is_none() {
+            bail!("--gains: unknown gain {k:?}");
+        }
+        if !v.as_f64().is_some_and(f64::is_finite) {
+            bail!("--gains: {k} must be a finite number");
+        }
+        g[k] = v.clone();
+    }
+    serde_json::from_value(g).context("--gains")
 }
 
 fn run(a: RunArgs) -> Result<()> {

@@ -204,6 +204,9 @@ pub struct VehicleConfig {
     /// no mode without manual throttle while spooling up ("runup not complete",
     /// `Copter::set_mode`, heli frames).
     pub lenient: bool,
+    /// The velocity control system's gains (a vehicle tuned otherwise than the default,
+    /// e.g. to check a library characterized on it against the default one).
+    pub gains: Gains,
 }
 
 impl Default for VehicleConfig {
@@ -220,6 +223,7 @@ impl Default for VehicleConfig {
             ekf_ready_after_s: 0.0,
             prearm_fail_until_s: 0.0,
             lenient: false,
+            gains: Gains::default(),
         }
     }
 }
@@ -367,7 +371,7 @@ impl Vehicle {
             sim,
             sensors,
             est,
-            ap: VelocityController::new(Gains::default()),
+            ap: VelocityController::new(cfg.gains),
             params: params::Params::default(),
             missions,
             mode: if airborne {
