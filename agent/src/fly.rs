@@ -48,6 +48,8 @@ pub struct FlyOptions {
     /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
     /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
     pub max_speed_m_s: Option<f64>,
+    /// MAVLink 2 signing (the bundled simulator gets the same key).
+    pub signing: Option<crate::link::SigningArg>,
 }
 
 /// The sidecar `NAME.sim.toml` beside a mission: how the bundled simulator starts.
@@ -63,6 +65,10 @@ pub struct SimSidecar {
     /// Relative spread of the physical parameters, as `xcell-sim --param-spread`.
     pub param_spread: Option<f64>,
     pub speedup: Option<f64>,
+    /// Signing of the bundled simulator's links: not a sidecar key, the agent's own
+    /// `--signing-key`/`--passphrase`.
+    #[serde(skip)]
+    pub signing: Option<crate::link::SigningArg>,
 }
 
 fn sidecar_path(mission: &Path) -> PathBuf {
@@ -156,6 +162,9 @@ pub(crate) async fn start_bundled_sim(
     }
     if let Some(p) = side.param_spread {
         cmd.args(["--param-spread", &p.to_string()]);
+    }
+    if let Some(s) = &side.signing {
+        cmd.args(s.sim_args());
     }
     cmd.stdin(Stdio::piped())
         .stdout(Stdio::piped())
@@ -380,14 +389,25 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             Some(u) => (None, u.clone()),
             None => {
                 let speedup = opts.speedup.or(side.speedup).unwrap_or(10.0);
+                let side = SimSidecar {
+                    signing: opts.signing.clone(),
+                    ..side.clone()
+                };
                 let (sim, url) = start_bundled_sim(&side, speedup).await?;
                 eprintln!("ma-agent: started the bundled simulator on {url} (speed-up {speedup})");
                 (Some(sim), url)
             }
         };
         let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
-        let mut link =
-            Link::connect(&url, opts.system_id, opts.component_id, opts.ready_timeout).await?;
+        let key = opts.signing.as_ref().map(|s| s.key()).transpose()?;
+        let mut link = Link::connect_signed(
+            &url,
+            opts.system_id,
+            opts.component_id,
+            opts.ready_timeout,
+            key,
+        )
+        .await?;
         link.set_limits(
             crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s),
         );

@@ -8,6 +8,7 @@
 use anyhow::{bail, Context, Result};
 use mavlink::dialects::ardupilotmega::*;
 use mavlink::{AsyncMavConnection, MavHeader};
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tokio::sync::watch;
@@ -26,6 +27,36 @@ pub fn to_crate_address(url: &str) -> Result<String> {
         "serial" => format!("serial:{rest}"),
         other => bail!("unsupported connection scheme {other:?} (use tcp:, udpin:, udpout: or serial:DEVICE:BAUD)"),
     })
+}
+
+/// Where the MAVLink 2 signing key comes from (`--signing-key FILE`, `--passphrase P`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SigningArg {
+    KeyFile(PathBuf),
+    Passphrase(String),
+}
+
+impl SigningArg {
+    /// From the two command-line options (clap makes them exclusive).
+    pub fn from_options(file: Option<PathBuf>, passphrase: Option<String>) -> Option<SigningArg> {
+        file.map(SigningArg::KeyFile)
+            .or(passphrase.map(SigningArg::Passphrase))
+    }
+
+    pub fn key(&self) -> Result<[u8; 32]> {
+        Ok(match self {
+            SigningArg::KeyFile(f) => simulator::signing::key_from_file(f)?,
+            SigningArg::Passphrase(p) => simulator::signing::key_from_passphrase(p)?,
+        })
+    }
+
+    /// The same option for the bundled simulator.
+    pub fn sim_args(&self) -> [std::ffi::OsString; 2] {
+        match self {
+            SigningArg::KeyFile(f) => ["--signing-key".into(), f.into()],
+            SigningArg::Passphrase(p) => ["--passphrase".into(), p.into()],
+        }
+    }
 }
 
 /// What we know of the vehicle, updated by the reader task.
@@ -89,6 +120,8 @@ enum Conn {
         /// None while the link is down and being re-established.
         writer: tokio::sync::Mutex<Option<tokio::net::tcp::OwnedWriteHalf>>,
         seq: std::sync::atomic::AtomicU8,
+        /// MAVLink 2 signing: outgoing frames signed, incoming ones verified.
+        signing: Option<Arc<mavlink::SigningData>>,
     },
     Crate(Arc<mavlink::AsyncConnection<MavMessage>>),
 }
@@ -185,7 +218,21 @@ impl Link {
         component_id: u8,
         heartbeat_timeout: Duration,
     ) -> Result<Link> {
+        Self::connect_signed(url, system_id, component_id, heartbeat_timeout, None).await
+    }
+
+    /// [`Link::connect`] with MAVLink 2 signing when `key` is given: every frame we send is
+    /// signed, and a received frame is used only if its signature is valid and newer than
+    /// the last of its stream (an unsigned vehicle is then not heard at all).
+    pub async fn connect_signed(
+        url: &str,
+        system_id: u8,
+        component_id: u8,
+        heartbeat_timeout: Duration,
+        key: Option<[u8; 32]>,
+    ) -> Result<Link> {
         let addr = to_crate_address(url)?;
+        let config = key.map(|k| mavlink::SigningConfig::new(k, 0, true, false));
         let state = Arc::new(Mutex::new(VehicleState::default()));
         let (tick_tx, ticks) = watch::channel(0u64);
         let closing = Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -207,9 +254,13 @@ impl Link {
             let stream = stream.context("connection")?;
             stream.set_nodelay(true).context("TCP_NODELAY")?;
             let (read, write) = stream.into_split();
+            let signing = config
+                .clone()
+                .map(|c| Arc::new(mavlink::SigningData::from_config(c)));
             let conn = Arc::new(Conn::Tcp {
                 writer: tokio::sync::Mutex::new(Some(write)),
                 seq: std::sync::atomic::AtomicU8::new(0),
+                signing: signing.clone(),
             });
             let (state2, tick2, conn2, hostport) =
                 (state.clone(), tick_tx, conn.clone(), hostport.to_owned());
@@ -223,7 +274,10 @@ impl Link {
                     };
                     let mut r = mavlink::AsyncMavlinkReader::new(read);
                     loop {
-                        match r.read_any_message::<MavMessage>().await {
+                        match r
+                            .read_any_message_signed::<MavMessage>(signing.as_deref())
+                            .await
+                        {
                             Ok((h, m)) => absorb(&state2, &tick2, h, m),
                             Err(mavlink::error::MessageReadError::Io(e)) => {
                                 if closing2.load(std::sync::atomic::Ordering::Relaxed) {
@@ -243,11 +297,13 @@ impl Link {
             });
             conn
         } else {
-            let c = Arc::new(
-                mavlink::connect_async::<MavMessage>(&addr)
-                    .await
-                    .with_context(|| format!("connecting to {url}"))?,
-            );
+            let mut c = mavlink::connect_async::<MavMessage>(&addr)
+                .await
+                .with_context(|| format!("connecting to {url}"))?;
+            if config.is_some() {
+                c.setup_signing(config);
+            }
+            let c = Arc::new(c);
             let (state2, tick2, c2) = (state.clone(), tick_tx, c.clone());
             tokio::spawn(async move {
                 loop {
@@ -580,14 +636,24 @@ impl Link {
 
 async fn send_on(conn: &Conn, me: MavHeader, msg: &MavMessage) -> Result<()> {
     match conn {
-        Conn::Tcp { writer, seq } => {
+        Conn::Tcp {
+            writer,
+            seq,
+            signing,
+        } => {
             let h = MavHeader {
                 sequence: seq.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
                 ..me
             };
-            let mut buf = Vec::with_capacity(64);
-            mavlink::write_versioned_msg(&mut buf, mavlink::MavlinkVersion::V2, h, msg)
-                .context("framing")?;
+            let mut buf = Vec::with_capacity(80);
+            mavlink::write_versioned_msg_signed(
+                &mut buf,
+                mavlink::MavlinkVersion::V2,
+                h,
+                msg,
+                signing.as_deref(),
+            )
+            .context("framing")?;
             use tokio::io::AsyncWriteExt;
             let mut w = writer.lock().await;
             let Some(w) = w.as_mut() else {

@@ -100,6 +100,15 @@ enum Command {
         /// the library's envelope (10 m/s for `envelope`, 3 m/s for `paper`).
         #[arg(long, value_name = "M_S")]
         max_speed: Option<f64>,
+        /// MAVLink 2 signing with the key in this file (32 bytes, or 64 hex digits): every
+        /// frame sent is signed and only validly signed frames are heard (the vehicle must
+        /// have the key: `xcell-sim --signing-key`, MAVProxy's `signing setup`).
+        #[arg(long, value_name = "FILE", conflicts_with = "passphrase")]
+        signing_key: Option<PathBuf>,
+        /// MAVLink 2 signing with the SHA-256 of this passphrase as the key (as MAVProxy's
+        /// `signing setup PASSPHRASE`).
+        #[arg(long)]
+        passphrase: Option<String>,
     },
     /// The paper's experiment in-process (simulated time): planned, open-loop and closed-loop
     /// flights over many seeds; writes DIR/<scenario>.csv and .md.
@@ -194,6 +203,15 @@ enum Command {
         /// How long to wait for the vehicle to be flyable, s.
         #[arg(long, default_value_t = 120.0)]
         ready_timeout: f64,
+        /// MAVLink 2 signing with the key in this file (32 bytes, or 64 hex digits): every
+        /// frame sent is signed and only validly signed frames are heard (the vehicle must
+        /// have the key: `xcell-sim --signing-key`, MAVProxy's `signing setup`).
+        #[arg(long, value_name = "FILE", conflicts_with = "passphrase")]
+        signing_key: Option<PathBuf>,
+        /// MAVLink 2 signing with the SHA-256 of this passphrase as the key (as MAVProxy's
+        /// `signing setup PASSPHRASE`).
+        #[arg(long)]
+        passphrase: Option<String>,
     },
     /// Guidance-core step cost and state-to-set-point latency over loopback.
     Bench {
@@ -360,6 +378,8 @@ fn real_main() -> Result<()> {
         sysid,
         compid,
         ready_timeout,
+        signing_key,
+        passphrase,
     } = command
     {
         if runs == 0 {
@@ -399,6 +419,7 @@ fn real_main() -> Result<()> {
                 .ok_or_else(|| {
                     anyhow::anyhow!("--ready-timeout must be a positive number of seconds")
                 })?,
+            signing: agent::link::SigningArg::from_options(signing_key, passphrase),
         };
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
@@ -450,6 +471,8 @@ fn real_main() -> Result<()> {
         restart,
         no_pass_tables,
         max_speed,
+        signing_key,
+        passphrase,
     } = command
     else {
         unreachable!("bench handled above")
@@ -486,6 +509,7 @@ fn real_main() -> Result<()> {
         restart,
         pass_tables: !no_pass_tables && !stop_at_waypoints,
         max_speed_m_s: max_speed,
+        signing: agent::link::SigningArg::from_options(signing_key, passphrase),
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

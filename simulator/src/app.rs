@@ -80,6 +80,15 @@ struct RunArgs {
     /// No motor interlock: the rotor runs up as soon as the vehicle is armed.
     #[arg(long)]
     no_interlock: bool,
+    /// MAVLink 2 signing from the start with the key in this file (32 bytes, or 64 hex
+    /// digits): every frame sent is signed, unsigned or badly signed frames are dropped
+    /// (ArduPilot with a key set). Without it a SETUP_SIGNING message can set one.
+    #[arg(long, value_name = "FILE", conflicts_with = "passphrase")]
+    signing_key: Option<PathBuf>,
+    /// MAVLink 2 signing with the SHA-256 of this passphrase as the key (what MAVProxy's
+    /// `signing setup PASSPHRASE` sends).
+    #[arg(long)]
+    passphrase: Option<String>,
     /// Write every frame sent and received to this telemetry log (.tlog).
     #[arg(long, value_name = "FILE")]
     tlog: Option<PathBuf>,
@@ -297,6 +306,10 @@ fn run(a: RunArgs) -> Result<()> {
         speedup: a.speedup,
         tlog: a.tlog.clone(),
         duration_s: a.duration,
+        signing_key: crate::signing::key_from_args(
+            a.signing_key.as_deref(),
+            a.passphrase.as_deref(),
+        )?,
     };
     if a.exit_with_stdin {
         std::thread::spawn(|| {

@@ -9,12 +9,19 @@
 //!   messages and every protocol timer uses simulated time.
 //! - Framing and parsing are the `mavlink` crate's. Frames that fail CRC or name unknown
 //!   messages are skipped; a client that closes its socket is dropped.
+//! - MAVLink 2 signing as ArduPilot does it (`GCS_Signing.cpp`): one key for every link,
+//!   from `--signing-key`/`--passphrase` or set by a SETUP_SIGNING message (all zero
+//!   disables it); while it is set every frame we send is signed, and a received frame is
+//!   dropped unless its signature is valid with a timestamp newer than the last one of its
+//!   stream (no replays), except RADIO_STATUS and RADIO, which ArduPilot accepts unsigned.
+//!   ArduPilot also accepts unsigned frames on its channel 0 (USB; SITL's first TCP port);
+//!   here no link is exempt.
 
 use crate::vehicle::telemetry::LinkStreams;
 use crate::vehicle::{LinkId, Outgoing, Peer, Vehicle};
 use anyhow::Context;
 use mavlink::dialects::ardupilotmega::MavMessage;
-use mavlink::{MavHeader, MavlinkVersion};
+use mavlink::{MAVLinkMessageRaw, MavHeader, MavlinkVersion, Message, SigningConfig, SigningData};
 use std::collections::HashMap;
 use std::io::Write;
 use std::net::SocketAddr;
@@ -33,6 +40,80 @@ pub struct LinkConfig {
     pub tlog: Option<PathBuf>,
     /// Stop after this much simulated time (None: run until interrupted).
     pub duration_s: Option<f64>,
+    /// MAVLink 2 signing key from the start (None: unsigned until a SETUP_SIGNING).
+    pub signing_key: Option<[u8; 32]>,
+}
+
+/// The signing state every link shares (ArduPilot keeps one key and one table of stream
+/// timestamps for all its channels); None while signing is off.
+#[derive(Clone, Default)]
+pub struct Signing(std::sync::Arc<std::sync::RwLock<Option<std::sync::Arc<SigningData>>>>);
+
+/// Messages ArduPilot accepts unsigned on a signed link (`accept_unsigned_callback`).
+const ACCEPT_UNSIGNED: [u32; 2] = [109, 166]; // RADIO_STATUS, RADIO
+
+impl Signing {
+    /// Signing with `key` (an all-zero key turns it off, as SETUP_SIGNING does). Outgoing
+    /// timestamps come from the wall clock (10 us units since 2015, mavlink.io), so
+    /// SETUP_SIGNING's initial timestamp is not needed to start them.
+    pub fn set(&self, key: Option<[u8; 32]>) {
+        let data = key.filter(|k| k.iter().any(|&b| b != 0)).map(|k| {
+            std::sync::Arc::new(SigningData::from_config(SigningConfig::new(
+                k, 0, true, false,
+            )))
+        });
+        *self.0.write().expect("signing lock") = data;
+    }
+
+    fn current(&self) -> Option<std::sync::Arc<SigningData>> {
+        self.0.read().expect("signing lock").clone()
+    }
+
+    /// Whether a received frame may be used: any while signing is off; else a valid
+    /// signature (newer than its stream's last) or one of [`ACCEPT_UNSIGNED`].
+    fn admit(&self, raw: &MAVLinkMessageRaw) -> bool {
+        let Some(sd) = self.current() else {
+            return true;
+        };
+        match raw {
+            MAVLinkMessageRaw::V2(m) if m.incompatibility_flags() & 1 != 0 => {
+                sd.verify_signature(m)
+            }
+            other => ACCEPT_UNSIGNED.contains(&other.message_id()),
+        }
+    }
+
+    /// One frame to send, signed while signing is on.
+    fn frame(&self, header: MavHeader, msg: &MavMessage) -> Vec<u8> {
+        let mut buf = Vec::with_capacity(80);
+        let sd = self.current();
+        // Writing to a Vec cannot fail for I/O reasons; a message that cannot be serialized
+        // would be a bug in the dialect, and is dropped.
+        let _ = mavlink::write_versioned_msg_signed(
+            &mut buf,
+            MavlinkVersion::V2,
+            header,
+            msg,
+            sd.as_deref(),
+        );
+        buf
+    }
+}
+
+/// A frame that passed [`Signing::admit`], parsed; None for one that did not or that
+/// names a message we do not know.
+fn decode(signing: &Signing, raw: &MAVLinkMessageRaw) -> Option<(MavHeader, MavMessage)> {
+    if !signing.admit(raw) {
+        tracing::debug!(target: "link", "dropped an unsigned or badly signed frame (id {})", raw.message_id());
+        return None;
+    }
+    let msg = MavMessage::parse(raw.version(), raw.message_id(), raw.payload()).ok()?;
+    let h = MavHeader {
+        system_id: raw.system_id(),
+        component_id: raw.component_id(),
+        sequence: raw.sequence(),
+    };
+    Some((h, msg))
 }
 
 enum Event {
@@ -64,18 +145,11 @@ impl Tlog {
     }
 }
 
-fn frame(header: MavHeader, msg: &MavMessage) -> Vec<u8> {
-    let mut buf = Vec::with_capacity(64);
-    // Writing to a Vec cannot fail for I/O reasons; a message that cannot be serialized
-    // would be a bug in the dialect, and is dropped.
-    let _ = mavlink::write_versioned_msg(&mut buf, MavlinkVersion::V2, header, msg);
-    buf
-}
-
 async fn tcp_client(
     id: LinkId,
     stream: tokio::net::TcpStream,
     events: mpsc::UnboundedSender<Event>,
+    signing: Signing,
 ) {
     let peer = stream
         .peer_addr()
@@ -99,8 +173,11 @@ async fn tcp_client(
     });
     let mut reader = mavlink::AsyncMavlinkReader::new(read);
     loop {
-        match reader.read_any_message::<MavMessage>().await {
-            Ok((h, m)) => {
+        match reader.read_any_raw_message::<MavMessage>().await {
+            Ok(raw) => {
+                let Some((h, m)) = decode(&signing, &raw) else {
+                    continue;
+                };
                 if events.send(Event::Message(id, h, Box::new(m))).is_err() {
                     break;
                 }
@@ -119,6 +196,7 @@ async fn udp_peer(
     id: LinkId,
     peer: SocketAddr,
     events: mpsc::UnboundedSender<Event>,
+    signing: Signing,
 ) -> anyhow::Result<()> {
     let bind: SocketAddr = if peer.is_ipv4() {
         "0.0.0.0:0"
@@ -149,8 +227,11 @@ async fn udp_peer(
         };
         let mut r = mavlink::MavlinkReader::new(&buf[..n]);
         loop {
-            match r.read_any_message::<MavMessage>() {
-                Ok((h, m)) => {
+            match r.read_any_raw_message::<MavMessage>() {
+                Ok(raw) => {
+                    let Some((h, m)) = decode(&signing, &raw) else {
+                        continue;
+                    };
                     if events.send(Event::Message(id, h, Box::new(m))).is_err() {
                         return Ok(());
                     }
@@ -165,6 +246,8 @@ async fn udp_peer(
 /// Run the vehicle on its links until `duration_s` of simulated time or ctrl-c.
 pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> {
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel::<Event>();
+    let signing = Signing::default();
+    signing.set(cfg.signing_key);
     let mut next_id: LinkId = 1;
     for addr in &cfg.tcp {
         let listener = TcpListener::bind(addr)
@@ -176,13 +259,14 @@ pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> 
         let tx = ev_tx.clone();
         let base = next_id;
         next_id += 1_000_000;
+        let sg = signing.clone();
         tokio::spawn(async move {
             let mut n = 0;
             loop {
                 match listener.accept().await {
                     Ok((stream, _)) => {
                         n += 1;
-                        tokio::spawn(tcp_client(base + n, stream, tx.clone()));
+                        tokio::spawn(tcp_client(base + n, stream, tx.clone(), sg.clone()));
                     }
                     Err(e) => tracing::warn!(target: "link", "accept failed: {e}"),
                 }
@@ -194,8 +278,9 @@ pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> 
         next_id += 1;
         println!("xcell-sim: streaming to udp:{peer}");
         let tx = ev_tx.clone();
+        let sg = signing.clone();
         tokio::spawn(async move {
-            if let Err(e) = udp_peer(id, peer, tx).await {
+            if let Err(e) = udp_peer(id, peer, tx, sg).await {
                 tracing::error!(target: "link", "udp {peer}: {e:#}");
             }
         });
@@ -265,6 +350,15 @@ pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> 
                         system: h.system_id as u8,
                         component: h.component_id,
                     };
+                    if let MavMessage::SETUP_SIGNING(s) = m.as_ref() {
+                        // GCS_MAVLINK::handle_setup_signing: the key for every link, now.
+                        if s.target_system == 0 || s.target_system as u32 == me.system_id {
+                            let off = s.secret_key.iter().all(|&b| b == 0);
+                            signing.set((!off).then_some(s.secret_key));
+                            tracing::info!(target: "link", "signing {} by SETUP_SIGNING from link {id}", if off { "off" } else { "on" });
+                        }
+                        continue;
+                    }
                     let handled = match streams.get_mut(id) {
                         Some(s) => vehicle.handle_stream_request(s, peer, &m),
                         None => false,
@@ -308,7 +402,7 @@ pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> 
                         ..me
                     };
                     l.seq = l.seq.wrapping_add(1);
-                    let _ = l.tx.send(frame(h, &o.msg));
+                    let _ = l.tx.send(signing.frame(h, &o.msg));
                 }
             }
         }

@@ -67,6 +67,8 @@ pub struct CharacterizeOptions {
     pub system_id: u8,
     pub component_id: u8,
     pub ready_timeout: Duration,
+    /// MAVLink 2 signing (the bundled simulator gets the same key).
+    pub signing: Option<crate::link::SigningArg>,
 }
 
 /// What a campaign did (`--json`).
@@ -236,6 +238,7 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
         None => {
             let side = SimSidecar {
                 seed: opts.seed,
+                signing: opts.signing.clone(),
                 ..SimSidecar::default()
             };
             let speedup = opts.speedup.unwrap_or(10.0);
@@ -245,8 +248,15 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
         }
     };
     let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
-    let mut link =
-        Link::connect(&url, opts.system_id, opts.component_id, opts.ready_timeout).await?;
+    let key = opts.signing.as_ref().map(|s| s.key()).transpose()?;
+    let mut link = Link::connect_signed(
+        &url,
+        opts.system_id,
+        opts.component_id,
+        opts.ready_timeout,
+        key,
+    )
+    .await?;
     let most =
         |f: fn(&CatalogTrim) -> f64| catalog.trims.iter().map(f).fold(0.0f64, f64::max) * 1.2 + 0.1;
     link.set_limits(crate::telemetry::SetpointLimits {

@@ -47,6 +47,7 @@ pub fn mavlink_sample(
             gust: Some(case.disturbances.gust_sigma_m_s),
             param_spread: Some(case.disturbances.param_spread),
             speedup: Some(speedup),
+            signing: None,
         };
         std::fs::write(
             dir.join("paper-example.sim.toml"),
