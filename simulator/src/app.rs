@@ -89,6 +89,11 @@ struct RunArgs {
     /// `signing setup PASSPHRASE` sends).
     #[arg(long)]
     passphrase: Option<String>,
+    /// Accept MAVLink only from this ground-station system id (and our own, a companion
+    /// computer's): MAV_GCS_SYSID with MAV_OPTIONS bit 0, as ArduPilot (older SYSID_MYGCS
+    /// with SYSID_ENFORCE).
+    #[arg(long, value_name = "SYSID", value_parser = clap::value_parser!(u8).range(1..))]
+    gcs_sysid: Option<u8>,
     /// Write every frame sent and received to this telemetry log (.tlog).
     #[arg(long, value_name = "FILE")]
     tlog: Option<PathBuf>,
@@ -295,6 +300,10 @@ fn run(a: RunArgs) -> Result<()> {
         if !vehicle.params.set(name.trim(), value) {
             bail!("--param: unknown parameter {name:?}");
         }
+    }
+    if let Some(id) = a.gcs_sysid {
+        vehicle.params.set("MAV_GCS_SYSID", id as f32);
+        vehicle.params.set("MAV_OPTIONS", 1.0);
     }
     let mut tcp = a.tcp.clone();
     if tcp.is_empty() && a.udp.is_empty() {

@@ -350,6 +350,9 @@ pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> 
                         system: h.system_id as u8,
                         component: h.component_id,
                     };
+                    if !vehicle.accepts(peer, &m) {
+                        continue;
+                    }
                     if let MavMessage::SETUP_SIGNING(s) = m.as_ref() {
                         // GCS_MAVLINK::handle_setup_signing: the key for every link, now.
                         if s.target_system == 0 || s.target_system as u32 == me.system_id {

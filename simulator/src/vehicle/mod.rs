@@ -573,6 +573,18 @@ impl Vehicle {
     }
 
     /// Handle one received message.
+    /// ArduPilot's `GCS_MAVLINK::accept_packet`: with MAV_OPTIONS bit 0 set, only messages
+    /// from MAV_GCS_SYSID, from our own system id (a companion computer) and the radio's
+    /// RADIO_STATUS / RADIO are used; everything else is ignored, commands and mission
+    /// uploads included.
+    pub fn accepts(&self, peer: Peer, msg: &MavMessage) -> bool {
+        let enforce = (self.params.get("MAV_OPTIONS") as u32) & 1 != 0;
+        !enforce
+            || peer.system == self.cfg.system_id
+            || peer.system as f32 == self.params.get("MAV_GCS_SYSID")
+            || matches!(msg, MavMessage::RADIO_STATUS(_) | MavMessage::RADIO(_))
+    }
+
     pub fn handle(&mut self, peer: Peer, msg: &MavMessage) {
         let now = self.time_s();
         // Messages addressed to another system are not ours (0 is broadcast).

@@ -39,6 +39,8 @@ impl Default for Params {
                 p("H_RSC_RUNUP_TIME", 10.0, MAV_PARAM_TYPE_INT8, 0.0, 60.0),
                 p("WPNAV_SPEED", 1000.0, MAV_PARAM_TYPE_REAL32, 10.0, 2000.0),
                 p("MAV_GCS_SYSID", 255.0, MAV_PARAM_TYPE_INT16, 1.0, 255.0),
+                // Bit 0: accept MAVLink only from MAV_GCS_SYSID (older SYSID_ENFORCE).
+                p("MAV_OPTIONS", 0.0, MAV_PARAM_TYPE_INT16, 0.0, 65535.0),
                 p("WPNAV_SPEED_UP", 250.0, MAV_PARAM_TYPE_REAL32, 10.0, 1000.0),
                 p("WPNAV_SPEED_DN", 150.0, MAV_PARAM_TYPE_REAL32, 10.0, 500.0),
                 p("WPNAV_RADIUS", 200.0, MAV_PARAM_TYPE_REAL32, 5.0, 1000.0),

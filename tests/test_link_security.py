@@ -1,5 +1,6 @@
-"""Issue 15, item 5: MAVLink 2 signing end to end, as ArduPilot does it. A pymavlink ground
-station with and without the key against xcell-sim, and ma-agent flying a signed link."""
+"""Issue 15, item 5: MAVLink 2 signing end to end and the MAV_GCS_SYSID allow-list, as
+ArduPilot does them. A pymavlink ground station with and without the key (or with another
+system id) against xcell-sim, and ma-agent flying a signed link."""
 import hashlib
 import json
 import subprocess
@@ -96,5 +97,30 @@ def test_the_agent_flies_a_signed_link_and_hears_nothing_from_an_unsigned_one(tm
         proc = subprocess.run([*fly, "--connect", f"tcp:127.0.0.1:{sim.port}", "--signing-key", str(key),
                                "--ready-timeout", "3"], capture_output=True, text=True, timeout=60)
         assert proc.returncode == 1 and "no HEARTBEAT" in proc.stderr, proc.stderr
+    finally:
+        sim.close()
+
+
+def test_gcs_sysid_enforced_ignores_other_systems_commands_and_uploads():
+    """`--gcs-sysid 200` (MAV_GCS_SYSID with MAV_OPTIONS bit 0): commands and a mission
+    upload from system 255 are ignored; system 200 and the vehicle's own id are heard."""
+    sim = Sim(binary("xcell-sim"), "--gcs-sysid", "200")
+    try:
+        other = sim.m  # source system 255
+        request_version(other)
+        assert ack_for(other, M.MAV_CMD_REQUEST_MESSAGE) is None
+        other.mav.mission_count_send(1, 1, 1, M.MAV_MISSION_TYPE_MISSION)
+        assert other.recv_match(type=["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"], blocking=True,
+                                timeout=2) is None
+        for sysid in (200, 1):
+            m = sim.connect(source_system=sysid)
+            request_version(m)
+            a = ack_for(m, M.MAV_CMD_REQUEST_MESSAGE)
+            assert a is not None and a.result == M.MAV_RESULT_ACCEPTED, sysid
+            m.close()
+        params = sim.connect(source_system=200)
+        params.mav.param_request_read_send(1, 1, b"MAV_OPTIONS", -1)
+        p = params.recv_match(type="PARAM_VALUE", blocking=True, timeout=3)
+        assert p is not None and p.param_id == "MAV_OPTIONS" and p.param_value == 1.0, p
     finally:
         sim.close()
