@@ -340,8 +340,12 @@ fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
     Ok((lib, Some(policy)))
 }
 
-pub(crate) fn estimate(link: &Link) -> Option<Estimate> {
-    let s = link.state.lock().expect("state lock");
+pub fn estimate(link: &Link) -> Option<Estimate> {
+    estimate_of(&link.state.lock().expect("state lock"))
+}
+
+/// The estimate from the last checked LOCAL_POSITION_NED and ATTITUDE.
+pub fn estimate_of(s: &crate::link::VehicleState) -> Option<Estimate> {
     let (l, a) = (s.local.as_ref()?, s.attitude.as_ref()?);
     let yaw = a.yaw as f64;
     let (sy, cy) = yaw.sin_cos();

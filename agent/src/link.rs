@@ -146,7 +146,7 @@ pub const MISSION_TRIES: usize = 12;
 pub const MODE_GUIDED: u32 = 4;
 
 /// Fold one received message into the vehicle state.
-fn absorb(
+pub fn absorb(
     state: &Mutex<VehicleState>,
     tick_tx: &watch::Sender<u64>,
     h: MavHeader,
