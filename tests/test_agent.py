@@ -130,6 +130,47 @@ def test_from_vehicle_downloads_the_uploaded_mission_and_flies_it():
         sim.close()
 
 
+def test_from_vehicle_resumes_at_the_vehicles_current_item_and_resets_it_when_done():
+    """Issue 15: with the mission on the vehicle, its MISSION_CURRENT is the record a ground
+    station resumes from: the agent starts there (the earlier waypoints count as reached),
+    moves it on as it reaches each waypoint, and sets it back to the first when done."""
+    from groundstation import Sim, M
+    sim = Sim(binary("xcell-sim"), "--airborne", "0,0,10,0,0", speedup=20.0)
+    try:
+        lat, lon = -35.363262, 149.165237
+        wp = lambda dn, de: dict(frame=3, command=16, p2=1.0, x=int((lat + dn) * 1e7), y=int((lon + de) * 1e7), z=10.0)
+        items = [dict(frame=0, command=16, x=int(lat * 1e7), y=int(lon * 1e7), z=584.0),
+                 wp(0.0001, 0.0), wp(0.0001, 0.0001), wp(0.0, 0.0001)]
+        assert sim.upload(items) == M.MAV_MISSION_ACCEPTED
+        sim.m.mav.mission_set_current_send(1, 1, 2)
+        deadline = time.time() + 5
+        while time.time() < deadline:
+            mc = sim.m.recv_match(type="MISSION_CURRENT", blocking=True, timeout=1)
+            if mc is not None and mc.seq == 2:
+                break
+        else:
+            raise AssertionError("MISSION_SET_CURRENT did not take")
+        proc = subprocess.run([str(binary("ma-agent")), "fly", "--from-vehicle", "--connect",
+                               f"tcp:127.0.0.1:{sim.port}", "--json"], capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        assert "current mission item is 2" in proc.stderr and "resuming at waypoint 2/3" in proc.stderr, proc.stderr
+        out = json.loads(proc.stdout)
+        assert out["reached"] and [w["earlier_run"] for w in out["waypoints"]] == [True, False, False], out
+        while sim.m.recv_match(blocking=False) is not None:
+            pass
+        deadline = time.time() + 5
+        seqs = set()
+        while time.time() < deadline:
+            mc = sim.m.recv_match(type="MISSION_CURRENT", blocking=True, timeout=1)
+            if mc is not None:
+                seqs.add(mc.seq)
+                if mc.seq == 1:
+                    break
+        assert 1 in seqs, seqs
+    finally:
+        sim.close()
+
+
 def test_waits_for_a_booting_vehicle_and_retries_arming_until_the_pre_arm_checks_pass():
     """Issue 13: a vehicle with no position estimate for its first 40 s (as ArduPilot's EKF)
     and a transient arming refusal until 75 s: the agent waits, says what for, retries

@@ -206,16 +206,23 @@ fn geo_to_ned(home: (f64, f64), lat: f64, lon: f64) -> (f64, f64) {
 }
 
 /// The mission as legs in metres from home, plus what to do at the end.
-fn legs_of(
-    mission: &Mission,
-    home: (f64, f64, f64),
-    opts: &FlyOptions,
-) -> Result<(Vec<Leg>, Option<f64>, bool)> {
+/// A mission as legs: the take-off altitude (if it has a take-off), whether it ends
+/// landing, and the mission item each leg comes from.
+struct MissionLegs {
+    legs: Vec<Leg>,
+    takeoff_alt: Option<f64>,
+    land_at_end: bool,
+    items: Vec<usize>,
+}
+
+fn legs_of(mission: &Mission, home: (f64, f64, f64), opts: &FlyOptions) -> Result<MissionLegs> {
     let mut legs = Vec::new();
+    // The mission item each leg comes from (for the vehicle's MISSION_CURRENT).
+    let mut items = Vec::new();
     let mut takeoff_alt = None;
     let mut land_at_end = false;
     let file = mission.file.display();
-    for it in &mission.items {
+    for (index, it) in mission.items.iter().enumerate() {
         let (n, e, alt) = match it.position {
             Position::Global {
                 lat_deg,
@@ -245,25 +252,32 @@ fn legs_of(
         }
         match it.command {
             Command::Takeoff => takeoff_alt = Some(alt),
-            Command::Waypoint { hold_s, radius_m } => legs.push(Leg {
-                north_m: n.expect("waypoints have positions"),
-                east_m: e.expect("waypoints have positions"),
-                alt_m: alt,
-                radius_m: radius_m.unwrap_or(opts.radius_m).max(opts.radius_m),
-                hold_s,
-                pass_through: !opts.stop_at_waypoints,
-            }),
-            Command::LoiterTime { time_s } => legs.push(Leg {
-                north_m: n.expect("loiters have positions"),
-                east_m: e.expect("loiters have positions"),
-                alt_m: alt,
-                radius_m: opts.radius_m,
-                hold_s: time_s,
-                pass_through: false,
-            }),
+            Command::Waypoint { hold_s, radius_m } => {
+                items.push(index);
+                legs.push(Leg {
+                    north_m: n.expect("waypoints have positions"),
+                    east_m: e.expect("waypoints have positions"),
+                    alt_m: alt,
+                    radius_m: radius_m.unwrap_or(opts.radius_m).max(opts.radius_m),
+                    hold_s,
+                    pass_through: !opts.stop_at_waypoints,
+                });
+            }
+            Command::LoiterTime { time_s } => {
+                items.push(index);
+                legs.push(Leg {
+                    north_m: n.expect("loiters have positions"),
+                    east_m: e.expect("loiters have positions"),
+                    alt_m: alt,
+                    radius_m: opts.radius_m,
+                    hold_s: time_s,
+                    pass_through: false,
+                });
+            }
             Command::Land => {
                 if let (Some(n), Some(e)) = (n, e) {
                     let alt = legs.last().map_or(10.0, |l: &Leg| l.alt_m);
+                    items.push(index);
                     legs.push(Leg {
                         north_m: n,
                         east_m: e,
@@ -278,6 +292,7 @@ fn legs_of(
             }
             Command::ReturnToLaunch => {
                 let alt = legs.last().map_or(10.0, |l: &Leg| l.alt_m);
+                items.push(index);
                 legs.push(Leg {
                     north_m: 0.0,
                     east_m: 0.0,
@@ -294,7 +309,12 @@ fn legs_of(
     if legs.is_empty() {
         bail!("{file}: no waypoint to fly");
     }
-    Ok((legs, takeoff_alt, land_at_end))
+    Ok(MissionLegs {
+        legs,
+        takeoff_alt,
+        land_at_end,
+        items,
+    })
 }
 
 fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
@@ -418,6 +438,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         eprintln!("ma-agent: connected to system {} on {url}", link.target());
         let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
         let home = wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
+        // ArduPilot's item 0 is home: mission item i is the vehicle's seq i + 1.
+        let mut vehicle_seq_offset: Option<usize> = None;
         let mission = match file_mission {
             Some(m) => m,
             None => {
@@ -431,8 +453,10 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                     .is_some_and(|h| h.autopilot == mavlink::dialects::ardupilotmega::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
                 // ArduPilot's item 0 is home; PX4 has no home slot.
                 let items = if ardupilot && !items.is_empty() {
+                    vehicle_seq_offset = Some(1);
                     &items[1..]
                 } else {
+                    vehicle_seq_offset = Some(0);
                     &items[..]
                 };
                 eprintln!(
@@ -447,7 +471,14 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 missions::from_items(items, Some(home_geo), &format!("vehicle {url}"))?
             }
         };
-        let (legs, takeoff_alt, land_at_end) = legs_of(&mission, home, &opts)?;
+        let MissionLegs {
+            legs,
+            takeoff_alt,
+            land_at_end,
+            items: leg_items,
+        } = legs_of(&mission, home, &opts)?;
+        let leg_seqs: Option<Vec<u16>> =
+            vehicle_seq_offset.map(|off| leg_items.iter().map(|&i| (i + off) as u16).collect());
         let pass = match (&policy, opts.pass_tables) {
             (Some(p), true) => {
                 let (l, p, g) = (lib.clone(), p.clone(), legs.clone());
@@ -457,7 +488,25 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             }
             _ => Vec::new(),
         };
-        let journal = crate::journal::Journal::open(&legs, opts.restart)?;
+        let mut journal = crate::journal::Journal::open(&legs, opts.restart)?;
+        if let Some(seqs) = &leg_seqs {
+            if opts.restart {
+                crate::journal::set_mission_current(&link, seqs[0]).await;
+            } else if let Some(cur) = crate::journal::vehicle_current(&link).await {
+                match crate::journal::legs_before(seqs, cur) {
+                    Some(k) if k > journal.reached() => {
+                        eprintln!(
+                            "ma-agent: the vehicle's current mission item is {cur}: waypoints before it count as reached (--restart flies them)"
+                        );
+                        journal.reached_at_least(k);
+                    }
+                    None => eprintln!(
+                        "ma-agent: the vehicle's current mission item {cur} is past the last waypoint: flying the whole mission"
+                    ),
+                    _ => {}
+                }
+            }
+        }
         if journal.reached() > 0 {
             eprintln!(
                 "ma-agent: resuming at waypoint {}/{}: an earlier run reached {} (journal {}; --restart flies them again)",
@@ -484,9 +533,10 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             land_at_end,
             period,
             journal,
+            leg_seqs,
         ))
     };
-    let (lib, policy, pass, _sim, link, legs, land_at_end, period, mut journal) = tokio::select! {
+    let (lib, policy, pass, _sim, link, legs, land_at_end, period, mut journal, leg_seqs) = tokio::select! {
         r = setup => r?,
         _ = stop.wait_for(|&s| s) => {
             eprintln!("ma-agent: interrupted during set-up");
@@ -596,6 +646,9 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         if let Some(mut r) = out.reached {
             r.index += skip;
             journal.record(r.index + 1)?;
+            if let Some(&next) = leg_seqs.as_ref().and_then(|s| s.get(r.index + 1)) {
+                crate::journal::set_mission_current(&link, next).await;
+            }
             eprintln!(
                 "ma-agent: waypoint {}/{} reached in {:.2} s (table predicted {:.2} s), error {:.2} m",
                 r.index + 1,
@@ -658,6 +711,10 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     let t_end = estimate(&link).map_or(t_start, |e| e.t_s);
     if let Some(rec) = record.take() {
         rec.finish(first_plan.as_ref(), &goals, &opts.policy)?;
+    }
+    if let (true, Some(seqs)) = (skip + results.len() == n_legs, &leg_seqs) {
+        // Done: the vehicle's record goes back to the start, as the journal is removed.
+        crate::journal::set_mission_current(&link, seqs[0]).await;
     }
     if land_at_end && skip + results.len() == n_legs {
         let r = link

@@ -4,6 +4,12 @@
 //! starts over). One small JSON file per mission (keyed by its legs), written atomically
 //! (temporary file, then rename) on every reached waypoint and removed when the mission is
 //! complete.
+//!
+//! A mission downloaded from the vehicle (`--from-vehicle`) also resumes from the vehicle's
+//! own record, as a ground station's "resume mission" does: the agent sets the vehicle's
+//! current item (MAV_CMD_DO_SET_MISSION_CURRENT) to the next waypoint as it reaches each,
+//! and a restarted agent starts at the vehicle's MISSION_CURRENT (or its journal's, if
+//! that is further on), so a crash that also lost the journal does not re-fly the mission.
 
 use crate::guidance::Leg;
 use anyhow::{Context, Result};
@@ -69,6 +75,12 @@ impl Journal {
         })
     }
 
+    /// Count the first `k` legs as reached too (the vehicle's MISSION_CURRENT says so),
+    /// never all of them.
+    pub fn reached_at_least(&mut self, k: usize) {
+        self.reached = self.reached.max(k.min(self.legs.saturating_sub(1)));
+    }
+
     /// Waypoints reached by an earlier run.
     pub fn reached(&self) -> usize {
         self.reached
@@ -97,5 +109,67 @@ impl Journal {
             .with_context(|| format!("writing {}", tmp.display()))?;
         std::fs::rename(&tmp, &self.path)
             .with_context(|| format!("writing {}", self.path.display()))
+    }
+}
+
+/// How many legs lie before the vehicle's current mission item: the legs whose item
+/// sequence numbers (`seqs`, ascending) are below `current`. None when `current` is past
+/// the last leg (a finished mission: flown again from the start).
+pub fn legs_before(seqs: &[u16], current: u16) -> Option<usize> {
+    let last = *seqs.last()?;
+    (current <= last).then(|| seqs.iter().take_while(|&&s| s < current).count())
+}
+
+/// The vehicle's MISSION_CURRENT seq: asked for with MAV_CMD_REQUEST_MESSAGE (42) once a
+/// second, for up to 3 s; None if the vehicle never says.
+pub async fn vehicle_current(link: &crate::link::Link) -> Option<u16> {
+    use mavlink::dialects::ardupilotmega::MavCmd;
+    let asked = std::time::Instant::now();
+    for _ in 0..3 {
+        let p = [42.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let _ = link
+            .command_nowait(MavCmd::MAV_CMD_REQUEST_MESSAGE, p)
+            .await;
+        for _ in 0..20 {
+            tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+            let s = link.state.lock().expect("state lock");
+            if let Some((at, seq)) = s.mission_current {
+                if at >= asked {
+                    return Some(seq);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Tell the vehicle which mission item is next (MAV_CMD_DO_SET_MISSION_CURRENT), so that a
+/// restarted agent or a ground station resumes there; not waited for (the flight goes on).
+pub async fn set_mission_current(link: &crate::link::Link, seq: u16) {
+    use mavlink::dialects::ardupilotmega::MavCmd;
+    let p = [seq as f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    if let Err(e) = link
+        .command_nowait(MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT, p)
+        .await
+    {
+        tracing::warn!("setting the vehicle's current mission item: {e:#}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn legs_before_the_vehicles_current_item() {
+        // Items 2, 3, 5 (1 is a take-off, 4 a DO command).
+        let seqs = [2, 3, 5];
+        assert_eq!(legs_before(&seqs, 0), Some(0));
+        assert_eq!(legs_before(&seqs, 2), Some(0));
+        assert_eq!(legs_before(&seqs, 3), Some(1));
+        assert_eq!(legs_before(&seqs, 4), Some(2));
+        assert_eq!(legs_before(&seqs, 5), Some(2));
+        assert_eq!(legs_before(&seqs, 6), None);
+        assert_eq!(legs_before(&[], 1), None);
     }
 }

@@ -71,6 +71,8 @@ pub struct VehicleState {
     pub home: Option<HOME_POSITION_DATA>,
     pub landed: Option<MavLandedState>,
     pub sys_status: Option<SYS_STATUS_DATA>,
+    /// The last MISSION_CURRENT's seq, with when it came.
+    pub mission_current: Option<(std::time::Instant, u16)>,
     pub acks: Vec<COMMAND_ACK_DATA>,
     pub texts: Vec<String>,
     /// Mission-protocol messages addressed to us, oldest first.
@@ -190,6 +192,9 @@ pub fn absorb(
         },
         MavMessage::EXTENDED_SYS_STATE(e) => s.landed = Some(e.landed_state),
         MavMessage::SYS_STATUS(st) => s.sys_status = Some(st),
+        MavMessage::MISSION_CURRENT(mc) => {
+            s.mission_current = Some((std::time::Instant::now(), mc.seq));
+        }
         MavMessage::COMMAND_ACK(a) => s.acks.push(a),
         m @ (MavMessage::MISSION_COUNT(_)
         | MavMessage::MISSION_ITEM_INT(_)
