@@ -49,6 +49,24 @@ def test_survey_takes_off_from_the_ground_and_lands():
     assert "landing (MAV_RESULT_ACCEPTED)" in proc.stderr
 
 
+def test_take_off_in_real_time_runs_the_arming_sequence_once(tmp_path):
+    """At speed-up 1 the vehicle's HEARTBEAT comes once a second, slower than the take-off
+    retries: a stale disarmed HEARTBEAT must not make the agent take the interlock low
+    again (which restarts the rotor run-up). A take-off and one waypoint 3 m away."""
+    mission = tmp_path / "hop.waypoints"
+    mission.write_text("QGC WPL 110\n"
+                       "0\t1\t0\t16\t0\t0\t0\t0\t-35.36326200\t149.16523700\t584.000000\t1\n"
+                       "1\t0\t3\t22\t0\t0\t0\t0\t0\t0\t6.000000\t1\n"
+                       "2\t0\t3\t16\t0\t1.0\t0\t0\t-35.36323500\t149.16523700\t6.000000\t1\n")
+    (tmp_path / "hop.sim.toml").write_text("speedup = 1\n")
+    proc = subprocess.run([str(binary("ma-agent")), "fly", str(mission), "--json"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["reached"]
+    assert proc.stderr.count("waiting for the rotor run-up") == 1, proc.stderr
+    assert "disarmed before take-off" not in proc.stderr, proc.stderr
+
+
 def test_rectangle_flies_through_its_corners_faster_than_stopping_at_them():
     """Issue 11: the pass-through tables (default) fly the 97 m rectangle through every
     1 m corner radius, faster than the hover table's look-ahead and than stopping."""

@@ -248,6 +248,9 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
     let aux = |pos: f32| [32.0, pos, 0.0, 0.0, 0.0, 0.0, 0.0];
     let deadline = tokio::time::Instant::now() + Duration::from_secs(90);
     let (mut armed, mut sequence) = (armed, true);
+    // When the arming sequence last ran: a disarmed HEARTBEAT older than that is stale
+    // (ArduPilot sends HEARTBEAT at 1 Hz; the take-off retries come every 0.5 s).
+    let mut sequenced_at = std::time::Instant::now();
     loop {
         if sequence {
             // Interlock low, arm, interlock high; again if the vehicle disarmed on its own
@@ -263,6 +266,7 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
                 link.command(MavCmd::MAV_CMD_DO_AUX_FUNCTION, aux(2.0), COMMAND_TIMEOUT)
                     .await?;
             }
+            sequenced_at = std::time::Instant::now();
         }
         let r = link
             .command(
@@ -289,7 +293,12 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
                 why.unwrap_or("no reason given")
             );
         }
-        armed = link.state.lock().expect("state lock").armed();
+        armed = {
+            let s = link.state.lock().expect("state lock");
+            // Disarmed only on a HEARTBEAT that came after the sequence: re-running it on a
+            // stale one would take the interlock low and restart the rotor run-up.
+            s.armed() || s.heartbeat_at.is_none_or(|t| t < sequenced_at)
+        };
         sequence = !armed;
         if !armed {
             eprintln!("ma-agent: the vehicle disarmed before take-off: arming again");
