@@ -144,7 +144,11 @@ pub async fn run(samples: usize) -> Result<()> {
     let mut g = Guidance::new(&policy, &lib, legs, 0.05);
     let mut ticks = link.ticks.clone();
     let agent = async {
-        loop {
+        let mut answered = 0usize;
+        // Every sample answered: stop before the stand-in closes its end, so that the
+        // link is not reported dropped and re-opened.
+        while answered < samples {
+            answered += 1;
             if tokio::time::timeout(Duration::from_secs(2), ticks.changed())
                 .await
                 .is_err()
@@ -178,6 +182,7 @@ pub async fn run(samples: usize) -> Result<()> {
         anyhow::Ok(())
     };
     agent.await?;
+    link.shutdown();
     server.await??;
     let mut lat = latencies.lock().expect("lock").clone();
     let mut core2 = core.clone();
