@@ -190,20 +190,12 @@ pub(crate) async fn start_bundled_sim(
     Ok((BundledSim { child }, format!("tcp:127.0.0.1:{port}")))
 }
 
-const EARTH_RADIUS_M: f64 = 6_378_137.0;
-
 /// No state for this long (wall time): command a hover.
 pub const STALE_STATE: Duration = Duration::from_secs(1);
 /// No HEARTBEAT for this long: the link is lost; stop streaming and wait.
 pub const HEARTBEAT_LOST: Duration = Duration::from_secs(3);
 /// Give the flight up after the link has been lost this long.
 pub const GIVE_UP_LINK: Duration = Duration::from_secs(60);
-
-fn geo_to_ned(home: (f64, f64), lat: f64, lon: f64) -> (f64, f64) {
-    let n = (lat - home.0).to_radians() * EARTH_RADIUS_M;
-    let e = (lon - home.1).to_radians() * EARTH_RADIUS_M * home.0.to_radians().cos();
-    (n, e)
-}
 
 /// The mission as legs in metres from home, plus what to do at the end.
 /// A mission as legs: the take-off altitude (if it has a take-off), whether it ends
@@ -230,7 +222,7 @@ fn legs_of(mission: &Mission, home: (f64, f64, f64), opts: &FlyOptions) -> Resul
                 alt_m,
                 amsl,
             } => {
-                let (n, e) = geo_to_ned((home.0, home.1), lat_deg, lon_deg);
+                let (n, e) = automaton::frame::ned_from_geo((home.0, home.1), lat_deg, lon_deg);
                 (Some(n), Some(e), if amsl { alt_m - home.2 } else { alt_m })
             }
             Position::Local {

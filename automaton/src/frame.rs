@@ -13,6 +13,25 @@
 
 use std::f64::consts::PI;
 
+/// WGS-84 equatorial radius, m: the sphere of the flat-earth conversions below.
+pub const EARTH_RADIUS_M: f64 = 6_378_137.0;
+
+/// Flat-earth (local tangent plane at `origin`, lat/lon deg) NED offset of a point, m:
+/// what ArduPilot's `Location::get_distance_NE` does at mission scales (errors of a few
+/// millimetres over a kilometre). One implementation for the agent and the simulator.
+pub fn ned_from_geo(origin: (f64, f64), lat_deg: f64, lon_deg: f64) -> (f64, f64) {
+    let n = (lat_deg - origin.0).to_radians() * EARTH_RADIUS_M;
+    let e = (lon_deg - origin.1).to_radians() * EARTH_RADIUS_M * origin.0.to_radians().cos();
+    (n, e)
+}
+
+/// The inverse of [`ned_from_geo`]: latitude and longitude, deg, of an NED offset.
+pub fn geo_from_ned(origin: (f64, f64), north_m: f64, east_m: f64) -> (f64, f64) {
+    let lat = origin.0 + (north_m / EARTH_RADIUS_M).to_degrees();
+    let lon = origin.1 + (east_m / (EARTH_RADIUS_M * origin.0.to_radians().cos())).to_degrees();
+    (lat, lon)
+}
+
 /// Wraps an angle in radians to [-pi, pi).
 pub fn wrap_pi(angle_rad: f64) -> f64 {
     let a = (angle_rad + PI).rem_euclid(2.0 * PI) - PI;
@@ -170,6 +189,17 @@ pub fn fast_atan2(y: f32, x: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn geo_round_trip_and_scale() {
+        let home = (-35.363262, 149.165237);
+        let (lat, lon) = geo_from_ned(home, 30.0, -18.5);
+        let (n, e) = ned_from_geo(home, lat, lon);
+        assert!((n - 30.0).abs() < 1e-6 && (e + 18.5).abs() < 1e-6);
+        // 1e-4 deg of latitude is 11.13 m.
+        let (n, _) = ned_from_geo(home, home.0 + 1e-4, home.1);
+        assert!((n - 11.132).abs() < 1e-3, "{n}");
+    }
 
     #[test]
     fn coast_straight_and_arc() {

@@ -147,23 +147,15 @@ impl Default for Home {
     }
 }
 
-const EARTH_RADIUS_M: f64 = 6_378_137.0;
-
 impl Home {
-    /// Flat-earth conversion of a NED offset to latitude/longitude (deg).
+    /// Flat-earth conversion of a NED offset to latitude/longitude (deg)
+    /// ([`automaton::frame::geo_from_ned`]).
     pub fn to_geo(&self, north_m: f64, east_m: f64) -> (f64, f64) {
-        let lat = self.lat_deg + (north_m / EARTH_RADIUS_M).to_degrees();
-        let lon = self.lon_deg
-            + (east_m / (EARTH_RADIUS_M * self.lat_deg.to_radians().cos())).to_degrees();
-        (lat, lon)
+        automaton::frame::geo_from_ned((self.lat_deg, self.lon_deg), north_m, east_m)
     }
-    /// Inverse of [`Home::to_geo`].
+    /// Inverse of [`Home::to_geo`] ([`automaton::frame::ned_from_geo`]).
     pub fn to_ned(&self, lat_deg: f64, lon_deg: f64) -> (f64, f64) {
-        let n = (lat_deg - self.lat_deg).to_radians() * EARTH_RADIUS_M;
-        let e = (lon_deg - self.lon_deg).to_radians()
-            * EARTH_RADIUS_M
-            * self.lat_deg.to_radians().cos();
-        (n, e)
+        automaton::frame::ned_from_geo((self.lat_deg, self.lon_deg), lat_deg, lon_deg)
     }
 }
 
