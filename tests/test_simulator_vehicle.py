@@ -487,3 +487,30 @@ def test_strict_like_ardupilot_streams_rc_and_runup():
     finally:
         sim.close()
         lenient.close()
+
+
+def test_endpoints_in_mavutil_syntax():
+    """Issue 13: the vehicle's endpoints in the syntax pymavlink and `ma-agent --connect` use
+    (`tcpin:` listens, `udpout:` streams); a bad one is a one-line error."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        udp_port = probe.getsockname()[1]
+    proc = subprocess.Popen([str(binary("xcell-sim")), "--endpoint", "tcpin:127.0.0.1:0", "--endpoint",
+                             f"udpout:127.0.0.1:{udp_port}", "--speedup", "10"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline().strip()
+        assert line.startswith("xcell-sim: listening on tcp:"), line
+        port = int(line.rsplit(":", 1)[1])
+        m = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=255, autoreconnect=False)
+        assert m.wait_heartbeat(timeout=10) is not None
+        u = mavutil.mavlink_connection(f"udpin:127.0.0.1:{udp_port}", source_system=255)
+        assert u.wait_heartbeat(timeout=10) is not None
+        m.close()
+        u.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=5)
+    bad = subprocess.run([str(binary("xcell-sim")), "--endpoint", "serial:/dev/ttyS0"], capture_output=True,
+                         text=True, timeout=10)
+    assert bad.returncode != 0 and "not a vehicle endpoint" in bad.stderr and "panicked" not in bad.stderr

@@ -48,6 +48,11 @@ struct RunArgs {
     /// Also stream to this UDP peer and accept its messages (like SITL's --out; repeatable).
     #[arg(long, value_name = "ADDR:PORT")]
     udp: Vec<SocketAddr>,
+    /// An endpoint in pymavlink's (mavutil's) syntax, the agent's `--connect` syntax seen
+    /// from the vehicle: `tcpin:ADDR:PORT` (or `tcp:`) listens as --tcp does,
+    /// `udpout:ADDR:PORT` (or `udp:`) streams to a peer as --udp does (repeatable).
+    #[arg(long, value_name = "URL")]
+    endpoint: Vec<String>,
     /// Run simulated time this many times faster than real time.
     #[arg(long, default_value_t = 1.0)]
     speedup: f64,
@@ -262,6 +267,29 @@ fn vehicle_config(a: &RunArgs) -> Result<VehicleConfig> {
     Ok(cfg)
 }
 
+enum Transport {
+    Tcp,
+    Udp,
+}
+
+/// `--endpoint URL` in mavutil's syntax, from the vehicle's side.
+fn endpoint(url: &str) -> Result<(Transport, SocketAddr)> {
+    let (scheme, rest) = url.split_once(':').with_context(|| {
+        format!("--endpoint {url:?}: expected tcpin:ADDR:PORT or udpout:ADDR:PORT")
+    })?;
+    let kind = match scheme {
+        "tcpin" | "tcp" => Transport::Tcp,
+        "udpout" | "udp" => Transport::Udp,
+        other => bail!(
+            "--endpoint {url:?}: {other:?} is not a vehicle endpoint (tcpin:ADDR:PORT listens, udpout:ADDR:PORT streams to a peer)"
+        ),
+    };
+    let addr = rest
+        .parse()
+        .with_context(|| format!("--endpoint {url:?}: {rest:?} is not ADDR:PORT"))?;
+    Ok((kind, addr))
+}
+
 /// `Gains` from JSON: the given fields over the defaults; unknown fields are refused.
 fn gains_from_json(json: &str) -> Result<crate::autopilot::Gains> {
     use crate::autopilot::Gains;
@@ -305,13 +333,20 @@ fn run(a: RunArgs) -> Result<()> {
         vehicle.params.set("MAV_GCS_SYSID", id as f32);
         vehicle.params.set("MAV_OPTIONS", 1.0);
     }
-    let mut tcp = a.tcp.clone();
-    if tcp.is_empty() && a.udp.is_empty() {
+    let (mut tcp, mut udp) = (a.tcp.clone(), a.udp.clone());
+    for url in &a.endpoint {
+        let (kind, addr) = endpoint(url)?;
+        match kind {
+            Transport::Tcp => tcp.push(addr),
+            Transport::Udp => udp.push(addr),
+        }
+    }
+    if tcp.is_empty() && udp.is_empty() {
         tcp.push("127.0.0.1:5760".parse().expect("valid address"));
     }
     let link = LinkConfig {
         tcp,
-        udp: a.udp.clone(),
+        udp,
         speedup: a.speedup,
         tlog: a.tlog.clone(),
         duration_s: a.duration,
