@@ -5,7 +5,7 @@
 use super::*;
 
 /// The target system of the messages the vehicle handles.
-pub(super) fn target_system(msg: &MavMessage) -> Option<u8> {
+fn target_system(msg: &MavMessage) -> Option<u8> {
     Some(match msg {
         MavMessage::COMMAND_LONG(m) => m.target_system,
         MavMessage::COMMAND_INT(m) => m.target_system,
@@ -31,7 +31,7 @@ pub(super) fn target_system(msg: &MavMessage) -> Option<u8> {
 /// This vehicle has no MAVLink FTP server: answer every FTP request with a NAK (file not
 /// found for opens, unknown command otherwise), so ground stations that try FTP first (MAVProxy
 /// fetches parameters through `@PARAM/param.pck`) fall back to the PARAM protocol at once.
-pub(super) fn ftp_refusal(f: &FILE_TRANSFER_PROTOCOL_DATA) -> Option<MavMessage> {
+fn ftp_refusal(f: &FILE_TRANSFER_PROTOCOL_DATA) -> Option<MavMessage> {
     const OP_TERMINATE: u8 = 1;
     const OP_RESET: u8 = 2;
     const OP_OPEN_RO: u8 = 4;
@@ -71,6 +71,125 @@ pub(super) fn ftp_refusal(f: &FILE_TRANSFER_PROTOCOL_DATA) -> Option<MavMessage>
 }
 
 impl Vehicle {
+    fn addressed_to_me(&self, target_system: u8) -> bool {
+        target_system == 0 || target_system == self.cfg.system_id
+    }
+
+    /// ArduPilot's `GCS_MAVLINK::accept_packet`: with MAV_OPTIONS bit 0 set, only messages
+    /// from MAV_GCS_SYSID, from our own system id (a companion computer) and the radio's
+    /// RADIO_STATUS / RADIO are used; everything else is ignored, commands and mission
+    /// uploads included.
+    pub fn accepts(&self, peer: Peer, msg: &MavMessage) -> bool {
+        let enforce = (self.params.get("MAV_OPTIONS") as u32) & 1 != 0;
+        !enforce
+            || peer.system == self.cfg.system_id
+            || peer.system as f32 == self.params.get("MAV_GCS_SYSID")
+            || matches!(msg, MavMessage::RADIO_STATUS(_) | MavMessage::RADIO(_))
+    }
+
+    /// Handle one received message.
+    pub fn handle(&mut self, peer: Peer, msg: &MavMessage) {
+        let now = self.time_s();
+        // Messages addressed to another system are not ours (0 is broadcast).
+        if let Some(t) = target_system(msg) {
+            if !self.addressed_to_me(t) {
+                return;
+            }
+        }
+        match msg {
+            MavMessage::COMMAND_LONG(c) => {
+                let p = [
+                    c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,
+                ];
+                let mark = self.outbox.len();
+                if let Some(r) = self.command(peer, c.command, p, None) {
+                    self.command_ack_at(mark, peer, c.command, r);
+                }
+            }
+            MavMessage::COMMAND_INT(c) => {
+                let p = [
+                    c.param1, c.param2, c.param3, c.param4, c.x as f32, c.y as f32, c.z,
+                ];
+                let mark = self.outbox.len();
+                if let Some(r) = self.command(peer, c.command, p, Some(c)) {
+                    self.command_ack_at(mark, peer, c.command, r);
+                }
+            }
+            MavMessage::SET_MODE(m) => {
+                let mark = self.outbox.len();
+                let r = self.mode_request(m.custom_mode);
+                // ArduPilot answers SET_MODE with a COMMAND_ACK whose `command` is the message
+                // id 11, which the mavlink crate's MavCmd enum cannot carry; we answer with
+                // DO_SET_MODE (176). Clients should confirm the mode from the next HEARTBEAT.
+                self.command_ack_at(mark, peer, MavCmd::MAV_CMD_DO_SET_MODE, r);
+            }
+            MavMessage::SET_POSITION_TARGET_LOCAL_NED(t) => self.position_target(t),
+            MavMessage::RC_CHANNELS_OVERRIDE(_)
+                if !self.cfg.lenient && peer.system as f32 != self.params.get("MAV_GCS_SYSID") => {}
+            MavMessage::RC_CHANNELS_OVERRIDE(rc) => match rc.chan8_raw {
+                u16::MAX => {}
+                0 => {
+                    self.rc8_override = None;
+                    self.rc8_changed(1000);
+                }
+                pwm => {
+                    self.rc8_override = Some((pwm, now));
+                    self.rc8_changed(pwm);
+                }
+            },
+            MavMessage::PARAM_REQUEST_LIST(_) => {
+                for i in 0..self.params.len() {
+                    self.outbox
+                        .push(Outgoing::to(peer.link, self.params.value_msg(i)));
+                }
+            }
+            MavMessage::PARAM_REQUEST_READ(m) => {
+                if let Some(v) = self.params.read(m) {
+                    self.outbox.push(Outgoing::to(peer.link, v));
+                }
+            }
+            MavMessage::PARAM_SET(m) => {
+                if let Some(v) = self.params.write(m) {
+                    // ArduPilot broadcasts the new value to every link.
+                    self.outbox.push(Outgoing::all(v));
+                }
+            }
+            MavMessage::FILE_TRANSFER_PROTOCOL(f) => {
+                if let Some(reply) = ftp_refusal(f) {
+                    self.outbox.push(Outgoing::to(peer.link, reply));
+                }
+            }
+            MavMessage::TIMESYNC(t) if t.tc1 == 0 => {
+                self.outbox.push(Outgoing::to(
+                    peer.link,
+                    MavMessage::TIMESYNC(TIMESYNC_DATA {
+                        tc1: (self.time_s() * 1e9) as i64,
+                        ts1: t.ts1,
+                        target_system: peer.system,
+                        target_component: peer.component,
+                    }),
+                ));
+            }
+            MavMessage::MISSION_COUNT(_)
+            | MavMessage::MISSION_ITEM_INT(_)
+            | MavMessage::MISSION_ITEM(_)
+            | MavMessage::MISSION_REQUEST_LIST(_)
+            | MavMessage::MISSION_REQUEST_INT(_)
+            | MavMessage::MISSION_REQUEST(_)
+            | MavMessage::MISSION_CLEAR_ALL(_)
+            | MavMessage::MISSION_SET_CURRENT(_) => {
+                let home = self.home_item();
+                let out = self.missions.handle(peer, msg, now, home);
+                self.outbox.extend(out);
+                if matches!(msg, MavMessage::MISSION_SET_CURRENT(_)) {
+                    let mc = self.mission_current();
+                    self.outbox.push(Outgoing::all(mc));
+                }
+            }
+            _ => {}
+        }
+    }
+
     pub(super) fn mode_request(&mut self, custom_mode: u32) -> MavResult {
         match Mode::from_number(custom_mode) {
             Some(m) => match self.set_mode(m) {
