@@ -176,14 +176,26 @@ impl SetpointLimits {
     /// The library's envelope with a 20 % margin (the guidance commands library trims;
     /// the pursuit baseline stays inside them), climb and descent at 1.5 m/s.
     pub fn of_library(lib: &automaton::Library) -> SetpointLimits {
-        let max = |f: fn(&automaton::library::Trim) -> f64| {
-            lib.trims.iter().map(f).fold(0.0f64, f64::max) * 1.2 + 0.1
-        };
+        Self::of_commands(lib.trims.iter().map(|t| (t.u_cmd, t.v_cmd, t.r_cmd)))
+    }
+
+    /// The envelope of trim commands (u, v, r) with the same margins as
+    /// [`SetpointLimits::of_library`] (`ma-agent characterize` flies a catalogue's).
+    pub fn of_commands(commands: impl Iterator<Item = (f64, f64, f64)>) -> SetpointLimits {
+        let mut most = [0.0f64; 3];
+        for (u, v, r) in commands {
+            most = [
+                most[0].max(u.abs()),
+                most[1].max(v.abs()),
+                most[2].max(r.abs()),
+            ];
+        }
+        let margin = |x: f64| x * 1.2 + 0.1;
         SetpointLimits {
-            u_m_s: max(|t| t.u_cmd.abs()),
-            v_m_s: max(|t| t.v_cmd.abs()),
+            u_m_s: margin(most[0]),
+            v_m_s: margin(most[1]),
             vz_m_s: 1.5,
-            r_rad_s: max(|t| t.r_cmd.abs()),
+            r_rad_s: margin(most[2]),
         }
     }
 

@@ -6,16 +6,24 @@
 use simulator::autopilot::Gains;
 use simulator::characterize::{characterize, comparison_markdown, CampaignConfig};
 
+fn envelope_from_env() -> bool {
+    std::env::var("CATALOG").is_ok_and(|c| c == "envelope")
+}
+
+fn catalog(envelope: bool) -> automaton::catalog::Catalog {
+    if envelope {
+        automaton::catalog::Catalog::envelope()
+    } else {
+        automaton::catalog::Catalog::paper()
+    }
+}
+
 fn main() {
     let mut args = std::env::args().skip(1);
     let gains_json = args.next().unwrap_or_else(|| "{}".into());
     let runs: usize = args.next().map_or(8, |r| r.parse().expect("RUNS"));
-    let mut g = serde_json::to_value(Gains::default()).expect("gains to JSON");
-    let over: serde_json::Value = serde_json::from_str(&gains_json).expect("gains JSON");
-    for (k, v) in over.as_object().expect("a JSON object") {
-        g[k] = v.clone();
-    }
-    let mut gains: Gains = serde_json::from_value(g).expect("gains");
+    // The same parser as `xcell-sim --gains` (unknown names refused).
+    let mut gains = simulator::app::gains_from_json(&gains_json).expect("gains JSON");
     // SCALE=attitude:2 (or velocity, yaw, climb): that loop's feedback gains times 2.
     if let Ok(sc) = std::env::var("SCALE") {
         use simulator::autopilot::Loop;
@@ -33,16 +41,12 @@ fn main() {
         sensors.lag_steps = l.parse().expect("LAG_STEPS");
     }
     // CATALOG=envelope: the full-envelope catalogue, every maneuver printed.
-    let envelope = std::env::var("CATALOG").is_ok_and(|c| c == "envelope");
+    let envelope = envelope_from_env();
     let cfg = CampaignConfig {
         runs,
         gains,
         sensors,
-        catalog: if envelope {
-            automaton::catalog::Catalog::envelope()
-        } else {
-            automaton::catalog::Catalog::paper()
-        },
+        catalog: catalog(envelope),
         ..CampaignConfig::default()
     };
     if let Some(pair) = args.next() {
@@ -93,11 +97,7 @@ fn trace(gains: Gains, pair: &str) {
     use simulator::sim::{ClosedLoop, Sim};
     use simulator::trim::{trim, TrimSpec};
     // FROM,TO: catalogue trim ids of the paper (or of CATALOG=envelope).
-    let catalog = if std::env::var("CATALOG").is_ok_and(|c| c == "envelope") {
-        automaton::catalog::Catalog::envelope()
-    } else {
-        automaton::catalog::Catalog::paper()
-    };
+    let catalog = catalog(envelope_from_env());
     let ids: Vec<u32> = pair.split(',').map(|x| x.parse().expect("id")).collect();
     let spec = |id: u32| {
         let t = catalog.trims.iter().find(|t| t.id == id).expect("trim id");

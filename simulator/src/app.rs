@@ -291,7 +291,7 @@ fn endpoint(url: &str) -> Result<(Transport, SocketAddr)> {
 }
 
 /// `Gains` from JSON: the given fields over the defaults; unknown fields are refused.
-fn gains_from_json(json: &str) -> Result<crate::autopilot::Gains> {
+pub fn gains_from_json(json: &str) -> Result<crate::autopilot::Gains> {
     use crate::autopilot::Gains;
     let over: serde_json::Value =
         serde_json::from_str(json).with_context(|| format!("--gains {json:?}: not JSON"))?;

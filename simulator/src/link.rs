@@ -76,7 +76,9 @@ impl Signing {
             return true;
         };
         match raw {
-            MAVLinkMessageRaw::V2(m) if m.incompatibility_flags() & 1 != 0 => {
+            MAVLinkMessageRaw::V2(m)
+                if m.incompatibility_flags() & mavlink::consts::v2::IFLAG_SIGNED != 0 =>
+            {
                 sd.verify_signature(m)
             }
             other => ACCEPT_UNSIGNED.contains(&other.message_id()),

@@ -257,14 +257,9 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
         key,
     )
     .await?;
-    let most =
-        |f: fn(&CatalogTrim) -> f64| catalog.trims.iter().map(f).fold(0.0f64, f64::max) * 1.2 + 0.1;
-    link.set_limits(crate::telemetry::SetpointLimits {
-        u_m_s: most(|t| t.u_cmd.abs()),
-        v_m_s: most(|t| t.v_cmd.abs()),
-        vz_m_s: 1.5,
-        r_rad_s: most(|t| t.r_cmd.abs()),
-    });
+    link.set_limits(crate::telemetry::SetpointLimits::of_commands(
+        catalog.trims.iter().map(|t| (t.u_cmd, t.v_cmd, t.r_cmd)),
+    ));
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
     wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
     let alt_m = opts.safety_box.altitude_m();
@@ -289,6 +284,7 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
     );
     bar.set_position(runs_resumed as u64);
     let t_first = estimate(&link).map_or(0.0, |e| e.t_s);
+    let mut trims: Vec<automaton::library::Trim> = Vec::new();
     let halt = 'campaign: {
         for t in &catalog.trims {
             for run in 0..opts.runs {
@@ -313,7 +309,8 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
                 bar.inc(1);
             }
         }
-        let trims: BTreeMap<u32, automaton::library::Trim> = catalog
+        // Every trim measured: their rows, for the maneuvers' bands and the library.
+        trims = catalog
             .trims
             .iter()
             .map(|t| {
@@ -321,12 +318,16 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
                     .range(..opts.runs)
                     .flat_map(|(_, b)| b.iter().copied())
                     .collect();
-                (t.id, trim_row(t, &rows))
+                trim_row(t, &rows)
             })
             .collect();
         for m in &catalog.maneuvers {
             let (a, b) = (trim_of(m.from), trim_of(m.to));
-            let band = Band::of(&trims[&m.to], &rules);
+            let end = trims
+                .iter()
+                .find(|t| t.id == m.to)
+                .expect("rows of every trim");
+            let band = Band::of(end, &rules);
             for run in 0..opts.runs {
                 if man_runs.get(&m.id).is_some_and(|r| r.contains_key(&run)) {
                     continue;
@@ -392,17 +393,6 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
         return Ok(summary);
     }
     // Every run flown: the library and its report.
-    let trims: Vec<automaton::library::Trim> = catalog
-        .trims
-        .iter()
-        .map(|t| {
-            let rows: Vec<[f64; 3]> = trim_runs[&t.id]
-                .range(..opts.runs)
-                .flat_map(|(_, b)| b.iter().copied())
-                .collect();
-            trim_row(t, &rows)
-        })
-        .collect();
     let mut maneuvers = Vec::with_capacity(catalog.maneuvers.len());
     let mut unsettled = Vec::new();
     for m in &catalog.maneuvers {
