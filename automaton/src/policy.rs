@@ -22,7 +22,7 @@ use crate::frame::{goal_after, Motion, RigidF32};
 use crate::grid::UNREACHABLE_ABOVE;
 use crate::library::Library;
 use crate::model::Model;
-use crate::table::{CostTable, TableError};
+use crate::table::{CostTable, NodeAction, TableError};
 
 /// What to do next.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -84,6 +84,9 @@ pub struct Policy {
     m_mins: Vec<Vec<f32>>,
     min_cost_s: Vec<f32>,
     inv_speed: f32,
+    /// Whether the table holds each node's best action (every table built by this
+    /// version; a hand-made table may not).
+    has_actions: bool,
 }
 
 /// Most maneuvers leaving one trim that a query handles (stack arrays).
@@ -93,6 +96,9 @@ const MAX_POINTS: usize = 8;
 /// Coast samples per maneuver that a query values exactly: the best by the solver's
 /// interpolated backup (see `Policy::decide_inner`).
 pub const CANDIDATES: usize = 3;
+/// Coast samples either side of a stored node action that a query values exactly (see
+/// `Policy::decide_stored`).
+pub const STORED_WINDOW: usize = 2;
 
 impl Policy {
     /// Pairs a table with its library (refusing a table built from another library) for
@@ -101,7 +107,7 @@ impl Policy {
         table.check_library(lib, std::path::Path::new("<table>"))?;
         let model = Model::new(lib, table.header.policy);
         let (grid, settings) = (table.header.grid, table.header.solver);
-        let mut coast_taus = Vec::with_capacity(lib.trims.len());
+        let mut coast_taus: Vec<Vec<f32>> = Vec::with_capacity(lib.trims.len());
         let mut coast_motions = Vec::with_capacity(lib.trims.len());
         for q in 0..lib.trims.len() {
             let taus = model.coast_taus(lib, q, &grid, &settings);
@@ -125,6 +131,27 @@ impl Policy {
                     model.outgoing[q].len()
                 ),
             });
+        }
+        let slab = grid.slab();
+        let has_actions = table.actions.len() == table.values.len();
+        if has_actions {
+            for (i, &a) in table.actions.iter().enumerate() {
+                let Some(a) = NodeAction::unpack(a) else {
+                    continue;
+                };
+                let q = i / slab;
+                if a.maneuver_pos >= model.outgoing[q].len()
+                    || a.coast_sample.is_some_and(|t| t >= coast_taus[q].len())
+                {
+                    return Err(TableError::Header {
+                        file: "<table>".into(),
+                        message: format!(
+                            "node {i}: stored action {a:?} does not exist in trim {}",
+                            lib.trims[q].id
+                        ),
+                    });
+                }
+            }
         }
         let (mut m_values, mut m_mins, mut min_cost_s) = (Vec::new(), Vec::new(), Vec::new());
         let nb = grid.n_bearing;
@@ -166,6 +193,7 @@ impl Policy {
             m_mins,
             min_cost_s,
             inv_speed: 1.0 / model.speed_bound(),
+            has_actions,
             model,
         })
     }
@@ -207,8 +235,20 @@ impl Policy {
     }
 
     /// Best action (tau, p) and the best one ending in another maneuver, at (d, b, q).
+    ///
+    /// The candidates are the table's stored best actions at the four grid nodes around
+    /// the state, each with [`STORED_WINDOW`] coast samples either side, and starting any
+    /// maneuver now, all valued exactly (`decide_stored`); a table without stored actions,
+    /// or a state whose nodes have none, is searched (`decide_search`).
     pub fn decide(&self, d_m: f64, b_rad: f64, q: usize) -> Decision {
-        self.decide_excluding(d_m, b_rad, q, &[])
+        self.decide_stored(d_m, b_rad, q)
+            .unwrap_or_else(|| self.decide_search(d_m, b_rad, q))
+    }
+
+    /// The pruned search over every coast sample (the policy before node actions were
+    /// stored, and the fallback of `decide`).
+    pub fn decide_search(&self, d_m: f64, b_rad: f64, q: usize) -> Decision {
+        self.decide_inner(d_m, b_rad, q, &[], &[])
     }
 
     /// [`Policy::decide`], where the maneuvers in `not_now` may only start after some
@@ -234,12 +274,116 @@ impl Policy {
         not_now: &[usize],
         banned: &[usize],
     ) -> Decision {
+        if not_now.is_empty() && banned.is_empty() {
+            return self.decide(d_m, b_rad, q);
+        }
         let d = self.decide_inner(d_m, b_rad, q, not_now, banned);
-        if (not_now.is_empty() && banned.is_empty()) || d.best.time_to_go_s.is_finite() {
+        if d.best.time_to_go_s.is_finite() {
             d
         } else {
-            self.decide_inner(d_m, b_rad, q, &[], &[])
+            self.decide(d_m, b_rad, q)
         }
+    }
+
+    /// The decision among the stored node actions around (d, b) (see [`Policy::decide`]);
+    /// None if the table has no actions there.
+    // Index loops: several stack arrays share one index.
+    #[allow(clippy::needless_range_loop)]
+    fn decide_stored(&self, d_m: f64, b_rad: f64, q: usize) -> Option<Decision> {
+        if !self.has_actions {
+            return None;
+        }
+        let (s, c) = b_rad.sin_cos();
+        let (gx, gy) = ((d_m * c) as f32, (d_m * s) as f32);
+        if self.goal_value(gx, gy, q).is_some() {
+            return Some(at_goal());
+        }
+        let grid = &self.table.header.grid;
+        let slab = grid.slab();
+        let acts = &self.table.actions[q * slab..(q + 1) * slab];
+        let st = grid.stencil_for(self.model.stationary[q], gx, gy);
+        // Distinct (maneuver position, coast sample) seeds; start-now is valued for all.
+        let mut seeds = [(usize::MAX, 0usize); 4];
+        let (mut n_seeds, mut any_action) = (0, false);
+        for &node in &st.idx {
+            let Some(a) = NodeAction::unpack(acts[node as usize]) else {
+                continue;
+            };
+            any_action = true;
+            // Starting now is valued for every maneuver; a start-now action still seeds
+            // the first coast samples (off the node, coasting a little can be better).
+            let seed = (a.maneuver_pos, a.coast_sample.unwrap_or(0));
+            if !seeds[..n_seeds].contains(&seed) {
+                seeds[n_seeds] = seed;
+                n_seeds += 1;
+            }
+        }
+        if !any_action {
+            return None;
+        }
+        let out = &self.model.outgoing[q];
+        let np = out.len();
+        let mut mine = [(0.0f32, f32::INFINITY); MAX_QUERY_MANEUVERS];
+        let allowed = [true; MAX_QUERY_MANEUVERS];
+        for (pi, &p) in out.iter().enumerate() {
+            mine[pi].1 = self.maneuver_value(gx, gy, p);
+        }
+        let agg = self.model.agg;
+        let weights = &self.model.trim_points[q];
+        let ni = weights.len();
+        let motions = &self.coast_motions[q];
+        let taus = &self.coast_taus[q];
+        if taus.is_empty() {
+            n_seeds = 0; // a trim that does not move: starting now is the only action
+        }
+        // Around each seed, a local search in tau: the window, then outward while the best
+        // sample is within the window of its edge (off the node, the best coast can drift).
+        let n = taus.len();
+        for &(pi, t0) in &seeds[..n_seeds] {
+            let value = |t: usize| {
+                let mut acc = agg.init();
+                for i in 0..ni {
+                    let (x, y) = goal_after(gx, gy, &motions[t * ni + i]);
+                    let v = self
+                        .goal_value(x, y, q)
+                        .unwrap_or_else(|| self.maneuver_value(x, y, out[pi]));
+                    acc = agg.fold(acc, weights[i].w, v);
+                }
+                taus[t] + acc
+            };
+            let (lo, hi) = (
+                t0.saturating_sub(STORED_WINDOW),
+                (t0 + STORED_WINDOW).min(n - 1),
+            );
+            let (mut best_t, mut best_v) = (t0, f32::INFINITY);
+            for t in lo..=hi {
+                let v = value(t);
+                if v < best_v {
+                    (best_t, best_v) = (t, v);
+                }
+            }
+            let mut t = hi + 1;
+            while t < n && t - best_t <= STORED_WINDOW && taus[t] < best_v {
+                let v = value(t);
+                if v < best_v {
+                    (best_t, best_v) = (t, v);
+                }
+                t += 1;
+            }
+            let mut t = lo;
+            while t > 0 && best_t - (t - 1) <= STORED_WINDOW {
+                t -= 1;
+                let v = value(t);
+                if v < best_v {
+                    (best_t, best_v) = (t, v);
+                }
+            }
+            if best_v < mine[pi].1 {
+                mine[pi] = (taus[best_t], best_v);
+            }
+        }
+        let d = decision_from(out, &mine[..np], &allowed);
+        d.best.time_to_go_s.is_finite().then_some(d)
     }
 
     /// The search of [`Policy::decide`] over every (tau, p), exact and without pruning:

@@ -10,6 +10,7 @@
 //! | H | header, JSON (`TableHeader`: grid, policy and weights, solver settings, library hash) |
 //! | 8 | number of values N (u64), equal to the grid's node count |
 //! | 4 N | values, f32, index (q, k, m) -> (q n_d + k) n_b + m; +inf = unreachable |
+//! | 4 N | each node's best action, u32, same index (see [`NodeAction`]) |
 //! | 32 | SHA-256 of every byte before it |
 //!
 //! The header holds nothing that depends on the machine or the run (no wall time, no
@@ -27,8 +28,40 @@ use crate::perturbation::PolicySpec;
 pub const MAGIC: &[u8; 8] = b"MATABLE\0";
 /// Format version. 2: the same layout as 1, but lookups into stationary trims no longer
 /// blend across the target radius (`GridSpec::stencil_xy_same_side`), so a version-1 table
-/// holds different values for the same inputs and is refused (rebuild it).
-pub const FORMAT_VERSION: u32 = 2;
+/// holds different values for the same inputs and is refused (rebuild it). 3: each node's
+/// best action follows the values (the policy's candidates, issue 12).
+pub const FORMAT_VERSION: u32 = 3;
+
+/// A node's best action as the solver found it, packed in a u32: the maneuver's position in
+/// its trim's outgoing list (`Model::outgoing`) in the low 8 bits, the coast sample index
+/// plus one above (0: start the maneuver now; samples are `Model::coast_taus`).
+/// `u32::MAX`: none (a goal node, or one the solver never reached).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NodeAction {
+    /// Index into the trim's coasting durations; None: start the maneuver now.
+    pub coast_sample: Option<usize>,
+    /// Position in the trim's outgoing maneuvers.
+    pub maneuver_pos: usize,
+}
+
+/// The packed "no action".
+pub const NO_ACTION: u32 = u32::MAX;
+
+impl NodeAction {
+    /// The packed form stored in the table.
+    pub fn pack(self) -> u32 {
+        (self.coast_sample.map_or(0, |t| t as u32 + 1) << 8) | self.maneuver_pos as u32
+    }
+
+    /// From the packed form; None for [`NO_ACTION`].
+    #[inline]
+    pub fn unpack(a: u32) -> Option<NodeAction> {
+        (a != NO_ACTION).then(|| NodeAction {
+            coast_sample: (a >> 8).checked_sub(1).map(|t| t as usize),
+            maneuver_pos: (a & 0xff) as usize,
+        })
+    }
+}
 
 /// Solver settings recorded with the table.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -158,6 +191,8 @@ pub enum TableError {
 pub struct CostTable {
     pub header: TableHeader,
     pub values: Vec<f32>,
+    /// Per node, its best action packed ([`NodeAction`]), same index as `values`.
+    pub actions: Vec<u32>,
 }
 
 pub fn hex(bytes: &[u8]) -> String {
@@ -174,7 +209,7 @@ impl CostTable {
     /// Serializes to the file layout.
     pub fn to_bytes(&self) -> Vec<u8> {
         let header = serde_json::to_vec(&self.header).expect("header serializes");
-        let mut out = Vec::with_capacity(8 + 8 + header.len() + 8 + 4 * self.values.len() + 32);
+        let mut out = Vec::with_capacity(8 + 8 + header.len() + 8 + 8 * self.values.len() + 32);
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
         out.extend_from_slice(&(header.len() as u32).to_le_bytes());
@@ -187,6 +222,11 @@ impl CostTable {
                 v
             };
             out.extend_from_slice(&v.to_le_bytes());
+        }
+        // One action per node; a table made without them stores "none".
+        for i in 0..self.values.len() {
+            let a = self.actions.get(i).copied().unwrap_or(NO_ACTION);
+            out.extend_from_slice(&a.to_le_bytes());
         }
         let sum = Sha256::digest(&out);
         out.extend_from_slice(&sum);
@@ -255,6 +295,7 @@ impl CostTable {
             message: format!("value count {n} overflows"),
         })?;
         let raw = r.take(usize::try_from(need).unwrap_or(usize::MAX), "values")?;
+        let raw_actions = r.take(raw.len(), "actions")?;
         let body_end = r.pos;
         let sum = r.take(32, "checksum")?;
         if r.pos != bytes.len() {
@@ -300,7 +341,15 @@ impl CostTable {
                 }
             })
             .collect();
-        Ok(CostTable { header, values })
+        let actions = raw_actions
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        Ok(CostTable {
+            header,
+            values,
+            actions,
+        })
     }
 }
 

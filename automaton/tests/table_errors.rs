@@ -31,7 +31,12 @@ fn table(lib: &Library) -> CostTable {
         },
         terminal: None,
     };
-    CostTable { header, values }
+    let actions = (0..grid.len() as u32).collect();
+    CostTable {
+        header,
+        values,
+        actions,
+    }
 }
 
 fn refuse(bytes: &[u8], needle: &str) {
@@ -54,6 +59,7 @@ fn round_trip_is_exact() {
     let back = CostTable::load_for(&p, &lib).unwrap();
     assert_eq!(back.header, t.header);
     assert_eq!(back.values, t.values);
+    assert_eq!(back.actions, t.actions);
     assert_eq!(back.to_bytes(), t.to_bytes());
 }
 
@@ -144,4 +150,33 @@ fn missing_file() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("/nonexistent/t.mat"), "{e}");
+}
+
+/// A table whose stored node action names a maneuver its trim does not have is refused
+/// by the policy (with the node), not followed; one without actions is searched.
+#[test]
+fn stored_actions_out_of_range_are_refused() {
+    let lib = samples();
+    let mut t = table(&lib);
+    t.actions.fill(automaton::table::NO_ACTION);
+    let i = t.header.grid.slab() + 3; // trim 1
+    t.actions[i] = automaton::table::NodeAction {
+        coast_sample: None,
+        maneuver_pos: 63,
+    }
+    .pack();
+    let e = automaton::Policy::new(t.clone(), &lib, 0.05)
+        .expect_err("must be refused")
+        .to_string();
+    assert!(
+        e.contains(&format!("node {i}")) && e.contains("stored action"),
+        "{e}"
+    );
+    t.actions[i] = automaton::table::NO_ACTION;
+    let p = automaton::Policy::new(t, &lib, 0.05).unwrap();
+    let d = p.decide(1.5, 0.3, 1);
+    assert_eq!(
+        d.best.action(1),
+        p.decide_search(1.5, 0.3, 1).best.action(1)
+    );
 }

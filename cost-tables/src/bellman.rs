@@ -54,7 +54,9 @@ use std::time::Instant;
 use automaton::frame::{goal_after, RigidF32};
 use automaton::grid::{GridSpec, Stencil, BIG_S, UNREACHABLE_ABOVE};
 use automaton::model::Model;
-use automaton::table::{hex, Convergence, CostTable, SolverSettings, TableHeader, Terminal};
+use automaton::table::{
+    hex, Convergence, CostTable, NodeAction, SolverSettings, TableHeader, Terminal, NO_ACTION,
+};
 use automaton::{Library, PolicySpec};
 use rayon::prelude::*;
 
@@ -206,7 +208,8 @@ pub fn solve_with_terminal(
         return Err(SolveError::Grid(format!("{grid:?}")));
     }
     let start = Instant::now();
-    let (values, mut stats) = iterate(lib, grid, policy, settings, terminal.as_ref(), progress)?;
+    let (values, actions, mut stats) =
+        iterate(lib, grid, policy, settings, terminal.as_ref(), progress)?;
     stats.wall_s = start.elapsed().as_secs_f64();
     stats.backups_per_s = stats.backups as f64 / stats.wall_s.max(1e-9);
     let header = TableHeader {
@@ -224,16 +227,25 @@ pub fn solve_with_terminal(
         },
         terminal,
     };
-    Ok((CostTable { header, values }, stats))
+    Ok((
+        CostTable {
+            header,
+            values,
+            actions,
+        },
+        stats,
+    ))
 }
 
-/// No action recorded for a node yet (it has never improved from BIG).
-const NO_ACTION: u32 = u32::MAX;
-
-/// A node's best action, packed: maneuver position in its trim's list in the low 8 bits,
-/// coast sample index + 1 above (0: start the maneuver now).
+/// A node's best action, packed as the table stores it ([`NodeAction`]); `NO_ACTION`
+/// until the node first improves from BIG.
+#[inline]
 fn pack_action(coast_sample: Option<usize>, pi: usize) -> u32 {
-    (coast_sample.map_or(0, |t| t as u32 + 1) << 8) | pi as u32
+    NodeAction {
+        coast_sample,
+        maneuver_pos: pi,
+    }
+    .pack()
 }
 
 /// Everything a sweep reads that does not change between sweeps.
@@ -439,15 +451,14 @@ impl Sweeper<'_> {
                     return res;
                 }
                 for b in 0..nb {
-                    if act[b] == NO_ACTION {
+                    let Some(a) = NodeAction::unpack(act[b]) else {
                         continue;
-                    }
+                    };
                     let node = k * nb + b;
-                    let pi = (act[b] & 0xff) as usize;
-                    let v = match (act[b] >> 8) as usize {
-                        0 => m.values[node * np + pi],
-                        t1 => {
-                            let t = t1 - 1;
+                    let pi = a.maneuver_pos;
+                    let v = match a.coast_sample {
+                        None => m.values[node * np + pi],
+                        Some(t) => {
                             let (gx, gy) = self.node_xy[node];
                             let mut acc = agg.init();
                             for i in 0..ni {
@@ -486,7 +497,7 @@ fn iterate(
     settings: SolverSettings,
     terminal: Option<&Terminal>,
     progress: &mut dyn FnMut(u32, f64),
-) -> Result<(Vec<f32>, Stats), SolveError> {
+) -> Result<(Vec<f32>, Vec<u32>, Stats), SolveError> {
     let model = Model::new(lib, policy);
     let nq = lib.trims.len();
     let slab = grid.slab();
@@ -619,5 +630,5 @@ fn iterate(
         converged,
         unreachable_nodes,
     };
-    Ok((j, stats))
+    Ok((j, actions, stats))
 }

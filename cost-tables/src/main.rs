@@ -54,6 +54,9 @@ enum Command {
         queries: usize,
         #[arg(long)]
         json: bool,
+        /// Library: `paper` (default), `envelope` (built in) or a TOML file.
+        #[arg(long)]
+        library: Option<PathBuf>,
     },
 }
 
@@ -532,8 +535,8 @@ fn print_plan(p: &Plan, lib: &Library, policy: &Policy, start: &[f64], goal: &[f
     );
 }
 
-fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
-    let lib = defaults::Builtin::Paper.load()?;
+fn cmd_bench(queries: usize, json_out: bool, library: Option<&Path>) -> Result<()> {
+    let lib = defaults::load_library(library, defaults::Builtin::Paper)?;
     let spec = |p: PolicySpec| {
         (
             default_grid(&lib, defaults::DEFAULT_RADIUS_M),
@@ -594,6 +597,8 @@ fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
         "builds": builds.iter().map(|(k, s)| json!({"policy": k, "stats": s})).collect::<Vec<_>>(),
         "query_us": {"p50": pct(&qb.pruned_us, 0.5), "p99": pct(&qb.pruned_us, 0.99),
                      "max": pct(&qb.pruned_us, 1.0), "n": queries},
+        "search_query_us": {"p50": pct(&qb.search_us, 0.5), "p99": pct(&qb.search_us, 0.99),
+                            "max": pct(&qb.search_us, 1.0)},
         "reference_query_us": {"p50": pct(&qb.exhaustive_us, 0.5),
                                "p99": pct(&qb.exhaustive_us, 0.99),
                                "max": pct(&qb.exhaustive_us, 1.0)},
@@ -632,6 +637,13 @@ fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
             pct(&qb.pruned_us, 1.0)
         );
         println!(
+            "pruned search without node actions (same points): p50 {:.2} us, p99 {:.2} us; stored actions {:.1}x faster (p50), {:.1}x (p99)",
+            pct(&qb.search_us, 0.5),
+            pct(&qb.search_us, 0.99),
+            pct(&qb.search_us, 0.5) / pct(&qb.pruned_us, 0.5),
+            pct(&qb.search_us, 0.99) / pct(&qb.pruned_us, 0.99),
+        );
+        println!(
             "reference (exhaustive search, same points): p50 {:.2} us, p99 {:.2} us; speed-up {:.1}x (p50), {:.1}x (p99)",
             pct(&qb.exhaustive_us, 0.5),
             pct(&qb.exhaustive_us, 0.99),
@@ -662,6 +674,9 @@ fn cmd_bench(queries: usize, json_out: bool) -> Result<()> {
 /// same seeded states, and how the two decisions compare.
 struct QueryBench {
     pruned_us: Vec<f64>,
+    /// The pruned search over every coast sample (`Policy::decide_search`, the query
+    /// before stored node actions).
+    search_us: Vec<f64>,
     exhaustive_us: Vec<f64>,
     /// Decisions with the same action now (coast, or which maneuver).
     same_action: usize,
@@ -698,6 +713,7 @@ fn query_bench(policy: &Policy, n_trims: usize, queries: usize) -> QueryBench {
         (lat, out)
     };
     let (pruned_us, fast) = time(&|d, b, q| policy.decide(d, b, q));
+    let (search_us, _) = time(&|d, b, q| policy.decide_search(d, b, q));
     let (exhaustive_us, exact) = time(&|d, b, q| policy.decide_exhaustive(d, b, q));
     let mut same_action = 0;
     let mut regret_s = Vec::with_capacity(queries);
@@ -709,6 +725,7 @@ fn query_bench(policy: &Policy, n_trims: usize, queries: usize) -> QueryBench {
     regret_s.sort_by(f64::total_cmp);
     QueryBench {
         pruned_us,
+        search_us,
         exhaustive_us,
         same_action,
         regret_s,
@@ -733,7 +750,11 @@ fn main() -> std::process::ExitCode {
                 text.push_str(&lib.to_toml());
                 std::fs::write(&out, text).with_context(|| format!("writing {}", out.display()))
             }),
-        Command::Bench { queries, json } => cmd_bench(queries, json),
+        Command::Bench {
+            queries,
+            json,
+            library,
+        } => cmd_bench(queries, json, library.as_deref()),
     };
     match r {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -284,14 +284,21 @@ fn paper_example_and_plan_matches_table() {
     );
 }
 
-/// The pruned online query (`Policy::decide`) against the exhaustive search over every
-/// (tau, p) on seeded random states: the same action nearly always, and when not, a
-/// choice whose exact value is within a small regret of the optimum.
+/// The online queries (`Policy::decide`, from the table's stored node actions, and
+/// `Policy::decide_search`, the pruned search it falls back to) against the exhaustive
+/// search over every (tau, p) on seeded random states: the same action nearly always, and
+/// when not, a choice whose exact value is within a small regret of the optimum.
 #[test]
 fn pruned_queries_match_the_exhaustive_search() {
     let lib = default_lib();
     let grid = GridSpec::new(20.0, 0.25, 72, lib.trims.len(), 0.5, lib.max_speed_m_s());
     let policy = Policy::new(build(&lib, grid, PolicySpec::robust()), &lib, 0.05).unwrap();
+    for search in [false, true] {
+        query_matches(&policy, &lib, search);
+    }
+}
+
+fn query_matches(policy: &Policy, lib: &Library, search: bool) {
     let mut seed: u64 = 7;
     let mut next = || {
         seed = seed
@@ -303,7 +310,12 @@ fn pruned_queries_match_the_exhaustive_search() {
     for _ in 0..n {
         let (d, b) = (next() * 24.0, (next() - 0.5) * std::f64::consts::TAU);
         let q = ((next() * lib.trims.len() as f64) as usize).min(lib.trims.len() - 1);
-        let (fast, exact) = (policy.decide(d, b, q), policy.decide_exhaustive(d, b, q));
+        let fast = if search {
+            policy.decide_search(d, b, q)
+        } else {
+            policy.decide(d, b, q)
+        };
+        let exact = policy.decide_exhaustive(d, b, q);
         same += usize::from(fast.best.action(q) == exact.best.action(q));
         let r = fast.best.time_to_go_s - exact.best.time_to_go_s;
         assert!(
@@ -316,9 +328,12 @@ fn pruned_queries_match_the_exhaustive_search() {
     let (p99, max) = (regrets[n * 99 / 100], regrets[n - 1]);
     assert!(
         same as f64 >= 0.995 * n as f64,
-        "same action in {same} of {n}"
+        "search {search}: same action in {same} of {n}"
     );
-    assert!(p99 <= 0.01 && max <= 1.0, "regret p99 {p99} s, max {max} s");
+    assert!(
+        p99 <= 0.01 && max <= 1.0,
+        "search {search}: regret p99 {p99} s, max {max} s"
+    );
 }
 
 /// A pass-through goal (issue 11) with a zero terminal cost is "enter the circle at any
