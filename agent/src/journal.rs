@@ -130,14 +130,15 @@ pub async fn vehicle_current(link: &crate::link::Link) -> Option<u16> {
         let _ = link
             .command_nowait(MavCmd::MAV_CMD_REQUEST_MESSAGE, p)
             .await;
-        for _ in 0..20 {
-            tokio::time::sleep(std::time::Duration::from_millis(50)).await;
-            let s = link.state.lock().expect("state lock");
-            if let Some((at, seq)) = s.mission_current {
-                if at >= asked {
-                    return Some(seq);
-                }
-            }
+        let fresh = |s: &mut crate::link::VehicleState| {
+            s.mission_current
+                .and_then(|(at, seq)| (at >= asked).then_some(seq))
+        };
+        if let Some(seq) = link
+            .wait_until(std::time::Duration::from_secs(1), fresh)
+            .await
+        {
+            return Some(seq);
         }
     }
     None

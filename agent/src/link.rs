@@ -139,6 +139,8 @@ pub struct Link {
     pub state: Arc<Mutex<VehicleState>>,
     /// Bumped on every LOCAL_POSITION_NED (the control step's clock).
     pub ticks: watch::Receiver<u64>,
+    /// Bumped on every message received (see [`Link::wait_until`]).
+    events: watch::Receiver<u64>,
 }
 
 /// Requests per mission-protocol step before the download is given up.
@@ -147,17 +149,35 @@ pub const MISSION_TRIES: usize = 12;
 /// ArduCopter mode numbers used here.
 pub const MODE_GUIDED: u32 = 4;
 
-/// Fold one received message into the vehicle state.
-pub fn absorb(
-    state: &Mutex<VehicleState>,
-    tick_tx: &watch::Sender<u64>,
-    h: MavHeader,
-    msg: MavMessage,
-) {
-    let mut s = state.lock().expect("state lock");
-    if s.system != 0 && h.system_id as u8 != s.system {
-        return;
+/// What the reader task tells the rest of the agent, besides the state itself.
+pub struct Signals {
+    /// Bumped on every accepted LOCAL_POSITION_NED (the control step's clock).
+    pub ticks: watch::Sender<u64>,
+    /// Bumped on every message folded into the state: what [`Link::wait_until`] waits on.
+    pub events: watch::Sender<u64>,
+}
+
+impl Signals {
+    pub fn new() -> (Signals, watch::Receiver<u64>, watch::Receiver<u64>) {
+        let (ticks, tick_rx) = watch::channel(0);
+        let (events, event_rx) = watch::channel(0);
+        (Signals { ticks, events }, tick_rx, event_rx)
     }
+}
+
+/// Fold one received message into the vehicle state.
+pub fn absorb(state: &Mutex<VehicleState>, signals: &Signals, h: MavHeader, msg: MavMessage) {
+    {
+        let mut s = state.lock().expect("state lock");
+        if s.system != 0 && h.system_id as u8 != s.system {
+            return;
+        }
+        fold(&mut s, &signals.ticks, h, msg);
+    }
+    signals.events.send_modify(|n| *n = n.wrapping_add(1));
+}
+
+fn fold(s: &mut VehicleState, tick_tx: &watch::Sender<u64>, h: MavHeader, msg: MavMessage) {
     match msg {
         MavMessage::HEARTBEAT(hb) if h.component_id == 1 => {
             s.system = h.system_id as u8;
@@ -239,7 +259,7 @@ impl Link {
         let addr = to_crate_address(url)?;
         let config = key.map(|k| mavlink::SigningConfig::new(k, 0, true, false));
         let state = Arc::new(Mutex::new(VehicleState::default()));
-        let (tick_tx, ticks) = watch::channel(0u64);
+        let (signals, ticks, events) = Signals::new();
         let closing = Arc::new(std::sync::atomic::AtomicBool::new(false));
         let conn = if let Some(hostport) = addr.strip_prefix("tcpout:") {
             let mut stream = None;
@@ -267,8 +287,8 @@ impl Link {
                 seq: std::sync::atomic::AtomicU8::new(0),
                 signing: signing.clone(),
             });
-            let (state2, tick2, conn2, hostport) =
-                (state.clone(), tick_tx, conn.clone(), hostport.to_owned());
+            let (state2, signals2, conn2, hostport) =
+                (state.clone(), signals, conn.clone(), hostport.to_owned());
             let closing2 = closing.clone();
             tokio::spawn(async move {
                 let mut next = Some(read);
@@ -283,7 +303,7 @@ impl Link {
                             .read_any_message_signed::<MavMessage>(signing.as_deref())
                             .await
                         {
-                            Ok((h, m)) => absorb(&state2, &tick2, h, m),
+                            Ok((h, m)) => absorb(&state2, &signals2, h, m),
                             Err(mavlink::error::MessageReadError::Io(e)) => {
                                 if closing2.load(std::sync::atomic::Ordering::Relaxed) {
                                     return;
@@ -309,11 +329,11 @@ impl Link {
                 c.setup_signing(config);
             }
             let c = Arc::new(c);
-            let (state2, tick2, c2) = (state.clone(), tick_tx, c.clone());
+            let (state2, signals2, c2) = (state.clone(), signals, c.clone());
             tokio::spawn(async move {
                 loop {
                     match c2.recv().await {
-                        Ok((h, m)) => absorb(&state2, &tick2, h, m),
+                        Ok((h, m)) => absorb(&state2, &signals2, h, m),
                         Err(mavlink::error::MessageReadError::Io(e)) => {
                             if e.kind() == std::io::ErrorKind::UnexpectedEof {
                                 tracing::info!("link closed by the vehicle");
@@ -340,6 +360,7 @@ impl Link {
             limits: SetpointLimits::default(),
             state,
             ticks,
+            events,
         };
         {
             let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
@@ -361,17 +382,42 @@ impl Link {
                 }
             });
         }
-        let deadline = tokio::time::Instant::now() + heartbeat_timeout;
-        while link.state.lock().expect("state lock").heartbeat.is_none() {
-            if tokio::time::Instant::now() > deadline {
-                bail!(
-                    "no HEARTBEAT from a vehicle on {url} within {:.0} s",
-                    heartbeat_timeout.as_secs_f64()
-                );
-            }
-            tokio::time::sleep(Duration::from_millis(20)).await;
+        let heard = link
+            .wait_until(heartbeat_timeout, |s| s.heartbeat.is_some().then_some(()))
+            .await;
+        if heard.is_none() {
+            bail!(
+                "no HEARTBEAT from a vehicle on {url} within {:.0} s",
+                heartbeat_timeout.as_secs_f64()
+            );
         }
         Ok(link)
+    }
+
+    /// Waits until `f` finds what it wants in the vehicle state, checking now and after
+    /// every message the reader folds in (no polling), for at most `timeout`.
+    pub async fn wait_until<T>(
+        &self,
+        timeout: Duration,
+        mut f: impl FnMut(&mut VehicleState) -> Option<T>,
+    ) -> Option<T> {
+        let deadline = tokio::time::Instant::now() + timeout;
+        let mut events = self.events.clone();
+        loop {
+            events.borrow_and_update();
+            if let Some(v) = f(&mut self.state.lock().expect("state lock")) {
+                return Some(v);
+            }
+            match tokio::time::timeout_at(deadline, events.changed()).await {
+                Ok(Ok(())) => {}
+                // The reader is gone (the link closed): nothing more will come.
+                Ok(Err(_)) => {
+                    tokio::time::sleep_until(deadline).await;
+                    return f(&mut self.state.lock().expect("state lock"));
+                }
+                Err(_) => return f(&mut self.state.lock().expect("state lock")),
+            }
+        }
     }
 
     /// The envelope set-points are bounded to (see [`Link::velocity_body`]).
@@ -413,19 +459,18 @@ impl Link {
             if let MavMessage::COMMAND_LONG(c) = &mut msg {
                 c.confirmation = c.confirmation.saturating_add(1);
             }
-            let retry = tokio::time::Instant::now() + Duration::from_secs(1);
-            while tokio::time::Instant::now() < retry.min(deadline) {
-                if let Some(a) = self
-                    .state
-                    .lock()
-                    .expect("state lock")
-                    .acks
-                    .iter()
-                    .find(|a| a.command == command)
-                {
-                    return Ok(a.result);
-                }
-                tokio::time::sleep(Duration::from_millis(5)).await;
+            let now = tokio::time::Instant::now();
+            let wait = (deadline - now).min(Duration::from_secs(1));
+            let ack = self
+                .wait_until(wait, |s| {
+                    s.acks
+                        .iter()
+                        .find(|a| a.command == command)
+                        .map(|a| a.result)
+                })
+                .await;
+            if let Some(result) = ack {
+                return Ok(result);
             }
         }
         bail!("no COMMAND_ACK for {command:?} within {timeout:?}")
@@ -501,17 +546,11 @@ impl Link {
         timeout: Duration,
         want: impl Fn(&MavMessage) -> bool,
     ) -> Option<MavMessage> {
-        let deadline = tokio::time::Instant::now() + timeout;
-        while tokio::time::Instant::now() < deadline {
-            {
-                let mut s = self.state.lock().expect("state lock");
-                if let Some(i) = s.mission.iter().position(&want) {
-                    return Some(s.mission.remove(i));
-                }
-            }
-            tokio::time::sleep(Duration::from_millis(5)).await;
-        }
-        None
+        self.wait_until(timeout, |s| {
+            let i = s.mission.iter().position(&want)?;
+            Some(s.mission.remove(i))
+        })
+        .await
     }
 
     /// Download the mission (mission protocol, with the spec's timeouts: 1.5 s for the

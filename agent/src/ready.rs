@@ -4,7 +4,7 @@
 //! station does, so a lossy link or a vehicle still booting is not an error.
 
 use crate::link::{Link, MODE_GUIDED};
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use mavlink::dialects::ardupilotmega::{MavCmd, MavLandedState, MavResult};
 use std::time::Duration;
 
@@ -99,7 +99,9 @@ pub async fn wait_ready(
             );
             next_report = now + Duration::from_secs(5);
         }
-        tokio::time::sleep(Duration::from_millis(50)).await;
+        // Until the next message (it may be what is missing) or the next request or report.
+        let wake = next_request.min(next_report).min(deadline);
+        link.wait_until(wake - Instant::now(), |_| Some(())).await;
     }
 }
 
@@ -304,22 +306,13 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
             eprintln!("ma-agent: the vehicle disarmed before take-off: arming again");
         }
     }
-    loop {
-        let alt = link
-            .state
-            .lock()
-            .expect("state lock")
-            .local
-            .as_ref()
-            .map_or(0.0, |l| -l.z as f64);
-        if alt >= takeoff_alt - 0.5 {
-            return Ok(());
-        }
-        if tokio::time::Instant::now() > deadline {
-            bail!("did not reach the take-off altitude");
-        }
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
+    let climbed = link
+        .wait_until(deadline - tokio::time::Instant::now(), |s| {
+            let alt = s.local.as_ref().map_or(0.0, |l| -l.z as f64);
+            (alt >= takeoff_alt - 0.5).then_some(())
+        })
+        .await;
+    climbed.context("did not reach the take-off altitude")
 }
 
 /// The vehicle has begun its take-off: EXTENDED_SYS_STATE says taking off or in the air,

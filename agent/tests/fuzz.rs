@@ -11,7 +11,7 @@
 //! ```
 //! `MA_FUZZ_SEED` replays another seed.
 
-use agent::link::{absorb, VehicleState};
+use agent::link::{absorb, Signals, VehicleState};
 use agent::telemetry::SetpointLimits;
 use mavlink::dialects::ardupilotmega::{MavMessage, HEARTBEAT_DATA};
 use mavlink::{MavHeader, MavlinkVersion, Message};
@@ -144,7 +144,7 @@ fn hostile_frames_leave_vehicle_and_agent_alive_and_finite() {
     let mut streams = LinkStreams::default();
     streams.open(1);
     let state = Mutex::new(VehicleState::default());
-    let (tick, _rx) = tokio::sync::watch::channel(0u64);
+    let (signals, _ticks, _events) = Signals::new();
     let limits = SetpointLimits::default();
     let mut batch = Vec::new();
     let (mut crashes, mut messages, mut non_finite) = (0u64, 0u64, 0u64);
@@ -162,7 +162,7 @@ fn hostile_frames_leave_vehicle_and_agent_alive_and_finite() {
                 if !vehicle.handle_stream_request(streams.get_mut(1).expect("opened"), peer, &m) {
                     vehicle.handle(peer, &m);
                 }
-                absorb(&state, &tick, h, m.clone());
+                absorb(&state, &signals, h, m.clone());
                 let s = state.lock().expect("state lock");
                 if let Some(e) = agent::fly::estimate_of(&s) {
                     // A set-point made from whatever the link said, as the guidance would:
