@@ -394,6 +394,16 @@ impl Link {
         Ok(link)
     }
 
+    /// Waits for the next message from the vehicle, or `timeout`.
+    pub async fn next_message(&self, timeout: Duration) {
+        let mut events = self.events.clone();
+        events.borrow_and_update();
+        match tokio::time::timeout(timeout, events.changed()).await {
+            Ok(Ok(())) | Err(_) => {}
+            Ok(Err(_)) => tokio::time::sleep(timeout).await, // the reader is gone
+        }
+    }
+
     /// Waits until `f` finds what it wants in the vehicle state, checking now and after
     /// every message the reader folds in (no polling), for at most `timeout`.
     pub async fn wait_until<T>(

@@ -101,7 +101,7 @@ pub async fn wait_ready(
         }
         // Until the next message (it may be what is missing) or the next request or report.
         let wake = next_request.min(next_report).min(deadline);
-        link.wait_until(wake - Instant::now(), |_| Some(())).await;
+        link.next_message(wake - Instant::now()).await;
     }
 }
 
