@@ -325,13 +325,20 @@ fn run(a: RunArgs) -> Result<()> {
             .trim()
             .parse()
             .with_context(|| format!("--param {name}: not a number"))?;
-        if !vehicle.params.set(name.trim(), value) {
+        let Some(id) = crate::vehicle::params::Params::id(name.trim()) else {
             bail!("--param: unknown parameter {name:?}");
+        };
+        if !vehicle.params.set(id, value) {
+            bail!("--param {name}: {value} is not a finite number");
         }
     }
     if let Some(id) = a.gcs_sysid {
-        vehicle.params.set("MAV_GCS_SYSID", id as f32);
-        vehicle.params.set("MAV_OPTIONS", 1.0);
+        vehicle
+            .params
+            .set(crate::vehicle::params::P::MavGcsSysid, id as f32);
+        vehicle
+            .params
+            .set(crate::vehicle::params::P::MavOptions, 1.0);
     }
     let (mut tcp, mut udp) = (a.tcp.clone(), a.udp.clone());
     for url in &a.endpoint {

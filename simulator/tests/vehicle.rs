@@ -49,7 +49,7 @@ fn run(v: &mut Vehicle, seconds: f64, mut each: impl FnMut(&mut Vehicle, usize))
 
 fn airborne_hover() -> Vehicle {
     let mut v = Vehicle::new(VehicleConfig::default());
-    v.params.set("H_RSC_RUNUP_TIME", 2.0);
+    v.params.set_named("H_RSC_RUNUP_TIME", 2.0);
     assert_eq!(
         cmd(
             &mut v,
@@ -136,8 +136,8 @@ fn stops_and_hovers_when_setpoints_stop() {
 #[test]
 fn absurd_guided_targets_are_limited_to_the_navigation_limits() {
     let mut v = airborne_hover();
-    let wpnav_m_s = v.params.get("WPNAV_SPEED") as f64 / 100.0;
-    let yaw_max = (v.params.get("ATC_RATE_Y_MAX") as f64).to_radians();
+    let wpnav_m_s = v.params.wpnav_speed_m_s();
+    let yaw_max = v.params.yaw_rate_max_rad_s();
     let (mut top_speed, mut top_rate, mut lowest) = (0.0f64, 0.0f64, f64::INFINITY);
     let mut mean_rate = 0.0f64;
     run(&mut v, 7.0, |v, k| {

@@ -80,10 +80,10 @@ impl Vehicle {
     /// RADIO_STATUS / RADIO are used; everything else is ignored, commands and mission
     /// uploads included.
     pub fn accepts(&self, peer: Peer, msg: &MavMessage) -> bool {
-        let enforce = (self.params.get("MAV_OPTIONS") as u32) & 1 != 0;
+        let enforce = self.params.gcs_only();
         !enforce
             || peer.system == self.cfg.system_id
-            || peer.system as f32 == self.params.get("MAV_GCS_SYSID")
+            || peer.system as f32 == self.params.gcs_sysid()
             || matches!(msg, MavMessage::RADIO_STATUS(_) | MavMessage::RADIO(_))
     }
 
@@ -125,7 +125,7 @@ impl Vehicle {
             }
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(t) => self.position_target(t),
             MavMessage::RC_CHANNELS_OVERRIDE(_)
-                if !self.cfg.lenient && peer.system as f32 != self.params.get("MAV_GCS_SYSID") => {}
+                if !self.cfg.lenient && peer.system as f32 != self.params.gcs_sysid() => {}
             MavMessage::RC_CHANNELS_OVERRIDE(rc) => match rc.chan8_raw {
                 u16::MAX => {}
                 0 => {

@@ -157,7 +157,7 @@ impl Vehicle {
     /// horizontal speed at most WPNAV_SPEED (direction kept), so a finite but absurd
     /// target (999 m/s) flies at the navigation speed instead of the airframe's limit.
     fn limit_velocity_ne(&self, (vn, ve): (f64, f64)) -> (f64, f64) {
-        let v_max = self.params.get("WPNAV_SPEED") as f64 / 100.0;
+        let v_max = self.params.wpnav_speed_m_s();
         let v = vn.hypot(ve);
         if v > v_max {
             (vn * v_max / v, ve * v_max / v)
@@ -168,14 +168,14 @@ impl Vehicle {
 
     /// Vertical velocity (down positive) within WPNAV_SPEED_UP and WPNAV_SPEED_DN.
     fn limit_velocity_down(&self, vd: f64) -> f64 {
-        let up = self.params.get("WPNAV_SPEED_UP") as f64 / 100.0;
-        let dn = self.params.get("WPNAV_SPEED_DN") as f64 / 100.0;
+        let up = self.params.wpnav_speed_up_m_s();
+        let dn = self.params.wpnav_speed_dn_m_s();
         vd.clamp(-up, dn)
     }
 
     /// Yaw rate within ATC_RATE_Y_MAX (deg/s; 0 would mean no limit, as in ArduPilot).
     fn limit_yaw_rate(&self, r: f64) -> f64 {
-        let max = (self.params.get("ATC_RATE_Y_MAX") as f64).to_radians();
+        let max = self.params.yaw_rate_max_rad_s();
         if max > 0.0 {
             r.clamp(-max, max)
         } else {
@@ -188,8 +188,8 @@ impl Vehicle {
     pub(super) fn velocity_toward(&self, north_m: f64, east_m: f64) -> (f64, f64) {
         let v_max = self
             .guided_speed_m_s
-            .unwrap_or(self.params.get("WPNAV_SPEED") as f64 / 100.0);
-        let a = (self.params.get("WPNAV_ACCEL") as f64 / 100.0).max(0.1);
+            .unwrap_or(self.params.wpnav_speed_m_s());
+        let a = self.params.wpnav_accel_m_s2();
         let dn = north_m - self.est.pos_ned_m[0];
         let de = east_m - self.est.pos_ned_m[1];
         let d = dn.hypot(de);

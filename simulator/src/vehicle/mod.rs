@@ -386,7 +386,8 @@ impl Vehicle {
             boot_unix_us,
             cfg,
         };
-        v.params.set("SYSID_THISMAV", v.cfg.system_id as f32);
+        v.params
+            .set(params::P::SysidThismav, v.cfg.system_id as f32);
         if let Some(a) = v.cfg.airborne {
             let hdg = a.heading_deg.to_radians();
             v.nav = Nav::Velocity {
@@ -449,7 +450,7 @@ impl Vehicle {
     }
 
     fn stopping_point(&self) -> (f64, f64) {
-        let a = (self.params.get("WPNAV_ACCEL") as f64 / 100.0).max(0.1);
+        let a = self.params.wpnav_accel_m_s2();
         let v = self.est.vel_ned_m_s;
         let speed = v.xy().norm();
         let d = speed * speed / (2.0 * a);
@@ -511,7 +512,7 @@ impl Vehicle {
                 if self.sim.on_ground {
                     self.nav = Nav::Ground;
                 } else {
-                    let rtl_alt = self.params.get("RTL_ALT") as f64 / 100.0;
+                    let rtl_alt = self.params.rtl_alt_m();
                     let (n, e) = self.stopping_point();
                     self.nav = Nav::RtlClimb {
                         alt_m: rtl_alt.max(self.est.altitude_m()),
@@ -585,7 +586,7 @@ impl Vehicle {
             }
         }
         // RC override timeout (RC_OVERRIDE_TIME, -1 = never): channel 8 falls back low.
-        let override_time = self.params.get("RC_OVERRIDE_TIME") as f64;
+        let override_time = self.params.rc_override_time_s();
         if let Some((_, since)) = self.rc8_override {
             if override_time >= 0.0 && now - since > override_time {
                 self.rc8_override = None;
@@ -594,7 +595,7 @@ impl Vehicle {
         }
         // Rotor: engine and governor run when armed and (with an interlock) the interlock is on.
         let engaged = self.armed && (!self.cfg.interlock || self.interlock_on);
-        let runup_time = (self.params.get("H_RSC_RUNUP_TIME") as f64).max(DT_S);
+        let runup_time = self.params.runup_time_s().max(DT_S);
         let was_complete = self.runup_complete();
         if engaged {
             self.runup = (self.runup + DT_S / runup_time).min(1.0);
@@ -664,7 +665,7 @@ impl Vehicle {
         if self.armed && self.sim.on_ground && matches!(self.nav, Nav::Ground) {
             let rotor_idle = self.cfg.interlock && !self.interlock_on;
             let unused = !self.cfg.interlock && self.runup_complete();
-            let delay = self.params.get("DISARM_DELAY") as f64;
+            let delay = self.params.disarm_delay_s();
             if !(rotor_idle || unused) {
                 self.idle_since_s = now;
             } else if delay > 0.0 && now - self.idle_since_s >= delay {

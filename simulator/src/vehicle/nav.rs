@@ -38,7 +38,7 @@ impl Vehicle {
                 self.yaw_rate_for(yaw),
             ),
             Nav::Brake { vel_ne, yaw } => {
-                let a = (self.params.get("WPNAV_ACCEL") as f64 / 100.0).max(0.1);
+                let a = self.params.wpnav_accel_m_s2();
                 let speed = vel_ne.0.hypot(vel_ne.1);
                 let slower = (speed - a * DT_S).max(0.0);
                 let k = if speed > 0.0 { slower / speed } else { 0.0 };
@@ -59,7 +59,7 @@ impl Vehicle {
                 yaw,
                 since_s,
             } => {
-                let timeout = self.params.get("GUID_TIMEOUT") as f64;
+                let timeout = self.params.guided_timeout_s();
                 if now - since_s > timeout {
                     // GUID_TIMEOUT: come to a stop and hold there.
                     self.hold_here();
@@ -116,9 +116,9 @@ impl Vehicle {
                 yaw,
             } => {
                 let rate = if self.sim.height_m() > 10.0 {
-                    self.params.get("WPNAV_SPEED_DN") as f64 / 100.0
+                    self.params.wpnav_speed_dn_m_s()
                 } else {
-                    self.params.get("LAND_SPEED") as f64 / 100.0
+                    self.params.land_speed_m_s()
                 };
                 // With K_h = 1 1/s, a target `rate` metres below gives a descent at `rate`.
                 self.h_cmd_m = h - rate;

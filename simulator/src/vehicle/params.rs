@@ -3,55 +3,98 @@
 
 use mavlink::dialects::ardupilotmega::*;
 
-#[derive(Clone, Debug)]
-struct Param {
+/// The parameters the vehicle uses, typed: the physics and the modes read them by id
+/// (an array index), in SI units through the accessors below; names are for the PARAM
+/// protocol only. Order = PARAM index order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum P {
+    SysidThismav,
+    FrameClass,
+    ArmingCheck,
+    DisarmDelay,
+    GuidTimeout,
+    RcOverrideTime,
+    HRscRunupTime,
+    WpnavSpeed,
+    MavGcsSysid,
+    MavOptions,
+    WpnavSpeedUp,
+    WpnavSpeedDn,
+    WpnavRadius,
+    WpnavAccel,
+    LandSpeed,
+    RtlAlt,
+    AngleMax,
+    AtcRateYMax,
+}
+
+/// One parameter's definition: ArduPilot's name, default (in ArduPilot's units), type and
+/// range (a PARAM_SET outside it is clamped, as ArduPilot's own ranges document).
+struct Def {
+    id: P,
     name: &'static str,
-    value: f32,
+    default: f32,
     kind: MavParamType,
     min: f32,
     max: f32,
 }
 
-/// Parameter table, in index order.
+const fn def(
+    id: P,
+    name: &'static str,
+    default: f32,
+    kind: MavParamType,
+    min: f32,
+    max: f32,
+) -> Def {
+    Def {
+        id,
+        name,
+        default,
+        kind,
+        min,
+        max,
+    }
+}
+
+use MavParamType::{MAV_PARAM_TYPE_INT16 as I16, MAV_PARAM_TYPE_INT32 as I32};
+use MavParamType::{MAV_PARAM_TYPE_INT8 as I8, MAV_PARAM_TYPE_REAL32 as F32};
+
+/// Indexed by `P as usize` (checked by a test).
+const DEFS: [Def; 18] = [
+    def(P::SysidThismav, "SYSID_THISMAV", 1.0, I16, 1.0, 255.0),
+    def(P::FrameClass, "FRAME_CLASS", 6.0, I8, 0.0, 20.0), // 6 = helicopter
+    def(P::ArmingCheck, "ARMING_CHECK", 1.0, I32, 0.0, 1e9),
+    def(P::DisarmDelay, "DISARM_DELAY", 10.0, I8, 0.0, 127.0),
+    def(P::GuidTimeout, "GUID_TIMEOUT", 3.0, F32, 0.1, 5.0),
+    def(P::RcOverrideTime, "RC_OVERRIDE_TIME", 3.0, F32, -1.0, 120.0),
+    def(P::HRscRunupTime, "H_RSC_RUNUP_TIME", 10.0, I8, 0.0, 60.0),
+    def(P::WpnavSpeed, "WPNAV_SPEED", 1000.0, F32, 10.0, 2000.0),
+    def(P::MavGcsSysid, "MAV_GCS_SYSID", 255.0, I16, 1.0, 255.0),
+    // Bit 0: accept MAVLink only from MAV_GCS_SYSID (older SYSID_ENFORCE).
+    def(P::MavOptions, "MAV_OPTIONS", 0.0, I16, 0.0, 65535.0),
+    def(P::WpnavSpeedUp, "WPNAV_SPEED_UP", 250.0, F32, 10.0, 1000.0),
+    def(P::WpnavSpeedDn, "WPNAV_SPEED_DN", 150.0, F32, 10.0, 500.0),
+    def(P::WpnavRadius, "WPNAV_RADIUS", 200.0, F32, 5.0, 1000.0),
+    def(P::WpnavAccel, "WPNAV_ACCEL", 100.0, F32, 50.0, 500.0),
+    def(P::LandSpeed, "LAND_SPEED", 50.0, I16, 30.0, 200.0),
+    def(P::RtlAlt, "RTL_ALT", 1500.0, I32, 200.0, 300000.0),
+    def(P::AngleMax, "ANGLE_MAX", 3000.0, I16, 1000.0, 8000.0),
+    // ArduPilot's range is 0..1080 deg/s with 0 meaning "no limit"; the X-Cell's tail is
+    // set up for 90 deg/s, the limit guided yaw rates are clamped to.
+    def(P::AtcRateYMax, "ATC_RATE_Y_MAX", 90.0, F32, 0.0, 1080.0),
+];
+
+/// Parameter values, in index order.
 #[derive(Clone, Debug)]
 pub struct Params {
-    list: Vec<Param>,
+    values: [f32; DEFS.len()],
 }
 
 impl Default for Params {
     fn default() -> Self {
-        use MavParamType::*;
-        let p = |name, value, kind, min, max| Param {
-            name,
-            value,
-            kind,
-            min,
-            max,
-        };
         Self {
-            list: vec![
-                p("SYSID_THISMAV", 1.0, MAV_PARAM_TYPE_INT16, 1.0, 255.0),
-                p("FRAME_CLASS", 6.0, MAV_PARAM_TYPE_INT8, 0.0, 20.0), // 6 = helicopter
-                p("ARMING_CHECK", 1.0, MAV_PARAM_TYPE_INT32, 0.0, 1e9),
-                p("DISARM_DELAY", 10.0, MAV_PARAM_TYPE_INT8, 0.0, 127.0),
-                p("GUID_TIMEOUT", 3.0, MAV_PARAM_TYPE_REAL32, 0.1, 5.0),
-                p("RC_OVERRIDE_TIME", 3.0, MAV_PARAM_TYPE_REAL32, -1.0, 120.0),
-                p("H_RSC_RUNUP_TIME", 10.0, MAV_PARAM_TYPE_INT8, 0.0, 60.0),
-                p("WPNAV_SPEED", 1000.0, MAV_PARAM_TYPE_REAL32, 10.0, 2000.0),
-                p("MAV_GCS_SYSID", 255.0, MAV_PARAM_TYPE_INT16, 1.0, 255.0),
-                // Bit 0: accept MAVLink only from MAV_GCS_SYSID (older SYSID_ENFORCE).
-                p("MAV_OPTIONS", 0.0, MAV_PARAM_TYPE_INT16, 0.0, 65535.0),
-                p("WPNAV_SPEED_UP", 250.0, MAV_PARAM_TYPE_REAL32, 10.0, 1000.0),
-                p("WPNAV_SPEED_DN", 150.0, MAV_PARAM_TYPE_REAL32, 10.0, 500.0),
-                p("WPNAV_RADIUS", 200.0, MAV_PARAM_TYPE_REAL32, 5.0, 1000.0),
-                p("WPNAV_ACCEL", 100.0, MAV_PARAM_TYPE_REAL32, 50.0, 500.0),
-                p("LAND_SPEED", 50.0, MAV_PARAM_TYPE_INT16, 30.0, 200.0),
-                p("RTL_ALT", 1500.0, MAV_PARAM_TYPE_INT32, 200.0, 300000.0),
-                p("ANGLE_MAX", 3000.0, MAV_PARAM_TYPE_INT16, 1000.0, 8000.0),
-                // ArduPilot's range is 0..1080 deg/s with 0 meaning "no limit"; the X-Cell's
-                // tail is set up for 90 deg/s, the limit guided yaw rates are clamped to.
-                p("ATC_RATE_Y_MAX", 90.0, MAV_PARAM_TYPE_REAL32, 0.0, 1080.0),
-            ],
+            values: DEFS.map(|d| d.default),
         }
     }
 }
@@ -63,51 +106,111 @@ fn name_of(id: &mavlink::types::CharArray<16>) -> String {
 }
 
 impl Params {
-    pub fn get(&self, name: &str) -> f32 {
-        self.list
-            .iter()
-            .find(|p| p.name == name)
-            .map(|p| p.value)
-            .unwrap_or_else(|| panic!("parameter {name} is not defined"))
+    /// A value in ArduPilot's units.
+    #[inline]
+    pub fn get(&self, id: P) -> f32 {
+        self.values[id as usize]
     }
 
-    pub fn set(&mut self, name: &str, value: f32) -> bool {
-        match self.list.iter_mut().find(|p| p.name == name) {
-            Some(p) if value.is_finite() => {
-                p.value = value.clamp(p.min, p.max);
-                true
-            }
-            _ => false,
+    /// Sets a value (clamped to its range); false for NaN or infinity.
+    pub fn set(&mut self, id: P, value: f32) -> bool {
+        let d = &DEFS[id as usize];
+        if !value.is_finite() {
+            return false;
         }
+        self.values[id as usize] = value.clamp(d.min, d.max);
+        true
+    }
+
+    /// The id of an ArduPilot parameter name, if the vehicle has it.
+    pub fn id(name: &str) -> Option<P> {
+        DEFS.iter().find(|d| d.name == name).map(|d| d.id)
+    }
+
+    /// Sets a value by its ArduPilot name; false for an unknown name or a non-finite value.
+    pub fn set_named(&mut self, name: &str, value: f32) -> bool {
+        Self::id(name).is_some_and(|id| self.set(id, value))
+    }
+
+    /// WPNAV_SPEED, m/s.
+    pub fn wpnav_speed_m_s(&self) -> f64 {
+        self.get(P::WpnavSpeed) as f64 / 100.0
+    }
+    /// WPNAV_SPEED_UP, m/s.
+    pub fn wpnav_speed_up_m_s(&self) -> f64 {
+        self.get(P::WpnavSpeedUp) as f64 / 100.0
+    }
+    /// WPNAV_SPEED_DN, m/s.
+    pub fn wpnav_speed_dn_m_s(&self) -> f64 {
+        self.get(P::WpnavSpeedDn) as f64 / 100.0
+    }
+    /// WPNAV_ACCEL, m/s^2 (at least 0.1, so that a braking distance is finite).
+    pub fn wpnav_accel_m_s2(&self) -> f64 {
+        (self.get(P::WpnavAccel) as f64 / 100.0).max(0.1)
+    }
+    /// LAND_SPEED, m/s.
+    pub fn land_speed_m_s(&self) -> f64 {
+        self.get(P::LandSpeed) as f64 / 100.0
+    }
+    /// RTL_ALT, m.
+    pub fn rtl_alt_m(&self) -> f64 {
+        self.get(P::RtlAlt) as f64 / 100.0
+    }
+    /// ATC_RATE_Y_MAX, rad/s.
+    pub fn yaw_rate_max_rad_s(&self) -> f64 {
+        (self.get(P::AtcRateYMax) as f64).to_radians()
+    }
+    /// GUID_TIMEOUT, s.
+    pub fn guided_timeout_s(&self) -> f64 {
+        self.get(P::GuidTimeout) as f64
+    }
+    /// RC_OVERRIDE_TIME, s (negative: overrides never time out).
+    pub fn rc_override_time_s(&self) -> f64 {
+        self.get(P::RcOverrideTime) as f64
+    }
+    /// H_RSC_RUNUP_TIME, s.
+    pub fn runup_time_s(&self) -> f64 {
+        self.get(P::HRscRunupTime) as f64
+    }
+    /// DISARM_DELAY, s.
+    pub fn disarm_delay_s(&self) -> f64 {
+        self.get(P::DisarmDelay) as f64
+    }
+    /// MAV_GCS_SYSID.
+    pub fn gcs_sysid(&self) -> f32 {
+        self.get(P::MavGcsSysid)
+    }
+    /// MAV_OPTIONS bit 0: accept MAVLink only from MAV_GCS_SYSID.
+    pub fn gcs_only(&self) -> bool {
+        (self.get(P::MavOptions) as u32) & 1 != 0
     }
 
     pub fn len(&self) -> usize {
-        self.list.len()
+        DEFS.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.list.is_empty()
+        DEFS.is_empty()
     }
 
     /// PARAM_VALUE for index `i`.
     pub fn value_msg(&self, i: usize) -> MavMessage {
-        let p = &self.list[i];
+        let d = &DEFS[i];
         MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
-            param_value: p.value,
-            param_count: self.list.len() as u16,
+            param_value: self.values[i],
+            param_count: DEFS.len() as u16,
             param_index: i as u16,
-            param_id: p.name.into(),
-            param_type: p.kind,
+            param_id: d.name.into(),
+            param_type: d.kind,
         })
     }
 
     /// PARAM_REQUEST_READ: by name, or by index when the index is not -1.
     pub fn read(&self, m: &PARAM_REQUEST_READ_DATA) -> Option<MavMessage> {
         let i = if m.param_index >= 0 {
-            Some(m.param_index as usize).filter(|&i| i < self.list.len())
+            Some(m.param_index as usize).filter(|&i| i < DEFS.len())
         } else {
-            let name = name_of(&m.param_id);
-            self.list.iter().position(|p| p.name == name)
+            Self::id(&name_of(&m.param_id)).map(|id| id as usize)
         }?;
         Some(self.value_msg(i))
     }
@@ -115,11 +218,26 @@ impl Params {
     /// PARAM_SET: store and echo the (clamped) value; unknown names get no answer, as on
     /// ArduPilot.
     pub fn write(&mut self, m: &PARAM_SET_DATA) -> Option<MavMessage> {
-        let name = name_of(&m.param_id);
-        let i = self.list.iter().position(|p| p.name == name)?;
-        if !self.set(&name, m.param_value) {
+        let id = Self::id(&name_of(&m.param_id))?;
+        if !self.set(id, m.param_value) {
             return None;
         }
-        Some(self.value_msg(i))
+        Some(self.value_msg(id as usize))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn definitions_are_indexed_by_their_id() {
+        for (i, d) in DEFS.iter().enumerate() {
+            assert_eq!(d.id as usize, i, "{}", d.name);
+            assert_eq!(Params::id(d.name), Some(d.id));
+        }
+        let mut p = Params::default();
+        assert!(p.set_named("WPNAV_SPEED", 5000.0) && p.wpnav_speed_m_s() == 20.0);
+        assert!(!p.set_named("NO_SUCH_PARAM", 1.0) && !p.set(P::WpnavAccel, f32::NAN));
     }
 }
