@@ -234,6 +234,23 @@ impl Policy {
             .maneuver_value(&h.grid, h.terminal.as_ref(), &self.table.values, gx, gy, p)
     }
 
+    /// Exact value of coasting sample `t` of trim q, then starting maneuver `p`:
+    /// `tau + AGG_i M_p(c_i(s, tau))`, a coast end in the goal set worth its goal value.
+    #[inline]
+    fn coast_value(&self, gx: f32, gy: f32, q: usize, t: usize, p: usize) -> f32 {
+        let pts = &self.model.trim_points[q];
+        let motions = &self.coast_motions[q][t * pts.len()..(t + 1) * pts.len()];
+        let mut acc = self.model.agg.init();
+        for (pt, mo) in pts.iter().zip(motions) {
+            let (x, y) = goal_after(gx, gy, mo);
+            let v = self
+                .goal_value(x, y, q)
+                .unwrap_or_else(|| self.maneuver_value(x, y, p));
+            acc = self.model.agg.fold(acc, pt.w, v);
+        }
+        self.coast_taus[q][t] + acc
+    }
+
     /// Best action (tau, p) and the best one ending in another maneuver, at (d, b, q).
     ///
     /// The candidates are the table's stored best actions at the four grid nodes around
@@ -287,8 +304,6 @@ impl Policy {
 
     /// The decision among the stored node actions around (d, b) (see [`Policy::decide`]);
     /// None if the table has no actions there.
-    // Index loops: several stack arrays share one index.
-    #[allow(clippy::needless_range_loop)]
     fn decide_stored(&self, d_m: f64, b_rad: f64, q: usize) -> Option<Decision> {
         if !self.has_actions {
             return None;
@@ -328,10 +343,6 @@ impl Policy {
         for (pi, &p) in out.iter().enumerate() {
             mine[pi].1 = self.maneuver_value(gx, gy, p);
         }
-        let agg = self.model.agg;
-        let weights = &self.model.trim_points[q];
-        let ni = weights.len();
-        let motions = &self.coast_motions[q];
         let taus = &self.coast_taus[q];
         if taus.is_empty() {
             n_seeds = 0; // a trim that does not move: starting now is the only action
@@ -340,17 +351,7 @@ impl Policy {
         // sample is within the window of its edge (off the node, the best coast can drift).
         let n = taus.len();
         for &(pi, t0) in &seeds[..n_seeds] {
-            let value = |t: usize| {
-                let mut acc = agg.init();
-                for i in 0..ni {
-                    let (x, y) = goal_after(gx, gy, &motions[t * ni + i]);
-                    let v = self
-                        .goal_value(x, y, q)
-                        .unwrap_or_else(|| self.maneuver_value(x, y, out[pi]));
-                    acc = agg.fold(acc, weights[i].w, v);
-                }
-                taus[t] + acc
-            };
+            let value = |t: usize| self.coast_value(gx, gy, q, t, out[pi]);
             let (lo, hi) = (
                 t0.saturating_sub(STORED_WINDOW),
                 (t0 + STORED_WINDOW).min(n - 1),
@@ -500,17 +501,9 @@ impl Policy {
                     break;
                 }
                 let t = t as usize;
-                let tau = self.coast_taus[q][t];
-                let mut acc = agg.init();
-                for i in 0..ni {
-                    let (x, y) = goal_after(gx, gy, &motions[t * ni + i]);
-                    let v = self
-                        .goal_value(x, y, q)
-                        .unwrap_or_else(|| self.maneuver_value(x, y, out[pi]));
-                    acc = agg.fold(acc, weights[i].w, v);
-                }
-                if tau + acc < mine[pi].1 {
-                    mine[pi] = (tau, tau + acc);
+                let v = self.coast_value(gx, gy, q, t, out[pi]);
+                if v < mine[pi].1 {
+                    mine[pi] = (self.coast_taus[q][t], v);
                 }
             }
         }
@@ -533,8 +526,6 @@ impl Policy {
         let out = &self.model.outgoing[q];
         let mut mine = [(0.0f32, f32::INFINITY); MAX_QUERY_MANEUVERS];
         let mut allowed = [false; MAX_QUERY_MANEUVERS];
-        let agg = self.model.agg;
-        let pts = &self.model.trim_points[q];
         for (pi, &p) in out.iter().enumerate() {
             allowed[pi] = !banned.contains(&p);
             if !allowed[pi] {
@@ -547,16 +538,7 @@ impl Policy {
                 if tau >= mine[pi].1 {
                     break; // coasting longer than the best value cannot win
                 }
-                let mut acc = agg.init();
-                for (i, pt) in pts.iter().enumerate() {
-                    let mo = &self.coast_motions[q][k * pts.len() + i];
-                    let (x, y) = goal_after(gx, gy, mo);
-                    let v = self
-                        .goal_value(x, y, q)
-                        .unwrap_or_else(|| self.maneuver_value(x, y, p));
-                    acc = agg.fold(acc, pt.w, v);
-                }
-                let v = tau + acc;
+                let v = self.coast_value(gx, gy, q, k, p);
                 if v < mine[pi].1 {
                     mine[pi] = (tau, v);
                 }
