@@ -15,18 +15,9 @@ use tokio::sync::watch;
 
 use crate::telemetry::{self, Clock, Rejected, SetpointLimits};
 
-/// pymavlink-style connection strings to the rust mavlink crate's.
+/// pymavlink-style connection strings (`ma_link::address`) to the rust mavlink crate's.
 pub fn to_crate_address(url: &str) -> Result<String> {
-    let (scheme, rest) = url
-        .split_once(':')
-        .context("a connection string looks like tcp:HOST:PORT")?;
-    Ok(match scheme {
-        "tcp" => format!("tcpout:{rest}"),
-        "udpin" | "udp" => format!("udpin:{rest}"),
-        "udpout" => format!("udpout:{rest}"),
-        "serial" => format!("serial:{rest}"),
-        other => bail!("unsupported connection scheme {other:?} (use tcp:, udpin:, udpout: or serial:DEVICE:BAUD)"),
-    })
+    Ok(ma_link::address::Address::for_client(url)?.to_crate())
 }
 
 /// Where the MAVLink 2 signing key comes from (`--signing-key FILE`, `--passphrase P`).
@@ -45,8 +36,8 @@ impl SigningArg {
 
     pub fn key(&self) -> Result<[u8; 32]> {
         Ok(match self {
-            SigningArg::KeyFile(f) => simulator::signing::key_from_file(f)?,
-            SigningArg::Passphrase(p) => simulator::signing::key_from_passphrase(p)?,
+            SigningArg::KeyFile(f) => ma_link::signing::key_from_file(f)?,
+            SigningArg::Passphrase(p) => ma_link::signing::key_from_passphrase(p)?,
         })
     }
 
@@ -615,43 +606,8 @@ impl Link {
             let raw = match got.with_context(|| {
                 format!("mission item {seq} never came ({MISSION_TRIES} requests)")
             })? {
-                MavMessage::MISSION_ITEM_INT(i) => {
-                    let global = !matches!(
-                        i.frame,
-                        MavFrame::MAV_FRAME_LOCAL_NED | MavFrame::MAV_FRAME_MISSION
-                    );
-                    let (x, y) = if global {
-                        (i.x as f64 / 1e7, i.y as f64 / 1e7)
-                    } else {
-                        (i.x as f64 / 1e4, i.y as f64 / 1e4)
-                    };
-                    missions::RawItem {
-                        command: i.command as u32,
-                        frame: i.frame as u32,
-                        params: [
-                            i.param1 as f64,
-                            i.param2 as f64,
-                            i.param3 as f64,
-                            i.param4 as f64,
-                            x,
-                            y,
-                            i.z as f64,
-                        ],
-                    }
-                }
-                MavMessage::MISSION_ITEM(i) => missions::RawItem {
-                    command: i.command as u32,
-                    frame: i.frame as u32,
-                    params: [
-                        i.param1 as f64,
-                        i.param2 as f64,
-                        i.param3 as f64,
-                        i.param4 as f64,
-                        i.x as f64,
-                        i.y as f64,
-                        i.z as f64,
-                    ],
-                },
+                MavMessage::MISSION_ITEM_INT(i) => ma_link::mission_item::raw_item(&i),
+                MavMessage::MISSION_ITEM(i) => ma_link::mission_item::raw_item_from_float(&i),
                 _ => unreachable!("filtered above"),
             };
             items.push(raw);

@@ -274,19 +274,15 @@ enum Transport {
 
 /// `--endpoint URL` in mavutil's syntax, from the vehicle's side.
 fn endpoint(url: &str) -> Result<(Transport, SocketAddr)> {
-    let (scheme, rest) = url.split_once(':').with_context(|| {
-        format!("--endpoint {url:?}: expected tcpin:ADDR:PORT or udpout:ADDR:PORT")
-    })?;
-    let kind = match scheme {
-        "tcpin" | "tcp" => Transport::Tcp,
-        "udpout" | "udp" => Transport::Udp,
-        other => bail!(
-            "--endpoint {url:?}: {other:?} is not a vehicle endpoint (tcpin:ADDR:PORT listens, udpout:ADDR:PORT streams to a peer)"
-        ),
+    use ma_link::address::Address;
+    let (kind, hostport) = match Address::for_vehicle(url).context("--endpoint")? {
+        Address::TcpIn(hp) => (Transport::Tcp, hp),
+        Address::UdpOut(hp) => (Transport::Udp, hp),
+        other => bail!("--endpoint {url:?}: {other} is not a vehicle endpoint"),
     };
-    let addr = rest
+    let addr = hostport
         .parse()
-        .with_context(|| format!("--endpoint {url:?}: {rest:?} is not ADDR:PORT"))?;
+        .with_context(|| format!("--endpoint {url:?}: {hostport:?} is not ADDR:PORT"))?;
     Ok((kind, addr))
 }
 
@@ -357,7 +353,7 @@ fn run(a: RunArgs) -> Result<()> {
         speedup: a.speedup,
         tlog: a.tlog.clone(),
         duration_s: a.duration,
-        signing_key: crate::signing::key_from_args(
+        signing_key: ma_link::signing::key_from_args(
             a.signing_key.as_deref(),
             a.passphrase.as_deref(),
         )?,

@@ -18,7 +18,6 @@ pub mod params;
 pub mod rotor;
 pub mod sensors;
 pub mod servo;
-pub mod signing;
 pub mod sim;
 pub mod trim;
 pub mod vehicle;

@@ -15,6 +15,7 @@
 #![allow(deprecated)]
 
 use super::{LinkId, Outgoing, Peer};
+use ma_link::mission_item::{frame_is_global, item_from_float, item_to_float};
 use mavlink::dialects::ardupilotmega::*;
 
 /// Items a list can hold (ArduPilot's SITL mission storage holds 700+).
@@ -141,19 +142,6 @@ fn command_class(kind: ListKind, cmd: MavCmd) -> Option<bool> {
     }
 }
 
-fn frame_is_global(f: MavFrame) -> bool {
-    use MavFrame::*;
-    matches!(
-        f,
-        MAV_FRAME_GLOBAL
-            | MAV_FRAME_GLOBAL_INT
-            | MAV_FRAME_GLOBAL_RELATIVE_ALT
-            | MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-            | MAV_FRAME_GLOBAL_TERRAIN_ALT
-            | MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
-    )
-}
-
 /// ArduPilot's item checks (AP_Mission::mavlink_int_to_mission_cmd), in its order.
 fn validate(
     kind: ListKind,
@@ -193,79 +181,6 @@ fn validate(
         }
     }
     Ok(())
-}
-
-/// A float MISSION_ITEM as the integer form (degrees * 1e7 for global frames).
-pub fn item_from_float(m: &MISSION_ITEM_DATA) -> MISSION_ITEM_INT_DATA {
-    let global = frame_is_global(m.frame);
-    let to_int = |v: f32, limit: f64| -> i32 {
-        if global {
-            let x = (v as f64 * 1e7).round();
-            // Out-of-range values stay out of range (validation reports them), saturating.
-            x.clamp(-limit * 1e7 * 2.0, limit * 1e7 * 2.0) as i32
-        } else {
-            v as i32
-        }
-    };
-    MISSION_ITEM_INT_DATA {
-        param1: m.param1,
-        param2: m.param2,
-        param3: m.param3,
-        param4: m.param4,
-        x: if m.x.is_finite() {
-            to_int(m.x, 90.0)
-        } else {
-            i32::MAX
-        },
-        y: if m.y.is_finite() {
-            to_int(m.y, 180.0)
-        } else {
-            i32::MAX
-        },
-        z: m.z,
-        seq: m.seq,
-        command: m.command,
-        target_system: m.target_system,
-        target_component: m.target_component,
-        frame: m.frame,
-        current: m.current,
-        autocontinue: m.autocontinue,
-        mission_type: m.mission_type,
-    }
-}
-
-fn item_to_float(m: &MISSION_ITEM_INT_DATA) -> MISSION_ITEM_DATA {
-    let global = frame_is_global(m.frame);
-    let f = |v: i32| {
-        if global {
-            (v as f64 / 1e7) as f32
-        } else {
-            v as f32
-        }
-    };
-    let frame = match m.frame {
-        MavFrame::MAV_FRAME_GLOBAL_INT => MavFrame::MAV_FRAME_GLOBAL,
-        MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT => MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
-        MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT => MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT,
-        other => other,
-    };
-    MISSION_ITEM_DATA {
-        param1: m.param1,
-        param2: m.param2,
-        param3: m.param3,
-        param4: m.param4,
-        x: f(m.x),
-        y: f(m.y),
-        z: m.z,
-        seq: m.seq,
-        command: m.command,
-        target_system: m.target_system,
-        target_component: m.target_component,
-        frame,
-        current: m.current,
-        autocontinue: m.autocontinue,
-        mission_type: m.mission_type,
-    }
 }
 
 /// Where home is, for item 0 of the mission.

@@ -1,0 +1,16 @@
+//! The MAVLink layer shared by `ma-agent` (a ground-station-like client) and `xcell-sim`
+//! (an ArduPilot-like vehicle), so that both speak the ecosystem's conventions the same way:
+//!
+//! - `address`: connection strings in pymavlink/mavutil syntax (`tcp:HOST:PORT`,
+//!   `tcpin:ADDR:PORT`, `udpin:`, `udpout:`, `serial:DEVICE:BAUD`), parsed once; each side
+//!   says which roles it can take.
+//! - `signing`: MAVLink 2 signing keys as MAVProxy and QGroundControl make them.
+//! - `mission_item`: mission items in both wire forms (MISSION_ITEM_INT and the deprecated
+//!   float MISSION_ITEM), converted as ArduPilot converts them, and into the `missions`
+//!   crate's `RawItem`.
+//!
+//! Nothing here is async: the transports (tokio) stay at each binary's edge.
+
+pub mod address;
+pub mod mission_item;
+pub mod signing;
