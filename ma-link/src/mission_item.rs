@@ -100,34 +100,42 @@ pub fn raw_item(i: &MISSION_ITEM_INT_DATA) -> missions::RawItem {
         MavFrame::MAV_FRAME_LOCAL_NED | MavFrame::MAV_FRAME_MISSION
     );
     let scale = if local { 1e-4 } else { 1e-7 };
-    missions::RawItem {
-        command: i.command as u32,
-        frame: i.frame as u32,
-        params: [
-            i.param1 as f64,
-            i.param2 as f64,
-            i.param3 as f64,
-            i.param4 as f64,
-            i.x as f64 * scale,
-            i.y as f64 * scale,
-            i.z as f64,
-        ],
-    }
+    let p = [i.param1, i.param2, i.param3, i.param4];
+    raw(
+        i.command as u32,
+        i.frame as u32,
+        p,
+        i.x as f64 * scale,
+        i.y as f64 * scale,
+        i.z,
+    )
 }
 
 /// A downloaded float MISSION_ITEM as the `missions` crate's item (x, y as sent).
 pub fn raw_item_from_float(i: &MISSION_ITEM_DATA) -> missions::RawItem {
+    let p = [i.param1, i.param2, i.param3, i.param4];
+    raw(
+        i.command as u32,
+        i.frame as u32,
+        p,
+        i.x as f64,
+        i.y as f64,
+        i.z,
+    )
+}
+
+fn raw(command: u32, frame: u32, p: [f32; 4], x: f64, y: f64, z: f32) -> missions::RawItem {
     missions::RawItem {
-        command: i.command as u32,
-        frame: i.frame as u32,
+        command,
+        frame,
         params: [
-            i.param1 as f64,
-            i.param2 as f64,
-            i.param3 as f64,
-            i.param4 as f64,
-            i.x as f64,
-            i.y as f64,
-            i.z as f64,
+            p[0] as f64,
+            p[1] as f64,
+            p[2] as f64,
+            p[3] as f64,
+            x,
+            y,
+            z as f64,
         ],
     }
 }
@@ -147,7 +155,10 @@ mod tests {
         };
         let i = item_from_float(&f);
         // f32 holds degrees to about 4e-6 (0.4 m, why the integer form exists).
-        assert!((i.x + 353_632_600).abs() < 40 && (i.y - 1_491_652_400).abs() < 40, "{i:?}");
+        assert!(
+            (i.x + 353_632_600).abs() < 40 && (i.y - 1_491_652_400).abs() < 40,
+            "{i:?}"
+        );
         let back = item_to_float(&i);
         assert!((back.x - f.x).abs() < 1e-5 && (back.y - f.y).abs() < 1e-5);
         let r = raw_item(&i);
