@@ -134,8 +134,9 @@ pub struct Link {
     events: watch::Receiver<u64>,
 }
 
-/// Requests per mission-protocol step before the download is given up.
-pub const MISSION_TRIES: usize = 12;
+/// Mission-protocol messages kept for a download at most (a ground station's traffic on a
+/// long flight must not grow the state without bound).
+const MISSION_BACKLOG: usize = 64;
 
 /// ArduCopter mode numbers used here.
 pub const MODE_GUIDED: u32 = 4;
@@ -210,7 +211,12 @@ fn fold(s: &mut VehicleState, tick_tx: &watch::Sender<u64>, h: MavHeader, msg: M
         m @ (MavMessage::MISSION_COUNT(_)
         | MavMessage::MISSION_ITEM_INT(_)
         | MavMessage::MISSION_ITEM(_)
-        | MavMessage::MISSION_ACK(_)) => s.mission.push(m),
+        | MavMessage::MISSION_ACK(_)) => {
+            if s.mission.len() >= MISSION_BACKLOG {
+                s.mission.remove(0);
+            }
+            s.mission.push(m);
+        }
         MavMessage::STATUSTEXT(t) => {
             let text = t
                 .text
@@ -542,85 +548,28 @@ impl Link {
         self.send(&msg).await
     }
 
-    async fn wait_mission(
-        &self,
-        timeout: Duration,
-        want: impl Fn(&MavMessage) -> bool,
-    ) -> Option<MavMessage> {
-        self.wait_until(timeout, |s| {
-            let i = s.mission.iter().position(&want)?;
-            Some(s.mission.remove(i))
-        })
-        .await
-    }
-
-    /// Download the mission (mission protocol, with the spec's timeouts: 1.5 s for the
-    /// count, 250 ms per item; [`MISSION_TRIES`] requests each, more than the spec's 5
-    /// retries so that a link losing a third of its frames still transfers). Items come back in MISSION_ITEM_INT
-    /// or MISSION_ITEM form; positions in degrees. Item 0 (ArduPilot's home) is included.
+    /// Download the mission (`ma_link::mission_client`: the spec's timeouts, 1.5 s for
+    /// the count and 250 ms per item, and `TRIES` requests each, more than the spec's 5
+    /// retries so that a link losing a third of its frames still transfers). Items come back
+    /// in MISSION_ITEM_INT or MISSION_ITEM form; positions in degrees. Item 0 (ArduPilot's
+    /// home) is included.
     pub async fn download_mission(&self) -> Result<Vec<missions::RawItem>> {
-        let target = self.target();
+        let mut dl = ma_link::mission_client::Download::new(self.target(), 1);
         self.state.lock().expect("state lock").mission.clear();
-        let list = MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
-            target_system: target,
-            target_component: 1,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-        });
-        let mut count = None;
-        for _ in 0..MISSION_TRIES {
-            self.send(&list).await?;
-            if let Some(MavMessage::MISSION_COUNT(c)) = self
-                .wait_mission(Duration::from_millis(1500), |m| {
-                    matches!(m, MavMessage::MISSION_COUNT(_))
-                })
-                .await
-            {
-                count = Some(c.count);
-                break;
-            }
-        }
-        let count = count.with_context(|| {
-            format!("no MISSION_COUNT from the vehicle after {MISSION_TRIES} requests")
-        })?;
-        let mut items = Vec::with_capacity(count as usize);
-        for seq in 0..count {
-            let req = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
-                seq,
-                target_system: target,
-                target_component: 1,
-                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-            });
-            let mut got = None;
-            for _ in 0..MISSION_TRIES {
-                self.send(&req).await?;
-                let is_item = |m: &MavMessage| match m {
-                    MavMessage::MISSION_ITEM_INT(i) => i.seq == seq,
-                    MavMessage::MISSION_ITEM(i) => i.seq == seq,
-                    _ => false,
-                };
-                if let Some(m) = self.wait_mission(Duration::from_millis(250), is_item).await {
-                    got = Some(m);
-                    break;
+        while !dl.done() {
+            let (request, wait) = dl.request()?;
+            self.send(&request).await?;
+            self.wait_until(wait, |s| {
+                let mut moved = false;
+                for m in s.mission.drain(..) {
+                    moved |= dl.accept(&m);
                 }
-            }
-            let raw = match got.with_context(|| {
-                format!("mission item {seq} never came ({MISSION_TRIES} requests)")
-            })? {
-                MavMessage::MISSION_ITEM_INT(i) => ma_link::mission_item::raw_item(&i),
-                MavMessage::MISSION_ITEM(i) => ma_link::mission_item::raw_item_from_float(&i),
-                _ => unreachable!("filtered above"),
-            };
-            items.push(raw);
+                moved.then_some(())
+            })
+            .await;
         }
-        self.send(&MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-            target_system: target,
-            target_component: 1,
-            mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-            opaque_id: 0,
-        }))
-        .await?;
-        Ok(items)
+        self.send(&dl.ack()).await?;
+        dl.into_items().context("the mission download ended early")
     }
 
     /// A named value for the ground station (shown by MAVProxy and QGC), e.g. time-to-go.
