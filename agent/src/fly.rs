@@ -415,13 +415,12 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             }
         };
         let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
-        let key = opts.signing.as_ref().map(|s| s.key()).transpose()?;
         let mut link = Link::connect_signed(
             &url,
             opts.system_id,
             opts.component_id,
             opts.ready_timeout,
-            key,
+            opts.signing.as_ref(),
         )
         .await?;
         link.set_limits(

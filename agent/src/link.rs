@@ -243,17 +243,18 @@ impl Link {
         Self::connect_signed(url, system_id, component_id, heartbeat_timeout, None).await
     }
 
-    /// [`Link::connect`] with MAVLink 2 signing when `key` is given: every frame we send is
-    /// signed, and a received frame is used only if its signature is valid and newer than
-    /// the last of its stream (an unsigned vehicle is then not heard at all).
+    /// [`Link::connect`] with MAVLink 2 signing when `signing` is given: every frame we
+    /// send is signed, and a received frame is used only if its signature is valid and
+    /// newer than the last of its stream (an unsigned vehicle is then not heard at all).
     pub async fn connect_signed(
         url: &str,
         system_id: u8,
         component_id: u8,
         heartbeat_timeout: Duration,
-        key: Option<[u8; 32]>,
+        signing: Option<&SigningArg>,
     ) -> Result<Link> {
         let addr = to_crate_address(url)?;
+        let key = signing.map(SigningArg::key).transpose()?;
         let config = key.map(|k| mavlink::SigningConfig::new(k, 0, true, false));
         let state = Arc::new(Mutex::new(VehicleState::default()));
         let (signals, ticks, events) = Signals::new();
@@ -393,12 +394,9 @@ impl Link {
 
     /// Waits for the next message from the vehicle, or `timeout`.
     pub async fn next_message(&self, timeout: Duration) {
-        let mut events = self.events.clone();
-        events.borrow_and_update();
-        match tokio::time::timeout(timeout, events.changed()).await {
-            Ok(Ok(())) | Err(_) => {}
-            Ok(Err(_)) => tokio::time::sleep(timeout).await, // the reader is gone
-        }
+        let mut first = true;
+        self.wait_until(timeout, |_| (!std::mem::take(&mut first)).then_some(()))
+            .await;
     }
 
     /// Waits until `f` finds what it wants in the vehicle state, checking now and after

@@ -319,22 +319,22 @@ impl Policy {
         let st = grid.stencil_for(self.model.stationary[q], gx, gy);
         // Distinct (maneuver position, coast sample) seeds; start-now is valued for all.
         let mut seeds = [(usize::MAX, 0usize); 4];
-        let (mut n_seeds, mut any_action) = (0, false);
+        let mut n_seeds = 0;
         for &node in &st.idx {
             let Some(a) = NodeAction::unpack(acts[node as usize]) else {
                 continue;
             };
-            any_action = true;
-            // Starting now is valued for every maneuver; a start-now action still seeds
-            // the first coast samples (off the node, coasting a little can be better).
+            // Every action seeds. Starting now is valued for every maneuver; a start-now
+            // action still seeds the first coast samples (off the node, coasting a little
+            // can be better).
             let seed = (a.maneuver_pos, a.coast_sample.unwrap_or(0));
             if !seeds[..n_seeds].contains(&seed) {
                 seeds[n_seeds] = seed;
                 n_seeds += 1;
             }
         }
-        if !any_action {
-            return None;
+        if n_seeds == 0 {
+            return None; // no node around the state has an action
         }
         let out = &self.model.outgoing[q];
         let np = out.len();
