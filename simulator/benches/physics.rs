@@ -45,7 +45,7 @@ fn benches(c: &mut Criterion) {
     };
     c.bench_function("closed-loop step (sensors + VCS + sim)", |b| {
         b.iter(|| {
-            let est = sensors.measure(&sim.state, DT_S);
+            let est = sensors.measure(&sim.state, &sim.aux, DT_S);
             let u = ap.update(&est, &cmd, DT_S);
             sim.step(&Inputs::hover(u));
         })

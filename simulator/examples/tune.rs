@@ -138,16 +138,21 @@ fn trace(gains: Gains, pair: &str) {
         lp.step(&cmd(a));
     }
     let p0 = lp.sim.state.pos();
-    for k in 0..400 {
-        lp.step(&cmd(b));
+    // STEPS=N: trace N steps of 10 ms (default 400).
+    let steps: usize = std::env::var("STEPS").map_or(400, |s| s.parse().expect("STEPS"));
+    for k in 0..steps {
+        let c = lp.ap.update(&lp.est, &cmd(b), DT_S);
+        lp.sim.step(&simulator::model::Inputs::hover(c));
+        lp.est = lp.sensors.measure(&lp.sim.state, &lp.sim.aux, DT_S);
         if k % 5 == 4 {
             let tr = Estimate::of(&lp.sim.state);
             let (u, v) = tr.vel_heading();
             let p = lp.sim.state.pos() - p0;
             println!(
-                "{:.2} u {:+.3} v {:+.3} r {:+.3} roll {:+.1} pitch {:+.1} h {:+.2} pos {:+.2},{:+.2}",
+                "{:.2} u {:+.3} v {:+.3} r {:+.3} roll {:+.1} pitch {:+.1} h {:+.2} pos {:+.2},{:+.2} col {:+.4} tail {:+.4} qe {:+.2} qmr {:+.2} thr {:.3} om {:.1}",
                 (k + 1) as f64 * DT_S, u, v, lp.sim.state.heading_rate(),
-                tr.roll_rad.to_degrees(), tr.pitch_rad.to_degrees(), tr.altitude_m() - 30.0, p[0], p[1]
+                tr.roll_rad.to_degrees(), tr.pitch_rad.to_degrees(), tr.altitude_m() - 30.0, p[0], p[1], c.col_rad, c.tail_rad, lp.sim.aux.q_engine_nm, lp.sim.aux.q_mr_nm,
+                lp.sim.aux.throttle, lp.sim.state.omega()
             );
         }
     }

@@ -34,7 +34,7 @@ fn main() {
         r_rad_s: 0.0,
     };
     for _ in 0..200 {
-        let est = sens.measure(&sim.state, DT_S);
+        let est = sens.measure(&sim.state, &sim.aux, DT_S);
         let c = ap.update(&est, &pre, DT_S);
         sim.step(&Inputs::hover(c));
     }
@@ -45,7 +45,7 @@ fn main() {
         r_rad_s: r,
     };
     for k in 0..600 {
-        let est = sens.measure(&sim.state, DT_S);
+        let est = sens.measure(&sim.state, &sim.aux, DT_S);
         let c = ap.update(&est, &cmd, DT_S);
         sim.step(&Inputs::hover(c));
         if k % 20 == 19 {

@@ -22,6 +22,15 @@
 //!   through [`Gains::k_yaw_ff`], and the collective's departure from its trim value through
 //!   [`Gains::k_col2yaw`] (ArduPilot's H_COL2YAW: the main-rotor torque follows the
 //!   collective, and the 4 m/s^2 accelerations ask for more of it than the trim);
+//! - engine-torque feed-forward ([`Gains::k_qe2yaw`], stop 22): the airframe feels the
+//!   engine's reaction Q_e (HB 15.1), not the rotor's torque, and the governor (HB 15.31)
+//!   lags behind a collective change by about a second (after the pitch-back that ends an
+//!   acceleration to 10 m/s, Q_e stayed 1.7 N m above the rotor's torque for 0.5 s and the
+//!   yaw integrator unwound it over 1.5 s, a 4 deg heading error, 0.45 m/s of side
+//!   velocity at 10 m/s). The tail gets (Q_e - Q_e,trim) / (dN_tr/d delta_r), Q_e from the
+//!   governor's throttle and the rotor-speed sensor ([`Estimate::engine_torque_nm`]), the
+//!   derivative from the model at each trim; the side force of that extra tail thrust is
+//!   balanced by roll ([`Gains::k_tail2roll`], Y_tr = -N_tr / l_tr, HB 15.42);
 //! - the feedback loops close on the reference, not the raw command, so a step does not
 //!   wind the integrators up; the velocity error and its integral are formed in NED and
 //!   rotated into the heading frame (in the heading frame the integral of an error that
@@ -36,14 +45,16 @@
 //! every primitive of the catalogue still settles with each loop's feedback gains doubled
 //! (attitude, velocity, yaw, climb: gain margin above 6 dB) and with 40 ms of extra sensor
 //! lag (60 ms in all). The limits, found the same way: at 2.25x the attitude gains or 2.5x
-//! the yaw gains, or with 60 ms of extra lag, some runs no longer settle within 25 s. Responses (100-run campaign,
-//! `cost-tables/library/xcell-vs-paper.md`): hover to 3 m/s 2.3 s and 5.2 m, stop from
-//! 3 m/s 1.4 s, from 10 m/s 4.8 s and 14.3 m (was 5.6 s and 26.4 m at 2 m/s^2), entry into
-//! the 1.2 rad/s turn at 3 m/s 0.87 s left / 1.52 s right (means), exits 1.17 / 0.93 s.
-//! What still limits the speed changes at speed: after a fast pitch change the heading
-//! wanders by a few degrees (yaw loop crossover held by its margin), and at 5-10 m/s a
-//! degree of heading is 0.1-0.2 m/s of sideways velocity, which must settle into the end
-//! trim's band; 7 to 10 m/s takes 4.4 s for a 1.4 s ramp.
+//! the yaw gains, or with 60 ms of extra lag, some runs no longer settle within 25 s (the
+//! same with the envelope catalogue). Responses (100-run campaigns, means;
+//! `cost-tables/library/xcell-vs-paper.md`, `xcell-envelope.md`): hover to 3 m/s 1.38 s and
+//! 2.4 m (before the engine-torque feed-forward 2.3 s, 5.2 m; the paper 3.2 s, 3.8 m), stop
+//! from 3 m/s 1.34 s, hover to 10 m/s 4.2 s and 27.8 m (5.2 s, 37.6 m), 7 to 10 m/s 2.2 s
+//! (3.7 s), stop from 10 m/s 3.3 s and 14.4 m (4.8 s); entry into the 1.2 rad/s turn at
+//! 3 m/s 1.14 s left / 1.23 s right, exits 0.89 / 0.93 s. What limits the turn entries:
+//! the turn rate reaches its band in about 0.5-0.7 s (bank 21 deg at 1 rad/s of roll
+//! rate), and the settle rule's centred 1-s average (`automaton::steady`) needs another
+//! 0.4-0.5 s to forget the ramp.
 //!
 //! The loops read the [`Estimate`] (noisy, lagged), never the true state.
 
@@ -92,6 +103,15 @@ pub struct Gains {
     /// feed-forward (ArduPilot's H_COL2YAW): the main-rotor torque follows the collective.
     #[serde(default)]
     pub k_col2yaw: f64,
+    /// Engine-torque feed-forward, as a fraction of the tail pitch that balances the
+    /// engine torque's departure from the trim's (the airframe feels the engine's
+    /// reaction, HB 15.1, which the governor lags behind the rotor's torque).
+    #[serde(default)]
+    pub k_qe2yaw: f64,
+    /// Roll feed-forward of the tail feed-forward's side force, as a fraction of the roll
+    /// that balances it (the tail rotor's thrust is a side force, HB 15.42).
+    #[serde(default)]
+    pub k_tail2roll: f64,
     /// Altitude to climb-rate, 1/s, and the climb-rate limit, m/s.
     pub k_h: f64,
     pub climb_limit_m_s: f64,
@@ -126,6 +146,8 @@ impl Default for Gains {
             yaw_lag_s: 0.02,
             k_yaw_ff: 0.008,
             k_col2yaw: 1.0,
+            k_qe2yaw: 1.0,
+            k_tail2roll: 1.0,
             k_h: 1.0,
             climb_limit_m_s: 2.0,
             k_w: 0.05,
@@ -192,6 +214,10 @@ pub struct TrimFeedForward {
     pub roll_rad: f64,
     pub pitch_rad: f64,
     pub controls: Controls,
+    /// The trim's engine torque, N m (P_max throttle / Omega, HB 15.28).
+    pub engine_torque_nm: f64,
+    /// Yaw moment of the tail rotor per radian of tail pitch at the trim, N m/rad.
+    pub tail_moment_nm_rad: f64,
 }
 
 /// Trims of the nominal model on a (u, v, r) grid, interpolated trilinearly and clamped to
@@ -267,6 +293,8 @@ impl TrimTable {
                     roll_rad: t.roll_rad,
                     pitch_rad: t.pitch_rad,
                     controls: t.controls,
+                    engine_torque_nm: model.params.p_eng_max_w * t.throttle / t.state.omega(),
+                    tail_moment_nm_rad: tail_moment_nm_rad(model, &t),
                 }
             })
             .collect();
@@ -315,11 +343,28 @@ impl TrimTable {
                     out.controls.lon_rad += w * n.controls.lon_rad;
                     out.controls.col_rad += w * n.controls.col_rad;
                     out.controls.tail_rad += w * n.controls.tail_rad;
+                    out.engine_torque_nm += w * n.engine_torque_nm;
+                    out.tail_moment_nm_rad += w * n.tail_moment_nm_rad;
                 }
             }
         }
         out
     }
+}
+
+/// Yaw moment of the tail rotor per radian of tail pitch at a trim, N m/rad: I_zz times
+/// the central difference of the yaw acceleration (HB 15.1) in the tail servo's output.
+fn tail_moment_nm_rad(model: &Model, t: &Trim) -> f64 {
+    use crate::model::{ix, Inputs};
+    let h = 1e-4;
+    let inputs = Inputs::hover(t.controls);
+    let r_dot = |d: f64| {
+        let mut s = t.state;
+        s.0[ix::SERVO_TAIL] += d;
+        let (ds, _) = model.derivative(&s, &inputs, nalgebra::Vector3::zeros(), 0.035);
+        ds.0[ix::RATE + 2]
+    };
+    model.params.izz_kg_m2 * (r_dot(h) - r_dot(-h)) / (2.0 * h)
 }
 
 /// A jerk-limited reference for one axis (ArduPilot's `shape_vel_accel` in spirit): the
@@ -351,6 +396,9 @@ struct Reference {
     roll_ff_rad: f64,
     /// The turn rate for the yaw loop: `r` through [`Gains::yaw_lag_s`].
     r_yaw: f64,
+    /// The previous update's tail feed-forward beyond the trim's (collective and engine
+    /// torque), rad: its side force is balanced by roll.
+    tail_ff_rad: f64,
 }
 
 /// Integrator states, the command references and the trim table reference.
@@ -457,7 +505,10 @@ impl VelocityController {
         );
         let ff = self.table.at(rf.u.x, rf.v.x, rf.r.x);
         let pitch_ff = ff.pitch_rad - (rf.u.rate / G_M_S2).atan();
-        let roll_ff = ff.roll_rad + (rf.v.rate / G_M_S2).atan();
+        let side_n = rf.tail_ff_rad * ff.tail_moment_nm_rad / Params::XCELL_60.l_tr_m;
+        let roll_ff = ff.roll_rad
+            + (rf.v.rate / G_M_S2).atan()
+            + g.k_tail2roll * side_n / (Params::XCELL_60.mass_kg * G_M_S2);
         let (pitch_rate_ff, roll_rate_ff) = if first {
             (0.0, 0.0)
         } else {
@@ -516,11 +567,18 @@ impl VelocityController {
         // Yaw rate -> tail pitch, on the shaped turn rate: it rises with the bank (both
         // come from the same reference), so the heading turns with the flight path.
         let e_r = r_ref - psi_dot;
+        let engine_torque_ff = if est.engine_torque_nm > 0.0 && ff.tail_moment_nm_rad.abs() > 1e-6 {
+            (est.engine_torque_nm - ff.engine_torque_nm) / ff.tail_moment_nm_rad
+        } else {
+            0.0
+        };
+        let tail_ff = g.k_col2yaw * (col - ff.controls.col_rad) + g.k_qe2yaw * engine_torque_ff;
+        rf.tail_ff_rad = tail_ff;
         let tail_raw = ff.controls.tail_rad
             + g.k_r * e_r
             + g.k_ri * self.int_r
             + g.k_yaw_ff * r_accel_ff
-            + g.k_col2yaw * (col - ff.controls.col_rad);
+            + tail_ff;
         let tail = tail_raw.clamp(-self.limits.tail_rad, self.limits.tail_rad);
         if tail == tail_raw {
             self.int_r += e_r * dt;

@@ -10,7 +10,7 @@
 //! settle, but the true velocity wanders by up to about 0.1 m/s around the command. All
 //! seeded.
 
-use crate::model::State;
+use crate::model::{Aux, State};
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -74,6 +74,9 @@ pub struct Estimate {
     pub yaw_rad: f64,
     /// Body rates p, q, r.
     pub rates_rad_s: Vector3<f64>,
+    /// Engine torque, N m, from the governor's throttle and the rotor-speed sensor
+    /// (Q_e = P_max throttle / Omega, HB 15.28); 0 before the first physics step.
+    pub engine_torque_nm: f64,
 }
 
 impl Estimate {
@@ -87,6 +90,7 @@ impl Estimate {
             pitch_rad: pitch,
             yaw_rad: yaw,
             rates_rad_s: s.rates(),
+            engine_torque_nm: 0.0,
         }
     }
 
@@ -153,8 +157,9 @@ impl Sensors {
         }
     }
 
-    /// Sample the true state after a step of `dt`; returns the (lagged, noisy) estimate.
-    pub fn measure(&mut self, s: &State, dt: f64) -> Estimate {
+    /// Sample the true state after a step of `dt` (and the engine torque of that step,
+    /// `aux`); returns the (lagged, noisy) estimate.
+    pub fn measure(&mut self, s: &State, aux: &Aux, dt: f64) -> Estimate {
         let c = self.cfg;
         Self::gm(
             &mut self.rng,
@@ -178,6 +183,7 @@ impl Sensors {
             dt,
         );
         let mut e = Estimate::of(s);
+        e.engine_torque_nm = aux.q_engine_nm;
         e.pos_ned_m += self.err_pos;
         e.vel_ned_m_s += self.err_vel;
         e.roll_rad += self.err_att[0];

@@ -118,7 +118,7 @@ pub struct ClosedLoop {
 
 impl ClosedLoop {
     pub fn new(sim: Sim, mut sensors: Sensors, ap: VelocityController) -> Self {
-        let est = sensors.measure(&sim.state, DT_S);
+        let est = sensors.measure(&sim.state, &sim.aux, DT_S);
         Self {
             sim,
             sensors,
@@ -131,13 +131,13 @@ impl ClosedLoop {
     pub fn step(&mut self, cmd: &VelocityCommand) {
         let c = self.ap.update(&self.est, cmd, DT_S);
         self.sim.step(&Inputs::hover(c));
-        self.est = self.sensors.measure(&self.sim.state, DT_S);
+        self.est = self.sensors.measure(&self.sim.state, &self.sim.aux, DT_S);
     }
 
     /// Forget the sensor lag line and measure afresh (after the state was moved).
     pub fn restart_sensors(&mut self) {
         self.sensors.reset();
-        self.est = self.sensors.measure(&self.sim.state, DT_S);
+        self.est = self.sensors.measure(&self.sim.state, &self.sim.aux, DT_S);
     }
 }
 

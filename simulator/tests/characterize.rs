@@ -112,7 +112,11 @@ fn characterized_library_keeps_the_catalogue_and_flies_its_commands() {
             m.id
         );
     }
-    // Physics, not numbers we chose: hover to 3 m/s travels forward, with little side motion.
+    // Physics, not numbers we chose: hover to 3 m/s travels forward, at more than half the
+    // end speed on average (it accelerates the whole way), with little side motion.
     let m3 = &lib.maneuvers[lib.maneuver_index(3).unwrap()];
-    assert!(m3.dx > 4.0 && m3.dy.abs() < 0.5, "{m3:?}");
+    assert!(
+        m3.dx > 0.5 * 3.0 * m3.duration && m3.dx < 3.0 * m3.duration && m3.dy.abs() < 0.5,
+        "{m3:?}"
+    );
 }

@@ -354,7 +354,7 @@ impl Vehicle {
         let mut sim = Sim::new(model, state, &cfg.disturbances, cfg.seed);
         sim.on_ground = !airborne;
         let mut sensors = Sensors::new(cfg.sensors, cfg.seed);
-        let est = sensors.measure(&sim.state, DT_S);
+        let est = sensors.measure(&sim.state, &sim.aux, DT_S);
         let mut missions = Missions::default();
         missions.request_int = cfg.mission_request_int;
         let boot_unix_us = 1_700_000_000_000_000;
@@ -637,7 +637,7 @@ impl Vehicle {
         if self.sim.state.0[ix::OMEGA] < 0.0 {
             self.sim.state.0[ix::OMEGA] = 0.0;
         }
-        self.est = self.sensors.measure(&self.sim.state, DT_S);
+        self.est = self.sensors.measure(&self.sim.state, &self.sim.aux, DT_S);
         let now = self.time_s();
 
         if !was_complete && self.runup_complete() {
