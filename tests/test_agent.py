@@ -80,6 +80,28 @@ def test_rectangle_flies_through_its_corners_faster_than_stopping_at_them():
     assert times["pass"] < times["look-ahead"] <= times["stop"] + 1.0, times
 
 
+def test_the_precomputed_pass_through_family_flies_the_rectangle_through_its_corners(tmp_path):
+    """Issue 11: with the tables of the precomputed family (shared by every mission, each
+    member built on first use and cached) the rectangle is flown through every 1 m corner
+    radius, faster than the hover table's look-ahead."""
+    proc = fly("rectangle.waypoints", "--pass-family")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["reached"] and all(w["reached"] and w["error_m"] <= 1.0 for w in out["waypoints"]), out
+    look = json.loads(fly("rectangle.waypoints", "--no-pass-tables").stdout)
+    assert out["flight_time_s"] < look["flight_time_s"], (out, look)
+    # Another mission whose corners round to the same members (the rectangle 1 m wider)
+    # builds nothing: the family serves it from the cache.
+    wider = tmp_path / "wider.waypoints"
+    wider.write_text((ROOT / "missions" / "rectangle.waypoints").read_text().replace("149.16544079", "149.16545180"))
+    (tmp_path / "wider.sim.toml").write_text((ROOT / "missions" / "rectangle.sim.toml").read_text())
+    again = subprocess.run([str(binary("ma-agent")), "fly", str(wider), "--json", "--pass-family"],
+                           capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout)["reached"], again.stdout
+    assert "building pass-through family member" not in again.stderr, again.stderr
+
+
 def test_max_speed_is_never_exceeded_and_costs_time(tmp_path):
     """Issue 11: --max-speed leaves the library's faster trims out: the flown ground speed
     stays at the limit (plus the loop's tracking error), every corner is still inside its

@@ -45,6 +45,9 @@ pub struct FlyOptions {
     /// Build a pass-through table for every intermediate waypoint without a hold
     /// (`cost_tables::passthrough`) before take-off, cached like the others.
     pub pass_tables: bool,
+    /// With `pass_tables`: take them from the precomputed family
+    /// (`pass_tables::Family`, shared by every mission) instead of solving this mission's.
+    pub pass_family: bool,
     /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
     /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
     pub max_speed_m_s: Option<f64>,
@@ -472,10 +475,23 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             vehicle_seq_offset.map(|off| leg_items.iter().map(|&i| (i + off) as u16).collect());
         let pass = match (&policy, opts.pass_tables) {
             (Some(p), true) => {
-                let (l, p, g) = (lib.clone(), p.clone(), legs.clone());
-                tokio::task::spawn_blocking(move || crate::pass_tables::build(&l, &p, &g, true))
-                    .await
-                    .context("building the pass-through tables")??
+                let (l, p, g, family) = (lib.clone(), p.clone(), legs.clone(), opts.pass_family);
+                tokio::task::spawn_blocking(move || {
+                    if family {
+                        crate::pass_tables::Family::for_missions(&l, &p, [g.as_slice()], &mut |k, n, bin| {
+                            eprintln!(
+                                "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
+                                bin.next_m(),
+                                bin.turn_rad().to_degrees()
+                            )
+                        })
+                        .map(|f| f.tables_for(&g))
+                    } else {
+                        crate::pass_tables::build(&l, &p, &g, true)
+                    }
+                })
+                .await
+                .context("building the pass-through tables")??
             }
             _ => Vec::new(),
         };

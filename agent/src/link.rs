@@ -64,6 +64,8 @@ pub struct VehicleState {
     pub sys_status: Option<SYS_STATUS_DATA>,
     /// The last MISSION_CURRENT's seq, with when it came.
     pub mission_current: Option<(std::time::Instant, u16)>,
+    /// COMMAND_ACKs not yet read by a command in flight, oldest first (at most
+    /// [`MAX_PENDING_ACKS`]).
     pub acks: Vec<COMMAND_ACK_DATA>,
     pub texts: Vec<String>,
     /// Mission-protocol messages addressed to us, oldest first.
@@ -158,6 +160,9 @@ impl Signals {
 }
 
 /// Fold one received message into the vehicle state.
+/// COMMAND_ACKs kept for a command in flight, at most.
+pub const MAX_PENDING_ACKS: usize = 32;
+
 pub fn absorb(state: &Mutex<VehicleState>, signals: &Signals, h: MavHeader, msg: MavMessage) {
     {
         let mut s = state.lock().expect("state lock");
@@ -207,7 +212,13 @@ fn fold(s: &mut VehicleState, tick_tx: &watch::Sender<u64>, h: MavHeader, msg: M
         MavMessage::MISSION_CURRENT(mc) => {
             s.mission_current = Some((std::time::Instant::now(), mc.seq));
         }
-        MavMessage::COMMAND_ACK(a) => s.acks.push(a),
+        MavMessage::COMMAND_ACK(a) => {
+            // Bounded: a vehicle that ACKs what nobody waits for cannot grow it.
+            if s.acks.len() >= MAX_PENDING_ACKS {
+                s.acks.remove(0);
+            }
+            s.acks.push(a)
+        }
         m @ (MavMessage::MISSION_COUNT(_)
         | MavMessage::MISSION_ITEM_INT(_)
         | MavMessage::MISSION_ITEM(_)
@@ -444,38 +455,41 @@ impl Link {
         send_on(&self.conn, self.me, msg).await
     }
 
-    /// COMMAND_LONG, waiting up to `timeout` for its ACK (retried once a second).
+    /// COMMAND_LONG, waiting up to `timeout` for its ACK (`ma_link::command_client`:
+    /// resent once a second with counted confirmations; an IN_PROGRESS answer waits for
+    /// the final one; ACKs addressed to other ground stations are not ours).
     pub async fn command(
         &self,
         command: MavCmd,
         p: [f32; 7],
         timeout: Duration,
     ) -> Result<MavResult> {
-        let mut msg = self.command_long(command, p);
-        self.state
-            .lock()
-            .expect("state lock")
-            .acks
-            .retain(|a| a.command != command);
+        let mut cmd = ma_link::command_client::Command::new(
+            (self.target(), 1),
+            (self.me.system_id as u8, self.me.component_id),
+            command,
+            p,
+        );
+        // An ACK that came before this command was sent answers an earlier one.
+        self.state.lock().expect("state lock").acks.clear();
         let deadline = tokio::time::Instant::now() + timeout;
         while tokio::time::Instant::now() < deadline {
-            self.send(&msg).await?;
-            // MAVLink command protocol: each retransmission increments `confirmation`.
-            if let MavMessage::COMMAND_LONG(c) = &mut msg {
-                c.confirmation = c.confirmation.saturating_add(1);
+            let (msg, wait) = cmd.request();
+            if let Some(m) = msg {
+                self.send(&m).await?;
             }
-            let now = tokio::time::Instant::now();
-            let wait = (deadline - now).min(Duration::from_secs(1));
-            let ack = self
+            let wait = (deadline - tokio::time::Instant::now()).min(wait);
+            let got = self
                 .wait_until(wait, |s| {
-                    s.acks
-                        .iter()
-                        .find(|a| a.command == command)
-                        .map(|a| a.result)
+                    let mut done = false;
+                    for a in s.acks.drain(..) {
+                        done |= cmd.accept(&a);
+                    }
+                    done.then_some(())
                 })
                 .await;
-            if let Some(result) = ack {
-                return Ok(result);
+            if got.is_some() {
+                return Ok(cmd.result().expect("accepted"));
             }
         }
         bail!("no COMMAND_ACK for {command:?} within {timeout:?}")

@@ -94,6 +94,12 @@ enum Command {
         /// mission.
         #[arg(long)]
         no_pass_tables: bool,
+        /// Take the pass-through tables from the precomputed family shared by every
+        /// mission (4 next distances x 12 turns, terminal cost from the hover table; each
+        /// member built on first use and cached) instead of solving this mission's own
+        /// (exact turns and distances, valued by the rest of the mission).
+        #[arg(long, conflicts_with = "no_pass_tables")]
+        pass_family: bool,
         /// The vehicle's speed limit, m/s: trims of the library faster than this are not
         /// flown (the tables of the reduced library are built on first use and cached),
         /// set-points are clamped to it, and wpnav's WPNAV_SPEED is at most this. Default:
@@ -141,6 +147,11 @@ enum Command {
         /// intermediate waypoint (each mission's own, solved in memory: slow).
         #[arg(long)]
         pass_tables: bool,
+        /// Missions scenario: also fly `robust-family` and `nominal-family`, with the
+        /// precomputed pass-through family (48 tables per policy, each built once on first
+        /// use and cached: about 15 min for the envelope's robust family on 2 cores).
+        #[arg(long)]
+        pass_family: bool,
     },
     /// Characterize a primitive library on a MAVLink vehicle, over the link: every trim and
     /// maneuver of the catalogue flown RUNS times in GUIDED inside a safety box, measured
@@ -259,6 +270,7 @@ fn real_main() -> Result<()> {
         mavlink_speedup,
         library,
         pass_tables,
+        pass_family,
     } = &command
     {
         let which: Vec<&str> = match scenario.as_str() {
@@ -337,7 +349,15 @@ fn real_main() -> Result<()> {
         for s in which {
             let n = (*seeds).max(1);
             if s == "missions" {
-                agent::missions_eval::run(&lib, &nominal, &robust, n, *pass_tables, out)?;
+                agent::missions_eval::run(
+                    &lib,
+                    &nominal,
+                    &robust,
+                    n,
+                    *pass_tables,
+                    *pass_family,
+                    out,
+                )?;
                 continue;
             }
             let (sn, sr) = tables(s);
@@ -470,6 +490,7 @@ fn real_main() -> Result<()> {
         ready_timeout,
         restart,
         no_pass_tables,
+        pass_family,
         max_speed,
         signing_key,
         passphrase,
@@ -508,6 +529,7 @@ fn real_main() -> Result<()> {
             })?,
         restart,
         pass_tables: !no_pass_tables && !stop_at_waypoints,
+        pass_family,
         max_speed_m_s: max_speed,
         signing: agent::link::SigningArg::from_options(signing_key, passphrase),
     };

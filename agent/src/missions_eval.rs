@@ -192,14 +192,47 @@ pub fn run(
     robust: &Policy,
     seeds: u64,
     pass_tables: bool,
+    pass_family: bool,
     out: &Path,
 ) -> Result<Vec<MissionRow>> {
     let cases = mission_cases(seeds);
+    let families = if pass_family {
+        let legs: Vec<Vec<Leg>> = cases.iter().map(|c| legs_of(c, true)).collect();
+        let family = |base: &Policy, name: &str| {
+            crate::pass_tables::Family::for_missions(
+                lib,
+                base,
+                legs.iter().map(Vec::as_slice),
+                &mut |k, n, bin| {
+                    eprintln!(
+                        "ma-agent eval: building {name} pass-through family member {k} (next {:.0} m, turn {:.0} deg) \
+                         of the {n} these missions use (first use, cached)...",
+                        bin.next_m(),
+                        bin.turn_rad().to_degrees()
+                    )
+                },
+            )
+        };
+        Some((family(robust, "robust")?, family(nominal, "nominal")?))
+    } else {
+        None
+    };
     let t0 = std::time::Instant::now();
     let rows: Vec<MissionRow> = cases
         .par_iter()
         .map(|c| -> Result<Vec<MissionRow>> {
             let mut rows = Vec::new();
+            if let Some((fr, fn_)) = &families {
+                let legs = legs_of(c, true);
+                for (family, base, name) in [
+                    (fr, robust, "robust-family"),
+                    (fn_, nominal, "nominal-family"),
+                ] {
+                    let g = Guidance::new(base, lib, legs.clone(), CONTROL_DT_S)
+                        .with_pass_tables(family.for_legs(&legs));
+                    rows.push(fly_legs(c, lib, g, name)?);
+                }
+            }
             if pass_tables {
                 let legs = legs_of(c, true);
                 let tables = crate::pass_tables::build(lib, robust, &legs, false)?;
@@ -275,6 +308,8 @@ fn report(rows: &[MissionRow], seeds: u64, wall_s: f64) -> String {
         rayon::current_num_threads()
     );
     for p in [
+        "robust-family",
+        "nominal-family",
         "robust-pass",
         "robust",
         "robust-stop",
@@ -318,6 +353,26 @@ fn report(rows: &[MissionRow], seeds: u64, wall_s: f64) -> String {
          | comparison | mean difference (s) [95 % CI] | pairs | p | verdict |\n|---|---|---|---|---|\n",
     );
     for (label, a, b) in [
+        (
+            "robust with the pass-through family faster than wpnav (ArduPilot-like)",
+            "robust-family",
+            "wpnav",
+        ),
+        (
+            "pass-through family faster than the look-ahead (robust-family < robust)",
+            "robust-family",
+            "robust",
+        ),
+        (
+            "robust-family faster than nominal-family",
+            "robust-family",
+            "nominal-family",
+        ),
+        (
+            "family against each mission's own tables (robust-family < robust-pass)",
+            "robust-family",
+            "robust-pass",
+        ),
         (
             "robust with pass-through tables faster than wpnav (ArduPilot-like)",
             "robust-pass",
@@ -365,7 +420,9 @@ fn report(rows: &[MissionRow], seeds: u64, wall_s: f64) -> String {
          time-to-go at the leg's start, a hover goal's for the hover tables (so passing through with \
          them flies shorter than predicted), and for a pass-through table its value less its terminal \
          cost at entry. `robust-pass` (with `--pass-tables`): each mission's own pass-through tables, \
-         solved in memory. With the paper's 3 m/s library the table policies fly at up to 3 m/s, \
+         solved in memory. `robust-family` and `nominal-family` (with `--pass-family`): the \
+         precomputed pass-through family (`cost_tables::passthrough::FamilyBin`: 4 next distances x 12 \
+         turns, terminal from the hover table), built once and cached. With the paper's 3 m/s library the table policies fly at up to 3 m/s, \
          wpnav at up to 10 m/s: compare with `--library envelope`.\n",
     );
     md

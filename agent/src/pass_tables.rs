@@ -6,6 +6,41 @@
 use crate::guidance::Leg;
 use anyhow::Result;
 use automaton::{Library, Policy};
+use cost_tables::passthrough::FamilyBin;
+use std::collections::BTreeMap;
+
+/// The circle of a pass-through table, as a fraction of the waypoint's acceptance radius
+/// (a margin for the flown path).
+pub const CIRCLE_OF_RADIUS: f64 = 0.8;
+
+/// Leg i's geometry at its waypoint: its length (from the previous waypoint, or home),
+/// the next leg's length and the turn between them (clockwise).
+struct Geometry {
+    leg_m: f64,
+    next_m: f64,
+    turn: f64,
+}
+
+fn geometry(legs: &[Leg], i: usize) -> Geometry {
+    let (leg, next) = (legs[i], legs[i + 1]);
+    let (pn, pe) = if i == 0 {
+        (0.0, 0.0)
+    } else {
+        (legs[i - 1].north_m, legs[i - 1].east_m)
+    };
+    let inbound = (leg.east_m - pe).atan2(leg.north_m - pn);
+    let outbound = (next.east_m - leg.east_m).atan2(next.north_m - leg.north_m);
+    Geometry {
+        leg_m: (leg.north_m - pn).hypot(leg.east_m - pe),
+        next_m: (next.north_m - leg.north_m).hypot(next.east_m - leg.east_m),
+        turn: automaton::frame::wrap_pi(outbound - inbound),
+    }
+}
+
+/// Whether leg i is flown through: flagged, no hold, not the last.
+fn passes(legs: &[Leg], i: usize) -> bool {
+    i + 1 < legs.len() && legs[i].pass_through && legs[i].hold_s <= 0.0
+}
 
 /// Pass-through tables for the intermediate waypoints without a hold, built backward from
 /// the last (`cost_tables::passthrough`): each table's circle is 0.8 of the waypoint's
@@ -22,23 +57,18 @@ pub fn build(
     let mut out: Vec<Option<Policy>> = (0..legs.len()).map(|_| None).collect();
     let h = &base.table.header;
     for i in (0..legs.len().saturating_sub(1)).rev() {
-        let (leg, next) = (legs[i], legs[i + 1]);
-        if !leg.pass_through || leg.hold_s > 0.0 {
+        let leg = legs[i];
+        if !passes(legs, i) {
             continue;
         }
-        let (pn, pe) = if i == 0 {
-            (0.0, 0.0)
-        } else {
-            (legs[i - 1].north_m, legs[i - 1].east_m)
-        };
-        let inbound = (leg.east_m - pe).atan2(leg.north_m - pn);
-        let outbound = (next.east_m - leg.east_m).atan2(next.north_m - leg.north_m);
-        let turn = automaton::frame::wrap_pi(outbound - inbound);
-        let next_m = (next.north_m - leg.north_m).hypot(next.east_m - leg.east_m);
-        let leg_m = (leg.north_m - pn).hypot(leg.east_m - pe);
+        let Geometry {
+            leg_m,
+            next_m,
+            turn,
+        } = geometry(legs, i);
         let next_policy = out[i + 1].as_ref().unwrap_or(base);
         let mut grid = passthrough::grid_for_leg(&h.grid, leg_m);
-        grid.radius_m = 0.8 * leg.radius_m;
+        grid.radius_m = CIRCLE_OF_RADIUS * leg.radius_m;
         let terminal = passthrough::terminal_from(next_policy, &grid, next_m, turn);
         let solve = || -> Result<automaton::CostTable> {
             let (t, s) = passthrough::build(lib, grid, h.policy, h.solver, terminal.clone())?;
@@ -63,4 +93,90 @@ pub fn build(
         out[i] = Some(Policy::new(t, lib, 0.05)?);
     }
     Ok(out)
+}
+
+/// Members of the precomputed pass-through family (`cost_tables::passthrough::FamilyBin`),
+/// loaded from the table cache or built (and cached) on first use, shared by every mission
+/// whose waypoints round to them. Keyed by bin and circle radius (mm).
+pub struct Family {
+    members: BTreeMap<(FamilyBin, u32), Policy>,
+}
+
+impl Family {
+    /// The members that `missions` need, from the hover table `base`; `on_build(k, n, bin)`
+    /// before building the k-th missing one of n.
+    pub fn for_missions<'l>(
+        lib: &Library,
+        base: &Policy,
+        missions: impl IntoIterator<Item = &'l [Leg]>,
+        on_build: &mut dyn FnMut(usize, usize, FamilyBin),
+    ) -> Result<Family> {
+        let mut keys: Vec<(FamilyBin, u32)> = missions
+            .into_iter()
+            .flat_map(|legs| (0..legs.len()).filter_map(move |i| Self::key(legs, i)))
+            .collect();
+        keys.sort();
+        keys.dedup();
+        let h = &base.table.header;
+        let mut members = BTreeMap::new();
+        let n = keys.len();
+        let mut built = 0;
+        for key @ (bin, circle_mm) in keys {
+            let grid = cost_tables::passthrough::family_grid(&h.grid, f64::from(circle_mm) / 1e3);
+            let terminal =
+                cost_tables::passthrough::terminal_from(base, &grid, bin.next_m(), bin.turn_rad());
+            let (table, _, _) = cost_tables::defaults::load_or_build_pass(
+                lib,
+                grid,
+                h.policy,
+                h.solver,
+                Some(&terminal),
+                || {
+                    built += 1;
+                    on_build(built, n, bin);
+                    let (t, _) = cost_tables::passthrough::build(
+                        lib,
+                        grid,
+                        h.policy,
+                        h.solver,
+                        terminal.clone(),
+                    )?;
+                    Ok(t)
+                },
+            )?;
+            members.insert(key, Policy::new(table, lib, 0.05)?);
+        }
+        Ok(Family { members })
+    }
+
+    fn key(legs: &[Leg], i: usize) -> Option<(FamilyBin, u32)> {
+        passes(legs, i).then(|| {
+            let g = geometry(legs, i);
+            let circle_mm = (CIRCLE_OF_RADIUS * legs[i].radius_m * 1e3).round() as u32;
+            (FamilyBin::of(g.next_m, g.turn), circle_mm)
+        })
+    }
+
+    /// Per leg, its member (None: a hover goal, or a member not loaded).
+    pub fn for_legs(&self, legs: &[Leg]) -> Vec<Option<&Policy>> {
+        (0..legs.len())
+            .map(|i| Self::key(legs, i).and_then(|k| self.members.get(&k)))
+            .collect()
+    }
+
+    /// [`Family::for_legs`], the tables owned.
+    pub fn tables_for(&self, legs: &[Leg]) -> Vec<Option<Policy>> {
+        self.for_legs(legs)
+            .into_iter()
+            .map(|p| p.cloned())
+            .collect()
+    }
+
+    pub fn len(&self) -> usize {
+        self.members.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.members.is_empty()
+    }
 }

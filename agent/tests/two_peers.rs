@@ -129,6 +129,7 @@ fn options(port: u16) -> FlyOptions {
         // Not resumed from an earlier run's journal (a finished flight removes its own).
         restart: true,
         pass_tables: false,
+        pass_family: false,
         max_speed_m_s: None,
         signing: None,
     }

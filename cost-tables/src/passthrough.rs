@@ -67,3 +67,100 @@ pub fn build(
 ) -> Result<(CostTable, Stats), SolveError> {
     solve_with_terminal(lib, grid, policy, settings, Some(terminal), &mut |_, _| {})
 }
+
+/// Next-waypoint distances of the precomputed family, m (nearest on a log scale; farther
+/// than the last counts as the last: beyond it the hover table's value grows by the
+/// extension's coasting time, nearly the same for every entry state, so decisions hardly
+/// change).
+pub const FAMILY_NEXT_M: [f64; 4] = [5.0, 10.0, 20.0, 40.0];
+/// Turn step of the precomputed family, deg: 12 turns, -150 to 180.
+pub const FAMILY_TURN_STEP_DEG: f64 = 30.0;
+const FAMILY_TURNS: i32 = 12;
+
+/// One member of the precomputed pass-through family (issue 11: one set of tables serves
+/// any mission): a waypoint's geometry, next distance and turn, to the nearest bin. Its
+/// table has the full flight grid, so it serves a leg of any length, and its terminal
+/// cost comes from the hover table: `T(q, b) = J_hover(L, theta + b, q)` for the bin's L
+/// and theta (see the module doc). Against a mission's own tables (`terminal_from` the
+/// next leg's pass-through table, the exact turn and distance) it differs by the turn's
+/// rounding (at most 15 deg), the distance's, and by valuing the rest of the mission as a
+/// hover at the next waypoint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct FamilyBin {
+    /// Index into [`FAMILY_NEXT_M`].
+    pub next: usize,
+    /// Turn in steps of [`FAMILY_TURN_STEP_DEG`], -5..=6 (clockwise positive).
+    pub turn: i32,
+}
+
+impl FamilyBin {
+    /// The member for a waypoint whose next waypoint is `next_m` away at a turn of
+    /// `turn_rad` (clockwise from this leg's direction).
+    pub fn of(next_m: f64, turn_rad: f64) -> FamilyBin {
+        let l = next_m.max(1e-3).ln();
+        let next = (0..FAMILY_NEXT_M.len())
+            .min_by(|&a, &b| {
+                let da = (l - FAMILY_NEXT_M[a].ln()).abs();
+                let db = (l - FAMILY_NEXT_M[b].ln()).abs();
+                da.total_cmp(&db)
+            })
+            .unwrap_or(0);
+        let step = FAMILY_TURN_STEP_DEG.to_radians();
+        let mut turn = (automaton::frame::wrap_pi(turn_rad) / step).round() as i32;
+        if turn <= -FAMILY_TURNS / 2 {
+            turn += FAMILY_TURNS;
+        }
+        FamilyBin { next, turn }
+    }
+
+    pub fn next_m(self) -> f64 {
+        FAMILY_NEXT_M[self.next]
+    }
+
+    pub fn turn_rad(self) -> f64 {
+        f64::from(self.turn) * FAMILY_TURN_STEP_DEG.to_radians()
+    }
+
+    /// Every member: 4 distances x 12 turns.
+    pub fn all() -> impl Iterator<Item = FamilyBin> {
+        (0..FAMILY_NEXT_M.len()).flat_map(|next| {
+            (-FAMILY_TURNS / 2 + 1..=FAMILY_TURNS / 2).map(move |turn| FamilyBin { next, turn })
+        })
+    }
+}
+
+/// A family member's grid: the flight grid with the circle of radius `circle_m`.
+pub fn family_grid(flight: &GridSpec, circle_m: f64) -> GridSpec {
+    GridSpec::new(
+        flight.d_max_m(),
+        flight.dd_m,
+        flight.n_bearing,
+        flight.n_trims,
+        circle_m,
+        flight.v_ext_m_s,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn family_bins_round_to_the_nearest_member() {
+        let b = FamilyBin::of(13.0, 100f64.to_radians());
+        assert_eq!((b.next_m(), b.turn), (10.0, 3));
+        // 14.2 m is nearer 20 m than 10 m on a log scale (sqrt(200) = 14.14).
+        assert_eq!(FamilyBin::of(14.2, 0.0).next_m(), 20.0);
+        assert_eq!(FamilyBin::of(300.0, 0.0).next_m(), 40.0);
+        assert_eq!(FamilyBin::of(1.0, 0.0).next_m(), 5.0);
+        // A reversal either way is the same member; -160 deg rounds to 180 deg too.
+        assert_eq!(FamilyBin::of(20.0, std::f64::consts::PI).turn, 6);
+        assert_eq!(FamilyBin::of(20.0, -170f64.to_radians()).turn, 6);
+        assert_eq!(FamilyBin::of(20.0, -150f64.to_radians()).turn, -5);
+        let all: Vec<FamilyBin> = FamilyBin::all().collect();
+        assert_eq!(all.len(), 48);
+        for b in &all {
+            assert_eq!(FamilyBin::of(b.next_m(), b.turn_rad()), *b);
+        }
+    }
+}

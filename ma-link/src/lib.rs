@@ -5,6 +5,8 @@
 //!   `tcpin:ADDR:PORT`, `udpin:`, `udpout:`, `serial:DEVICE:BAUD`), parsed once; each side
 //!   says which roles it can take.
 //! - `signing`: MAVLink 2 signing keys as MAVProxy and QGroundControl make them.
+//! - `command_client`: the command protocol's sender (COMMAND_LONG resent with counted
+//!   confirmations until our COMMAND_ACK; IN_PROGRESS waits), as a sync state machine.
 //! - `mission_client`: the mission download a ground station runs, as a sync state machine.
 //! - `mission_item`: mission items in both wire forms (MISSION_ITEM_INT and the deprecated
 //!   float MISSION_ITEM), converted as ArduPilot converts them, and into the `missions`
@@ -13,6 +15,7 @@
 //! Nothing here is async: the transports (tokio) stay at each binary's edge.
 
 pub mod address;
+pub mod command_client;
 pub mod mission_client;
 pub mod mission_item;
 pub mod signing;

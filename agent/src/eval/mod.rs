@@ -635,8 +635,8 @@ fn run_scenario(
             rs.len()
         );
     }
-    let _ = writeln!(md, "\n| closed loop | abs(predicted - flown) mean (s) | target entries mean | path length mean (m) |");
-    let _ = writeln!(md, "|---|---|---|---|");
+    let _ = writeln!(md, "\n| closed loop | abs(predicted - flown) mean (s) | abs(planned - flown) mean (s) | target entries mean | path length mean (m) |");
+    let _ = writeln!(md, "|---|---|---|---|---|");
     for policy in ["nominal", "robust", "pursuit"] {
         let rs = pick(policy, "closed_loop");
         let (dm, _, _) = stats(
@@ -644,14 +644,35 @@ fn run_scenario(
                 .map(|r| (r.predicted_time_s - r.arrival_time_s).abs())
                 .collect::<Vec<_>>(),
         );
+        // The open-loop plan's arrival (the paper's "planned time") against the flight.
+        let plans = pick(policy, "planned");
+        let planned = |r: &Row| {
+            plans
+                .iter()
+                .find(|p| p.seed == r.seed)
+                .map(|p| p.arrival_time_s)
+        };
+        let (pm, _, _) = stats(
+            &rs.iter()
+                .filter_map(|r| planned(r).map(|p| (p - r.arrival_time_s).abs()))
+                .collect::<Vec<_>>(),
+        );
         let (em, _, _) = stats(&rs.iter().map(|r| r.reentries as f64).collect::<Vec<_>>());
         let (lm, _, _) = stats(&rs.iter().map(|r| r.path_length_m).collect::<Vec<_>>());
-        let _ = writeln!(md, "| {policy} | {dm:.2} | {em:.2} | {lm:.1} |");
+        let pm = if plans.is_empty() {
+            "-".to_owned()
+        } else {
+            format!("{pm:.2}")
+        };
+        let _ = writeln!(md, "| {policy} | {dm:.2} | {pm} | {em:.2} | {lm:.1} |");
     }
     md.push_str(&findings(scenario, &rows));
     let _ = writeln!(
         md,
-        "\nThe pursuit baseline's \"predicted\" time is distance / speed plus the turn, not a table value.\n\n\
+        "\nThe pursuit baseline's \"predicted\" time is distance / speed plus the turn, not a table value. \
+         \"predicted\": the table's time-to-go at the start (for the robust table, an expectation over its \
+         perturbed primitives); \"planned\": the policy's open-loop plan (its roll-out with the nominal \
+         primitives), the time the paper's Table compares with the flight.\n\n\
          Figures (first 5 seeds overlaid): `{scenario}-fig1-planned.svg` (the plans of the first seed), \
          `{scenario}-fig2-open-loop.svg` (plans executed without feedback), \
          `{scenario}-fig3-closed-loop.svg` (closed loop)."
