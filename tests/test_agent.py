@@ -68,8 +68,9 @@ def test_take_off_in_real_time_runs_the_arming_sequence_once(tmp_path):
 
 
 def test_rectangle_flies_through_its_corners_faster_than_stopping_at_them():
-    """Issue 11: the pass-through tables (default) fly the 97 m rectangle through every
-    1 m corner radius, faster than the hover table's look-ahead and than stopping."""
+    """Issue 11: the pass-through tables (default: the precomputed family's) fly the 97 m
+    rectangle through every 1 m corner radius, faster than the hover table's look-ahead
+    and than stopping."""
     times = {}
     for mode, args in [("pass", []), ("look-ahead", ["--no-pass-tables"]), ("stop", ["--stop-at-waypoints"])]:
         proc = fly("rectangle.waypoints", *args)
@@ -80,26 +81,28 @@ def test_rectangle_flies_through_its_corners_faster_than_stopping_at_them():
     assert times["pass"] < times["look-ahead"] <= times["stop"] + 1.0, times
 
 
-def test_the_precomputed_pass_through_family_flies_the_rectangle_through_its_corners(tmp_path):
-    """Issue 11: with the tables of the precomputed family (shared by every mission, each
-    member built on first use and cached) the rectangle is flown through every 1 m corner
-    radius, faster than the hover table's look-ahead."""
-    proc = fly("rectangle.waypoints", "--pass-family")
-    assert proc.returncode == 0, proc.stderr
-    out = json.loads(proc.stdout)
-    assert out["reached"] and all(w["reached"] and w["error_m"] <= 1.0 for w in out["waypoints"]), out
-    look = json.loads(fly("rectangle.waypoints", "--no-pass-tables").stdout)
-    assert out["flight_time_s"] < look["flight_time_s"], (out, look)
-    # Another mission whose corners round to the same members (the rectangle 1 m wider)
-    # builds nothing: the family serves it from the cache.
+def test_pass_through_tables_of_the_family_serve_other_missions_and_the_exact_ones_fly_too(tmp_path):
+    """Issue 11: the default pass-through tables come from the precomputed family: another
+    mission whose corners round to the same members (the rectangle 1 m wider) builds
+    nothing and still flies through every 1 m corner radius. The mission's own exact tables
+    (--exact-pass-tables) fly it through its corners too, faster than the look-ahead."""
+    first = fly("rectangle.waypoints")
+    assert first.returncode == 0, first.stderr
     wider = tmp_path / "wider.waypoints"
     wider.write_text((ROOT / "missions" / "rectangle.waypoints").read_text().replace("149.16544079", "149.16545180"))
     (tmp_path / "wider.sim.toml").write_text((ROOT / "missions" / "rectangle.sim.toml").read_text())
-    again = subprocess.run([str(binary("ma-agent")), "fly", str(wider), "--json", "--pass-family"],
+    again = subprocess.run([str(binary("ma-agent")), "fly", str(wider), "--json"],
                            capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr
-    assert json.loads(again.stdout)["reached"], again.stdout
+    out = json.loads(again.stdout)
+    assert out["reached"] and all(w["reached"] and w["error_m"] <= 1.0 for w in out["waypoints"]), out
     assert "building pass-through family member" not in again.stderr, again.stderr
+    exact = fly("rectangle.waypoints", "--exact-pass-tables")
+    assert exact.returncode == 0, exact.stderr
+    ex = json.loads(exact.stdout)
+    assert ex["reached"] and all(w["reached"] and w["error_m"] <= 1.0 for w in ex["waypoints"]), ex
+    look = json.loads(fly("rectangle.waypoints", "--no-pass-tables").stdout)
+    assert ex["flight_time_s"] < look["flight_time_s"], (ex, look)
 
 
 def test_max_speed_is_never_exceeded_and_costs_time(tmp_path):

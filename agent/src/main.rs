@@ -88,18 +88,22 @@ enum Command {
         #[arg(long)]
         restart: bool,
         /// Fly intermediate waypoints with the hover table and a look-ahead instead of
-        /// their own pass-through tables. By default, before take-off, a pass-through table
-        /// is built (first use; cached) for every intermediate waypoint without a hold: its
-        /// goal is entering the waypoint's circle at any speed, valued by the rest of the
-        /// mission.
+        /// pass-through tables. By default every intermediate waypoint without a hold is
+        /// flown with a pass-through table (its goal: entering the waypoint's circle at
+        /// any speed, valued by what follows) from the precomputed family shared by every
+        /// mission (4 next distances x 12 turns; each member built on first use and
+        /// cached, so missions whose waypoints round to members already built start at
+        /// once).
         #[arg(long)]
         no_pass_tables: bool,
-        /// Take the pass-through tables from the precomputed family shared by every
-        /// mission (4 next distances x 12 turns, terminal cost from the hover table; each
-        /// member built on first use and cached) instead of solving this mission's own
-        /// (exact turns and distances, valued by the rest of the mission).
-        #[arg(long, conflicts_with = "no_pass_tables")]
+        /// The default: pass-through tables from the precomputed family.
+        #[arg(long, conflicts_with_all = ["no_pass_tables", "exact_pass_tables"])]
         pass_family: bool,
+        /// Solve this mission's own pass-through tables (exact turns and distances, each
+        /// valued by the rest of the mission; cached by content) instead of taking the
+        /// family's.
+        #[arg(long, conflicts_with = "no_pass_tables")]
+        exact_pass_tables: bool,
         /// The vehicle's speed limit, m/s: trims of the library faster than this are not
         /// flown (the tables of the reduced library are built on first use and cached),
         /// set-points are clamped to it, and wpnav's WPNAV_SPEED is at most this. Default:
@@ -490,7 +494,8 @@ fn real_main() -> Result<()> {
         ready_timeout,
         restart,
         no_pass_tables,
-        pass_family,
+        pass_family: _,
+        exact_pass_tables,
         max_speed,
         signing_key,
         passphrase,
@@ -529,7 +534,7 @@ fn real_main() -> Result<()> {
             })?,
         restart,
         pass_tables: !no_pass_tables && !stop_at_waypoints,
-        pass_family,
+        pass_family: !exact_pass_tables,
         max_speed_m_s: max_speed,
         signing: agent::link::SigningArg::from_options(signing_key, passphrase),
     };
