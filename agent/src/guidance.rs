@@ -174,6 +174,10 @@ pub struct Guidance<'a> {
     aiming_next: bool,
     /// Per leg: its pass-through table, if built (see [`Guidance::with_pass_tables`]).
     pass_tables: Vec<Option<&'a Policy>>,
+    /// A leg was reached in this step: the next one, even if already inside its radius,
+    /// is reached on the next step, so that every step reports at most one (`Output::
+    /// reached`) and none is lost.
+    reached_this_step: bool,
 }
 
 /// Flying through a pass-through waypoint on the way to the next: the policy decides for
@@ -260,6 +264,7 @@ impl<'a> Guidance<'a> {
             guard: RoundTripGuard::default(),
             aiming_next: false,
             pass_tables: Vec::new(),
+            reached_this_step: false,
         }
     }
 
@@ -281,6 +286,7 @@ impl<'a> Guidance<'a> {
             guard: RoundTripGuard::default(),
             aiming_next: false,
             pass_tables: Vec::new(),
+            reached_this_step: false,
         }
     }
 
@@ -313,8 +319,9 @@ impl<'a> Guidance<'a> {
         }
         let passes = self.passes();
         let speed = est.u_m_s.hypot(est.v_m_s);
-        if (passes && d <= p.radius_m.max(leg.radius_m))
-            || (!passes && d <= leg.radius_m && speed < 0.2)
+        if !self.reached_this_step
+            && ((passes && d <= p.radius_m.max(leg.radius_m))
+                || (!passes && d <= leg.radius_m && speed < 0.2))
         {
             return self.reach(est, d, t0, predicted);
         }
@@ -359,7 +366,7 @@ impl<'a> Guidance<'a> {
         if let Phase::Holding { until_s } = self.phase {
             return self.hold(est, d, until_s);
         }
-        if d <= leg.radius_m && (speed < 0.2 || self.passes()) {
+        if d <= leg.radius_m && (speed < 0.2 || self.passes()) && !self.reached_this_step {
             return self.reach(est, d, t0, predicted);
         }
         let r = (PURSUIT_YAW_GAIN * b).clamp(-PURSUIT_RATE_RAD_S, PURSUIT_RATE_RAD_S);
@@ -402,7 +409,8 @@ impl<'a> Guidance<'a> {
             self.guard.clear();
             self.aiming_next = false;
         }
-        let mut out = self.step(est);
+        self.reached_this_step = true;
+        let mut out = self.step_inner(est);
         out.reached = Some(result);
         out
     }
@@ -429,7 +437,7 @@ impl<'a> Guidance<'a> {
         self.leg += 1;
         self.leg_start = None;
         self.guard.clear();
-        self.step(est)
+        self.step_inner(est)
     }
 
     /// The library trim (position) nearest to a measured motion; turn rate weighted so
@@ -498,6 +506,11 @@ impl<'a> Guidance<'a> {
 
     /// One control step.
     pub fn step(&mut self, est: &Estimate) -> Output {
+        self.reached_this_step = false;
+        self.step_inner(est)
+    }
+
+    fn step_inner(&mut self, est: &Estimate) -> Output {
         let hover = self.lib.hover;
         if self.leg >= self.legs.len() {
             let last = self.legs.last().copied();
@@ -533,7 +546,11 @@ impl<'a> Guidance<'a> {
         let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, ttg_now));
 
         // Pass-through waypoint: reached on entering the radius, whatever the trim.
-        if d <= leg.radius_m && self.passes() && !matches!(self.phase, Phase::Holding { .. }) {
+        if d <= leg.radius_m
+            && self.passes()
+            && !matches!(self.phase, Phase::Holding { .. })
+            && !self.reached_this_step
+        {
             // A pass-through table's value includes the rest of the mission (its terminal
             // cost): this leg's share is the start value less the terminal at entry.
             let predicted = match pass_table {
@@ -565,14 +582,27 @@ impl<'a> Guidance<'a> {
             }
             self.trim = Some(self.lib.to_of(p));
             self.phase = Phase::Coast;
-            return self.step(est);
+            return self.step_inner(est);
         }
         if let Phase::Holding { until_s } = self.phase {
             return self.hold(est, d, until_s);
         }
         // Reached: in hover inside the radius.
         if q == hover && d <= leg.radius_m {
-            return self.reach(est, d, t0, predicted);
+            if !self.reached_this_step {
+                return self.reach(est, d, t0, predicted);
+            }
+            // Reached on the next step: hover until then.
+            return Output {
+                setpoint: self.trim_setpoint(hover, leg.alt_m),
+                activity: Activity::Coast {
+                    trim_id: self.lib.trims[hover].id,
+                },
+                leg: self.leg,
+                distance_m: d,
+                time_to_go_s: 0.0,
+                reached: None,
+            };
         }
         let grid = &policy.table.header.grid;
         let pose_now = [est.north_m, est.east_m, est.heading_rad];
@@ -666,6 +696,44 @@ mod tests {
             u_m_s: 0.0,
             v_m_s: 0.0,
             r_rad_s: 0.0,
+        }
+    }
+
+    /// Waypoints whose radii already contain the vehicle are each reported reached, one
+    /// per step and in order, before the mission is done: none is lost (a 60 m acceptance
+    /// radius around a small mission used to end the flight after the first).
+    #[test]
+    fn waypoints_reached_at_once_are_each_reported() {
+        let lib = lib();
+        let policy = robust(&lib);
+        for pass_through in [true, false] {
+            let legs: Vec<Leg> = [(5.0, 0.0), (5.0, 5.0), (0.0, 0.0)]
+                .iter()
+                .map(|&(north_m, east_m)| Leg {
+                    north_m,
+                    east_m,
+                    alt_m: 10.0,
+                    radius_m: 60.0,
+                    hold_s: 0.0,
+                    pass_through,
+                })
+                .collect();
+            let cores = [
+                Guidance::new(&policy, &lib, legs.clone(), 0.05),
+                Guidance::wpnav(&lib, legs.clone(), 0.05, WpnavParams::default()),
+                Guidance::pursuit(&lib, legs.clone(), 0.05),
+            ];
+            for mut g in cores {
+                let mut reached = Vec::new();
+                for k in 0..10 {
+                    let out = g.step(&at(0.05 * k as f64, 0.0, 0.0));
+                    reached.extend(out.reached.map(|r| r.index));
+                    if out.activity == Activity::Done {
+                        break;
+                    }
+                }
+                assert_eq!(reached, vec![0, 1, 2], "pass-through {pass_through}");
+            }
         }
     }
 
