@@ -120,13 +120,14 @@ pub fn legs_before(seqs: &[u16], current: u16) -> Option<usize> {
     (current <= last).then(|| seqs.iter().take_while(|&&s| s < current).count())
 }
 
-/// The vehicle's MISSION_CURRENT seq: asked for with MAV_CMD_REQUEST_MESSAGE (42) once a
+/// The vehicle's MISSION_CURRENT seq: asked for with MAV_CMD_REQUEST_MESSAGE once a
 /// second, for up to 3 s; None if the vehicle never says.
 pub async fn vehicle_current(link: &crate::link::Link) -> Option<u16> {
     use mavlink::dialects::ardupilotmega::MavCmd;
     let asked = std::time::Instant::now();
     for _ in 0..3 {
-        let p = [42.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        use ma_link::message_id::{param, MISSION_CURRENT};
+        let p = [param(MISSION_CURRENT), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         let _ = link
             .command_nowait(MavCmd::MAV_CMD_REQUEST_MESSAGE, p)
             .await;

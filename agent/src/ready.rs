@@ -26,8 +26,10 @@ pub async fn wait_ready(
     let started = Instant::now();
     let mut next_request = started;
     let mut next_report = started + Duration::from_secs(5);
-    let interval =
-        |id: f32, every: Duration| [id, every.as_micros() as f32, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let interval = |msg: u32, every: Duration| {
+        let p1 = ma_link::message_id::param(msg);
+        [p1, every.as_micros() as f32, 0.0, 0.0, 0.0, 0.0, 0.0]
+    };
     loop {
         let (home, local, attitude, global, landed, sys) = {
             let s = link.state.lock().expect("state lock");
@@ -51,27 +53,36 @@ pub async fn wait_ready(
         if now >= next_request {
             use MavCmd::{MAV_CMD_REQUEST_MESSAGE, MAV_CMD_SET_MESSAGE_INTERVAL};
             let ms = Duration::from_millis;
+            use ma_link::message_id as id;
             let wanted = [
-                (!local, 32.0, period),
-                (!attitude, 30.0, period),
-                (!global, 33.0, ms(200)),
-                (!landed, 245.0, ms(500)),
-                (!sys, 1.0, ms(1000)),
+                (!local, id::LOCAL_POSITION_NED, period),
+                (!attitude, id::ATTITUDE, period),
+                (!global, id::GLOBAL_POSITION_INT, ms(200)),
+                (!landed, id::EXTENDED_SYS_STATE, ms(500)),
+                (!sys, id::SYS_STATUS, ms(1000)),
             ];
             // The first round asks for every stream at its rate (a vehicle may already
             // send some, but slower than the control rate); later rounds for what is
             // still missing.
             let first = next_request == started;
-            for (missing, id, every) in wanted {
+            for (missing, msg, every) in wanted {
                 if missing || first {
-                    link.command_nowait(MAV_CMD_SET_MESSAGE_INTERVAL, interval(id, every))
+                    link.command_nowait(MAV_CMD_SET_MESSAGE_INTERVAL, interval(msg, every))
                         .await?;
                 }
             }
             if home.is_none() {
                 link.command_nowait(
                     MAV_CMD_REQUEST_MESSAGE,
-                    [242.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    [
+                        ma_link::message_id::param(ma_link::message_id::HOME_POSITION),
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                    ],
                 )
                 .await?;
             }
@@ -148,8 +159,9 @@ impl StateRate {
             );
             return Ok(());
         }
-        for id in [32.0, 30.0] {
-            let p = [id, self.interval_us, 0.0, 0.0, 0.0, 0.0, 0.0];
+        use ma_link::message_id as id;
+        for msg in [id::LOCAL_POSITION_NED, id::ATTITUDE] {
+            let p = [id::param(msg), self.interval_us, 0.0, 0.0, 0.0, 0.0, 0.0];
             link.command_nowait(MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, p)
                 .await?;
         }

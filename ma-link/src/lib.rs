@@ -7,6 +7,7 @@
 //! - `signing`: MAVLink 2 signing keys as MAVProxy and QGroundControl make them.
 //! - `command_client`: the command protocol's sender (COMMAND_LONG resent with counted
 //!   confirmations until our COMMAND_ACK; IN_PROGRESS waits), as a sync state machine.
+//! - `message_id`: message ids by name, from the mavlink crate's definitions.
 //! - `mission_client`: the mission download a ground station runs, as a sync state machine.
 //! - `mission_item`: mission items in both wire forms (MISSION_ITEM_INT and the deprecated
 //!   float MISSION_ITEM), converted as ArduPilot converts them, and into the `missions`
@@ -16,6 +17,7 @@
 
 pub mod address;
 pub mod command_client;
+pub mod message_id;
 pub mod mission_client;
 pub mod mission_item;
 pub mod signing;

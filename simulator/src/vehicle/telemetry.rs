@@ -13,22 +13,11 @@ use std::collections::{BTreeMap, HashMap};
 
 /// Message ids the vehicle can produce.
 pub mod id {
-    pub const HEARTBEAT: u32 = 0;
-    pub const SYS_STATUS: u32 = 1;
-    pub const SYSTEM_TIME: u32 = 2;
-    pub const GPS_RAW_INT: u32 = 24;
-    pub const ATTITUDE: u32 = 30;
-    pub const LOCAL_POSITION_NED: u32 = 32;
-    pub const GLOBAL_POSITION_INT: u32 = 33;
-    pub const MISSION_CURRENT: u32 = 42;
-    pub const RC_CHANNELS: u32 = 65;
-    pub const VFR_HUD: u32 = 74;
-    pub const POSITION_TARGET_LOCAL_NED: u32 = 85;
-    pub const BATTERY_STATUS: u32 = 147;
-    pub const AUTOPILOT_VERSION: u32 = 148;
-    pub const EKF_STATUS_REPORT: u32 = 193;
-    pub const HOME_POSITION: u32 = 242;
-    pub const EXTENDED_SYS_STATE: u32 = 245;
+    pub use ma_link::message_id::{
+        ATTITUDE, AUTOPILOT_VERSION, BATTERY_STATUS, EKF_STATUS_REPORT, EXTENDED_SYS_STATE,
+        GLOBAL_POSITION_INT, GPS_RAW_INT, HEARTBEAT, HOME_POSITION, LOCAL_POSITION_NED,
+        MISSION_CURRENT, POSITION_TARGET_LOCAL_NED, RC_CHANNELS, SYSTEM_TIME, SYS_STATUS, VFR_HUD,
+    };
     /// Every message this vehicle can stream (a SET_MESSAGE_INTERVAL for another is FAILED).
     pub const STREAMABLE: [u32; 16] = [
         HEARTBEAT,
