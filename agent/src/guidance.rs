@@ -500,6 +500,21 @@ impl<'a> Guidance<'a> {
         }
     }
 
+    /// An output commanding trim `command` at the active leg's altitude, shown as coasting
+    /// in trim `shown` (the current one), at distance `d` with `time_to_go_s`.
+    fn coast_output(&self, command: usize, shown: usize, d: f64, time_to_go_s: f64) -> Output {
+        Output {
+            setpoint: self.trim_setpoint(command, self.legs[self.leg].alt_m),
+            activity: Activity::Coast {
+                trim_id: self.lib.trims[shown].id,
+            },
+            leg: self.leg,
+            distance_m: d,
+            time_to_go_s,
+            reached: None,
+        }
+    }
+
     pub fn legs(&self) -> &[Leg] {
         &self.legs
     }
@@ -593,16 +608,7 @@ impl<'a> Guidance<'a> {
                 return self.reach(est, d, t0, predicted);
             }
             // Reached on the next step: hover until then.
-            return Output {
-                setpoint: self.trim_setpoint(hover, leg.alt_m),
-                activity: Activity::Coast {
-                    trim_id: self.lib.trims[hover].id,
-                },
-                leg: self.leg,
-                distance_m: d,
-                time_to_go_s: 0.0,
-                reached: None,
-            };
+            return self.coast_output(hover, hover, d, 0.0);
         }
         let grid = &policy.table.header.grid;
         let pose_now = [est.north_m, est.east_m, est.heading_rad];
@@ -619,29 +625,11 @@ impl<'a> Guidance<'a> {
         let best = decision.best;
         if !best.time_to_go_s.is_finite() {
             // Nothing in the table reaches the goal from here: hover and say so upstream.
-            return Output {
-                setpoint: self.trim_setpoint(hover, leg.alt_m),
-                activity: Activity::Coast {
-                    trim_id: self.lib.trims[q].id,
-                },
-                leg: self.leg,
-                distance_m: d,
-                time_to_go_s: f64::INFINITY,
-                reached: None,
-            };
+            return self.coast_output(hover, q, d, f64::INFINITY);
         }
         if best.coast_s >= self.dt_s {
             self.guard.coasted = true;
-            return Output {
-                setpoint: self.trim_setpoint(q, leg.alt_m),
-                activity: Activity::Coast {
-                    trim_id: self.lib.trims[q].id,
-                },
-                leg: self.leg,
-                distance_m: d,
-                time_to_go_s: best.time_to_go_s,
-                reached: None,
-            };
+            return self.coast_output(q, q, d, best.time_to_go_s);
         }
         let p = best.maneuver;
         self.guard.started(self.lib, p, pose_now, grid.dd_m);

@@ -171,12 +171,4 @@ impl Family {
             .map(|p| p.cloned())
             .collect()
     }
-
-    pub fn len(&self) -> usize {
-        self.members.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.members.is_empty()
-    }
 }

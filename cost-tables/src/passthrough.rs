@@ -131,14 +131,10 @@ impl FamilyBin {
 
 /// A family member's grid: the flight grid with the circle of radius `circle_m`.
 pub fn family_grid(flight: &GridSpec, circle_m: f64) -> GridSpec {
-    GridSpec::new(
-        flight.d_max_m(),
-        flight.dd_m,
-        flight.n_bearing,
-        flight.n_trims,
-        circle_m,
-        flight.v_ext_m_s,
-    )
+    GridSpec {
+        radius_m: circle_m,
+        ..*flight
+    }
 }
 
 #[cfg(test)]
