@@ -19,6 +19,9 @@ use crate::wpnav::WpnavParams;
 use automaton::frame::Pose;
 use automaton::{Library, Policy};
 
+mod baselines;
+pub use baselines::{PURSUIT_ALIGN_RAD, PURSUIT_DECEL_M_S2, PURSUIT_RATE_RAD_S, PURSUIT_YAW_GAIN};
+
 /// One waypoint to reach in hover, in metres from home (NED), altitude up.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Leg {
@@ -109,14 +112,6 @@ impl Activity {
         }
     }
 }
-
-/// Pursuit baseline: heading gain (1/s), turn-rate limit, alignment before flying forward,
-/// and the deceleration it plans its stop with (the velocity loop stops from 3 m/s in about
-/// 4 s, so 0.5 m/s^2 leaves margin).
-pub const PURSUIT_YAW_GAIN: f64 = 1.0;
-pub const PURSUIT_RATE_RAD_S: f64 = 0.6;
-pub const PURSUIT_ALIGN_RAD: f64 = 0.5;
-pub const PURSUIT_DECEL_M_S2: f64 = 0.5;
 
 /// A finished leg.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -268,28 +263,6 @@ impl<'a> Guidance<'a> {
         }
     }
 
-    /// The conventional baseline the paper's method is compared with: turn toward the goal
-    /// (on the spot while it is more than [`PURSUIT_ALIGN_RAD`] off the nose), fly at it at the
-    /// fastest forward trim speed, slow down so as to stop at it (deceleration
-    /// [`PURSUIT_DECEL_M_S2`]), hover. Reached inside the radius at under 0.2 m/s.
-    pub fn pursuit(lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
-        Self {
-            policy: None,
-            wpnav: None,
-            lib,
-            legs,
-            leg: 0,
-            trim: None,
-            phase: Phase::Coast,
-            dt_s,
-            leg_start: None,
-            guard: RoundTripGuard::default(),
-            aiming_next: false,
-            pass_tables: Vec::new(),
-            reached_this_step: false,
-        }
-    }
-
     /// Pass-through tables, one per leg (None: the leg uses the hover table): a leg with
     /// one decides with it (goal: enter the circle, valued by the rest of the mission,
     /// `cost_tables::passthrough`) instead of looking ahead with the hover table.
@@ -300,94 +273,6 @@ impl<'a> Guidance<'a> {
 
     fn pass_table(&self) -> Option<&'a Policy> {
         self.pass_tables.get(self.leg).copied().flatten()
-    }
-
-    /// The ArduPilot-like waypoint-navigation baseline (`crate::wpnav`).
-    pub fn wpnav(lib: &'a Library, legs: Vec<Leg>, dt_s: f64, params: WpnavParams) -> Self {
-        let mut g = Self::pursuit(lib, legs, dt_s);
-        g.wpnav = Some(params);
-        g
-    }
-
-    fn wpnav_step(&mut self, est: &Estimate, p: WpnavParams) -> Output {
-        let leg = self.legs[self.leg];
-        let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
-        let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
-        let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, d / p.speed_m_s));
-        if let Phase::Holding { until_s } = self.phase {
-            return self.hold(est, d, until_s);
-        }
-        let passes = self.passes();
-        let speed = est.u_m_s.hypot(est.v_m_s);
-        if !self.reached_this_step
-            && ((passes && d <= p.radius_m.max(leg.radius_m))
-                || (!passes && d <= leg.radius_m && speed < 0.2))
-        {
-            return self.reach(est, d, t0, predicted);
-        }
-        let turn = passes.then(|| {
-            let next = self.legs[self.leg + 1];
-            let (prev_n, prev_e) = (est.north_m, est.east_m);
-            let inbound = (leg.east_m - prev_e).atan2(leg.north_m - prev_n);
-            let outbound = (next.east_m - leg.east_m).atan2(next.north_m - leg.north_m);
-            automaton::frame::wrap_pi(outbound - inbound)
-        });
-        let arrive = crate::wpnav::corner_speed_m_s(&p, turn);
-        let v_side = self
-            .lib
-            .trims
-            .iter()
-            .map(|t| t.v_cmd.abs())
-            .fold(0.0, f64::max);
-        let (u, v, r) = crate::wpnav::setpoint(&p, d, b, arrive, v_side);
-        Output {
-            setpoint: Setpoint {
-                u_m_s: u,
-                v_m_s: v,
-                alt_m: leg.alt_m,
-                r_rad_s: r,
-            },
-            activity: Activity::Wpnav,
-            leg: self.leg,
-            distance_m: d,
-            time_to_go_s: d / p.speed_m_s,
-            reached: None,
-        }
-    }
-
-    fn pursuit_step(&mut self, est: &Estimate) -> Output {
-        let leg = self.legs[self.leg];
-        let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
-        let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
-        let speed = est.u_m_s.hypot(est.v_m_s);
-        let v_max = self.lib.max_speed_m_s().min(3.0);
-        let eta = d / v_max + b.abs() / PURSUIT_RATE_RAD_S;
-        let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, eta));
-        if let Phase::Holding { until_s } = self.phase {
-            return self.hold(est, d, until_s);
-        }
-        if d <= leg.radius_m && (speed < 0.2 || self.passes()) && !self.reached_this_step {
-            return self.reach(est, d, t0, predicted);
-        }
-        let r = (PURSUIT_YAW_GAIN * b).clamp(-PURSUIT_RATE_RAD_S, PURSUIT_RATE_RAD_S);
-        let u = if b.abs() > PURSUIT_ALIGN_RAD || d < 0.5 * leg.radius_m {
-            0.0
-        } else {
-            v_max.min((2.0 * PURSUIT_DECEL_M_S2 * (d - 0.5 * leg.radius_m)).sqrt()) * b.cos()
-        };
-        Output {
-            setpoint: Setpoint {
-                u_m_s: u,
-                v_m_s: 0.0,
-                alt_m: leg.alt_m,
-                r_rad_s: if d < leg.radius_m { 0.0 } else { r },
-            },
-            activity: Activity::Pursuit,
-            leg: self.leg,
-            distance_m: d,
-            time_to_go_s: eta,
-            reached: None,
-        }
     }
 
     /// The leg is reached: record it, then hold or go on to the next leg.
@@ -655,198 +540,4 @@ impl<'a> Guidance<'a> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn lib() -> Library {
-        Library::load(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../cost-tables/library/xcell.toml"
-        ))
-        .unwrap()
-    }
-
-    fn robust(lib: &Library) -> Policy {
-        let grid = cost_tables::defaults::default_grid(lib, 0.5);
-        let spec = automaton::PolicySpec::robust();
-        let settings = automaton::SolverSettings::default();
-        let t = cost_tables::defaults::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
-        Policy::new(t, lib, 0.05).unwrap()
-    }
-
-    fn at(t_s: f64, north_m: f64, east_m: f64) -> Estimate {
-        Estimate {
-            t_s,
-            north_m,
-            east_m,
-            alt_m: 10.0,
-            heading_rad: 0.0,
-            u_m_s: 0.0,
-            v_m_s: 0.0,
-            r_rad_s: 0.0,
-        }
-    }
-
-    /// Waypoints whose radii already contain the vehicle are each reported reached, one
-    /// per step and in order, before the mission is done: none is lost (a 60 m acceptance
-    /// radius around a small mission used to end the flight after the first).
-    #[test]
-    fn waypoints_reached_at_once_are_each_reported() {
-        let lib = lib();
-        let policy = robust(&lib);
-        for pass_through in [true, false] {
-            let legs: Vec<Leg> = [(5.0, 0.0), (5.0, 5.0), (0.0, 0.0)]
-                .iter()
-                .map(|&(north_m, east_m)| Leg {
-                    north_m,
-                    east_m,
-                    alt_m: 10.0,
-                    radius_m: 60.0,
-                    hold_s: 0.0,
-                    pass_through,
-                })
-                .collect();
-            let cores = [
-                Guidance::new(&policy, &lib, legs.clone(), 0.05),
-                Guidance::wpnav(&lib, legs.clone(), 0.05, WpnavParams::default()),
-                Guidance::pursuit(&lib, legs.clone(), 0.05),
-            ];
-            for mut g in cores {
-                let mut reached = Vec::new();
-                for k in 0..10 {
-                    let out = g.step(&at(0.05 * k as f64, 0.0, 0.0));
-                    reached.extend(out.reached.map(|r| r.index));
-                    if out.activity == Activity::Done {
-                        break;
-                    }
-                }
-                assert_eq!(reached, vec![0, 1, 2], "pass-through {pass_through}");
-            }
-        }
-    }
-
-    /// Issue 13: during a maneuver the time-to-go counts down from the decision's value
-    /// (the maneuver's remaining time plus the table value after it), not the start
-    /// trim's value at the moving position.
-    #[test]
-    fn time_to_go_counts_down_through_a_maneuver() {
-        let lib = lib();
-        let policy = robust(&lib);
-        let legs = vec![Leg {
-            north_m: 20.0,
-            east_m: 0.0,
-            alt_m: 10.0,
-            radius_m: 0.5,
-            hold_s: 0.0,
-            pass_through: false,
-        }];
-        let mut g = Guidance::new(&policy, &lib, legs, 0.05);
-        let first = g.step(&at(0.0, 0.0, 0.0));
-        let Activity::Maneuver { until_s, .. } = first.activity else {
-            panic!("from hover 20 m short it starts a maneuver: {first:?}");
-        };
-        assert!(first.time_to_go_s.is_finite() && until_s > 0.2);
-        let mid = g.step(&at(until_s / 2.0, 0.3, 0.0));
-        assert!(matches!(mid.activity, Activity::Maneuver { .. }));
-        assert!(
-            (first.time_to_go_s - mid.time_to_go_s - until_s / 2.0).abs() < 1e-9,
-            "{first:?} {mid:?}"
-        );
-        assert!(mid
-            .activity
-            .describe(&lib, until_s / 2.0)
-            .starts_with("maneuver "));
-    }
-
-    #[test]
-    fn reaches_holds_then_goes_on_and_finishes() {
-        let lib = lib();
-        let legs = vec![
-            Leg {
-                north_m: 0.0,
-                east_m: 0.0,
-                alt_m: 10.0,
-                radius_m: 0.5,
-                hold_s: 2.0,
-                pass_through: false,
-            },
-            Leg {
-                north_m: 10.0,
-                east_m: 0.0,
-                alt_m: 12.0,
-                radius_m: 0.5,
-                hold_s: 0.0,
-                pass_through: false,
-            },
-        ];
-        let mut g = Guidance::pursuit(&lib, legs, 0.05);
-        let out = g.step(&at(1.0, 0.1, 0.0));
-        assert_eq!(out.reached.map(|r| r.index), Some(0));
-        assert_eq!(out.activity, Activity::Holding { until_s: 3.0 });
-        assert_eq!(
-            g.step(&at(2.0, 0.1, 0.0)).activity,
-            Activity::Holding { until_s: 3.0 }
-        );
-        // After the hold: the next leg, 10 m north, flown at the leg's altitude.
-        let out = g.step(&at(3.0, 0.1, 0.0));
-        assert_eq!(out.leg, 1);
-        assert!(
-            out.setpoint.u_m_s > 0.5 && out.setpoint.alt_m == 12.0,
-            "{out:?}"
-        );
-        let out = g.step(&at(20.0, 10.0, 0.1));
-        assert_eq!(
-            out.reached.map(|r| (r.index, r.flown_time_s)),
-            Some((1, 17.0))
-        );
-        assert_eq!(out.activity, Activity::Done);
-    }
-
-    #[test]
-    fn pass_through_waypoints_are_reached_at_speed_but_the_last_in_hover() {
-        let lib = lib();
-        let leg = |north_m, pass_through| Leg {
-            north_m,
-            east_m: 0.0,
-            alt_m: 10.0,
-            radius_m: 1.0,
-            hold_s: 0.0,
-            pass_through,
-        };
-        let fast = |t_s, north_m| Estimate {
-            u_m_s: 2.0,
-            ..at(t_s, north_m, 0.0)
-        };
-        for g in [
-            &mut Guidance::pursuit(&lib, vec![leg(10.0, true), leg(20.0, true)], 0.05),
-            &mut Guidance::new(
-                &robust(&lib),
-                &lib,
-                vec![leg(10.0, true), leg(20.0, true)],
-                0.05,
-            ),
-        ] {
-            g.step(&fast(0.0, 0.0));
-            // Inside the first radius at 2 m/s: passed, on to the second leg.
-            let out = g.step(&fast(5.0, 9.5));
-            assert_eq!(out.reached.map(|r| r.index), Some(0), "{out:?}");
-            assert_eq!(out.leg, 1);
-            // The last leg is not passed through at speed.
-            let out = g.step(&fast(10.0, 19.6));
-            assert_eq!(out.reached, None, "{out:?}");
-        }
-        // Without the flag the first waypoint is not reached at speed either.
-        let mut g = Guidance::pursuit(&lib, vec![leg(10.0, false), leg(20.0, false)], 0.05);
-        g.step(&fast(0.0, 0.0));
-        assert_eq!(g.step(&fast(5.0, 9.5)).reached, None);
-    }
-
-    #[test]
-    fn nearest_trim_is_the_measured_motion() {
-        let lib = lib();
-        let q = Guidance::nearest_trim(&lib, 2.9, 0.05, -1.15);
-        assert_eq!(lib.trims[q].id, 20); // left turn at 3 m/s
-        let q = Guidance::nearest_trim(&lib, 0.02, -0.01, 0.0);
-        assert_eq!(q, lib.hover);
-    }
-}
+mod tests;

@@ -1,0 +1,125 @@
+//! The baselines the maneuver automaton is compared with, on the same guidance core: the
+//! pursuit baseline of the paper's comparison and the ArduPilot-like waypoint navigation
+//! (`crate::wpnav`).
+
+use super::*;
+
+/// Pursuit baseline: heading gain (1/s), turn-rate limit, alignment before flying forward,
+/// and the deceleration it plans its stop with (the velocity loop stops from 3 m/s in about
+/// 4 s, so 0.5 m/s^2 leaves margin).
+pub const PURSUIT_YAW_GAIN: f64 = 1.0;
+pub const PURSUIT_RATE_RAD_S: f64 = 0.6;
+pub const PURSUIT_ALIGN_RAD: f64 = 0.5;
+pub const PURSUIT_DECEL_M_S2: f64 = 0.5;
+
+impl<'a> Guidance<'a> {
+    /// The conventional baseline the paper's method is compared with: turn toward the goal
+    /// (on the spot while it is more than [`PURSUIT_ALIGN_RAD`] off the nose), fly at it at the
+    /// fastest forward trim speed, slow down so as to stop at it (deceleration
+    /// [`PURSUIT_DECEL_M_S2`]), hover. Reached inside the radius at under 0.2 m/s.
+    pub fn pursuit(lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
+        Self {
+            policy: None,
+            wpnav: None,
+            lib,
+            legs,
+            leg: 0,
+            trim: None,
+            phase: Phase::Coast,
+            dt_s,
+            leg_start: None,
+            guard: RoundTripGuard::default(),
+            aiming_next: false,
+            pass_tables: Vec::new(),
+            reached_this_step: false,
+        }
+    }
+
+    /// The ArduPilot-like waypoint-navigation baseline (`crate::wpnav`).
+    pub fn wpnav(lib: &'a Library, legs: Vec<Leg>, dt_s: f64, params: WpnavParams) -> Self {
+        let mut g = Self::pursuit(lib, legs, dt_s);
+        g.wpnav = Some(params);
+        g
+    }
+
+    pub(super) fn wpnav_step(&mut self, est: &Estimate, p: WpnavParams) -> Output {
+        let leg = self.legs[self.leg];
+        let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
+        let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
+        let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, d / p.speed_m_s));
+        if let Phase::Holding { until_s } = self.phase {
+            return self.hold(est, d, until_s);
+        }
+        let passes = self.passes();
+        let speed = est.u_m_s.hypot(est.v_m_s);
+        if !self.reached_this_step
+            && ((passes && d <= p.radius_m.max(leg.radius_m))
+                || (!passes && d <= leg.radius_m && speed < 0.2))
+        {
+            return self.reach(est, d, t0, predicted);
+        }
+        let turn = passes.then(|| {
+            let next = self.legs[self.leg + 1];
+            let (prev_n, prev_e) = (est.north_m, est.east_m);
+            let inbound = (leg.east_m - prev_e).atan2(leg.north_m - prev_n);
+            let outbound = (next.east_m - leg.east_m).atan2(next.north_m - leg.north_m);
+            automaton::frame::wrap_pi(outbound - inbound)
+        });
+        let arrive = crate::wpnav::corner_speed_m_s(&p, turn);
+        let v_side = self
+            .lib
+            .trims
+            .iter()
+            .map(|t| t.v_cmd.abs())
+            .fold(0.0, f64::max);
+        let (u, v, r) = crate::wpnav::setpoint(&p, d, b, arrive, v_side);
+        Output {
+            setpoint: Setpoint {
+                u_m_s: u,
+                v_m_s: v,
+                alt_m: leg.alt_m,
+                r_rad_s: r,
+            },
+            activity: Activity::Wpnav,
+            leg: self.leg,
+            distance_m: d,
+            time_to_go_s: d / p.speed_m_s,
+            reached: None,
+        }
+    }
+
+    pub(super) fn pursuit_step(&mut self, est: &Estimate) -> Output {
+        let leg = self.legs[self.leg];
+        let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
+        let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
+        let speed = est.u_m_s.hypot(est.v_m_s);
+        let v_max = self.lib.max_speed_m_s().min(3.0);
+        let eta = d / v_max + b.abs() / PURSUIT_RATE_RAD_S;
+        let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, eta));
+        if let Phase::Holding { until_s } = self.phase {
+            return self.hold(est, d, until_s);
+        }
+        if d <= leg.radius_m && (speed < 0.2 || self.passes()) && !self.reached_this_step {
+            return self.reach(est, d, t0, predicted);
+        }
+        let r = (PURSUIT_YAW_GAIN * b).clamp(-PURSUIT_RATE_RAD_S, PURSUIT_RATE_RAD_S);
+        let u = if b.abs() > PURSUIT_ALIGN_RAD || d < 0.5 * leg.radius_m {
+            0.0
+        } else {
+            v_max.min((2.0 * PURSUIT_DECEL_M_S2 * (d - 0.5 * leg.radius_m)).sqrt()) * b.cos()
+        };
+        Output {
+            setpoint: Setpoint {
+                u_m_s: u,
+                v_m_s: 0.0,
+                alt_m: leg.alt_m,
+                r_rad_s: if d < leg.radius_m { 0.0 } else { r },
+            },
+            activity: Activity::Pursuit,
+            leg: self.leg,
+            distance_m: d,
+            time_to_go_s: eta,
+            reached: None,
+        }
+    }
+}
