@@ -82,11 +82,7 @@ pub fn mission_cases(seeds: u64) -> Vec<MissionCase> {
             MissionCase {
                 seed,
                 waypoints,
-                disturbances: DisturbanceConfig {
-                    wind_ned_m_s: [-w * from.cos(), -w * from.sin(), 0.0],
-                    gust_sigma_m_s: 0.3,
-                    param_spread: 0.05,
-                },
+                disturbances: crate::eval::paper_disturbances(w, from),
             }
         })
         .collect()

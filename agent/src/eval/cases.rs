@@ -32,14 +32,20 @@ pub fn paper_cases(lib: &Library, seeds: u64) -> Vec<Case> {
                     east_m: 24.9,
                     radius_m: 0.5,
                 },
-                disturbances: DisturbanceConfig {
-                    wind_ned_m_s: [-w * from.cos(), -w * from.sin(), 0.0],
-                    gust_sigma_m_s: 0.3,
-                    param_spread: 0.05,
-                },
+                disturbances: paper_disturbances(w, from),
             }
         })
         .collect()
+}
+
+/// The paper's disturbances: a steady wind of `wind_m_s` blowing from `from_rad` (clockwise
+/// from north), 0.3 m/s turbulence and a 5 % parameter spread.
+pub fn paper_disturbances(wind_m_s: f64, from_rad: f64) -> DisturbanceConfig {
+    DisturbanceConfig {
+        wind_ned_m_s: [-wind_m_s * from_rad.cos(), -wind_m_s * from_rad.sin(), 0.0],
+        gust_sigma_m_s: 0.3,
+        param_spread: 0.05,
+    }
 }
 
 /// Random goals within 40 m of random starts (trim and heading), the paper's disturbances.
@@ -63,11 +69,7 @@ pub fn random_cases(lib: &Library, seeds: u64) -> Vec<Case> {
                     east_m: d * b.sin(),
                     radius_m: 0.5,
                 },
-                disturbances: DisturbanceConfig {
-                    wind_ned_m_s: [-w * from.cos(), -w * from.sin(), 0.0],
-                    gust_sigma_m_s: 0.3,
-                    param_spread: 0.05,
-                },
+                disturbances: paper_disturbances(w, from),
             }
         })
         .collect()

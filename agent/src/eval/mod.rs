@@ -19,8 +19,8 @@ use automaton::plan::{plan, Goal, Plan};
 use automaton::policy::Action;
 use automaton::{Library, Policy, Pose};
 pub use cases::{
-    cases, paper_cases, random_cases, small_target_cases, wind_cases, SMALL_TARGET_DMAX_M,
-    SMALL_TARGET_RADIUS_M,
+    cases, paper_cases, paper_disturbances, random_cases, small_target_cases, wind_cases,
+    SMALL_TARGET_DMAX_M, SMALL_TARGET_RADIUS_M,
 };
 use findings::findings;
 pub use mavlink::{mavlink_report, mavlink_sample, MavlinkFlight};

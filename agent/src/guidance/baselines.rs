@@ -18,21 +18,7 @@ impl<'a> Guidance<'a> {
     /// fastest forward trim speed, slow down so as to stop at it (deceleration
     /// [`PURSUIT_DECEL_M_S2`]), hover. Reached inside the radius at under 0.2 m/s.
     pub fn pursuit(lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
-        Self {
-            policy: None,
-            wpnav: None,
-            lib,
-            legs,
-            leg: 0,
-            trim: None,
-            phase: Phase::Coast,
-            dt_s,
-            leg_start: None,
-            guard: RoundTripGuard::default(),
-            aiming_next: false,
-            pass_tables: Vec::new(),
-            reached_this_step: false,
-        }
+        Self::with_policy(None, lib, legs, dt_s)
     }
 
     /// The ArduPilot-like waypoint-navigation baseline (`crate::wpnav`).

@@ -246,8 +246,18 @@ impl RoundTripGuard {
 impl<'a> Guidance<'a> {
     /// `dt_s` is the control period: coasting shorter than that starts the maneuver now.
     pub fn new(policy: &'a Policy, lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
+        Self::with_policy(Some(policy), lib, legs, dt_s)
+    }
+
+    /// A core at the first leg; without a policy it flies a baseline.
+    fn with_policy(
+        policy: Option<&'a Policy>,
+        lib: &'a Library,
+        legs: Vec<Leg>,
+        dt_s: f64,
+    ) -> Self {
         Self {
-            policy: Some(policy),
+            policy,
             wpnav: None,
             lib,
             legs,
