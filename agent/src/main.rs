@@ -284,9 +284,6 @@ fn real_main() -> Result<()> {
                 "--scenario {other:?}: expected paper, random, small-target, wind, missions or all"
             ),
         };
-        if trace.is_some() && which == ["missions"] {
-            anyhow::bail!("--trace replays seeds of the single-goal scenarios, not missions");
-        }
         if mavlink.is_some() && !which.contains(&"paper") {
             anyhow::bail!(
                 "--mavlink flies seeds of the paper scenario: use --scenario paper or all"
@@ -338,9 +335,13 @@ fn real_main() -> Result<()> {
             _ => (&nominal, &robust),
         };
         if let Some(seed) = trace {
-            for s in which.into_iter().filter(|s| *s != "missions") {
+            for s in which {
                 let (n, r) = tables(s);
-                let text = agent::eval::trace(s, *seed, &lib, n, r)?;
+                let text = if s == "missions" {
+                    agent::missions_eval::trace(*seed, &lib, n, r, *pass_family)?
+                } else {
+                    agent::eval::trace(s, *seed, &lib, n, r)?
+                };
                 use std::io::Write;
                 match std::io::stdout().lock().write_all(text.as_bytes()) {
                     // `| head` closed the pipe: not an error.

@@ -13,7 +13,7 @@
 //! each waypoint while it was active; a waypoint is missed beyond its radius), and the
 //! predicted time (the sum of the table's time-to-go at each leg's start).
 
-use crate::eval::{start, stats, to_estimate, velocity_command, Case, CONTROL_DT_S};
+use crate::eval::{start, stats, to_estimate, velocity_command, Case, Trace, CONTROL_DT_S};
 use crate::guidance::{Activity, Guidance, Leg};
 use crate::stats::{mean_difference_ci, wilcoxon};
 use crate::wpnav::WpnavParams;
@@ -103,7 +103,7 @@ pub fn fly_mission(
         None if name == "wpnav" => Guidance::wpnav(lib, legs, CONTROL_DT_S, WpnavParams::default()),
         None => Guidance::pursuit(lib, legs, CONTROL_DT_S),
     };
-    fly_legs(case, lib, g, name)
+    fly_legs(case, lib, g, name, None)
 }
 
 fn legs_of(case: &MissionCase, pass_through: bool) -> Vec<Leg> {
@@ -126,6 +126,7 @@ fn fly_legs(
     lib: &Library,
     mut g: Guidance<'_>,
     name: &str,
+    mut trace: Option<&mut Trace>,
 ) -> Result<MissionRow> {
     let start_case = Case {
         seed: case.seed,
@@ -148,6 +149,9 @@ fn fly_legs(
         if k % per == 0 {
             let est = to_estimate(lp.sim.time_s, &lp.est);
             let out = g.step(&est);
+            if let Some(t) = trace.as_deref_mut() {
+                t.record(lib, &est, &out);
+            }
             if let Some(r) = out.reached {
                 predicted += r.predicted_time_s;
             }
@@ -181,6 +185,94 @@ fn fly_legs(
     })
 }
 
+/// The robust and nominal pass-through families' members these missions use, built on
+/// first use (cached).
+pub fn families(
+    lib: &Library,
+    nominal: &Policy,
+    robust: &Policy,
+    cases: &[MissionCase],
+) -> Result<(crate::pass_tables::Family, crate::pass_tables::Family)> {
+    let legs: Vec<Vec<Leg>> = cases.iter().map(|c| legs_of(c, true)).collect();
+    let family = |base: &Policy, name: &str| {
+        crate::pass_tables::Family::for_missions(
+            lib,
+            base,
+            legs.iter().map(Vec::as_slice),
+            &mut |k, n, bin| {
+                eprintln!(
+                    "ma-agent eval: building {name} pass-through family member {k} (next {:.0} m, turn {:.0} deg) \
+                     of the {n} these missions use (first use, cached)...",
+                    bin.next_m(),
+                    bin.turn_rad().to_degrees()
+                )
+            },
+        )
+    };
+    Ok((family(robust, "robust")?, family(nominal, "nominal")?))
+}
+
+/// `eval --scenario missions --trace SEED`: flies one mission with each policy (the
+/// pass-through family's first when `family` is given) and returns the decision traces.
+pub fn trace(
+    seed: u64,
+    lib: &Library,
+    nominal: &Policy,
+    robust: &Policy,
+    pass_family: bool,
+) -> Result<String> {
+    let case = mission_cases(seed.max(1))
+        .pop()
+        .context("no mission case")?;
+    let families = if pass_family {
+        Some(families(lib, nominal, robust, std::slice::from_ref(&case))?)
+    } else {
+        None
+    };
+    let mut out = String::new();
+    let _ = write!(out, "missions seed {seed}: waypoints");
+    for w in &case.waypoints {
+        let _ = write!(out, " ({:.1}, {:.1})", w.north_m, w.east_m);
+    }
+    let _ = writeln!(
+        out,
+        ", radius {RADIUS_M} m, wind {:?} m/s",
+        case.disturbances.wind_ned_m_s
+    );
+    let legs = legs_of(&case, true);
+    let mut flights: Vec<(&str, Guidance<'_>)> = Vec::new();
+    if let Some((fr, fn_)) = &families {
+        flights.push((
+            "robust-family",
+            Guidance::new(robust, lib, legs.clone(), CONTROL_DT_S)
+                .with_pass_tables(fr.for_legs(&legs)),
+        ));
+        flights.push((
+            "nominal-family",
+            Guidance::new(nominal, lib, legs.clone(), CONTROL_DT_S)
+                .with_pass_tables(fn_.for_legs(&legs)),
+        ));
+    }
+    flights.push((
+        "robust",
+        Guidance::new(robust, lib, legs.clone(), CONTROL_DT_S),
+    ));
+    flights.push((
+        "wpnav",
+        Guidance::wpnav(lib, legs.clone(), CONTROL_DT_S, WpnavParams::default()),
+    ));
+    for (name, g) in flights {
+        let mut t = Trace::default();
+        let row = fly_legs(&case, lib, g, name, Some(&mut t))?;
+        let _ = writeln!(
+            out,
+            "\n## {name}: finished {} in {:.2} s (predicted {:.2} s), worst miss {:.2} m\n{}",
+            row.reached, row.mission_time_s, row.predicted_time_s, row.worst_miss_m, t.text
+        );
+    }
+    Ok(out)
+}
+
 /// Runs the scenario and writes `DIR/missions.csv` and `DIR/missions.md`.
 pub fn run(
     lib: &Library,
@@ -193,23 +285,7 @@ pub fn run(
 ) -> Result<Vec<MissionRow>> {
     let cases = mission_cases(seeds);
     let families = if pass_family {
-        let legs: Vec<Vec<Leg>> = cases.iter().map(|c| legs_of(c, true)).collect();
-        let family = |base: &Policy, name: &str| {
-            crate::pass_tables::Family::for_missions(
-                lib,
-                base,
-                legs.iter().map(Vec::as_slice),
-                &mut |k, n, bin| {
-                    eprintln!(
-                        "ma-agent eval: building {name} pass-through family member {k} (next {:.0} m, turn {:.0} deg) \
-                         of the {n} these missions use (first use, cached)...",
-                        bin.next_m(),
-                        bin.turn_rad().to_degrees()
-                    )
-                },
-            )
-        };
-        Some((family(robust, "robust")?, family(nominal, "nominal")?))
+        Some(families(lib, nominal, robust, &cases)?)
     } else {
         None
     };
@@ -226,7 +302,7 @@ pub fn run(
                 ] {
                     let g = Guidance::new(base, lib, legs.clone(), CONTROL_DT_S)
                         .with_pass_tables(family.for_legs(&legs));
-                    rows.push(fly_legs(c, lib, g, name)?);
+                    rows.push(fly_legs(c, lib, g, name, None)?);
                 }
             }
             if pass_tables {
@@ -234,7 +310,7 @@ pub fn run(
                 let tables = crate::pass_tables::build(lib, robust, &legs, false)?;
                 let refs = tables.iter().map(Option::as_ref).collect();
                 let g = Guidance::new(robust, lib, legs, CONTROL_DT_S).with_pass_tables(refs);
-                rows.push(fly_legs(c, lib, g, "robust-pass")?);
+                rows.push(fly_legs(c, lib, g, "robust-pass", None)?);
             }
             rows.extend([
                 fly_mission(c, lib, Some(robust), "robust", true)?,

@@ -279,8 +279,9 @@ pub fn closed_loop_traced(
 }
 
 impl Trace {
-    /// Appends a line if the activity changed since the last step.
-    fn record(&mut self, lib: &Library, est: &Estimate, out: &crate::guidance::Output) {
+    /// Appends a line if the activity or the leg changed since the last step, and once a
+    /// second in a baseline's single activity.
+    pub(crate) fn record(&mut self, lib: &Library, est: &Estimate, out: &crate::guidance::Output) {
         let what = match out.activity {
             Activity::Coast { trim_id } => format!("coast trim {trim_id}"),
             Activity::Maneuver { maneuver_id, .. } => {
@@ -291,9 +292,10 @@ impl Trace {
             }
             Activity::Holding { .. } => "holding".into(),
             Activity::Pursuit => "pursuit".into(),
-            Activity::Wpnav => "wpnav".into(),
+            Activity::Wpnav => format!("wpnav {:.0}", est.t_s.floor()),
             Activity::Done => "done".into(),
         };
+        let what = format!("leg {}: {what}", out.leg);
         if what == self.last {
             return;
         }
