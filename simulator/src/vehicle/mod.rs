@@ -21,7 +21,6 @@
 pub mod battery;
 mod command;
 mod guided;
-pub mod mission;
 mod nav;
 pub mod params;
 pub mod telemetry;
@@ -37,44 +36,9 @@ use automaton::frame::wrap_pi;
 use mavlink::dialects::ardupilotmega::*;
 use nalgebra::Vector3;
 
-pub use mission::Missions;
+pub use ma_link::mission_server::{self as mission, Missions};
 
-/// A connection to a ground station or agent (TCP client or UDP peer).
-pub type LinkId = u32;
-
-/// Who sent a message: the link it came on and its MAVLink ids.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Peer {
-    pub link: LinkId,
-    pub system: u8,
-    pub component: u8,
-}
-
-impl Peer {
-    /// ArduPilot tells uploaders apart by system and component id.
-    pub fn same_sender(&self, other: &Peer) -> bool {
-        self.system == other.system && self.component == other.component
-    }
-}
-
-/// A message to send: to one link, or to all of them.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Outgoing {
-    pub link: Option<LinkId>,
-    pub msg: MavMessage,
-}
-
-impl Outgoing {
-    pub fn to(link: LinkId, msg: MavMessage) -> Self {
-        Self {
-            link: Some(link),
-            msg,
-        }
-    }
-    pub fn all(msg: MavMessage) -> Self {
-        Self { link: None, msg }
-    }
-}
+pub use ma_link::peer::{LinkId, Outgoing, Peer};
 
 /// ArduCopter flight modes this vehicle knows (custom_mode numbers).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

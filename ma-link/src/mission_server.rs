@@ -1,5 +1,6 @@
-//! The MAVLink mission protocol as ArduPilot implements it (`MissionItemProtocol.cpp`),
-//! for missions, fences and rally points (xcell-model-independent; mavlink.md section 4).
+//! The vehicle's side of the MAVLink mission protocol as ArduPilot implements it
+//! (`MissionItemProtocol.cpp`), for missions, fences and rally points (mavlink.md section 4),
+//! as a sync state machine: `xcell-sim` runs it, and any other vehicle or test peer can.
 //!
 //! - Mission item 0 is home: downloads return the current home there, uploads must carry a
 //!   placeholder item 0 (its content is not used).
@@ -14,8 +15,8 @@
 // SET_MODE, the *_INT global frames, BODY_OFFSET_NED), so a faithful vehicle uses them.
 #![allow(deprecated)]
 
-use super::{LinkId, Outgoing, Peer};
-use ma_link::mission_item::{frame_is_global, item_from_float, item_to_float};
+use crate::mission_item::{frame_is_global, item_from_float, item_to_float};
+use crate::peer::{LinkId, Outgoing, Peer};
 use mavlink::dialects::ardupilotmega::*;
 
 /// Items a list can hold (ArduPilot's SITL mission storage holds 700+).
