@@ -13,8 +13,17 @@
 //!   the instantaneous sample is inside the band too (a centred average can enter the band
 //!   before the vehicle does, for the fastest changes). The average is centred (decided
 //!   half a second after the fact) so it adds no lag to T_p.
+//! - A maneuver's row ([`maneuver_row`]): T_p is the mean settling time and eps_T its
+//!   maximal deviation, as the paper records them. The displacement (dx, dy, dpsi) and
+//!   its deviations are taken at that mean duration: each run's pose at its own T_p is
+//!   referred to the mean T_p along the end trim's motion ([`refer_to`]). The agent
+//!   executes a maneuver for exactly the library's T_p and then decides again, so the
+//!   spread that matters to the plan is where the runs are at that time, not where each
+//!   happened to be declared settled: a run that settles 1 s late at 10 m/s is 10 m
+//!   further on when it is declared, and at the mean duration it is where the others are.
 
 use crate::catalog::{CatalogManeuver, CatalogTrim};
+use crate::frame::{coast, Pose};
 use crate::library::{Maneuver, Trim};
 
 /// Tolerances and the hold time of the rules (xcell-model.md 2.2: 0.1 m/s, 0.02 rad/s).
@@ -217,13 +226,40 @@ pub fn trim_row(ct: &CatalogTrim, blocks: &[[f64; 3]]) -> Trim {
     }
 }
 
-/// A maneuver's library row from its runs' (T_p s, dx m, dy m, dpsi rad): means and signed
-/// maximal deviations. The library format requires |eps_duration| < duration (a maneuver
-/// cannot take negative time), and the spread can exceed that for the shortest entries:
-/// the duration is at least `min_duration_s` and its deviation is clamped to 0.95 of it.
-pub fn maneuver_row(cm: &CatalogManeuver, runs: &[[f64; 4]], min_duration_s: f64) -> Maneuver {
-    let (mean, dev) = mean_and_max_dev(runs);
-    let duration = round(mean[0].max(min_duration_s), 3);
+/// A run's pose `[T_p, dx, dy, dpsi]` referred to the time `t_s` along the end trim: the
+/// run is settled in `end` from its T_p on (and converging into it just before), so its
+/// pose at `t_s` is its pose at T_p moved by the end trim's coasting (Eqs. 1-3) for
+/// `t_s - T_p`, backwards when negative. Returns `[t_s, dx, dy, dpsi]`.
+pub fn refer_to(run: [f64; 4], t_s: f64, end: &Trim) -> [f64; 4] {
+    let at = Pose::new(run[1], run[2], run[3]);
+    let p = at.apply(&coast(end.u, end.v, end.r, t_s - run[0]));
+    // Pose::apply wraps the heading; keep the run's turns beyond half a revolution.
+    let dpsi = run[3] + end.r * (t_s - run[0]);
+    [t_s, p.north_m, p.east_m, dpsi]
+}
+
+/// A maneuver's library row from its runs' (T_p s, dx m, dy m, dpsi rad) (see the module
+/// doc): T_p the mean settling time and eps_T its signed maximal deviation; dx, dy, dpsi
+/// and their deviations at the mean T_p ([`refer_to`] along `end`, the end trim's row).
+/// The library format requires |eps_duration| < duration (a maneuver cannot take negative
+/// time), and the spread can exceed that for the shortest entries: the duration is at
+/// least `min_duration_s` and its deviation is clamped to 0.95 of it.
+pub fn maneuver_row(
+    cm: &CatalogManeuver,
+    runs: &[[f64; 4]],
+    end: &Trim,
+    min_duration_s: f64,
+) -> Maneuver {
+    let (mean_t, _) = mean_and_max_dev(&runs.iter().map(|r| [r[0]]).collect::<Vec<_>>());
+    let duration = round(mean_t[0].max(min_duration_s), 3);
+    let referred: Vec<[f64; 4]> = runs
+        .iter()
+        .map(|&r| {
+            let p = refer_to(r, duration, end);
+            [r[0], p[1], p[2], p[3]]
+        })
+        .collect();
+    let (mean, dev) = mean_and_max_dev(&referred);
     let eps_duration = round(dev[0].clamp(-0.95 * duration, 0.95 * duration), 3);
     Maneuver {
         id: cm.id,
@@ -300,6 +336,68 @@ mod tests {
         }
         let t_p = (got.expect("settles") + 1) as f64 * dt;
         assert!(t_p > 1.1, "{t_p}");
+    }
+
+    fn trim(u: f64, r: f64) -> Trim {
+        Trim {
+            id: 2,
+            description: "end".into(),
+            u_cmd: u,
+            v_cmd: 0.0,
+            r_cmd: r,
+            u,
+            v: 0.0,
+            r,
+            eps_u: 0.05,
+            eps_v: 0.05,
+            eps_r: 0.01,
+        }
+    }
+
+    #[test]
+    fn a_late_settle_is_not_a_displacement_error() {
+        // Two runs of an acceleration to 10 m/s that reach the same place at the same
+        // time, one declared settled 1 s later (and 10 m further on): at the mean
+        // duration they coincide, so the row's displacement spread is zero while the
+        // duration keeps its spread.
+        let cm = CatalogManeuver {
+            id: 1,
+            description: "to 10 m/s".into(),
+            from: 1,
+            to: 2,
+        };
+        let end = trim(10.0, 0.0);
+        let row = maneuver_row(
+            &cm,
+            &[[2.0, 15.0, 0.0, 0.0], [3.0, 25.0, 0.0, 0.0]],
+            &end,
+            0.01,
+        );
+        assert_eq!(row.duration, 2.5);
+        assert_eq!(row.dx, 20.0);
+        assert_eq!(row.eps_dx, 0.0);
+        assert_eq!(row.eps_duration.abs(), 0.5);
+        // A real spread of position stays.
+        let row = maneuver_row(
+            &cm,
+            &[[2.5, 18.0, 0.0, 0.0], [2.5, 22.0, 0.0, 0.0]],
+            &end,
+            0.01,
+        );
+        assert_eq!((row.dx, row.eps_dx.abs()), (20.0, 2.0));
+    }
+
+    #[test]
+    fn referring_along_a_turn_follows_the_arc() {
+        // Settled in a 0.5 rad/s turn at 4 m/s: 1 s more of it is the trim's arc.
+        let end = trim(4.0, 0.5);
+        let p = refer_to([1.0, 0.0, 0.0, 0.0], 2.0, &end);
+        let m = coast(4.0, 0.0, 0.5, 1.0);
+        assert!((p[1] - m.dx_m).abs() < 1e-12 && (p[2] - m.dy_m).abs() < 1e-12);
+        assert!((p[3] - 0.5).abs() < 1e-12);
+        // and back again
+        let q = refer_to(p, 1.0, &end);
+        assert!(q[1].abs() < 1e-9 && q[2].abs() < 1e-9 && q[3].abs() < 1e-12);
     }
 
     #[test]

@@ -13,7 +13,9 @@
 //! Trims: the mean of u, v (heading frame) and the turn rate over 1-s blocks of a
 //! [`CampaignConfig::window_s`] window after settling; maneuvers: T_p by the settling
 //! rule, with the tolerances of xcell-model.md 2.2 (0.1 m/s, 0.02 rad/s); dx, dy are the
-//! displacement at T_p in the heading frame at the step, dpsi the heading change. The
+//! displacement in the heading frame at the step and dpsi the heading change, at the mean
+//! T_p (each run's pose at its own T_p referred along the end trim,
+//! [`automaton::steady::maneuver_row`]). The
 //! rules (block means, the end trim's band, the centred 1-s average that must hold for
 //! [`CampaignConfig::hold_s`], mean and signed maximal deviation over runs) are
 //! [`automaton::steady`], shared with campaigns flown over a link; here they read the
@@ -232,6 +234,21 @@ fn maneuver_run(
     band: Band,
     seed: u64,
 ) -> Option<[f64; 4]> {
+    let (e, poses) = maneuver_trace(cfg, start, from, to, band, seed)?;
+    let pose = poses[e];
+    Some([(e + 1) as f64 * DT_S, pose[0], pose[1], pose[2]])
+}
+
+/// [`maneuver_run`]'s flight: the settling step and the pose (dx, dy, dpsi in the heading
+/// frame at the step) after every step flown, up to the settling decision.
+fn maneuver_trace(
+    cfg: &CampaignConfig,
+    start: &State,
+    from: &VelocityCommand,
+    to: &VelocityCommand,
+    band: Band,
+    seed: u64,
+) -> Option<(usize, Vec<[f64; 3]>)> {
     let mut f = Flight::new(cfg, start, seed);
     for _ in 0..(cfg.settle_s / DT_S).round() as usize {
         f.step(from);
@@ -243,7 +260,6 @@ fn maneuver_run(
     let rules = cfg.rules();
     let mut settle = Settle::new(band, DT_S, &rules, n_max + 200);
     let steps = n_max + settle.lookahead();
-    // Pose after each step, in the heading frame at the step.
     let mut poses: Vec<[f64; 3]> = Vec::with_capacity(steps);
     for _ in 0..steps {
         f.step(to);
@@ -254,8 +270,7 @@ fn maneuver_run(
             f.heading - psi0,
         ]);
         if let Some(e) = settle.push(f.truth()) {
-            let pose = poses[e];
-            return Some([(e + 1) as f64 * DT_S, pose[0], pose[1], pose[2]]);
+            return Some((e, poses));
         }
         if settle.gave_up(n_max) {
             break;
@@ -374,7 +389,7 @@ pub fn characterize(
                 max_s: cfg.max_maneuver_s,
             });
         }
-        maneuvers.push(maneuver_row(cm, &ok, DT_S));
+        maneuvers.push(maneuver_row(cm, &ok, trim_of(to), DT_S));
     }
 
     let mut extra = BTreeMap::new();
@@ -404,7 +419,7 @@ pub fn characterize(
     );
     extra.insert(
         "method".to_owned(),
-        s("see simulator/src/characterize.rs: trims from 1-s block means, maneuvers from command steps until settled in the end trim's band for 1 s".to_owned()),
+        s("see simulator/src/characterize.rs: trims from 1-s block means, maneuvers from command steps until settled in the end trim's band for 1 s, displacements at the mean settling time".to_owned()),
     );
     let meta = Meta {
         name: catalog.name.clone(),
@@ -556,3 +571,88 @@ pub fn comparison_markdown(ours: &Library, paper: &Library, cfg: &CampaignConfig
 
 /// Why the characterized rows differ from the paper's (written from the comparison).
 const NOTES: &str = include_str!("characterize_notes.md");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use automaton::steady::refer_to;
+
+    /// The rows refer each run's pose at its own T_p to the mean T_p along the end trim
+    /// (`automaton::steady::maneuver_row`). Checked against the flown pose at the mean
+    /// T_p, for the maneuvers whose settling times spread most (an acceleration to 10 m/s
+    /// and a sharp turn entry at 3 m/s): the referred pose is within a few per cent of the
+    /// spread it removes.
+    #[test]
+    fn referred_poses_are_where_the_runs_were_at_the_mean_duration() {
+        let cfg = CampaignConfig {
+            catalog: Catalog::envelope(),
+            ..CampaignConfig::default()
+        };
+        let lib = Library::parse(
+            include_str!("../../cost-tables/library/xcell-envelope.toml"),
+            Path::new("xcell-envelope.toml"),
+        )
+        .unwrap();
+        let nominal = Model::default();
+        let start_of = |id: u32| {
+            let t = lib.trims.iter().find(|t| t.id == id).unwrap();
+            let spec = TrimSpec {
+                u_m_s: t.u_cmd,
+                v_m_s: t.v_cmd,
+                r_rad_s: t.r_cmd,
+            };
+            (t, trim(&nominal, spec).unwrap().state)
+        };
+        for what in [
+            "forward at 7 m/s to forward at 10 m/s",
+            "forward at 3 m/s to right turn at 3 m/s, 1.2 rad/s",
+        ] {
+            let m = lib
+                .maneuvers
+                .iter()
+                .find(|m| m.description == what)
+                .unwrap();
+            let ((a, start), (b, _)) = (start_of(m.from), start_of(m.to));
+            let runs: Vec<(usize, Vec<[f64; 3]>)> = (0..30)
+                .filter_map(|run| {
+                    maneuver_trace(
+                        &cfg,
+                        &start,
+                        &command(a.u_cmd, a.v_cmd, a.r_cmd, &cfg),
+                        &command(b.u_cmd, b.v_cmd, b.r_cmd, &cfg),
+                        Band::of(b, &cfg.rules()),
+                        run_seed(cfg.seed, 2, m.id, run),
+                    )
+                })
+                .collect();
+            assert_eq!(runs.len(), 30, "{what}: every run settles");
+            let t_mean = runs.iter().map(|(e, _)| (e + 1) as f64 * DT_S).sum::<f64>() / 30.0;
+            let k_mean = (t_mean / DT_S).round() as usize - 1;
+            let (mut raw_spread, mut worst_error) = (0.0f64, 0.0f64);
+            for (e, poses) in &runs {
+                let Some(flown) = poses.get(k_mean) else {
+                    continue;
+                };
+                let at_settle = [
+                    (e + 1) as f64 * DT_S,
+                    poses[*e][0],
+                    poses[*e][1],
+                    poses[*e][2],
+                ];
+                let referred = refer_to(at_settle, (k_mean + 1) as f64 * DT_S, b);
+                let error = (referred[1] - flown[0]).hypot(referred[2] - flown[1]);
+                worst_error = worst_error.max(error);
+                raw_spread =
+                    raw_spread.max((at_settle[1] - flown[0]).hypot(at_settle[2] - flown[1]));
+            }
+            assert!(
+                raw_spread > 1.0,
+                "{what}: the settling times spread ({raw_spread:.2} m)"
+            );
+            assert!(
+                worst_error < 0.1 * raw_spread && worst_error < 0.5,
+                "{what}: referred pose off the flown one by {worst_error:.3} m (raw {raw_spread:.2} m)"
+            );
+        }
+    }
+}

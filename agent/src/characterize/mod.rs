@@ -403,7 +403,11 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
             unsettled.push(format!("maneuver {} ({})", m.id, m.description));
             continue;
         }
-        maneuvers.push(maneuver_row(m, &ok, summary.sample_interval_s));
+        let end = trims
+            .iter()
+            .find(|t| t.id == m.to)
+            .expect("rows of every trim");
+        maneuvers.push(maneuver_row(m, &ok, end, summary.sample_interval_s));
     }
     if !unsettled.is_empty() {
         summary.message = format!(
