@@ -1,10 +1,11 @@
 //! `ma-agent fly`: a mission, the vehicle (bundled simulator or a real one), the table,
 //! and the control loop between them.
 
-use crate::guidance::{Activity, Estimate, Guidance, Leg, LegResult};
-use crate::link::{Link, MODE_GUIDED};
+use crate::guidance::{Estimate, Guidance, Leg};
+use crate::link::Link;
 use crate::ready::{prepare, wait_ready, StateRate, COMMAND_TIMEOUT};
 use crate::record::Record;
+use crate::supervisor::{Action, Event};
 use anyhow::{bail, Context, Result};
 use automaton::{Library, Policy, PolicySpec, SolverSettings};
 use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
@@ -193,12 +194,7 @@ pub(crate) async fn start_bundled_sim(
     Ok((BundledSim { child }, format!("tcp:127.0.0.1:{port}")))
 }
 
-/// No state for this long (wall time): command a hover.
-pub const STALE_STATE: Duration = Duration::from_secs(1);
-/// No HEARTBEAT for this long: the link is lost; stop streaming and wait.
-pub const HEARTBEAT_LOST: Duration = Duration::from_secs(3);
-/// Give the flight up after the link has been lost this long.
-pub const GIVE_UP_LINK: Duration = Duration::from_secs(60);
+pub use crate::supervisor::{GIVE_UP_LINK, HEARTBEAT_LOST, STALE_STATE};
 
 /// The mission as legs in metres from home, plus what to do at the end.
 /// A mission as legs: the take-off altitude (if it has a take-off), whether it ends
@@ -584,7 +580,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         .iter()
         .map(|l| (l.north_m, l.east_m, l.radius_m))
         .collect();
-    let mut guidance = match &policy {
+    let guidance = match &policy {
         Some(p) => Guidance::new(p, &lib, legs[skip..].to_vec(), period.as_secs_f64())
             .with_pass_tables(pass.iter().skip(skip).map(Option::as_ref).collect()),
         None if opts.policy == "wpnav" => Guidance::wpnav(
@@ -595,126 +591,91 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         ),
         None => Guidance::pursuit(&lib, legs[skip..].to_vec(), period.as_secs_f64()),
     };
-    let mut results: Vec<LegResult> = Vec::new();
+    let mut supervisor =
+        crate::supervisor::Supervisor::new(guidance, &lib, skip, n_legs, opts.timeout_s);
     let mut ticks = link.ticks.clone();
     let mut state_rate = StateRate::new(&link, period);
     let t_start = estimate(&link).map_or(0.0, |e| e.t_s);
-    let mut last_print = f64::NEG_INFINITY;
-    let mut paused = false;
-    let mut link_lost = false;
+    supervisor.start_at(t_start);
     let mut message = String::new();
-    loop {
-        tokio::select! {
-            _ = stop.wait_for(|&s| s) => {
-                message = "interrupted: commanded hover".into();
-                let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
-                break;
-            }
+    // The async edge: the link's state becomes events, the supervisor's actions go out.
+    while !supervisor.finished() {
+        let event = tokio::select! {
+            _ = stop.wait_for(|&s| s) => Event::Interrupt,
             r = tokio::time::timeout(STALE_STATE, ticks.changed()) => {
-                let hb_age = link.state.lock().expect("state lock").heartbeat_at.map_or(Duration::MAX, |t| t.elapsed());
-                if hb_age > HEARTBEAT_LOST {
-                    // Lost link: stop streaming and wait for the heartbeat to come back.
-                    if !link_lost {
-                        eprintln!("ma-agent: no HEARTBEAT for {:.0} s: stopped streaming, waiting", HEARTBEAT_LOST.as_secs_f64());
-                        link_lost = true;
+                let heartbeat_age = link.state.lock().expect("state lock").heartbeat_at.map_or(Duration::MAX, |t| t.elapsed());
+                match r {
+                    Err(_) => Event::Stale { heartbeat_age },
+                    Ok(_) => Event::State {
+                        estimate: estimate(&link),
+                        mode: link.state.lock().expect("state lock").mode(),
+                        heartbeat_age,
+                    },
+                }
+            }
+        };
+        let mut streamed = false;
+        for action in supervisor.on(event) {
+            match action {
+                Action::Velocity {
+                    u_m_s,
+                    v_m_s,
+                    vz_m_s,
+                    r_rad_s,
+                } => {
+                    let sent = link.velocity_body(u_m_s, v_m_s, vz_m_s, r_rad_s).await;
+                    if matches!(event, Event::State { .. }) && !supervisor.finished() {
+                        // A set-point of the control loop: a failure to send is an error.
+                        sent?;
+                        streamed = true;
                     }
-                    if hb_age > GIVE_UP_LINK {
-                        message = format!("link lost for {:.0} s", GIVE_UP_LINK.as_secs_f64());
-                        break;
+                }
+                Action::Say(line) => eprintln!("ma-agent: {line}"),
+                Action::Reached(r) => {
+                    journal.record(r.index + 1)?;
+                    if let Some(&next) = leg_seqs.as_ref().and_then(|s| s.get(r.index + 1)) {
+                        crate::journal::set_mission_current(&link, next).await;
                     }
-                    continue;
+                    link.statustext(&format!("ma-agent: waypoint {} reached", r.index + 1))
+                        .await?;
                 }
-                if link_lost {
-                    eprintln!("ma-agent: HEARTBEAT back: resuming");
-                    link_lost = false;
+                Action::Record {
+                    estimate: est,
+                    output: out,
+                } => {
+                    if let Some(rec) = record.as_mut() {
+                        let sp = out.setpoint;
+                        rec.row(est.north_m, est.east_m, &format!(
+                            "{:.3},{:.3},{:.3},{:.3},{:.2},{:.3},{:.3},{:.4},{:.3},{:.3},{:.3},{:.4},{},{:.3},{:.3},{:?}",
+                            est.t_s, est.north_m, est.east_m, est.alt_m, est.heading_rad.to_degrees(), est.u_m_s, est.v_m_s,
+                            est.r_rad_s, sp.u_m_s, sp.v_m_s, sp.alt_m, sp.r_rad_s, out.leg + 1, out.distance_m,
+                            out.time_to_go_s, format!("{:?}", out.activity).replace(',', ";")
+                        ))?;
+                    }
                 }
-                if r.is_err() {
-                    // Stale state: hover until state comes back.
-                    eprintln!("ma-agent: no state for {:.0} s: commanding hover", STALE_STATE.as_secs_f64());
-                    let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
-                    continue;
+                Action::Progress {
+                    time_to_go_s,
+                    distance_m,
+                    waypoint,
+                    time_boot_ms,
+                } => {
+                    if let Some(rec) = record.as_mut() {
+                        rec.flush()?;
+                    }
+                    let _ = link.named_value("MA_TTG", time_to_go_s, time_boot_ms).await;
+                    let _ = link.named_value("MA_DIST", distance_m, time_boot_ms).await;
+                    let _ = link
+                        .named_value("MA_WP", waypoint as f64, time_boot_ms)
+                        .await;
                 }
+                Action::Finish(m) => message = m,
             }
         }
-        let mode = link.state.lock().expect("state lock").mode();
-        if mode != Some(MODE_GUIDED) {
-            if !paused {
-                eprintln!("ma-agent: the vehicle left GUIDED (mode {mode:?}): paused; resumes on return to GUIDED");
-                paused = true;
-            }
-            continue;
-        }
-        if paused {
-            eprintln!("ma-agent: back in GUIDED: resuming");
-            paused = false;
-        }
-        let Some(est) = estimate(&link) else { continue };
-        let out = guidance.step(&est);
-        if let Some(mut r) = out.reached {
-            r.index += skip;
-            journal.record(r.index + 1)?;
-            if let Some(&next) = leg_seqs.as_ref().and_then(|s| s.get(r.index + 1)) {
-                crate::journal::set_mission_current(&link, next).await;
-            }
-            eprintln!(
-                "ma-agent: waypoint {}/{} reached in {:.2} s (table predicted {:.2} s), error {:.2} m",
-                r.index + 1,
-                n_legs,
-                r.flown_time_s,
-                r.predicted_time_s,
-                r.error_m
-            );
-            link.statustext(&format!("ma-agent: waypoint {} reached", r.index + 1))
-                .await?;
-            results.push(r);
-        }
-        if out.activity == Activity::Done {
-            let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
-            break;
-        }
-        let sp = out.setpoint;
-        if let Some(rec) = record.as_mut() {
-            rec.row(est.north_m, est.east_m, &format!(
-                "{:.3},{:.3},{:.3},{:.3},{:.2},{:.3},{:.3},{:.4},{:.3},{:.3},{:.3},{:.4},{},{:.3},{:.3},{:?}",
-                est.t_s, est.north_m, est.east_m, est.alt_m, est.heading_rad.to_degrees(), est.u_m_s, est.v_m_s,
-                est.r_rad_s, sp.u_m_s, sp.v_m_s, sp.alt_m, sp.r_rad_s, out.leg + 1, out.distance_m,
-                out.time_to_go_s, format!("{:?}", out.activity).replace(',', ";")
-            ))?;
-        }
-        let vz = -(1.0 * (sp.alt_m - est.alt_m)).clamp(-1.5, 1.5);
-        link.velocity_body(sp.u_m_s, sp.v_m_s, vz, sp.r_rad_s)
-            .await?;
-        state_rate.check(&link).await?;
-        if est.t_s - last_print >= 1.0 {
-            last_print = est.t_s;
-            if let Some(rec) = record.as_mut() {
-                rec.flush()?;
-            }
-            let ttg = if out.time_to_go_s.is_finite() {
-                out.time_to_go_s
-            } else {
-                -1.0
-            };
-            let ms = (est.t_s * 1000.0) as u32;
-            let _ = link.named_value("MA_TTG", ttg, ms).await;
-            let _ = link.named_value("MA_DIST", out.distance_m, ms).await;
-            let _ = link.named_value("MA_WP", (out.leg + 1) as f64, ms).await;
-            eprintln!(
-                "ma-agent: t {:6.1} s  waypoint {}/{}  distance {:6.2} m  time-to-go {:6.2} s  {}",
-                est.t_s - t_start,
-                out.leg + 1,
-                n_legs,
-                out.distance_m,
-                out.time_to_go_s,
-                out.activity.describe(&lib, est.t_s)
-            );
-        }
-        if est.t_s - t_start > opts.timeout_s {
-            message = format!("gave up after {:.0} s of flight", opts.timeout_s);
-            let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
-            break;
+        if streamed {
+            state_rate.check(&link).await?;
         }
     }
+    let results = std::mem::take(&mut supervisor.results);
     let t_end = estimate(&link).map_or(t_start, |e| e.t_s);
     if let Some(rec) = record.take() {
         rec.finish(first_plan.as_ref(), &goals, &opts.policy)?;

@@ -1,5 +1,6 @@
 //! The guidance agent: a pure guidance core (`guidance`) driven by the table's policy, the
-//! MAVLink edge (`link`, tokio) and the mission flight (`fly`).
+//! flight's safety rules as a sync state machine fed by events (`supervisor`), the
+//! MAVLink edge (`link`, tokio) and the mission flight (`fly`) that connects them.
 
 pub mod bench;
 pub mod characterize;
@@ -13,5 +14,6 @@ pub mod pass_tables;
 pub mod ready;
 pub mod record;
 pub mod stats;
+pub mod supervisor;
 pub mod telemetry;
 pub mod wpnav;

@@ -1,0 +1,410 @@
+//! The flight's supervisor: the safety rules and the bookkeeping of `ma-agent fly` as a
+//! synchronous state machine fed by events, like the simulator's vehicle. The async loop
+//! in `fly` only turns the link into [`Event`]s and carries out the [`Action`]s; every
+//! rule (link loss, stale state, leaving GUIDED, the flight time limit, interrupts) is
+//! here and unit-tested without a socket.
+//!
+//! Rules, in the order they are applied to each event:
+//! - an interrupt (SIGINT/SIGTERM) commands a hover and ends the flight;
+//! - no HEARTBEAT for [`HEARTBEAT_LOST`]: the link is lost, set-points stop (ArduPilot's
+//!   GUIDED times a velocity target out by itself) until it comes back; after
+//!   [`GIVE_UP_LINK`] the flight ends;
+//! - no state for [`STALE_STATE`]: hover until state comes back;
+//! - out of GUIDED (the pilot or a failsafe took over): paused, no set-points, until the
+//!   vehicle is back in GUIDED;
+//! - otherwise the guidance core steps on the estimate: each reached waypoint is reported,
+//!   the set-point is sent, and once a second the progress (line and NAMED_VALUE_FLOATs);
+//! - after `timeout_s` of flight, or when the last waypoint is reached: hover, end.
+
+use crate::guidance::{Activity, Estimate, Guidance, LegResult};
+use crate::link::MODE_GUIDED;
+use automaton::Library;
+use std::time::Duration;
+
+/// No state for this long (wall time): command a hover.
+pub const STALE_STATE: Duration = Duration::from_secs(1);
+/// No HEARTBEAT for this long: the link is lost; stop streaming and wait.
+pub const HEARTBEAT_LOST: Duration = Duration::from_secs(3);
+/// Give the flight up after the link has been lost this long.
+pub const GIVE_UP_LINK: Duration = Duration::from_secs(60);
+
+/// What the flight loop tells the supervisor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Event {
+    /// A new state sample arrived. `estimate` is None until the vehicle's state is
+    /// complete; `mode` is the HEARTBEAT's custom mode (ArduCopter numbering);
+    /// `heartbeat_age` is the time since the last HEARTBEAT.
+    State {
+        estimate: Option<Estimate>,
+        mode: Option<u32>,
+        heartbeat_age: Duration,
+    },
+    /// No state sample for [`STALE_STATE`].
+    Stale { heartbeat_age: Duration },
+    /// SIGINT or SIGTERM.
+    Interrupt,
+}
+
+/// What the supervisor asks the flight loop to do, in order.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    /// Body-frame velocity set-point (forward, right, down m/s; yaw rate rad/s).
+    Velocity {
+        u_m_s: f64,
+        v_m_s: f64,
+        vz_m_s: f64,
+        r_rad_s: f64,
+    },
+    /// A line for the operator (stderr).
+    Say(String),
+    /// A waypoint was reached (`index` counts the whole mission's legs).
+    Reached(LegResult),
+    /// A row of the flight record.
+    Record {
+        estimate: Estimate,
+        output: crate::guidance::Output,
+    },
+    /// Once a second: flush the record and send the progress as NAMED_VALUE_FLOATs
+    /// (MA_TTG, MA_DIST, MA_WP) stamped `time_boot_ms`.
+    Progress {
+        time_to_go_s: f64,
+        distance_m: f64,
+        waypoint: usize,
+        time_boot_ms: u32,
+    },
+    /// The flight is over; the summary's message (empty: decided by the waypoints).
+    Finish(String),
+}
+
+/// The hover set-point.
+pub const HOVER: Action = Action::Velocity {
+    u_m_s: 0.0,
+    v_m_s: 0.0,
+    vz_m_s: 0.0,
+    r_rad_s: 0.0,
+};
+
+/// Climb-rate gain on the altitude error, 1/s, and its limit, m/s.
+const ALT_GAIN_1_S: f64 = 1.0;
+const MAX_CLIMB_M_S: f64 = 1.5;
+
+/// The supervisor of one flight.
+pub struct Supervisor<'a> {
+    guidance: Guidance<'a>,
+    lib: &'a Library,
+    /// Legs an earlier run reached (not flown again) and the mission's legs.
+    skip: usize,
+    n_legs: usize,
+    timeout_s: f64,
+    t_start: Option<f64>,
+    last_print: f64,
+    paused: bool,
+    link_lost: bool,
+    finished: bool,
+    /// Waypoints reached in this flight.
+    pub results: Vec<LegResult>,
+}
+
+impl<'a> Supervisor<'a> {
+    /// `guidance` flies the legs from `skip` on of a mission of `n_legs`.
+    pub fn new(
+        guidance: Guidance<'a>,
+        lib: &'a Library,
+        skip: usize,
+        n_legs: usize,
+        timeout_s: f64,
+    ) -> Self {
+        Supervisor {
+            guidance,
+            lib,
+            skip,
+            n_legs,
+            timeout_s,
+            t_start: None,
+            last_print: f64::NEG_INFINITY,
+            paused: false,
+            link_lost: false,
+            finished: false,
+            results: Vec::new(),
+        }
+    }
+
+    /// The flight's first vehicle time, s (the time base of the progress lines).
+    pub fn start_at(&mut self, t_s: f64) {
+        self.t_start = Some(t_s);
+    }
+
+    pub fn finished(&self) -> bool {
+        self.finished
+    }
+
+    /// Whether every leg of the mission is reached (in this flight or an earlier one).
+    pub fn all_reached(&self) -> bool {
+        self.skip + self.results.len() == self.n_legs
+    }
+
+    fn finish(&mut self, out: &mut Vec<Action>, hover: bool, message: String) {
+        if hover {
+            out.push(HOVER);
+        }
+        out.push(Action::Finish(message));
+        self.finished = true;
+    }
+
+    /// The actions for one event (see the module doc for the rules).
+    pub fn on(&mut self, event: Event) -> Vec<Action> {
+        let mut out = Vec::new();
+        if self.finished {
+            return out;
+        }
+        let heartbeat_age = match event {
+            Event::Interrupt => {
+                self.finish(&mut out, true, "interrupted: commanded hover".into());
+                return out;
+            }
+            Event::State { heartbeat_age, .. } | Event::Stale { heartbeat_age } => heartbeat_age,
+        };
+        if heartbeat_age > HEARTBEAT_LOST {
+            if !self.link_lost {
+                out.push(Action::Say(format!(
+                    "no HEARTBEAT for {:.0} s: stopped streaming, waiting",
+                    HEARTBEAT_LOST.as_secs_f64()
+                )));
+                self.link_lost = true;
+            }
+            if heartbeat_age > GIVE_UP_LINK {
+                let m = format!("link lost for {:.0} s", GIVE_UP_LINK.as_secs_f64());
+                self.finish(&mut out, false, m);
+            }
+            return out;
+        }
+        if self.link_lost {
+            out.push(Action::Say("HEARTBEAT back: resuming".into()));
+            self.link_lost = false;
+        }
+        let (estimate, mode) = match event {
+            Event::Stale { .. } => {
+                out.push(Action::Say(format!(
+                    "no state for {:.0} s: commanding hover",
+                    STALE_STATE.as_secs_f64()
+                )));
+                out.push(HOVER);
+                return out;
+            }
+            Event::State { estimate, mode, .. } => (estimate, mode),
+            Event::Interrupt => unreachable!("handled above"),
+        };
+        if mode != Some(MODE_GUIDED) {
+            if !self.paused {
+                out.push(Action::Say(format!(
+                    "the vehicle left GUIDED (mode {mode:?}): paused; resumes on return to GUIDED"
+                )));
+                self.paused = true;
+            }
+            return out;
+        }
+        if self.paused {
+            out.push(Action::Say("back in GUIDED: resuming".into()));
+            self.paused = false;
+        }
+        let Some(est) = estimate else { return out };
+        let t_start = *self.t_start.get_or_insert(est.t_s);
+        let o = self.guidance.step(&est);
+        if let Some(mut r) = o.reached {
+            r.index += self.skip;
+            out.push(Action::Say(format!(
+                "waypoint {}/{} reached in {:.2} s (table predicted {:.2} s), error {:.2} m",
+                r.index + 1,
+                self.n_legs,
+                r.flown_time_s,
+                r.predicted_time_s,
+                r.error_m
+            )));
+            out.push(Action::Reached(r));
+            self.results.push(r);
+        }
+        if o.activity == Activity::Done {
+            self.finish(&mut out, true, String::new());
+            return out;
+        }
+        out.push(Action::Record {
+            estimate: est,
+            output: o,
+        });
+        let sp = o.setpoint;
+        out.push(Action::Velocity {
+            u_m_s: sp.u_m_s,
+            v_m_s: sp.v_m_s,
+            vz_m_s: -(ALT_GAIN_1_S * (sp.alt_m - est.alt_m)).clamp(-MAX_CLIMB_M_S, MAX_CLIMB_M_S),
+            r_rad_s: sp.r_rad_s,
+        });
+        if est.t_s - self.last_print >= 1.0 {
+            self.last_print = est.t_s;
+            out.push(Action::Progress {
+                time_to_go_s: if o.time_to_go_s.is_finite() {
+                    o.time_to_go_s
+                } else {
+                    -1.0
+                },
+                distance_m: o.distance_m,
+                waypoint: o.leg + 1,
+                time_boot_ms: (est.t_s * 1000.0) as u32,
+            });
+            out.push(Action::Say(format!(
+                "t {:6.1} s  waypoint {}/{}  distance {:6.2} m  time-to-go {:6.2} s  {}",
+                est.t_s - t_start,
+                o.leg + 1,
+                self.n_legs,
+                o.distance_m,
+                o.time_to_go_s,
+                o.activity.describe(self.lib, est.t_s)
+            )));
+        }
+        if est.t_s - t_start > self.timeout_s {
+            let m = format!("gave up after {:.0} s of flight", self.timeout_s);
+            self.finish(&mut out, true, m);
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::guidance::Leg;
+
+    fn lib() -> Library {
+        cost_tables::defaults::load_library(None, cost_tables::defaults::Builtin::Paper).unwrap()
+    }
+
+    fn legs() -> Vec<Leg> {
+        vec![Leg {
+            north_m: 20.0,
+            east_m: 0.0,
+            alt_m: 10.0,
+            radius_m: 1.0,
+            hold_s: 0.0,
+            pass_through: false,
+        }]
+    }
+
+    fn state(t_s: f64, north_m: f64, guided: bool, heartbeat_s: f64) -> Event {
+        Event::State {
+            estimate: Some(Estimate {
+                t_s,
+                north_m,
+                east_m: 0.0,
+                alt_m: 10.0,
+                heading_rad: 0.0,
+                u_m_s: 0.0,
+                v_m_s: 0.0,
+                r_rad_s: 0.0,
+            }),
+            mode: Some(if guided { MODE_GUIDED } else { 5 }),
+            heartbeat_age: Duration::from_secs_f64(heartbeat_s),
+        }
+    }
+
+    fn velocities(a: &[Action]) -> usize {
+        a.iter()
+            .filter(|a| matches!(a, Action::Velocity { .. }))
+            .count()
+    }
+
+    fn finish(a: &[Action]) -> Option<&str> {
+        a.iter().find_map(|a| match a {
+            Action::Finish(m) => Some(m.as_str()),
+            _ => None,
+        })
+    }
+
+    #[test]
+    fn streams_set_points_while_the_link_is_up_and_guided() {
+        let lib = lib();
+        let mut s = Supervisor::new(Guidance::pursuit(&lib, legs(), 0.05), &lib, 0, 1, 300.0);
+        let a = s.on(state(10.0, 0.0, true, 0.5));
+        assert_eq!(velocities(&a), 1);
+        assert!(a
+            .iter()
+            .any(|a| matches!(a, Action::Progress { waypoint: 1, .. })));
+        // The progress comes once a second, the set-point every step.
+        let a = s.on(state(10.05, 0.0, true, 0.5));
+        assert_eq!(velocities(&a), 1);
+        assert!(!a.iter().any(|a| matches!(a, Action::Progress { .. })));
+    }
+
+    #[test]
+    fn a_lost_heartbeat_stops_the_set_points_and_ends_the_flight_after_a_minute() {
+        let lib = lib();
+        let mut s = Supervisor::new(Guidance::pursuit(&lib, legs(), 0.05), &lib, 0, 1, 300.0);
+        s.on(state(10.0, 0.0, true, 0.5));
+        let a = s.on(state(10.05, 0.0, true, 3.5));
+        assert_eq!(velocities(&a), 0, "{a:?}");
+        assert!(!s.finished());
+        let a = s.on(Event::Stale {
+            heartbeat_age: Duration::from_secs(30),
+        });
+        assert_eq!((velocities(&a), s.finished()), (0, false), "{a:?}");
+        let a = s.on(state(40.0, 0.0, true, 0.2));
+        assert_eq!(velocities(&a), 1, "resumes: {a:?}");
+        s.on(state(40.05, 0.0, true, 3.5));
+        let a = s.on(state(40.1, 0.0, true, 61.0));
+        assert_eq!(finish(&a), Some("link lost for 60 s"));
+        assert_eq!(velocities(&a), 0, "no set-point on a dead link");
+        assert!(s.finished() && s.on(state(41.0, 0.0, true, 0.1)).is_empty());
+    }
+
+    #[test]
+    fn stale_state_hovers_and_leaving_guided_pauses() {
+        let lib = lib();
+        let mut s = Supervisor::new(Guidance::pursuit(&lib, legs(), 0.05), &lib, 0, 1, 300.0);
+        let a = s.on(Event::Stale {
+            heartbeat_age: Duration::from_millis(500),
+        });
+        assert!(a.contains(&HOVER) && !s.finished(), "{a:?}");
+        let a = s.on(state(10.0, 0.0, false, 0.5));
+        assert_eq!(velocities(&a), 0, "paused out of GUIDED: {a:?}");
+        let a = s.on(state(10.05, 0.0, false, 0.5));
+        assert!(a.is_empty(), "said once: {a:?}");
+        let a = s.on(state(10.1, 0.0, true, 0.5));
+        assert_eq!(velocities(&a), 1, "{a:?}");
+    }
+
+    #[test]
+    fn an_interrupt_or_the_time_limit_hovers_and_ends() {
+        let lib = lib();
+        let mut s = Supervisor::new(Guidance::pursuit(&lib, legs(), 0.05), &lib, 0, 1, 300.0);
+        s.on(state(10.0, 0.0, true, 0.5));
+        let a = s.on(Event::Interrupt);
+        assert_eq!(
+            a,
+            vec![HOVER, Action::Finish("interrupted: commanded hover".into())]
+        );
+        let mut s = Supervisor::new(Guidance::pursuit(&lib, legs(), 0.05), &lib, 0, 1, 5.0);
+        s.on(state(10.0, 0.0, true, 0.5));
+        let a = s.on(state(15.1, 0.0, true, 0.5));
+        assert_eq!(finish(&a), Some("gave up after 5 s of flight"));
+        assert_eq!(a[a.len() - 2], HOVER);
+    }
+
+    #[test]
+    fn a_reached_waypoint_counts_the_legs_an_earlier_run_reached() {
+        let lib = lib();
+        // Leg 2 of 2 (leg 1 reached by an earlier run), the vehicle already inside it:
+        // pursuit reaches it in hover.
+        let mut s = Supervisor::new(Guidance::pursuit(&lib, legs(), 0.05), &lib, 1, 2, 300.0);
+        let mut reached = None;
+        for k in 0..40 {
+            for a in s.on(state(10.0 + 0.05 * k as f64, 20.0, true, 0.5)) {
+                if let Action::Reached(r) = a {
+                    reached = Some(r.index);
+                }
+            }
+            if s.finished() {
+                break;
+            }
+        }
+        assert_eq!(reached, Some(1));
+        assert!(s.finished() && s.all_reached());
+    }
+}
