@@ -4,16 +4,13 @@
 
 pub mod bench;
 pub mod characterize;
-pub mod eval;
 pub mod fly;
 pub mod guidance;
 pub mod journal;
 pub mod link;
-pub mod missions_eval;
 pub mod pass_tables;
 pub mod ready;
 pub mod record;
-pub mod stats;
 pub mod supervisor;
 pub mod telemetry;
 pub mod wpnav;

@@ -13,7 +13,7 @@ mod cases;
 mod findings;
 mod mavlink;
 
-use crate::guidance::{Activity, Estimate, Guidance, Leg};
+use agent::guidance::{Activity, Estimate, Guidance, Leg};
 use anyhow::{Context, Result};
 use automaton::plan::{plan, Goal, Plan};
 use automaton::policy::Action;
@@ -128,7 +128,7 @@ pub(crate) fn start(case: &Case, lib: &Library) -> Result<ClosedLoop> {
 }
 
 /// The guidance core's set-point as the velocity control system's command.
-pub(crate) fn velocity_command(sp: &crate::guidance::Setpoint) -> VelocityCommand {
+pub(crate) fn velocity_command(sp: &agent::guidance::Setpoint) -> VelocityCommand {
     VelocityCommand {
         u_m_s: sp.u_m_s,
         v_m_s: sp.v_m_s,
@@ -281,7 +281,7 @@ pub fn closed_loop_traced(
 impl Trace {
     /// Appends a line if the activity or the leg changed since the last step, and once a
     /// second in a baseline's single activity.
-    pub(crate) fn record(&mut self, lib: &Library, est: &Estimate, out: &crate::guidance::Output) {
+    pub(crate) fn record(&mut self, lib: &Library, est: &Estimate, out: &agent::guidance::Output) {
         let what = match out.activity {
             Activity::Coast { trim_id } => format!("coast trim {trim_id}"),
             Activity::Maneuver { maneuver_id, .. } => {

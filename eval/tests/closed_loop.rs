@@ -1,8 +1,8 @@
 //! Closed-loop flights that once failed, replayed in-process (`ma-agent eval --trace SEED`
 //! shows them decision by decision). Each must now reach hover inside the target radius.
 
-use agent::eval::{cases, closed_loop};
 use automaton::{Library, Policy, PolicySpec, SolverSettings};
+use ma_eval::scenarios::{cases, closed_loop};
 
 fn policy(lib: &Library, spec: PolicySpec) -> Policy {
     let grid = cost_tables::defaults::default_grid(lib, 0.5);

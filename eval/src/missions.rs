@@ -7,16 +7,16 @@
 //! directions, acceptance radius 1 m, no hold; the last is reached in hover. Policies:
 //! `robust` and `nominal` passing through the intermediate waypoints (the agent's default),
 //! `robust-stop` stopping at each (`ma-agent fly --stop-at-waypoints`), `wpnav` (the
-//! ArduPilot-like baseline, `crate::wpnav`) and `pursuit`; with `--pass-tables` also
-//! `robust-pass`, each mission with its own pass-through tables (`crate::pass_tables`).
+//! ArduPilot-like baseline, `agent::wpnav`) and `pursuit`; with `--pass-tables` also
+//! `robust-pass`, each mission with its own pass-through tables (`agent::pass_tables`).
 //! Per flight: the mission time, the worst miss (the true position's closest approach to
 //! each waypoint while it was active; a waypoint is missed beyond its radius), and the
 //! predicted time (the sum of the table's time-to-go at each leg's start).
 
-use crate::eval::{start, stats, to_estimate, velocity_command, Case, Trace, CONTROL_DT_S};
-use crate::guidance::{Activity, Guidance, Leg};
+use crate::scenarios::{start, stats, to_estimate, velocity_command, Case, Trace, CONTROL_DT_S};
 use crate::stats::{mean_difference_ci, wilcoxon};
-use crate::wpnav::WpnavParams;
+use agent::guidance::{Activity, Guidance, Leg};
+use agent::wpnav::WpnavParams;
 use anyhow::{Context, Result};
 use automaton::plan::Goal;
 use automaton::{Library, Policy};
@@ -82,7 +82,7 @@ pub fn mission_cases(seeds: u64) -> Vec<MissionCase> {
             MissionCase {
                 seed,
                 waypoints,
-                disturbances: crate::eval::paper_disturbances(w, from),
+                disturbances: crate::scenarios::paper_disturbances(w, from),
             }
         })
         .collect()
@@ -192,10 +192,10 @@ pub fn families(
     nominal: &Policy,
     robust: &Policy,
     cases: &[MissionCase],
-) -> Result<(crate::pass_tables::Family, crate::pass_tables::Family)> {
+) -> Result<(agent::pass_tables::Family, agent::pass_tables::Family)> {
     let legs: Vec<Vec<Leg>> = cases.iter().map(|c| legs_of(c, true)).collect();
     let family = |base: &Policy, name: &str| {
-        crate::pass_tables::Family::for_missions(
+        agent::pass_tables::Family::for_missions(
             lib,
             base,
             legs.iter().map(Vec::as_slice),
@@ -307,7 +307,7 @@ pub fn run(
             }
             if pass_tables {
                 let legs = legs_of(c, true);
-                let tables = crate::pass_tables::build(lib, robust, &legs, false)?;
+                let tables = agent::pass_tables::build(lib, robust, &legs, false)?;
                 let refs = tables.iter().map(Option::as_ref).collect();
                 let g = Guidance::new(robust, lib, legs, CONTROL_DT_S).with_pass_tables(refs);
                 rows.push(fly_legs(c, lib, g, "robust-pass", None)?);

@@ -14,7 +14,7 @@ pub struct MavlinkFlight {
 }
 
 /// `eval --mavlink K`: the first `k` seeds of the paper scenario flown through the real
-/// MAVLink path: for each seed and table policy, `ma-agent fly` (this executable) with the
+/// MAVLink path: for each seed and table policy, `ma-agent fly` (the binary beside this one) with the
 /// bundled `xcell-sim` over loopback TCP at `speedup`, started airborne at 3 m/s north with
 /// the seed's wind, turbulence and parameter spread (a `.sim.toml` sidecar), the paper's
 /// example mission. Returns the flights; [`mavlink_report`] compares them with the
@@ -26,7 +26,15 @@ pub fn mavlink_sample(
     speedup: f64,
     work: &Path,
 ) -> Result<Vec<MavlinkFlight>> {
-    let exe = std::env::current_exe().context("locating ma-agent")?;
+    // `ma-agent` is installed or built beside `ma-eval`.
+    let exe = std::env::current_exe()
+        .context("locating ma-eval")?
+        .with_file_name(format!("ma-agent{}", std::env::consts::EXE_SUFFIX));
+    anyhow::ensure!(
+        exe.is_file(),
+        "--mavlink flies `ma-agent fly`: no {} beside ma-eval",
+        exe.display()
+    );
     // The shipped mission, built in so an installed binary needs no checkout.
     let text = include_str!("../../../missions/paper-example.waypoints");
     std::fs::create_dir_all(work).with_context(|| format!("creating {}", work.display()))?;
@@ -40,7 +48,7 @@ pub fn mavlink_sample(
         let speed = w[0].hypot(w[1]);
         // The wind blows FROM the opposite of its velocity.
         let from_deg = (-w[1]).atan2(-w[0]).to_degrees().rem_euclid(360.0);
-        let side = crate::fly::SimSidecar {
+        let side = agent::fly::SimSidecar {
             airborne: Some("0,0,10,0,3".into()),
             seed: Some(case.seed),
             wind: Some(format!("{speed:.4},{from_deg:.2}")),
