@@ -224,23 +224,9 @@ fn trim_run(
     means.blocks().to_vec()
 }
 
-/// One maneuver execution: (T_p, dx, dy, dpsi_rad), or None if it did not settle
-/// ([`automaton::steady::Settle`] on the true state at every step).
-fn maneuver_run(
-    cfg: &CampaignConfig,
-    start: &State,
-    from: &VelocityCommand,
-    to: &VelocityCommand,
-    band: Band,
-    seed: u64,
-) -> Option<[f64; 4]> {
-    let (e, poses) = maneuver_trace(cfg, start, from, to, band, seed)?;
-    let pose = poses[e];
-    Some([(e + 1) as f64 * DT_S, pose[0], pose[1], pose[2]])
-}
-
-/// [`maneuver_run`]'s flight: the settling step and the pose (dx, dy, dpsi in the heading
-/// frame at the step) after every step flown, up to the settling decision.
+/// One maneuver execution ([`automaton::steady::Settle`] on the true state at every step):
+/// the settling step and the pose (dx, dy, dpsi in the heading frame at the step) after
+/// every step flown, up to the settling decision; None if it did not settle.
 fn maneuver_trace(
     cfg: &CampaignConfig,
     start: &State,
@@ -362,14 +348,18 @@ pub fn characterize(
             let (id, from, to) = (cm.id, cm.from, cm.to);
             let (a, b) = (trim_of(from), trim_of(to));
             let band = Band::of(b, &cfg.rules());
-            let out = maneuver_run(
+            let out = maneuver_trace(
                 cfg,
                 &starts[&from],
                 &command(a.u_cmd, a.v_cmd, a.r_cmd, cfg),
                 &command(b.u_cmd, b.v_cmd, b.r_cmd, cfg),
                 band,
                 run_seed(cfg.seed, 2, id, run),
-            );
+            )
+            .map(|(e, poses)| {
+                let p = poses[e];
+                [(e + 1) as f64 * DT_S, p[0], p[1], p[2]]
+            });
             tick();
             out
         })
