@@ -134,8 +134,16 @@ pub const ENVELOPE_FORWARD_M_S: [f64; 8] = [0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 1
 /// Largest bank of the envelope's coordinated turns, rad (30 deg: the ANGLE_MAX of the
 /// simulated vehicle, less room for the velocity loop).
 pub const ENVELOPE_MAX_BANK_RAD: f64 = 0.4;
-/// Turn rates of the envelope's turns, rad/s, before the bank limit.
-pub const ENVELOPE_TURN_RATES_RAD_S: [f64; 2] = [0.2, 1.2];
+/// Turn rates of the envelope's turns, rad/s, before the bank limit. The fast one is
+/// 1.5 rad/s (86 deg/s), inside ArduPilot's default ATC_RATE_Y_MAX of 90 deg/s: against
+/// 1.2 rad/s, the 200-seed mission scenario (`ma-agent eval --scenario missions --library
+/// envelope --pass-family`) flies 0.27 s faster with the pass-through family [-0.02, 0.54]
+/// and 0.58 s [0.20, 0.96] with the look-ahead.
+pub const ENVELOPE_TURN_RATES_RAD_S: [f64; 2] = [0.2, 1.5];
+/// From 3 m/s on the fast turn is at most the paper's sharp turn, 1.2 rad/s: at 3 m/s the
+/// bank limit alone would allow 1.38 rad/s, whose entry does not settle in every run with
+/// the attitude gains doubled (the margin `autopilot` states).
+pub const ENVELOPE_FAST_TURN_FROM_3_M_S_RAD_S: f64 = 1.2;
 
 impl Catalog {
     /// The paper's catalogue ([`TRIMS`], [`MANEUVERS`]): the reproduction's library.
@@ -166,8 +174,8 @@ impl Catalog {
 
     /// The full-envelope catalogue for users: hover; forward trims from a 0.2 m/s creep to
     /// 10 m/s ([`ENVELOPE_FORWARD_M_S`]); backward and sideways at 1 m/s and sideways creeps;
-    /// turns on the spot at 0.2 and 1.2 rad/s; coordinated turns left and right at 1, 3, 5,
-    /// 7 and 10 m/s, at 0.2 and 1.2 rad/s where the bank stays under
+    /// turns on the spot at 0.2 and 1.5 rad/s; coordinated turns left and right at 1, 3, 5,
+    /// 7 and 10 m/s, at 0.2 and 1.5 rad/s where the bank stays under
     /// [`ENVELOPE_MAX_BANK_RAD`] (else at the bank limit, r = g tan(bank) / u, and once).
     /// Maneuvers: up and down the forward ladder one step, and two steps from 1 m/s up;
     /// hover to every speed, every speed to hover, each turn from and to the straight trim
@@ -198,8 +206,8 @@ impl Catalog {
             add("left sideways creep at 0.2 m/s".into(), 0.0, -0.2, 0.0),
             add("right turn on the spot".into(), 0.0, 0.0, 0.2),
             add("left turn on the spot".into(), 0.0, 0.0, -0.2),
-            add("fast right turn on the spot".into(), 0.0, 0.0, 1.2),
-            add("fast left turn on the spot".into(), 0.0, 0.0, -1.2),
+            add("fast right turn on the spot".into(), 0.0, 0.0, 1.5),
+            add("fast left turn on the spot".into(), 0.0, 0.0, -1.5),
         ];
         // Coordinated turns: (trim id, straight trim id at the same speed).
         let mut turns: Vec<(u32, u32)> = Vec::new();
@@ -208,9 +216,14 @@ impl Catalog {
                 continue;
             }
             let r_bank = (9.81 * ENVELOPE_MAX_BANK_RAD.tan() / u * 100.0).floor() / 100.0;
+            let cap = if u >= 3.0 {
+                ENVELOPE_FAST_TURN_FROM_3_M_S_RAD_S
+            } else {
+                f64::INFINITY
+            };
             let mut rates: Vec<f64> = ENVELOPE_TURN_RATES_RAD_S
                 .iter()
-                .map(|&r| r.min(r_bank))
+                .map(|&r| r.min(r_bank).min(cap))
                 .collect();
             rates.dedup();
             for r in rates {
