@@ -29,3 +29,9 @@ def test_installed_agent_flies_from_an_empty_directory(tmp_path):
     assert out["reached"] and out["final_error_m"] <= 0.5, out
     assert os.listdir(work) == sorted(os.listdir(work)) and set(os.listdir(work)) == {
         "example.waypoints", "example.sim.toml"}, "nothing written into the working directory"
+    # `ma-agent eval` runs the ma-eval beside it; installed alone, it says how to get it.
+    env_no_eval = dict(env, PATH="/usr/bin:/bin")
+    proc = subprocess.run([str(exe), "eval", "--seeds", "1"], cwd=work, capture_output=True, text=True,
+                          timeout=60, env=env_no_eval)
+    assert proc.returncode == 1 and "ma-eval" in proc.stderr and "cargo install --path eval" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
