@@ -233,11 +233,23 @@ impl CostTable {
         out
     }
 
-    /// Writes atomically (temporary file, then rename).
+    /// Writes atomically: a temporary file of this writer's own (process id and a
+    /// per-process counter), then a rename over `path`. Writers racing for the same path
+    /// (two agents starting on a cold cache) each rename a complete file, and the last
+    /// one wins; with a shared temporary name the second rename found it gone.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        let tmp = path.with_extension("tmp");
-        std::fs::write(&tmp, self.to_bytes())?;
-        std::fs::rename(&tmp, path)
+        static WRITER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = WRITER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(format!(".{}-{n}.tmp", std::process::id()));
+        let tmp = std::path::PathBuf::from(tmp);
+        if let Err(e) = std::fs::write(&tmp, self.to_bytes()) {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e);
+        }
+        std::fs::rename(&tmp, path).inspect_err(|_| {
+            let _ = std::fs::remove_file(&tmp);
+        })
     }
 
     pub fn load(path: &Path) -> Result<CostTable, TableError> {

@@ -63,6 +63,31 @@ fn round_trip_is_exact() {
     assert_eq!(back.to_bytes(), t.to_bytes());
 }
 
+/// Writers racing for one cache file (two agents starting on a cold cache, or parallel
+/// tests) all succeed, and the file left is a complete table: with a shared temporary
+/// name, the second rename failed with "No such file or directory".
+#[test]
+fn concurrent_saves_of_one_table_all_succeed() {
+    let lib = samples();
+    let t = table(&lib);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("x.mat");
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..8)
+            .map(|_| s.spawn(|| (0..20).try_for_each(|_| t.save(&p))))
+            .collect();
+        for h in handles {
+            h.join().unwrap().expect("every save succeeds");
+        }
+    });
+    assert_eq!(
+        CostTable::load_for(&p, &lib).unwrap().to_bytes(),
+        t.to_bytes()
+    );
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "no temporary file left behind");
+}
+
 /// The header's floats come back bit for bit, also those with no short decimal form (the
 /// full-envelope library's extension speed, 10.000000199999999 m/s): the table cache compares headers,
 /// and a last-bit difference rebuilt the default table on every flight.
