@@ -250,8 +250,10 @@ pub fn maneuver_row(
     end: &Trim,
     min_duration_s: f64,
 ) -> Maneuver {
-    let (mean_t, _) = mean_and_max_dev(&runs.iter().map(|r| [r[0]]).collect::<Vec<_>>());
-    let duration = round(mean_t[0].max(min_duration_s), 3);
+    // The same sum as `mean_and_max_dev`, so the rounded duration is unchanged.
+    let n = runs.len() as f64;
+    let mean_t: f64 = runs.iter().map(|r| r[0] / n).sum();
+    let duration = round(mean_t.max(min_duration_s), 3);
     let referred: Vec<[f64; 4]> = runs
         .iter()
         .map(|&r| {
