@@ -212,6 +212,9 @@ impl<'a> Supervisor<'a> {
         let o = self.guidance.step(&est);
         if let Some(mut r) = o.reached {
             r.index += self.skip;
+            // Journal first, line second: a kill right after the line (a user reading
+            // "reached") leaves the journal saying so.
+            out.push(Action::Reached(r));
             out.push(Action::Say(format!(
                 "waypoint {}/{} reached in {:.2} s (table predicted {:.2} s), error {:.2} m",
                 r.index + 1,
@@ -220,7 +223,6 @@ impl<'a> Supervisor<'a> {
                 r.predicted_time_s,
                 r.error_m
             )));
-            out.push(Action::Reached(r));
             self.results.push(r);
         }
         if o.activity == Activity::Done {
@@ -395,9 +397,15 @@ mod tests {
         let mut s = Supervisor::new(Guidance::pursuit(&lib, legs(), 0.05), &lib, 1, 2, 300.0);
         let mut reached = None;
         for k in 0..40 {
-            for a in s.on(state(10.0 + 0.05 * k as f64, 20.0, true, 0.5)) {
+            let actions = s.on(state(10.0 + 0.05 * k as f64, 20.0, true, 0.5));
+            for (i, a) in actions.iter().enumerate() {
                 if let Action::Reached(r) = a {
                     reached = Some(r.index);
+                    // The journal is written before the line a user (or a script) reads.
+                    let said = actions
+                        .iter()
+                        .position(|a| matches!(a, Action::Say(l) if l.contains("reached")));
+                    assert!(said.is_some_and(|p| p > i), "{actions:?}");
                 }
             }
             if s.finished() {
