@@ -1,12 +1,30 @@
 //! `--policy wpnav`: an ArduPilot-like waypoint-navigation baseline, so that the table
 //! policies are compared with what an ArduCopter user would fly on the same vehicle
-//! (issue 11). Built from ArduPilot's documented parameters (AC_WPNav: WPNAV_SPEED,
-//! WPNAV_ACCEL, WPNAV_RADIUS; yaw to the next waypoint, WP_YAW_BEHAVIOR = 2, at
-//! ATC_RATE_Y_MAX), not from its S-curve code: straight at the waypoint at up to
-//! WPNAV_SPEED, with the speed that lets it slow down at WPNAV_ACCEL to a corner speed
-//! at the waypoint (to a stop at the last one), an intermediate waypoint done within
-//! WPNAV_RADIUS (ArduPilot too moves on to the next segment there, whatever the
-//! mission's acceptance radius), the last reached in hover inside its radius.
+//! (issue 11). It follows ArduPilot's AUTO waypoint navigation as AC_WPNav and
+//! AP_Math/SCurve implement it (read from ArduPilot's source, not copied):
+//!
+//! - Each leg is a rest-to-rest jerk-limited ("S-curve") speed profile along the straight
+//!   line to the waypoint, limited by WPNAV_SPEED, WPNAV_ACCEL and WPNAV_JERK ([`SCurve`]).
+//! - At an intermediate waypoint without a delay ("fast waypoint") the next leg's profile
+//!   starts while this one decelerates, so that the two add up to a blended corner: it
+//!   starts once this leg is decelerating, will end before the next has finished
+//!   accelerating, and the blended state at the turn's mid point is within WPNAV_RADIUS of
+//!   the waypoint, slower than both legs' speed limits and under the cornering
+//!   acceleration WPNAV_ACCEL_C (0: twice WPNAV_ACCEL) ([`Track`]). The waypoint is done
+//!   once the next leg has run for as long as this one had left (half-way through the
+//!   turn), wherever the vehicle is: ArduPilot too moves on there, whatever the mission's
+//!   acceptance radius.
+//! - The target's time runs slower when the vehicle falls behind it (AC_WPNav's track
+//!   scaler, time constant WPNAV_ACCEL / WPNAV_JERK), and the vehicle is commanded the
+//!   target's velocity plus PSC_POSXY_P times the position error (AC_PosControl's
+//!   feed-forward and position loop), nose along the target's velocity (WP_YAW_BEHAVIOR
+//!   2, at most ATC_RATE_Y_MAX).
+//!
+//! Simplification: ArduPilot's jerk phases are raised-cosine (snap-limited, about 0.3 s
+//! of ramp at the defaults); ours are constant-jerk, so this baseline is a little faster
+//! than ArduPilot, never slower.
+
+use automaton::frame::wrap_pi;
 
 /// The baseline's parameters, ArduCopter's defaults.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -15,8 +33,14 @@ pub struct WpnavParams {
     pub speed_m_s: f64,
     /// WPNAV_ACCEL, m/s^2 (ArduCopter 4.x: 250 cm/s^2).
     pub accel_m_s2: f64,
+    /// WPNAV_JERK, m/s^3 (ArduCopter 4.1 on: 1 m/s^3).
+    pub jerk_m_s3: f64,
+    /// WPNAV_ACCEL_C, m/s^2 (ArduCopter: 0, meaning twice WPNAV_ACCEL).
+    pub corner_accel_m_s2: f64,
     /// WPNAV_RADIUS, m (ArduCopter: 200 cm).
     pub radius_m: f64,
+    /// PSC_POSXY_P, 1/s (ArduCopter: 1).
+    pub pos_p_1_s: f64,
     /// Yaw-rate limit, rad/s (our ATC_RATE_Y_MAX, 90 deg/s).
     pub yaw_rate_rad_s: f64,
 }
@@ -26,7 +50,10 @@ impl Default for WpnavParams {
         WpnavParams {
             speed_m_s: 10.0,
             accel_m_s2: 2.5,
+            jerk_m_s3: 1.0,
+            corner_accel_m_s2: 5.0,
             radius_m: 2.0,
+            pos_p_1_s: 1.0,
             yaw_rate_rad_s: 90f64.to_radians(),
         }
     }
@@ -42,49 +69,334 @@ impl WpnavParams {
     }
 }
 
-/// Heading gain toward the waypoint, 1/s.
+/// Heading gain toward the target's direction of travel, 1/s.
 const YAW_GAIN: f64 = 2.0;
 
-/// Speed to arrive at the waypoint with: a stop at the last one, else the speed at which a
-/// turn of `turn_rad` fits the corner radius at WPNAV_ACCEL (v^2 (1 - cos turn) = a R).
-pub fn corner_speed_m_s(p: &WpnavParams, turn_rad: Option<f64>) -> f64 {
-    match turn_rad {
-        None => 0.0,
-        Some(t) => {
-            let bend = (1.0 - t.cos()).max(0.05);
-            (p.accel_m_s2 * p.radius_m / bend).sqrt().min(p.speed_m_s)
-        }
+/// A rest-to-rest jerk-limited speed profile over a straight leg: seven constant-jerk
+/// phases (jerk up, constant acceleration, jerk down, cruise, and the mirror image),
+/// with speed, acceleration and jerk at most the limits. Pure; no allocation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SCurve {
+    length_m: f64,
+    /// Per phase: start time (s), jerk (m/s^3), and the state at its start (position m,
+    /// speed m/s, acceleration m/s^2).
+    start_s: [f64; 8],
+    jerk: [f64; 7],
+    state: [[f64; 3]; 8],
+}
+
+/// Jerk and constant-acceleration phase durations to reach `v` from rest (or stop from it)
+/// with acceleration `a` and jerk `j`: (t_jerk, t_accel).
+fn ramp_s(v: f64, a: f64, j: f64) -> (f64, f64) {
+    if v * j >= a * a {
+        (a / j, v / a - a / j)
+    } else {
+        ((v / j).sqrt(), 0.0)
     }
 }
 
-/// Body-frame set-point (forward, right, yaw rate) toward a waypoint at distance `d_m`
-/// and relative bearing `b_rad`, arriving at `arrive_m_s`; sideways speed limited to
-/// `v_side_max_m_s` (the vehicle flies nose first).
-pub fn setpoint(
+/// Distance covered while reaching `v` from rest: the ramp is symmetric in time, so the
+/// mean speed is v / 2.
+fn ramp_m(v: f64, a: f64, j: f64) -> f64 {
+    let (tj, ta) = ramp_s(v, a, j);
+    0.5 * v * (2.0 * tj + ta)
+}
+
+impl SCurve {
+    /// The fastest profile over `length_m` within the limits: cruise at `speed_m_s` if the
+    /// leg is long enough, else the peak speed at which accelerating and stopping fill it.
+    pub fn new(length_m: f64, speed_m_s: f64, accel_m_s2: f64, jerk_m_s3: f64) -> Self {
+        let (a, j) = (accel_m_s2, jerk_m_s3);
+        let length_m = length_m.max(0.0);
+        let peak = if 2.0 * ramp_m(speed_m_s, a, j) <= length_m {
+            speed_m_s
+        } else {
+            // 2 ramp_m(v) grows with v: bisect for 2 ramp_m(v) = L.
+            let (mut lo, mut hi) = (0.0, speed_m_s);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if 2.0 * ramp_m(mid, a, j) > length_m {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            lo
+        };
+        let (tj, ta) = ramp_s(peak, a, j);
+        let cruise_s = if peak > 0.0 {
+            (length_m - 2.0 * ramp_m(peak, a, j)).max(0.0) / peak
+        } else {
+            0.0
+        };
+        let durations = [tj, ta, tj, cruise_s, tj, ta, tj];
+        let jerk = [j, 0.0, -j, 0.0, -j, 0.0, j];
+        let mut start_s = [0.0; 8];
+        let mut state = [[0.0; 3]; 8];
+        for k in 0..7 {
+            start_s[k + 1] = start_s[k] + durations[k];
+            state[k + 1] = integrate(state[k], jerk[k], durations[k]);
+        }
+        SCurve {
+            length_m,
+            start_s,
+            jerk,
+            state,
+        }
+    }
+
+    pub fn length_m(&self) -> f64 {
+        self.length_m
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        self.start_s[7]
+    }
+
+    /// When the acceleration ends (cruise or deceleration begins), s.
+    pub fn accel_end_s(&self) -> f64 {
+        self.start_s[3]
+    }
+
+    /// When the deceleration begins, s.
+    pub fn decel_start_s(&self) -> f64 {
+        self.start_s[4]
+    }
+
+    /// Position along the leg (m), speed (m/s) and acceleration (m/s^2) at time `t_s`.
+    pub fn at(&self, t_s: f64) -> [f64; 3] {
+        if t_s <= 0.0 {
+            return [0.0; 3];
+        }
+        if t_s >= self.duration_s() {
+            return [self.length_m, 0.0, 0.0];
+        }
+        let k = (0..7).rev().find(|&k| t_s >= self.start_s[k]).unwrap_or(0);
+        let [s, v, a] = integrate(self.state[k], self.jerk[k], t_s - self.start_s[k]);
+        [s.min(self.length_m), v.max(0.0), a]
+    }
+}
+
+/// State (position, speed, acceleration) after `dt` at constant jerk `j`.
+fn integrate([s, v, a]: [f64; 3], j: f64, dt: f64) -> [f64; 3] {
+    [
+        s + v * dt + a * dt * dt / 2.0 + j * dt * dt * dt / 6.0,
+        v + a * dt + j * dt * dt / 2.0,
+        a + j * dt,
+    ]
+}
+
+/// The target's position (north, east), m, velocity, m/s, and acceleration, m/s^2.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Target {
+    pub pos: [f64; 2],
+    pub vel: [f64; 2],
+    pub accel: [f64; 2],
+}
+
+#[derive(Clone, Copy, Debug)]
+struct TrackLeg {
+    dir: [f64; 2],
+    curve: SCurve,
+    /// Track time at which this leg's profile starts; None: not yet.
+    start_s: Option<f64>,
+    /// Whether the next leg may start before this one ends (a fast waypoint).
+    fast: bool,
+}
+
+/// The position target along a chain of legs: the sum of every started leg's S-curve
+/// along its own direction, each next leg started by ArduPilot's corner rule (see the
+/// module's doc). The chain ends at the first waypoint that is not fast (a hold, or the
+/// mission's last).
+#[derive(Clone, Debug)]
+pub struct Track {
+    origin: [f64; 2],
+    legs: Vec<TrackLeg>,
+    t_s: f64,
+    scale: f64,
+    params: WpnavParams,
+}
+
+impl Track {
+    /// From `from` (north, east) through `waypoints`: (north, east) and whether it is a
+    /// fast waypoint. The first leg starts now.
+    pub fn new(from: [f64; 2], waypoints: &[([f64; 2], bool)], params: WpnavParams) -> Self {
+        let mut prev = from;
+        let mut legs = Vec::with_capacity(waypoints.len());
+        for &(wp, fast) in waypoints {
+            let (dn, de) = (wp[0] - prev[0], wp[1] - prev[1]);
+            let length = dn.hypot(de);
+            let dir = if length > 1e-9 {
+                [dn / length, de / length]
+            } else {
+                [0.0, 0.0]
+            };
+            legs.push(TrackLeg {
+                dir,
+                curve: SCurve::new(
+                    length,
+                    params.speed_m_s,
+                    params.accel_m_s2,
+                    params.jerk_m_s3,
+                ),
+                start_s: None,
+                fast,
+            });
+            prev = wp;
+        }
+        if let Some(first) = legs.first_mut() {
+            first.start_s = Some(0.0);
+        }
+        Track {
+            origin: from,
+            legs,
+            t_s: 0.0,
+            scale: 1.0,
+            params,
+        }
+    }
+
+    /// The summed target at track time `t_s`.
+    fn target_at(&self, t_s: f64) -> Target {
+        let mut out = Target {
+            pos: self.origin,
+            ..Target::default()
+        };
+        for leg in &self.legs {
+            let Some(t0) = leg.start_s else { break };
+            let [s, v, a] = leg.curve.at(t_s - t0);
+            for i in 0..2 {
+                out.pos[i] += leg.dir[i] * s;
+                out.vel[i] += leg.dir[i] * v;
+                out.accel[i] += leg.dir[i] * a;
+            }
+        }
+        out
+    }
+
+    /// The target now.
+    pub fn target(&self) -> Target {
+        self.target_at(self.t_s)
+    }
+
+    /// Advances the target by `dt_s` of vehicle time, slowed when the vehicle at `pos`,
+    /// `vel` (north, east) lags behind it, and starts the next leg when the corner rule
+    /// allows; returns the new target.
+    pub fn advance(&mut self, dt_s: f64, pos: [f64; 2], vel: [f64; 2]) -> Target {
+        let now = self.target();
+        let speed = now.vel[0].hypot(now.vel[1]);
+        let scale = if speed > 1e-6 {
+            let dir = [now.vel[0] / speed, now.vel[1] / speed];
+            let error = (now.pos[0] - pos[0]) * dir[0] + (now.pos[1] - pos[1]) * dir[1];
+            let along = vel[0] * dir[0] + vel[1] * dir[1];
+            (0.05 + (along - self.params.pos_p_1_s * error) / speed).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let tc_s = self.params.accel_m_s2 / self.params.jerk_m_s3;
+        self.scale += (scale - self.scale) * (dt_s / tc_s).min(1.0);
+        self.t_s += dt_s.max(0.0) * self.scale;
+        self.start_next_leg();
+        self.target()
+    }
+
+    /// ArduPilot's corner rule (SCurve::advance_target_along_track) for the last started
+    /// leg, if it is fast and the next has not started.
+    fn start_next_leg(&mut self) {
+        let Some(k) = self.legs.iter().rposition(|l| l.start_s.is_some()) else {
+            return;
+        };
+        if !self.legs[k].fast || k + 1 >= self.legs.len() {
+            return;
+        }
+        let (this, next) = (self.legs[k], self.legs[k + 1]);
+        let elapsed = self.t_s - this.start_s.unwrap_or(0.0);
+        let remaining = this.curve.duration_s() - elapsed;
+        if elapsed < this.curve.decel_start_s() || remaining > next.curve.accel_end_s() {
+            return;
+        }
+        // The blended state at the turn's mid point, relative to the waypoint.
+        let [s1, v1, a1] = this.curve.at(elapsed + 0.5 * remaining);
+        let [s2, v2, a2] = next.curve.at(0.5 * remaining);
+        let blend = |x1: f64, x2: f64| {
+            let n = this.dir[0] * x1 + next.dir[0] * x2;
+            let e = this.dir[1] * x1 + next.dir[1] * x2;
+            n.hypot(e)
+        };
+        let pos = blend(s1 - this.curve.length_m(), s2);
+        let vel = blend(v1, v2);
+        let accel = blend(a1, a2);
+        let speed_limit = self.params.speed_m_s;
+        if pos < self.params.radius_m && vel < speed_limit && accel < self.params.corner_accel_m_s2
+        {
+            self.legs[k + 1].start_s = Some(self.t_s);
+        }
+    }
+
+    /// Whether leg `k` is done: its profile ended, or the next leg has run for as long as
+    /// this one had left when it started (half-way through the turn).
+    pub fn leg_done(&self, k: usize) -> bool {
+        let Some(t0) = self.legs.get(k).and_then(|l| l.start_s) else {
+            return false;
+        };
+        let end = t0 + self.legs[k].curve.duration_s();
+        match self.legs.get(k + 1).and_then(|l| l.start_s) {
+            Some(t1) => self.t_s - t1 >= end - self.t_s,
+            None => self.t_s >= end,
+        }
+    }
+
+    /// Track time left until leg `k`'s profile ends (its whole duration if not started).
+    pub fn remaining_s(&self, k: usize) -> f64 {
+        let Some(leg) = self.legs.get(k) else {
+            return 0.0;
+        };
+        match leg.start_s {
+            Some(t0) => (t0 + leg.curve.duration_s() - self.t_s).max(0.0),
+            None => leg.curve.duration_s(),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.legs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.legs.is_empty()
+    }
+}
+
+/// Body-frame set-point (forward, right, yaw rate) for the vehicle at `pos`, heading
+/// `heading_rad`, to follow `target`: the target's velocity plus PSC_POSXY_P times the
+/// position error, at most WPNAV_SPEED, turned into the heading frame; the nose turns
+/// toward the target's direction of travel (held below 5 % of WPNAV_SPEED, as
+/// AC_PosControl does), with the turn's own rate fed forward.
+pub fn follow(
     p: &WpnavParams,
-    d_m: f64,
-    b_rad: f64,
-    arrive_m_s: f64,
-    v_side_max_m_s: f64,
+    target: &Target,
+    pos: [f64; 2],
+    heading_rad: f64,
 ) -> (f64, f64, f64) {
-    let stop_m = if arrive_m_s > 0.0 { p.radius_m } else { 0.0 };
-    let speed = (arrive_m_s * arrive_m_s + 2.0 * p.accel_m_s2 * (d_m - stop_m).max(0.0))
-        .sqrt()
-        .min(p.speed_m_s);
-    // Near the last waypoint: slow down to stop on it rather than circle it.
-    let speed = if arrive_m_s == 0.0 {
-        speed.min(d_m)
+    let mut vn = target.vel[0] + p.pos_p_1_s * (target.pos[0] - pos[0]);
+    let mut ve = target.vel[1] + p.pos_p_1_s * (target.pos[1] - pos[1]);
+    let speed = vn.hypot(ve);
+    if speed > p.speed_m_s {
+        vn *= p.speed_m_s / speed;
+        ve *= p.speed_m_s / speed;
+    }
+    let (s, c) = heading_rad.sin_cos();
+    let u = vn * c + ve * s;
+    let v = -vn * s + ve * c;
+    let [tvn, tve] = target.vel;
+    let tspeed2 = tvn * tvn + tve * tve;
+    let r = if tspeed2.sqrt() > 0.05 * p.speed_m_s {
+        let course = tve.atan2(tvn);
+        let course_rate = (tvn * target.accel[1] - tve * target.accel[0]) / tspeed2;
+        course_rate + YAW_GAIN * wrap_pi(course - heading_rad)
     } else {
-        speed
-    };
-    let u = speed * b_rad.cos();
-    let v = (speed * b_rad.sin()).clamp(-v_side_max_m_s, v_side_max_m_s);
-    let r = if d_m < 1.0 {
         0.0
-    } else {
-        (YAW_GAIN * b_rad).clamp(-p.yaw_rate_rad_s, p.yaw_rate_rad_s)
     };
-    (u, v, r)
+    (u, v, r.clamp(-p.yaw_rate_rad_s, p.yaw_rate_rad_s))
 }
 
 #[cfg(test)]
@@ -92,20 +404,125 @@ mod tests {
     use super::*;
 
     #[test]
-    fn slows_to_the_corner_and_stops_at_the_last() {
+    fn a_long_leg_ramps_to_wpnav_speed_within_the_accel_and_jerk_limits() {
         let p = WpnavParams::default();
-        // A 90 degree corner: v^2 = a R = 5.
+        let c = SCurve::new(100.0, p.speed_m_s, p.accel_m_s2, p.jerk_m_s3);
+        // 0 to 10 m/s at 2.5 m/s^2 and 1 m/s^3: 2.5 s of jerk, 1.5 s at 2.5 m/s^2, 2.5 s.
+        assert!((c.accel_end_s() - 6.5).abs() < 1e-9, "{}", c.accel_end_s());
+        let end = c.at(c.duration_s());
+        assert_eq!(end, [100.0, 0.0, 0.0]);
+        let (mut v_max, mut a_max, mut prev) = (0.0f64, 0.0f64, c.at(0.0));
+        let dt = 0.01;
+        for k in 1..=(c.duration_s() / dt) as usize {
+            let x = c.at(k as f64 * dt);
+            v_max = v_max.max(x[1]);
+            a_max = a_max.max(x[2].abs());
+            assert!(x[0] >= prev[0] - 1e-9, "never backward");
+            assert!(
+                (x[2] - prev[2]).abs() <= p.jerk_m_s3 * dt + 1e-9,
+                "jerk limit"
+            );
+            prev = x;
+        }
+        assert!((v_max - 10.0).abs() < 1e-6 && (a_max - 2.5).abs() < 1e-6);
+        // 32.5 m to reach 10 m/s, as much to stop, 35 m at 10 m/s.
         assert!(
-            (corner_speed_m_s(&p, Some(std::f64::consts::FRAC_PI_2)) - 5f64.sqrt()).abs() < 1e-9
+            (c.duration_s() - (13.0 + 3.5)).abs() < 1e-6,
+            "{}",
+            c.duration_s()
         );
-        assert_eq!(corner_speed_m_s(&p, Some(0.0)), p.speed_m_s);
-        // Far away: WPNAV_SPEED; at the last waypoint: nothing.
-        assert_eq!(setpoint(&p, 100.0, 0.0, 0.0, 1.0).0, p.speed_m_s);
-        assert_eq!(setpoint(&p, 0.0, 0.0, 0.0, 1.0).0, 0.0);
-        // 5 m before a stop: sqrt(2 a d) = 5 m/s, but never more than the distance.
-        assert!((setpoint(&p, 5.0, 0.0, 0.0, 1.0).0 - 5.0).abs() < 1e-9);
-        // Goal abeam: turns toward it at the rate limit, sideways speed limited.
-        let (_, v, r) = setpoint(&p, 20.0, std::f64::consts::FRAC_PI_2, 0.0, 1.0);
-        assert_eq!((v, r), (1.0, p.yaw_rate_rad_s));
+    }
+
+    #[test]
+    fn a_short_leg_peaks_below_wpnav_speed_and_ends_on_the_waypoint() {
+        let c = SCurve::new(24.0, 10.0, 2.5, 1.0);
+        // Jerk-limited only: v_peak^1.5 = L sqrt(j) / 2, 5.24 m/s, 9.16 s.
+        let peak = (0..1000)
+            .map(|k| c.at(k as f64 * 0.01)[1])
+            .fold(0.0, f64::max);
+        assert!((peak - 12f64.powf(2.0 / 3.0)).abs() < 0.01, "{peak}");
+        assert!((c.duration_s() - 4.0 * 12f64.powf(1.0 / 3.0)).abs() < 1e-3);
+        assert!((c.at(c.duration_s() - 1e-9)[0] - 24.0).abs() < 1e-6);
+        assert_eq!(SCurve::new(0.0, 10.0, 2.5, 1.0).duration_s(), 0.0);
+    }
+
+    /// Runs a track with the vehicle exactly on its target; returns the closest approach
+    /// to each waypoint and the time each leg was done.
+    fn run(track: &mut Track, waypoints: &[[f64; 2]]) -> (Vec<f64>, Vec<f64>) {
+        let mut closest = vec![f64::INFINITY; waypoints.len()];
+        let mut done = vec![f64::NAN; waypoints.len()];
+        let mut target = track.target();
+        let dt = 0.01;
+        for step in 0..10_000 {
+            target = track.advance(dt, target.pos, target.vel);
+            let accel = target.accel[0].hypot(target.accel[1]);
+            assert!(accel <= 2.0 * 2.5 + 1e-6, "corner acceleration {accel}");
+            for (k, w) in waypoints.iter().enumerate() {
+                closest[k] = closest[k].min((target.pos[0] - w[0]).hypot(target.pos[1] - w[1]));
+                if done[k].is_nan() && track.leg_done(k) {
+                    done[k] = step as f64 * dt;
+                }
+            }
+        }
+        (closest, done)
+    }
+
+    #[test]
+    fn a_corner_is_cut_inside_wpnav_radius_and_the_waypoint_is_done_mid_turn() {
+        let p = WpnavParams::default();
+        let wps = [[30.0, 0.0], [30.0, 30.0]];
+        let mut track = Track::new([0.0, 0.0], &[(wps[0], true), (wps[1], false)], p);
+        let (closest, done) = run(&mut track, &wps);
+        // The corner is cut (not flown through) but within WPNAV_RADIUS; the last is hit.
+        assert!(closest[0] > 0.1 && closest[0] < p.radius_m, "{closest:?}");
+        assert!(closest[1] < 1e-6);
+        // Faster than stopping at the corner: two rest-to-rest legs.
+        let stop_each = 2.0 * SCurve::new(30.0, 10.0, 2.5, 1.0).duration_s();
+        assert!(done[1] < stop_each - 1.0, "{done:?} against {stop_each}");
+        assert!(done[0] < done[1]);
+    }
+
+    #[test]
+    fn straight_on_through_a_waypoint_it_does_not_stop() {
+        let p = WpnavParams::default();
+        let wps = [[20.0, 0.0], [100.0, 0.0]];
+        let mut track = Track::new([0.0, 0.0], &[(wps[0], true), (wps[1], false)], p);
+        let mut target = track.target();
+        let mut slowest_after_start = f64::INFINITY;
+        for _ in 0..3000 {
+            target = track.advance(0.01, target.pos, target.vel);
+            if (5.0..95.0).contains(&target.pos[0]) {
+                slowest_after_start = slowest_after_start.min(target.vel[0]);
+            }
+        }
+        // It keeps more than half its speed through the collinear waypoint at 20 m.
+        assert!(slowest_after_start > 3.0, "{slowest_after_start}");
+    }
+
+    #[test]
+    fn a_lagging_vehicle_slows_the_target() {
+        let p = WpnavParams::default();
+        let mut track = Track::new([0.0, 0.0], &[([100.0, 0.0], false)], p);
+        for _ in 0..500 {
+            track.advance(0.01, [0.0, 0.0], [0.0, 0.0]);
+        }
+        // A vehicle that does not move holds the target within a few metres of it.
+        assert!(track.target().pos[0] < 3.0, "{:?}", track.target());
+    }
+
+    #[test]
+    fn follow_commands_the_target_velocity_and_turns_the_nose_along_it() {
+        let p = WpnavParams::default();
+        let t = Target {
+            pos: [0.0, 0.0],
+            vel: [0.0, 4.0],
+            accel: [0.0, 0.0],
+        };
+        // Heading north, target moving east: 4 m/s to the right, turning right.
+        let (u, v, r) = follow(&p, &t, [0.0, 0.0], 0.0);
+        assert!(u.abs() < 1e-9 && (v - 4.0).abs() < 1e-9 && r == p.yaw_rate_rad_s);
+        // 2 m behind the target: 2 m/s more, along the error.
+        let (u, v, _) = follow(&p, &t, [0.0, -2.0], std::f64::consts::FRAC_PI_2);
+        assert!((u - 6.0).abs() < 1e-9 && v.abs() < 1e-9);
     }
 }

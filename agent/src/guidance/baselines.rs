@@ -3,6 +3,7 @@
 //! (`crate::wpnav`).
 
 use super::*;
+use crate::wpnav::Track;
 
 /// Pursuit baseline: heading gain (1/s), turn-rate limit, alignment before flying forward,
 /// and the deceleration it plans its stop with (the velocity loop stops from 3 m/s in about
@@ -31,34 +32,48 @@ impl<'a> Guidance<'a> {
     pub(super) fn wpnav_step(&mut self, est: &Estimate, p: WpnavParams) -> Output {
         let leg = self.legs[self.leg];
         let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
-        let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
-        let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, d / p.speed_m_s));
+        let (d, _) = pose.relative_goal(leg.north_m, leg.east_m);
         if let Phase::Holding { until_s } = self.phase {
+            // After the hold the track starts again from where the vehicle is.
+            self.wpnav_track = None;
             return self.hold(est, d, until_s);
         }
-        let passes = self.passes();
+        let pos = [est.north_m, est.east_m];
+        let stale = self
+            .wpnav_track
+            .as_ref()
+            .is_none_or(|(first, _, track)| self.leg < *first || self.leg - first >= track.len());
+        if stale {
+            // From here through the waypoints flown without stopping, to the next stop.
+            let mut waypoints = Vec::new();
+            for k in self.leg..self.legs.len() {
+                let fast = self.leg_passes(k);
+                waypoints.push(([self.legs[k].north_m, self.legs[k].east_m], fast));
+                if !fast {
+                    break;
+                }
+            }
+            self.wpnav_track = Some((self.leg, est.t_s, Track::new(pos, &waypoints, p)));
+        }
+        let (first, last_t, track) = self.wpnav_track.as_mut().expect("built above");
+        let k = self.leg - *first;
+        let (s, c) = est.heading_rad.sin_cos();
+        let vel = [est.u_m_s * c - est.v_m_s * s, est.u_m_s * s + est.v_m_s * c];
+        let target = track.advance(est.t_s - *last_t, pos, vel);
+        *last_t = est.t_s;
+        let done = track.leg_done(k);
+        let remaining_s = track.remaining_s(k);
+        let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, remaining_s));
         let speed = est.u_m_s.hypot(est.v_m_s);
-        if !self.reached_this_step
-            && ((passes && d <= p.radius_m.max(leg.radius_m))
-                || (!passes && d <= leg.radius_m && speed < 0.2))
-        {
+        let reached = if self.passes() {
+            done
+        } else {
+            d <= leg.radius_m && speed < 0.2
+        };
+        if reached && !self.reached_this_step {
             return self.reach(est, d, t0, predicted);
         }
-        let turn = passes.then(|| {
-            let next = self.legs[self.leg + 1];
-            let (prev_n, prev_e) = (est.north_m, est.east_m);
-            let inbound = (leg.east_m - prev_e).atan2(leg.north_m - prev_n);
-            let outbound = (next.east_m - leg.east_m).atan2(next.north_m - leg.north_m);
-            automaton::frame::wrap_pi(outbound - inbound)
-        });
-        let arrive = crate::wpnav::corner_speed_m_s(&p, turn);
-        let v_side = self
-            .lib
-            .trims
-            .iter()
-            .map(|t| t.v_cmd.abs())
-            .fold(0.0, f64::max);
-        let (u, v, r) = crate::wpnav::setpoint(&p, d, b, arrive, v_side);
+        let (u, v, r) = crate::wpnav::follow(&p, &target, pos, est.heading_rad);
         Output {
             setpoint: Setpoint {
                 u_m_s: u,
@@ -69,7 +84,7 @@ impl<'a> Guidance<'a> {
             activity: Activity::Wpnav,
             leg: self.leg,
             distance_m: d,
-            time_to_go_s: d / p.speed_m_s,
+            time_to_go_s: remaining_s,
             reached: None,
         }
     }

@@ -156,6 +156,9 @@ pub struct Guidance<'a> {
     policy: Option<&'a Policy>,
     /// With no policy: the ArduPilot-like baseline's parameters, else pursuit.
     wpnav: Option<WpnavParams>,
+    /// The baseline's position target: (first leg it serves, vehicle time of its last
+    /// advance, the track).
+    wpnav_track: Option<(usize, f64, crate::wpnav::Track)>,
     lib: &'a Library,
     legs: Vec<Leg>,
     leg: usize,
@@ -259,6 +262,7 @@ impl<'a> Guidance<'a> {
         Self {
             policy,
             wpnav: None,
+            wpnav_track: None,
             lib,
             legs,
             leg: 0,
@@ -381,8 +385,13 @@ impl<'a> Guidance<'a> {
 
     /// Whether the active leg is passed through (see [`Leg::pass_through`]).
     fn passes(&self) -> bool {
-        let leg = &self.legs[self.leg];
-        leg.pass_through && leg.hold_s <= 0.0 && self.leg + 1 < self.legs.len()
+        self.leg_passes(self.leg)
+    }
+
+    /// Whether leg `k` is passed through: flagged so, no hold, not the last.
+    fn leg_passes(&self, k: usize) -> bool {
+        let leg = &self.legs[k];
+        leg.pass_through && leg.hold_s <= 0.0 && k + 1 < self.legs.len()
     }
 
     fn trim_setpoint(&self, q: usize, alt_m: f64) -> Setpoint {

@@ -50,11 +50,20 @@ fn waypoints_reached_at_once_are_each_reported() {
                 pass_through,
             })
             .collect();
-        let cores = [
+        let mut cores = vec![
             Guidance::new(&policy, &lib, legs.clone(), 0.05),
-            Guidance::wpnav(&lib, legs.clone(), 0.05, WpnavParams::default()),
             Guidance::pursuit(&lib, legs.clone(), 0.05),
         ];
+        if !pass_through {
+            // wpnav's pass-through waypoints are done along its track, not on entering the
+            // radius (ArduPilot's rule): see `wpnav_reports_each_waypoint_once_mid_turn`.
+            cores.push(Guidance::wpnav(
+                &lib,
+                legs.clone(),
+                0.05,
+                WpnavParams::default(),
+            ));
+        }
         for mut g in cores {
             let mut reached = Vec::new();
             for k in 0..10 {
@@ -67,6 +76,90 @@ fn waypoints_reached_at_once_are_each_reported() {
             assert_eq!(reached, vec![0, 1, 2], "pass-through {pass_through}");
         }
     }
+}
+
+/// Flies `g` on a vehicle that follows every set-point exactly (no dynamics); returns the
+/// legs reached with their flight times and the vehicle's track, one point per step.
+fn fly_kinematic(g: &mut Guidance, seconds: f64) -> (Vec<(usize, f64)>, Vec<[f64; 2]>) {
+    let dt = 0.05;
+    let (mut n, mut e, mut psi) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut u, mut v, mut r) = (0.0, 0.0, 0.0);
+    let (mut reached, mut path) = (Vec::new(), Vec::new());
+    for k in 0..(seconds / dt) as usize {
+        let t_s = k as f64 * dt;
+        let out = g.step(&Estimate {
+            t_s,
+            north_m: n,
+            east_m: e,
+            alt_m: 10.0,
+            heading_rad: psi,
+            u_m_s: u,
+            v_m_s: v,
+            r_rad_s: r,
+        });
+        reached.extend(out.reached.map(|x| (x.index, t_s)));
+        if out.activity == Activity::Done {
+            break;
+        }
+        (u, v, r) = (out.setpoint.u_m_s, out.setpoint.v_m_s, out.setpoint.r_rad_s);
+        let (s, c) = psi.sin_cos();
+        n += (u * c - v * s) * dt;
+        e += (u * s + v * c) * dt;
+        psi += r * dt;
+        path.push([n, e]);
+    }
+    (reached, path)
+}
+
+/// wpnav (ArduPilot's S-curve legs) on a 30 m square with 1 m radii: every waypoint
+/// reported once and in order, the corners cut inside WPNAV_RADIUS and done mid-turn, the
+/// last reached in hover inside its radius, and sooner than stopping at each corner.
+#[test]
+fn wpnav_reports_each_waypoint_once_mid_turn() {
+    let lib = lib();
+    let square = [(30.0, 0.0), (30.0, 30.0), (0.0, 30.0), (0.0, 0.0)];
+    let legs = |pass_through| -> Vec<Leg> {
+        square
+            .iter()
+            .map(|&(north_m, east_m)| Leg {
+                north_m,
+                east_m,
+                alt_m: 10.0,
+                radius_m: 1.0,
+                hold_s: 0.0,
+                pass_through,
+            })
+            .collect()
+    };
+    let p = WpnavParams::default();
+    let mut g = Guidance::wpnav(&lib, legs(true), 0.05, p);
+    let (reached, path) = fly_kinematic(&mut g, 120.0);
+    assert_eq!(
+        reached.iter().map(|r| r.0).collect::<Vec<_>>(),
+        vec![0, 1, 2, 3]
+    );
+    for (k, &(wn, we)) in square.iter().enumerate() {
+        let closest = path
+            .iter()
+            .map(|q| (q[0] - wn).hypot(q[1] - we))
+            .fold(f64::INFINITY, f64::min);
+        if k < 3 {
+            assert!(
+                closest > 0.1 && closest < p.radius_m + 0.2,
+                "corner {k}: {closest}"
+            );
+        } else {
+            assert!(closest < 1.0, "last: {closest}");
+        }
+    }
+    let mut stop = Guidance::wpnav(&lib, legs(false), 0.05, p);
+    let (stopped, _) = fly_kinematic(&mut stop, 120.0);
+    assert_eq!(stopped.len(), 4);
+    let (through_s, stop_s) = (reached[3].1, stopped[3].1);
+    assert!(
+        through_s < stop_s - 5.0,
+        "through {through_s} s, stopping {stop_s} s"
+    );
 }
 
 /// Issue 13: during a maneuver the time-to-go counts down from the decision's value
