@@ -2,13 +2,19 @@
 //! enter the waypoint's circle in any trim, valued by what follows.
 //!
 //! The terminal cost of leg i comes from the table of leg i+1 (a pass-through table, or
-//! the hover table for the last waypoint), evaluated from waypoint i: with the next
-//! waypoint at distance L and turn theta from leg i's direction (clockwise), entering
-//! circle i in trim q with waypoint i at relative bearing b leaves the next waypoint at
-//! relative bearing theta + b, so `T(q, b) = J_{i+1}(L, theta + b, q)`. That takes the
-//! vehicle to be on leg i's line when it enters (its heading is leg i's direction less b)
-//! and at the waypoint's centre; off the line the next bearing is off by the angle between
-//! the line and the vehicle's approach, and the next distance by up to the radius. Tables
+//! the hover table for the last waypoint), evaluated from the entry into circle i: with
+//! the next waypoint at distance L and turn theta from leg i's direction (clockwise),
+//! entering circle i (radius r) in trim q with waypoint i at relative bearing b, heading
+//! along leg i, leaves the next waypoint at (L cos theta + r cos b, L sin theta + r sin b)
+//! in the heading frame, so `T(q, b) = J_{i+1}(|that|, its bearing, q)`. A (q, b) table
+//! does not know the heading at entry: this takes it to be the leg's direction, exact for
+//! an entry anywhere on the circle while flying along the leg, pessimistic for an entry
+//! already turned toward the next leg. Until stop 23 the entry was taken to be on the
+//! leg's line, which reads the bearing b as a heading of -b: an entry grazing the inside
+//! of the turn (b near -90 deg for a right turn) then counted as already turned by 90 deg
+//! toward the next leg, and the policy aimed at such entries and flew the whole turn after
+//! them (`missions/rectangle.waypoints`: 24.55-26.25 s, the last leg 3 s longer than
+//! its table said; with this terminal 21.15-22.0 s). Tables
 //! are built backward from the last leg, so every terminal values the rest of the mission.
 
 use crate::bellman::{solve_with_terminal, SolveError, Stats};
@@ -26,10 +32,16 @@ pub fn terminal_from(
     let nb = grid.n_bearing;
     let nq = grid.n_trims;
     let mut values_s = Vec::with_capacity(nq * nb);
+    let r = grid.radius_m;
+    let (sin_t, cos_t) = turn_rad.sin_cos();
     for q in 0..nq {
         for m in 0..nb {
-            let b = automaton::frame::wrap_pi(turn_rad + grid.bearing(m));
-            let v = next.time_to_go(next_distance_m, b, q);
+            // Heading along the leg, waypoint i at bearing b and the circle's radius: the
+            // next waypoint is L (cos theta, sin theta) + r (cos b, sin b) away in the
+            // heading frame.
+            let (sin_b, cos_b) = grid.bearing(m).sin_cos();
+            let (x, y) = (next_distance_m * cos_t + r * cos_b, next_distance_m * sin_t + r * sin_b);
+            let v = next.time_to_go(x.hypot(y), y.atan2(x), q);
             // Unreachable from there (an incomplete library): a large finite cost, so the
             // solver avoids entering that way.
             values_s.push(if v.is_finite() { v as f32 } else { 1.0e4 });

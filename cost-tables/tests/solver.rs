@@ -414,3 +414,33 @@ fn fast_solver_matches_the_reference_loops() {
         );
     }
 }
+
+/// The pass-through terminal (issue 11) takes the heading at entry to be the leg's: an
+/// entry grazing the inside of a right turn (waypoint abeam on the left) still has the
+/// whole turn to fly, so it is valued like an entry on the leg's line, not like one
+/// already turned toward the next waypoint.
+#[test]
+fn an_entry_grazing_the_inside_of_a_turn_still_has_the_turn_to_fly() {
+    let lib = default_lib();
+    let grid = GridSpec::new(12.0, 0.5, 36, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    let hover = Policy::new(build(&lib, grid, PolicySpec::robust()), &lib, 0.05).unwrap();
+    let (next_m, turn) = (10.0, std::f64::consts::FRAC_PI_2);
+    let t = cost_tables::passthrough::terminal_from(&hover, &grid, next_m, turn);
+    let q = lib
+        .trims
+        .iter()
+        .position(|t| t.u_cmd == 3.0 && t.r_cmd == 0.0 && t.v_cmd == 0.0)
+        .unwrap();
+    let at = |b_deg: f64| {
+        let m = (((b_deg.to_radians() + std::f64::consts::PI) / grid.bearing_step_rad()).round()
+            as usize)
+            % grid.n_bearing;
+        t.values_s[q * grid.n_bearing + m] as f64
+    };
+    // Abeam on the left (b = -90 deg) against dead ahead (b = 0): the next waypoint is
+    // 90 deg right either way, 0.5 m nearer or farther.
+    let (graze, on_line) = (at(-90.0), at(0.0));
+    let straight = hover.time_to_go(next_m, 0.0, q);
+    assert!((graze - on_line).abs() < 0.5, "graze {graze} s, on the line {on_line} s");
+    assert!(graze > straight + 0.5, "graze {graze} s, next dead ahead {straight} s");
+}
