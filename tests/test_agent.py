@@ -69,8 +69,8 @@ def test_take_off_in_real_time_runs_the_arming_sequence_once(tmp_path):
 
 def test_rectangle_flies_through_its_corners_faster_than_stopping_at_them():
     """Issue 11: the pass-through tables (default: the precomputed family's) fly the 97 m
-    rectangle through every 1 m corner radius, faster than the hover table's look-ahead
-    and than stopping."""
+    rectangle through every 1 m corner radius, faster than the hover table's look-ahead,
+    than stopping, and than the ArduPilot-like wpnav, which cuts the corners outside them."""
     times = {}
     for mode, args in [("pass", []), ("look-ahead", ["--no-pass-tables"]), ("stop", ["--stop-at-waypoints"])]:
         proc = fly("rectangle.waypoints", *args)
@@ -79,6 +79,12 @@ def test_rectangle_flies_through_its_corners_faster_than_stopping_at_them():
         assert out["reached"] and all(w["reached"] and w["error_m"] <= 1.0 for w in out["waypoints"]), out
         times[mode] = out["flight_time_s"]
     assert times["pass"] < times["look-ahead"] <= times["stop"] + 1.0, times
+    # The ArduPilot-like baseline cuts the corners outside the 1 m radii and is slower.
+    proc = fly("rectangle.waypoints", "--policy", "wpnav")
+    assert proc.returncode == 0, proc.stderr
+    wp = json.loads(proc.stdout)
+    assert all(w["error_m"] > 1.0 for w in wp["waypoints"][:3]), wp
+    assert times["pass"] < wp["flight_time_s"], (times, wp)
 
 
 def test_pass_through_tables_of_the_family_serve_other_missions_and_the_exact_ones_fly_too(tmp_path):

@@ -132,7 +132,16 @@ pub struct Catalog {
 /// paper's 0.5-3 m/s, and the fast range up to the 10 m/s of ArduPilot's WPNAV_SPEED.
 pub const ENVELOPE_FORWARD_M_S: [f64; 8] = [0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0];
 /// Largest bank of the envelope's coordinated turns, rad (30 deg: the ANGLE_MAX of the
-/// simulated vehicle, less room for the velocity loop).
+/// simulated vehicle, less room for the velocity loop). Tried at stop 24: 0.47 rad (a
+/// lateral 5 m/s^2, ArduPilot's default WPNAV_ACCEL_C) fails the attitude loop's 6-dB
+/// margin (the 5 m/s turn's entry did not settle in 5 of 16 runs with its gains doubled);
+/// 0.44 rad passes every margin but flies the 200-seed mission scenario no faster (robust
+/// with the pass-through family 32.23 s against 32.14 s). Also tried at stop 24, and not
+/// kept: corner maneuvers from each speed straight into the fastest turn of the next speed
+/// down and back, and from hover into the 1-2 m/s turns (26 more maneuvers): the mission
+/// scenario's robust-family time went from 32.14 to 31.42 s, but several of them fail the
+/// margins (5 m/s into the 3 m/s turn: 9 of 16 runs unsettled with the attitude gains
+/// doubled); they need screening one by one before they can ship.
 pub const ENVELOPE_MAX_BANK_RAD: f64 = 0.4;
 /// Turn rates of the envelope's turns, rad/s, before the bank limit. The fast one is
 /// 1.5 rad/s (86 deg/s), inside ArduPilot's default ATC_RATE_Y_MAX of 90 deg/s: against

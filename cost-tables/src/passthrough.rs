@@ -40,7 +40,10 @@ pub fn terminal_from(
             // next waypoint is L (cos theta, sin theta) + r (cos b, sin b) away in the
             // heading frame.
             let (sin_b, cos_b) = grid.bearing(m).sin_cos();
-            let (x, y) = (next_distance_m * cos_t + r * cos_b, next_distance_m * sin_t + r * sin_b);
+            let (x, y) = (
+                next_distance_m * cos_t + r * cos_b,
+                next_distance_m * sin_t + r * sin_b,
+            );
             let v = next.time_to_go(x.hypot(y), y.atan2(x), q);
             // Unreachable from there (an incomplete library): a large finite cost, so the
             // solver avoids entering that way.

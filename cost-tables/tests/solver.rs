@@ -441,6 +441,12 @@ fn an_entry_grazing_the_inside_of_a_turn_still_has_the_turn_to_fly() {
     // 90 deg right either way, 0.5 m nearer or farther.
     let (graze, on_line) = (at(-90.0), at(0.0));
     let straight = hover.time_to_go(next_m, 0.0, q);
-    assert!((graze - on_line).abs() < 0.5, "graze {graze} s, on the line {on_line} s");
-    assert!(graze > straight + 0.5, "graze {graze} s, next dead ahead {straight} s");
+    assert!(
+        (graze - on_line).abs() < 0.5,
+        "graze {graze} s, on the line {on_line} s"
+    );
+    assert!(
+        graze > straight + 0.5,
+        "graze {graze} s, next dead ahead {straight} s"
+    );
 }
