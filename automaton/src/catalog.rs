@@ -140,8 +140,12 @@ pub const ENVELOPE_FORWARD_M_S: [f64; 8] = [0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 1
 /// kept: corner maneuvers from each speed straight into the fastest turn of the next speed
 /// down and back, and from hover into the 1-2 m/s turns (26 more maneuvers): the mission
 /// scenario's robust-family time went from 32.14 to 31.42 s, but several of them fail the
-/// margins (5 m/s into the 3 m/s turn: 9 of 16 runs unsettled with the attitude gains
-/// doubled); they need screening one by one before they can ship.
+/// margins. Screened one by one ([`Catalog::envelope_corners`], `ONE_BY_ONE=1` in
+/// `examples/tune`, 16 runs per check): every exit out of a turn into the next speed up
+/// and every turn-to-hover passes every check; the slowing entries into the right turns at
+/// 2, 3, 5 and 7 m/s fail with the attitude gains doubled (2, 11, 12 and 10 of 16 runs
+/// unsettled), the left ones at 5 and 7 m/s in 1 of 16 each, hover into the right 2 m/s
+/// turn in 2 of 16 (doubled) and into the right 1 m/s one in 1 of 16 (halved).
 pub const ENVELOPE_MAX_BANK_RAD: f64 = 0.4;
 /// Turn rates of the envelope's turns, rad/s, before the bank limit. The fast one is
 /// 1.5 rad/s (86 deg/s), inside ArduPilot's default ATC_RATE_Y_MAX of 90 deg/s: against
@@ -295,11 +299,70 @@ impl Catalog {
         }
     }
 
-    /// A catalogue by name: `paper` or `envelope`.
+    /// Candidates, not a shipped library: [`Catalog::envelope`] plus corner maneuvers (see
+    /// [`ENVELOPE_MAX_BANK_RAD`]'s note), appended so the envelope's ids stay: from each
+    /// forward speed straight into the fastest turn of the next speed down and back out to
+    /// it, the 1-3 m/s fastest turns to hover, and hover into the 1 and 2 m/s ones. For
+    /// screening them one by one against the margins (`ONE_BY_ONE=1 CATALOG=envelope-corners
+    /// SCALE=attitude:2 target/release/examples/tune '{}' 16`).
+    pub fn envelope_corners() -> Catalog {
+        let mut c = Catalog::envelope();
+        c.name = "xcell-envelope-corners".into();
+        let straight = |u: f64| {
+            c.trims
+                .iter()
+                .find(|t| t.u_cmd == u && t.v_cmd == 0.0 && t.r_cmd == 0.0)
+                .map(|t| t.id)
+        };
+        let mut links: Vec<(u32, u32)> = Vec::new();
+        for (k, &u) in ENVELOPE_FORWARD_M_S.iter().enumerate() {
+            let fastest = c
+                .trims
+                .iter()
+                .filter(|t| t.u_cmd == u && t.v_cmd == 0.0 && t.r_cmd != 0.0)
+                .map(|t| t.r_cmd.abs())
+                .fold(0.0, f64::max);
+            if u < 1.0 || fastest <= ENVELOPE_TURN_RATES_RAD_S[0] {
+                continue;
+            }
+            for t in c
+                .trims
+                .iter()
+                .filter(|t| t.u_cmd == u && t.v_cmd == 0.0 && t.r_cmd.abs() == fastest)
+            {
+                if let Some(&faster) = ENVELOPE_FORWARD_M_S.get(k + 1) {
+                    let f = straight(faster).expect("the forward ladder");
+                    links.push((f, t.id));
+                    links.push((t.id, f));
+                }
+                if u <= 3.0 {
+                    links.push((t.id, 1));
+                }
+                if u <= 2.0 {
+                    links.push((1, t.id));
+                }
+            }
+        }
+        for (from, to) in links {
+            let id = c.maneuvers.len() as u32 + 1;
+            let name = |x: u32| c.trims[x as usize - 1].description.clone();
+            let description = format!("{} to {}", name(from), name(to));
+            c.maneuvers.push(CatalogManeuver {
+                id,
+                description,
+                from,
+                to,
+            });
+        }
+        c
+    }
+
+    /// A catalogue by name: `paper`, `envelope` or `envelope-corners` (candidates).
     pub fn by_name(name: &str) -> Option<Catalog> {
         match name {
             "paper" => Some(Catalog::paper()),
             "envelope" => Some(Catalog::envelope()),
+            "envelope-corners" => Some(Catalog::envelope_corners()),
             _ => None,
         }
     }
@@ -325,6 +388,21 @@ mod tests {
         }
         for id in PAPER_SAMPLE_TRIMS {
             assert!(TRIMS.iter().any(|t| t.0 == id), "trim {id}");
+        }
+    }
+
+    #[test]
+    fn the_corner_candidates_extend_the_envelope_without_renumbering_it() {
+        let (base, c) = (Catalog::envelope(), Catalog::envelope_corners());
+        assert_eq!(c.trims, base.trims);
+        assert_eq!(c.maneuvers[..base.maneuvers.len()], base.maneuvers[..]);
+        let extra = &c.maneuvers[base.maneuvers.len()..];
+        // Per side: into and out of the fastest turn at 1, 2, 3, 5, 7 m/s from the next
+        // speed up (10), to hover from the 1-3 m/s ones (3), from hover into 1-2 (2).
+        assert_eq!(extra.len(), 2 * (10 + 3 + 2), "{extra:?}");
+        for (k, m) in extra.iter().enumerate() {
+            assert_eq!(m.id as usize, base.maneuvers.len() + k + 1);
+            assert!(c.trim(m.from).is_some() && c.trim(m.to).is_some());
         }
     }
 

@@ -7,14 +7,44 @@ use simulator::autopilot::Gains;
 use simulator::characterize::{characterize, comparison_markdown, CampaignConfig};
 
 fn envelope_from_env() -> bool {
-    std::env::var("CATALOG").is_ok_and(|c| c == "envelope")
+    std::env::var("CATALOG").is_ok_and(|c| c.starts_with("envelope"))
 }
 
+/// CATALOG=envelope or envelope-corners (the candidates), else the paper's.
 fn catalog(envelope: bool) -> automaton::catalog::Catalog {
-    if envelope {
-        automaton::catalog::Catalog::envelope()
-    } else {
-        automaton::catalog::Catalog::paper()
+    match std::env::var("CATALOG").ok().as_deref() {
+        Some("envelope-corners") => automaton::catalog::Catalog::envelope_corners(),
+        _ if envelope => automaton::catalog::Catalog::envelope(),
+        _ => automaton::catalog::Catalog::paper(),
+    }
+}
+
+/// ONE_BY_ONE=1 [FROM_ID=N]: each maneuver (id N on) in a campaign of its own, so that
+/// every failing one is listed, not only the first: its two trims, hover and the straight
+/// trims of their speeds (the way back to hover a library needs), with the catalogue's
+/// maneuvers among those.
+fn one_by_one(cfg: &CampaignConfig) {
+    let from_id: u32 = std::env::var("FROM_ID").map_or(1, |v| v.parse().expect("FROM_ID"));
+    let all = &cfg.catalog;
+    for m in all.maneuvers.iter().filter(|m| m.id >= from_id) {
+        let speed = |id: u32| all.trim(id).map_or(0.0, |t| t.u_cmd);
+        let (ua, ub) = (speed(m.from), speed(m.to));
+        let keep = |t: &automaton::catalog::CatalogTrim| {
+            t.id == m.from
+                || t.id == m.to
+                || t.id == 1
+                || (t.v_cmd == 0.0 && t.r_cmd == 0.0 && (t.u_cmd == ua || t.u_cmd == ub))
+        };
+        let mut one = cfg.clone();
+        one.catalog.trims.retain(keep);
+        let kept: Vec<u32> = one.catalog.trims.iter().map(|t| t.id).collect();
+        one.catalog.maneuvers.retain(|x| {
+            x.id == m.id || (x.id < from_id && kept.contains(&x.from) && kept.contains(&x.to))
+        });
+        match characterize(&one, &|_, _| {}) {
+            Ok(_) => println!("ok: maneuver {} ({})", m.id, m.description),
+            Err(e) => println!("FAILED: {e}"),
+        }
     }
 }
 
@@ -51,6 +81,10 @@ fn main() {
     };
     if let Some(pair) = args.next() {
         trace(gains, &pair);
+        return;
+    }
+    if std::env::var("ONE_BY_ONE").is_ok() {
+        one_by_one(&cfg);
         return;
     }
     let t0 = std::time::Instant::now();

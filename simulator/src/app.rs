@@ -168,8 +168,9 @@ struct CharacterizeArgs {
     #[arg(long)]
     threads: Option<usize>,
     /// Which primitives: `paper` (the reproduction's 20 trims and 48 maneuvers, compared
-    /// with the paper's sample rows in NAME-vs-paper.md) or `envelope` (the full-envelope
-    /// catalogue up to 10 m/s, listed in NAME.md).
+    /// with the paper's sample rows in NAME-vs-paper.md), `envelope` (the full-envelope
+    /// catalogue up to 10 m/s, listed in NAME.md) or `envelope-corners` (the envelope plus
+    /// candidate corner maneuvers, for screening; not a shipped library).
     #[arg(long, default_value = "paper")]
     catalog: String,
 }
@@ -443,7 +444,10 @@ fn characterize_cmd(a: CharacterizeArgs) -> Result<()> {
         bail!("--runs must be within 2..10000");
     }
     let Some(catalog) = automaton::catalog::Catalog::by_name(&a.catalog) else {
-        bail!("--catalog {:?}: expected paper or envelope", a.catalog);
+        bail!(
+            "--catalog {:?}: expected paper, envelope or envelope-corners",
+            a.catalog
+        );
     };
     let paper_catalog = a.catalog == "paper";
     if let Some(t) = a.threads {
