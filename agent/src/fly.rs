@@ -359,8 +359,7 @@ pub fn estimate(link: &Link) -> Option<Estimate> {
 pub fn estimate_of(s: &crate::link::VehicleState) -> Option<Estimate> {
     let (l, a) = (s.local.as_ref()?, s.attitude.as_ref()?);
     let yaw = a.yaw as f64;
-    let (sy, cy) = yaw.sin_cos();
-    let (vn, ve) = (l.vx as f64, l.vy as f64);
+    let (u_m_s, v_m_s) = automaton::frame::heading_frame_from_ned(yaw, l.vx as f64, l.vy as f64);
     let (roll, pitch) = (a.roll as f64, a.pitch as f64);
     let r = (a.pitchspeed as f64 * roll.sin() + a.yawspeed as f64 * roll.cos()) / pitch.cos();
     Some(Estimate {
@@ -369,8 +368,8 @@ pub fn estimate_of(s: &crate::link::VehicleState) -> Option<Estimate> {
         east_m: l.y as f64,
         alt_m: -l.z as f64,
         heading_rad: yaw,
-        u_m_s: cy * vn + sy * ve,
-        v_m_s: -sy * vn + cy * ve,
+        u_m_s,
+        v_m_s,
         r_rad_s: r,
     })
 }

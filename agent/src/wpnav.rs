@@ -24,7 +24,7 @@
 //! of ramp at the defaults); ours are constant-jerk, so this baseline is a little faster
 //! than ArduPilot, never slower.
 
-use automaton::frame::wrap_pi;
+use automaton::frame::{heading_frame_from_ned, wrap_pi};
 
 /// The baseline's parameters, ArduCopter's defaults.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -384,9 +384,7 @@ pub fn follow(
         vn *= p.speed_m_s / speed;
         ve *= p.speed_m_s / speed;
     }
-    let (s, c) = heading_rad.sin_cos();
-    let u = vn * c + ve * s;
-    let v = -vn * s + ve * c;
+    let (u, v) = heading_frame_from_ned(heading_rad, vn, ve);
     let [tvn, tve] = target.vel;
     let tspeed2 = tvn * tvn + tve * tve;
     let r = if tspeed2.sqrt() > 0.05 * p.speed_m_s {

@@ -251,17 +251,12 @@ impl Catalog {
                 }
             }
         }
-        let name_of = |id: u32, trims: &[CatalogTrim]| trims[id as usize - 1].description.clone();
-        let mut maneuvers: Vec<CatalogManeuver> = Vec::new();
-        let mut link = |from: u32, to: u32| {
-            let id = maneuvers.len() as u32 + 1;
-            maneuvers.push(CatalogManeuver {
-                id,
-                description: format!("{} to {}", name_of(from, &trims), name_of(to, &trims)),
-                from,
-                to,
-            });
+        let mut c = Catalog {
+            name: "xcell-envelope".into(),
+            trims,
+            maneuvers: Vec::new(),
         };
+        let mut link = |from: u32, to: u32| c.link(from, to);
         for (k, &u) in ENVELOPE_FORWARD_M_S.iter().enumerate() {
             if u <= 3.0 {
                 link(hover, forward[k]);
@@ -292,11 +287,23 @@ impl Catalog {
                 link(forward[k + 2], forward[k]);
             }
         }
-        Catalog {
-            name: "xcell-envelope".into(),
-            trims,
-            maneuvers,
-        }
+        c
+    }
+
+    /// Appends the maneuver `from` -> `to` (trim ids), numbered after the last and named
+    /// "FROM to TO" from the trims' descriptions.
+    fn link(&mut self, from: u32, to: u32) {
+        let name = |id: u32| {
+            self.trim(id)
+                .map_or_else(|| format!("trim {id}"), |t| t.description.clone())
+        };
+        let description = format!("{} to {}", name(from), name(to));
+        self.maneuvers.push(CatalogManeuver {
+            id: self.maneuvers.len() as u32 + 1,
+            description,
+            from,
+            to,
+        });
     }
 
     /// Candidates, not a shipped library: [`Catalog::envelope`] plus corner maneuvers (see
@@ -314,6 +321,7 @@ impl Catalog {
                 .find(|t| t.u_cmd == u && t.v_cmd == 0.0 && t.r_cmd == 0.0)
                 .map(|t| t.id)
         };
+        let hover = straight(0.0).expect("the envelope has hover");
         let mut links: Vec<(u32, u32)> = Vec::new();
         for (k, &u) in ENVELOPE_FORWARD_M_S.iter().enumerate() {
             let fastest = c
@@ -336,23 +344,15 @@ impl Catalog {
                     links.push((t.id, f));
                 }
                 if u <= 3.0 {
-                    links.push((t.id, 1));
+                    links.push((t.id, hover));
                 }
                 if u <= 2.0 {
-                    links.push((1, t.id));
+                    links.push((hover, t.id));
                 }
             }
         }
         for (from, to) in links {
-            let id = c.maneuvers.len() as u32 + 1;
-            let name = |x: u32| c.trims[x as usize - 1].description.clone();
-            let description = format!("{} to {}", name(from), name(to));
-            c.maneuvers.push(CatalogManeuver {
-                id,
-                description,
-                from,
-                to,
-            });
+            c.link(from, to);
         }
         c
     }

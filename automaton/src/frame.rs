@@ -47,6 +47,22 @@ pub fn wrap_180(angle_deg: f64) -> f64 {
     wrap_pi(angle_deg.to_radians()).to_degrees()
 }
 
+/// A horizontal vector (forward, right) in the heading frame rotated into the world's
+/// (north, east), for a heading clockwise from north.
+#[inline]
+pub fn ned_from_heading_frame(heading_rad: f64, fwd: f64, right: f64) -> (f64, f64) {
+    let (s, c) = heading_rad.sin_cos();
+    (fwd * c - right * s, fwd * s + right * c)
+}
+
+/// A horizontal world vector (north, east) in the heading frame (forward, right): the
+/// inverse of [`ned_from_heading_frame`].
+#[inline]
+pub fn heading_frame_from_ned(heading_rad: f64, north: f64, east: f64) -> (f64, f64) {
+    let (s, c) = heading_rad.sin_cos();
+    (c * north + s * east, -s * north + c * east)
+}
+
 /// A planar pose in the world frame: NED position and heading.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
@@ -189,6 +205,16 @@ pub fn fast_atan2(y: f32, x: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn heading_frame_and_ned_rotations_are_inverse() {
+        // Heading east: forward is east, right is south.
+        let (n, e) = ned_from_heading_frame(std::f64::consts::FRAC_PI_2, 2.0, 1.0);
+        assert!((n + 1.0).abs() < 1e-12 && (e - 2.0).abs() < 1e-12);
+        let (f, r) = heading_frame_from_ned(0.7, n, e);
+        let (n2, e2) = ned_from_heading_frame(0.7, f, r);
+        assert!((n2 - n).abs() < 1e-12 && (e2 - e).abs() < 1e-12);
+    }
 
     #[test]
     fn geo_round_trip_and_scale() {

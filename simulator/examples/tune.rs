@@ -30,10 +30,10 @@ fn one_by_one(cfg: &CampaignConfig) {
         let speed = |id: u32| all.trim(id).map_or(0.0, |t| t.u_cmd);
         let (ua, ub) = (speed(m.from), speed(m.to));
         let keep = |t: &automaton::catalog::CatalogTrim| {
+            let straight = t.v_cmd == 0.0 && t.r_cmd == 0.0;
             t.id == m.from
                 || t.id == m.to
-                || t.id == 1
-                || (t.v_cmd == 0.0 && t.r_cmd == 0.0 && (t.u_cmd == ua || t.u_cmd == ub))
+                || (straight && (t.u_cmd == 0.0 || t.u_cmd == ua || t.u_cmd == ub))
         };
         let mut one = cfg.clone();
         one.catalog.trims.retain(keep);

@@ -57,8 +57,9 @@ impl<'a> Guidance<'a> {
         }
         let (first, last_t, track) = self.wpnav_track.as_mut().expect("built above");
         let k = self.leg - *first;
-        let (s, c) = est.heading_rad.sin_cos();
-        let vel = [est.u_m_s * c - est.v_m_s * s, est.u_m_s * s + est.v_m_s * c];
+        let (vn, ve) =
+            automaton::frame::ned_from_heading_frame(est.heading_rad, est.u_m_s, est.v_m_s);
+        let vel = [vn, ve];
         let target = track.advance(est.t_s - *last_t, pos, vel);
         *last_t = est.t_s;
         let done = track.leg_done(k);
