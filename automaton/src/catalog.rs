@@ -136,17 +136,35 @@ pub const ENVELOPE_FORWARD_M_S: [f64; 8] = [0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 1
 /// lateral 5 m/s^2, ArduPilot's default WPNAV_ACCEL_C) fails the attitude loop's 6-dB
 /// margin (the 5 m/s turn's entry did not settle in 5 of 16 runs with its gains doubled);
 /// 0.44 rad passes every margin but flies the 200-seed mission scenario no faster (robust
-/// with the pass-through family 32.23 s against 32.14 s). Also tried at stop 24, and not
-/// kept: corner maneuvers from each speed straight into the fastest turn of the next speed
-/// down and back, and from hover into the 1-2 m/s turns (26 more maneuvers): the mission
-/// scenario's robust-family time went from 32.14 to 31.42 s, but several of them fail the
-/// margins. Screened one by one ([`Catalog::envelope_corners`], `ONE_BY_ONE=1` in
-/// `examples/tune`, 16 runs per check): every exit out of a turn into the next speed up
-/// and every turn-to-hover passes every check; the slowing entries into the right turns at
-/// 2, 3, 5 and 7 m/s fail with the attitude gains doubled (2, 11, 12 and 10 of 16 runs
-/// unsettled), the left ones at 5 and 7 m/s in 1 of 16 each, hover into the right 2 m/s
-/// turn in 2 of 16 (doubled) and into the right 1 m/s one in 1 of 16 (halved).
+/// with the pass-through family 32.23 s against 32.14 s). Corner maneuvers (from each
+/// speed straight into the fastest turn of the next speed down and back, turns to and from
+/// hover, reversals through the fast turns on the spot) are in [`Catalog::envelope`] where
+/// they pass the margins; the rest are listed in [`ENVELOPE_CORNERS_SCREENED_OUT`].
 pub const ENVELOPE_MAX_BANK_RAD: f64 = 0.4;
+/// Forward speeds from which the envelope enters its fast turns on the spot, and to which
+/// it leaves them, m/s (the reversal corners of [`Catalog::envelope`]).
+pub const ENVELOPE_REVERSAL_M_S: [f64; 4] = [1.0, 2.0, 3.0, 5.0];
+/// Corner maneuvers left out of [`Catalog::envelope`]: (from speed, into the fastest turn
+/// at speed, side: 1 right, -1 left). Screened at stop 24 one by one, 16 runs per check,
+/// every loop's gains times 2 and 0.5 and 6 steps of extra sensor lag (`ONE_BY_ONE=1
+/// CATALOG=envelope-corners SCALE=attitude:2 target/release/examples/tune '{}' 16`): the
+/// slowing entries into the right turns at 2, 3, 5 and 7 m/s left 2, 11, 12 and 10 of 16
+/// runs unsettled with the attitude gains doubled, the left ones at 5 and 7 m/s 1 of 16
+/// each; hover into the right 2 m/s turn 2 of 16 (doubled), into the right 1 m/s one 1
+/// of 16 (halved). Stop 25, the whole envelope in one campaign per check: the entry into
+/// the left 2 m/s turn left 1 of 16 runs unsettled with the attitude gains halved. Every
+/// other corner candidate passes every check, the reversals too.
+pub const ENVELOPE_CORNERS_SCREENED_OUT: [(f64, f64, f64); 9] = [
+    (3.0, 2.0, 1.0),
+    (3.0, 2.0, -1.0),
+    (5.0, 3.0, 1.0),
+    (7.0, 5.0, 1.0),
+    (10.0, 7.0, 1.0),
+    (7.0, 5.0, -1.0),
+    (10.0, 7.0, -1.0),
+    (0.0, 2.0, 1.0),
+    (0.0, 1.0, 1.0),
+];
 /// Turn rates of the envelope's turns, rad/s, before the bank limit. The fast one is
 /// 1.5 rad/s (86 deg/s), inside ArduPilot's default ATC_RATE_Y_MAX of 90 deg/s: against
 /// 1.2 rad/s, the 200-seed mission scenario (`ma-agent eval --scenario missions --library
@@ -287,6 +305,12 @@ impl Catalog {
                 link(forward[k + 2], forward[k]);
             }
         }
+        // Corner maneuvers that passed the screening (appended, so the ids above stay).
+        for (from, to) in c.corner_candidates() {
+            if !c.screened_out(from, to) {
+                c.link(from, to);
+            }
+        }
         c
     }
 
@@ -306,25 +330,23 @@ impl Catalog {
         });
     }
 
-    /// Candidates, not a shipped library: [`Catalog::envelope`] plus corner maneuvers (see
-    /// [`ENVELOPE_MAX_BANK_RAD`]'s note), appended so the envelope's ids stay: from each
-    /// forward speed straight into the fastest turn of the next speed down and back out to
-    /// it, the 1-3 m/s fastest turns to hover, and hover into the 1 and 2 m/s ones. For
-    /// screening them one by one against the margins (`ONE_BY_ONE=1 CATALOG=envelope-corners
-    /// SCALE=attitude:2 target/release/examples/tune '{}' 16`).
-    pub fn envelope_corners() -> Catalog {
-        let mut c = Catalog::envelope();
-        c.name = "xcell-envelope-corners".into();
+    /// Corner maneuvers (see [`ENVELOPE_MAX_BANK_RAD`]'s note), as (from, to) trim ids of
+    /// [`Catalog::envelope`]'s trims: from each forward speed straight into the fastest turn
+    /// of the next speed down and back out to it, the 1-3 m/s fastest turns to hover, hover
+    /// into the 1 and 2 m/s ones; and reversals, from 1-5 m/s straight into the fast turns
+    /// on the spot (slowing while yawing) and out of them straight to 1-5 m/s.
+    fn corner_candidates(&self) -> Vec<(u32, u32)> {
         let straight = |u: f64| {
-            c.trims
+            self.trims
                 .iter()
                 .find(|t| t.u_cmd == u && t.v_cmd == 0.0 && t.r_cmd == 0.0)
                 .map(|t| t.id)
+                .expect("the envelope's forward ladder")
         };
-        let hover = straight(0.0).expect("the envelope has hover");
+        let hover = straight(0.0);
         let mut links: Vec<(u32, u32)> = Vec::new();
         for (k, &u) in ENVELOPE_FORWARD_M_S.iter().enumerate() {
-            let fastest = c
+            let fastest = self
                 .trims
                 .iter()
                 .filter(|t| t.u_cmd == u && t.v_cmd == 0.0 && t.r_cmd != 0.0)
@@ -333,15 +355,14 @@ impl Catalog {
             if u < 1.0 || fastest <= ENVELOPE_TURN_RATES_RAD_S[0] {
                 continue;
             }
-            for t in c
+            for t in self
                 .trims
                 .iter()
                 .filter(|t| t.u_cmd == u && t.v_cmd == 0.0 && t.r_cmd.abs() == fastest)
             {
                 if let Some(&faster) = ENVELOPE_FORWARD_M_S.get(k + 1) {
-                    let f = straight(faster).expect("the forward ladder");
-                    links.push((f, t.id));
-                    links.push((t.id, f));
+                    links.push((straight(faster), t.id));
+                    links.push((t.id, straight(faster)));
                 }
                 if u <= 3.0 {
                     links.push((t.id, hover));
@@ -351,8 +372,43 @@ impl Catalog {
                 }
             }
         }
-        for (from, to) in links {
-            c.link(from, to);
+        let spot = self.trims.iter().filter(|t| {
+            t.u_cmd == 0.0 && t.v_cmd == 0.0 && t.r_cmd.abs() > ENVELOPE_TURN_RATES_RAD_S[0]
+        });
+        for s in spot {
+            for u in ENVELOPE_REVERSAL_M_S {
+                links.push((straight(u), s.id));
+            }
+            for u in ENVELOPE_REVERSAL_M_S {
+                links.push((s.id, straight(u)));
+            }
+        }
+        links
+    }
+
+    /// Whether the corner maneuver `from` -> `to` failed the screening
+    /// ([`ENVELOPE_CORNERS_SCREENED_OUT`]).
+    fn screened_out(&self, from: u32, to: u32) -> bool {
+        let (Some(a), Some(b)) = (self.trim(from), self.trim(to)) else {
+            return false;
+        };
+        ENVELOPE_CORNERS_SCREENED_OUT
+            .iter()
+            .any(|&(ua, ub, side)| a.u_cmd == ua && b.u_cmd == ub && b.r_cmd * side > 0.0)
+    }
+
+    /// The corner candidates that failed the screening, not a shipped library:
+    /// [`Catalog::envelope`] (which holds those that passed) plus the
+    /// [`ENVELOPE_CORNERS_SCREENED_OUT`] ones, appended so the envelope's ids stay. For
+    /// screening them again one by one against the margins (`ONE_BY_ONE=1
+    /// CATALOG=envelope-corners SCALE=attitude:2 target/release/examples/tune '{}' 16`).
+    pub fn envelope_corners() -> Catalog {
+        let mut c = Catalog::envelope();
+        c.name = "xcell-envelope-corners".into();
+        for (from, to) in c.corner_candidates() {
+            if c.screened_out(from, to) {
+                c.link(from, to);
+            }
         }
         c
     }
@@ -397,13 +453,28 @@ mod tests {
         assert_eq!(c.trims, base.trims);
         assert_eq!(c.maneuvers[..base.maneuvers.len()], base.maneuvers[..]);
         let extra = &c.maneuvers[base.maneuvers.len()..];
-        // Per side: into and out of the fastest turn at 1, 2, 3, 5, 7 m/s from the next
-        // speed up (10), to hover from the 1-3 m/s ones (3), from hover into 1-2 (2).
-        assert_eq!(extra.len(), 2 * (10 + 3 + 2), "{extra:?}");
+        // The screened-out ones only, each a slowing entry into a turn.
+        assert_eq!(
+            extra.len(),
+            ENVELOPE_CORNERS_SCREENED_OUT.len(),
+            "{extra:?}"
+        );
         for (k, m) in extra.iter().enumerate() {
             assert_eq!(m.id as usize, base.maneuvers.len() + k + 1);
-            assert!(c.trim(m.from).is_some() && c.trim(m.to).is_some());
+            let (a, b) = (c.trim(m.from).unwrap(), c.trim(m.to).unwrap());
+            assert!(
+                a.r_cmd == 0.0 && b.r_cmd != 0.0 && a.u_cmd > b.u_cmd - 2.5,
+                "{m:?}"
+            );
         }
+        // The envelope holds the rest: per side, into and out of the fastest turn at 1, 2,
+        // 3, 5, 7 m/s from the next speed up (10), to hover from the 1-3 m/s ones (3),
+        // from hover into 1-2 (2); into the fast turn on the spot from 1-5 m/s (4) and out
+        // of it to 1-5 m/s (4).
+        assert_eq!(
+            base.maneuvers.len(),
+            104 + 2 * (10 + 3 + 2 + 4 + 4) - extra.len()
+        );
     }
 
     #[test]

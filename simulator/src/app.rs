@@ -170,7 +170,8 @@ struct CharacterizeArgs {
     /// Which primitives: `paper` (the reproduction's 20 trims and 48 maneuvers, compared
     /// with the paper's sample rows in NAME-vs-paper.md), `envelope` (the full-envelope
     /// catalogue up to 10 m/s, listed in NAME.md) or `envelope-corners` (the envelope plus
-    /// candidate corner maneuvers, for screening; not a shipped library).
+    /// the corner maneuvers its screening left out, for screening again; not a shipped
+    /// library).
     #[arg(long, default_value = "paper")]
     catalog: String,
 }

@@ -223,6 +223,39 @@ fn loops_keep_settling_with_doubled_gains_and_extra_lag() {
     }
 }
 
+/// The full envelope (the default flight library, with its corner maneuvers) under the
+/// margins its screening used: each loop's gains doubled and halved, and 40 ms more lag.
+/// A corner maneuver that does not settle in every run fails this
+/// (`automaton::catalog::ENVELOPE_CORNERS_SCREENED_OUT` lists those left out). 16 runs, as
+/// the screening flew: the end trims' bands come from the campaign's own deviations, and
+/// 4 runs make them too narrow for the fast turns' entries under doubled gains.
+#[test]
+fn the_envelope_keeps_settling_with_each_loops_gains_doubled_and_halved() {
+    use simulator::autopilot::Loop;
+    use simulator::characterize::{characterize, CampaignConfig};
+    let base = CampaignConfig {
+        runs: 16,
+        catalog: automaton::catalog::Catalog::envelope(),
+        ..CampaignConfig::default()
+    };
+    for which in [Loop::Attitude, Loop::Velocity, Loop::Yaw, Loop::Climb] {
+        for f in [2.0, 0.5] {
+            let cfg = CampaignConfig {
+                gains: Gains::default().scaled(which, f),
+                ..base.clone()
+            };
+            if let Err(e) = characterize(&cfg, &|_, _| {}) {
+                panic!("{which:?} gains x{f}: {e}");
+            }
+        }
+    }
+    let mut lagged = base.clone();
+    lagged.sensors.lag_steps += 4;
+    if let Err(e) = characterize(&lagged, &|_, _| {}) {
+        panic!("40 ms more lag: {e}");
+    }
+}
+
 /// Issue 10's responses, from the committed (100-run) library: hover to 3 m/s no slower
 /// than the paper's 3.2 s, and a stop from 3 m/s under 2.5 s. Since the engine-torque
 /// feed-forward (stop 22) the loop is faster than the paper's, by more than its 30 %: the
