@@ -13,6 +13,11 @@ use std::collections::BTreeMap;
 /// (a margin for the flown path).
 pub const CIRCLE_OF_RADIUS: f64 = 0.8;
 
+/// Family members loaded beside each waypoint's own, in turn steps on either side: the
+/// vehicle's approach (from where it is, not from the previous waypoint) may turn the
+/// waypoint's corner by more or less than the mission's lines.
+pub const APPROACH_TURN_BINS: i32 = 2;
+
 /// Leg i's geometry at its waypoint: its length (from the previous waypoint, or home),
 /// the next leg's length and the turn between them (clockwise).
 struct Geometry {
@@ -103,8 +108,10 @@ pub struct Family {
 }
 
 impl Family {
-    /// The members that `missions` need, from the hover table `base`; `on_build(k, n, bin)`
-    /// before building the k-th missing one of n.
+    /// The members that `missions` need, from the hover table `base`, each waypoint's own
+    /// and the [`APPROACH_TURN_BINS`] turns on either side of it (for the approach the
+    /// vehicle flies, see [`Family::choices_for`]); `on_build(k, n, bin)` before building
+    /// the k-th missing one of n.
     pub fn for_missions<'l>(
         lib: &Library,
         base: &Policy,
@@ -114,6 +121,9 @@ impl Family {
         let mut keys: Vec<(FamilyBin, u32)> = missions
             .into_iter()
             .flat_map(|legs| (0..legs.len()).filter_map(move |i| Self::key(legs, i)))
+            .flat_map(|(bin, circle)| {
+                (-APPROACH_TURN_BINS..=APPROACH_TURN_BINS).map(move |k| (bin.turned(k), circle))
+            })
             .collect();
         keys.sort();
         keys.dedup();
@@ -161,6 +171,24 @@ impl Family {
     pub fn for_legs(&self, legs: &[Leg]) -> Vec<Option<&Policy>> {
         (0..legs.len())
             .map(|i| Self::key(legs, i).and_then(|k| self.members.get(&k)))
+            .collect()
+    }
+
+    /// Per leg, the members it may choose from by the vehicle's approach (the guidance's
+    /// [`crate::guidance::Guidance::with_pass_choices`]): those of its next distance and
+    /// circle, each with its turn, rad.
+    pub fn choices_for(&self, legs: &[Leg]) -> Vec<Vec<(f64, &Policy)>> {
+        (0..legs.len())
+            .map(|i| {
+                let Some((bin, circle)) = Self::key(legs, i) else {
+                    return Vec::new();
+                };
+                self.members
+                    .iter()
+                    .filter(|((b, c), _)| b.next == bin.next && *c == circle)
+                    .map(|((b, _), p)| (b.turn_rad(), p))
+                    .collect()
+            })
             .collect()
     }
 

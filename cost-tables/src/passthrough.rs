@@ -128,6 +128,12 @@ impl FamilyBin {
         FamilyBin { next, turn }
     }
 
+    /// The member `k` turn steps clockwise of this one (wrapping around).
+    pub fn turned(self, k: i32) -> FamilyBin {
+        let t = (self.turn + k + FAMILY_TURNS / 2 - 1).rem_euclid(FAMILY_TURNS) - FAMILY_TURNS / 2 + 1;
+        FamilyBin { turn: t, ..self }
+    }
+
     pub fn next_m(self) -> f64 {
         FAMILY_NEXT_M[self.next]
     }

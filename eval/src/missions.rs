@@ -245,12 +245,14 @@ pub fn trace(
         flights.push((
             "robust-family",
             Guidance::new(robust, lib, legs.clone(), CONTROL_DT_S)
-                .with_pass_tables(fr.for_legs(&legs)),
+                .with_pass_tables(fr.for_legs(&legs))
+                .with_pass_choices(fr.choices_for(&legs)),
         ));
         flights.push((
             "nominal-family",
             Guidance::new(nominal, lib, legs.clone(), CONTROL_DT_S)
-                .with_pass_tables(fn_.for_legs(&legs)),
+                .with_pass_tables(fn_.for_legs(&legs))
+                .with_pass_choices(fn_.choices_for(&legs)),
         ));
     }
     flights.push((
@@ -301,7 +303,8 @@ pub fn run(
                     (fn_, nominal, "nominal-family"),
                 ] {
                     let g = Guidance::new(base, lib, legs.clone(), CONTROL_DT_S)
-                        .with_pass_tables(family.for_legs(&legs));
+                        .with_pass_tables(family.for_legs(&legs))
+                        .with_pass_choices(family.choices_for(&legs));
                     rows.push(fly_legs(c, lib, g, name, None)?);
                 }
             }

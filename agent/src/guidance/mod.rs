@@ -172,10 +172,40 @@ pub struct Guidance<'a> {
     aiming_next: bool,
     /// Per leg: its pass-through table, if built (see [`Guidance::with_pass_tables`]).
     pass_tables: Vec<Option<&'a Policy>>,
+    /// Per leg: pass-through tables by turn, rad, to choose from by the approach (see
+    /// [`Guidance::with_pass_choices`]).
+    pass_choices: Vec<Vec<(f64, &'a Policy)>>,
     /// A leg was reached in this step: the next one, even if already inside its radius,
     /// is reached on the next step, so that every step reports at most one (`Output::
     /// reached`) and none is lost.
     reached_this_step: bool,
+    /// The previous step's (time, north, east): a pass-through waypoint is reached if the
+    /// straight path since then passed inside its radius (see [`passed_within`]).
+    last_pos: Option<(f64, f64, f64)>,
+}
+
+/// Longest gap between two estimates over which the path is taken as straight, s (20 Hz
+/// telemetry is 0.05 s apart; a longer gap, a dropped link, is not interpolated).
+const PASS_SEGMENT_MAX_S: f64 = 0.25;
+
+/// Distance to a pass-through waypoint inside which its table chosen by the approach is
+/// kept, m (nearer, the bearing from the vehicle swings with every metre it is off the
+/// line).
+pub const APPROACH_FREEZE_M: f64 = 4.0;
+
+/// Closest distance of waypoint (north, east) to the straight path from `from` (north,
+/// east) to `to`, m. The vehicle moves continuously between two estimates; ArduPilot tests
+/// its waypoint radius at its 400 Hz loop rate, we at the telemetry rate, 0.5 m apart at
+/// 10 m/s: a pass through the edge of a 1 m circle can fall between two samples.
+fn passed_within(from: (f64, f64), to: (f64, f64), wp: (f64, f64)) -> f64 {
+    let (dn, de) = (to.0 - from.0, to.1 - from.1);
+    let len2 = dn * dn + de * de;
+    let s = if len2 > 0.0 {
+        (((wp.0 - from.0) * dn + (wp.1 - from.1) * de) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (from.0 + s * dn - wp.0).hypot(from.1 + s * de - wp.1)
 }
 
 /// Flying through a pass-through waypoint on the way to the next: the policy decides for
@@ -273,7 +303,9 @@ impl<'a> Guidance<'a> {
             guard: RoundTripGuard::default(),
             aiming_next: false,
             pass_tables: Vec::new(),
+            pass_choices: Vec::new(),
             reached_this_step: false,
+            last_pos: None,
         }
     }
 
@@ -283,6 +315,48 @@ impl<'a> Guidance<'a> {
     pub fn with_pass_tables(mut self, tables: Vec<Option<&'a Policy>>) -> Self {
         self.pass_tables = tables;
         self
+    }
+
+    /// Pass-through tables to choose from, per leg, each with the turn at its waypoint it
+    /// was built for (rad, clockwise; `agent::pass_tables::Family::choices_for`). The
+    /// tables value the rest of the mission as if the vehicle entered the circle heading
+    /// along its line of approach. With choices, that line is taken from where the vehicle
+    /// is, not from the previous waypoint: after a corner flown wide, or a start facing
+    /// away, the turn it will have to fly at this waypoint is not the mission's. The table
+    /// of the nearest turn is taken at every step until [`APPROACH_FREEZE_M`] from the
+    /// waypoint, then kept.
+    pub fn with_pass_choices(mut self, choices: Vec<Vec<(f64, &'a Policy)>>) -> Self {
+        self.pass_choices = choices;
+        self
+    }
+
+    /// The pass-through table for the approach from (north, east), see
+    /// [`Guidance::with_pass_choices`].
+    fn choose_pass_table(&mut self, north_m: f64, east_m: f64) {
+        let (k, legs) = (self.leg, &self.legs);
+        let Some(choices) = self.pass_choices.get(k).filter(|c| !c.is_empty()) else {
+            return;
+        };
+        let (Some(leg), Some(next)) = (legs.get(k), legs.get(k + 1)) else {
+            return;
+        };
+        let (dn, de) = (leg.north_m - north_m, leg.east_m - east_m);
+        if dn.hypot(de) <= APPROACH_FREEZE_M {
+            return;
+        }
+        let outbound = (next.east_m - leg.east_m).atan2(next.north_m - leg.north_m);
+        let turn = automaton::frame::wrap_pi(outbound - de.atan2(dn));
+        let best = choices
+            .iter()
+            .min_by(|a, b| {
+                let (da, db) = (automaton::frame::wrap_pi(a.0 - turn).abs(), automaton::frame::wrap_pi(b.0 - turn).abs());
+                da.total_cmp(&db)
+            })
+            .map(|&(_, p)| p);
+        if self.pass_tables.len() < legs.len() {
+            self.pass_tables.resize(legs.len(), None);
+        }
+        self.pass_tables[k] = best;
     }
 
     fn pass_table(&self) -> Option<&'a Policy> {
@@ -426,7 +500,9 @@ impl<'a> Guidance<'a> {
     /// One control step.
     pub fn step(&mut self, est: &Estimate) -> Output {
         self.reached_this_step = false;
-        self.step_inner(est)
+        let out = self.step_inner(est);
+        self.last_pos = Some((est.t_s, est.north_m, est.east_m));
+        out
     }
 
     fn step_inner(&mut self, est: &Estimate) -> Output {
@@ -453,6 +529,7 @@ impl<'a> Guidance<'a> {
                 None => self.pursuit_step(est),
             };
         };
+        self.choose_pass_table(est.north_m, est.east_m);
         let pass_table = self.pass_table().filter(|_| self.passes());
         let policy = pass_table.unwrap_or(policy);
         let leg = self.legs[self.leg];
@@ -464,8 +541,17 @@ impl<'a> Guidance<'a> {
         let ttg_now = policy.time_to_go(d, b, q);
         let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, ttg_now));
 
-        // Pass-through waypoint: reached on entering the radius, whatever the trim.
-        if d <= leg.radius_m
+        // Pass-through waypoint: reached on entering the radius, whatever the trim, also
+        // between two estimates.
+        let d_path = match self.last_pos {
+            Some((t, n, e)) if est.t_s - t <= PASS_SEGMENT_MAX_S => passed_within(
+                (n, e),
+                (est.north_m, est.east_m),
+                (leg.north_m, leg.east_m),
+            ),
+            _ => d,
+        };
+        if d_path <= leg.radius_m
             && self.passes()
             && !matches!(self.phase, Phase::Holding { .. })
             && !self.reached_this_step
@@ -476,7 +562,7 @@ impl<'a> Guidance<'a> {
                 Some(_) => predicted - ttg_now,
                 None => predicted,
             };
-            return self.reach(est, d, t0, predicted);
+            return self.reach(est, d_path, t0, predicted);
         }
         // A running maneuver goes on until T_p.
         if let Phase::Maneuver {
