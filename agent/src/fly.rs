@@ -468,7 +468,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         } = legs_of(&mission, home, &opts)?;
         let leg_seqs: Option<Vec<u16>> =
             vehicle_seq_offset.map(|off| leg_items.iter().map(|&i| (i + off) as u16).collect());
-        let pass = match (&policy, opts.pass_tables) {
+        let (pass, pass_choices) = match (&policy, opts.pass_tables) {
             (Some(p), true) => {
                 let (l, p, g, family) = (lib.clone(), p.clone(), legs.clone(), opts.pass_family);
                 tokio::task::spawn_blocking(move || {
@@ -480,15 +480,15 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                                 bin.turn_rad().to_degrees()
                             )
                         })
-                        .map(|f| f.tables_for(&g))
+                        .map(|f| (f.tables_for(&g), f.owned_choices_for(&g)))
                     } else {
-                        crate::pass_tables::build(&l, &p, &g, true)
+                        crate::pass_tables::build(&l, &p, &g, true).map(|t| (t, Vec::new()))
                     }
                 })
                 .await
                 .context("building the pass-through tables")??
             }
-            _ => Vec::new(),
+            _ => (Vec::new(), Vec::new()),
         };
         let mut journal = crate::journal::Journal::open(&legs, opts.restart)?;
         if let Some(seqs) = &leg_seqs {
@@ -528,7 +528,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         Ok::<_, anyhow::Error>((
             lib,
             policy,
-            pass,
+            (pass, pass_choices),
             _sim,
             link,
             legs,
@@ -538,7 +538,18 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             leg_seqs,
         ))
     };
-    let (lib, policy, pass, _sim, link, legs, land_at_end, period, mut journal, leg_seqs) = tokio::select! {
+    let (
+        lib,
+        policy,
+        (pass, pass_choices),
+        _sim,
+        link,
+        legs,
+        land_at_end,
+        period,
+        mut journal,
+        leg_seqs,
+    ) = tokio::select! {
         r = setup => r?,
         _ = stop.wait_for(|&s| s) => {
             eprintln!("ma-agent: interrupted during set-up");
@@ -581,7 +592,14 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         .collect();
     let guidance = match &policy {
         Some(p) => Guidance::new(p, &lib, legs[skip..].to_vec(), period.as_secs_f64())
-            .with_pass_tables(pass.iter().skip(skip).map(Option::as_ref).collect()),
+            .with_pass_tables(pass.iter().skip(skip).map(Option::as_ref).collect())
+            .with_pass_choices(
+                pass_choices
+                    .iter()
+                    .skip(skip)
+                    .map(|c| c.iter().map(|(t, p)| (*t, p)).collect())
+                    .collect(),
+            ),
         None if opts.policy == "wpnav" => Guidance::wpnav(
             &lib,
             legs[skip..].to_vec(),

@@ -16,7 +16,7 @@ pub const CIRCLE_OF_RADIUS: f64 = 0.8;
 /// Family members loaded beside each waypoint's own, in turn steps on either side: the
 /// vehicle's approach (from where it is, not from the previous waypoint) may turn the
 /// waypoint's corner by more or less than the mission's lines.
-pub const APPROACH_TURN_BINS: i32 = 2;
+pub const APPROACH_TURN_BINS: i32 = 1;
 
 /// Leg i's geometry at its waypoint: its length (from the previous waypoint, or home),
 /// the next leg's length and the turn between them (clockwise).
@@ -189,6 +189,14 @@ impl Family {
                     .map(|((b, _), p)| (b.turn_rad(), p))
                     .collect()
             })
+            .collect()
+    }
+
+    /// [`Family::choices_for`], the tables owned.
+    pub fn owned_choices_for(&self, legs: &[Leg]) -> Vec<Vec<(f64, Policy)>> {
+        self.choices_for(legs)
+            .into_iter()
+            .map(|c| c.into_iter().map(|(t, p)| (t, p.clone())).collect())
             .collect()
     }
 

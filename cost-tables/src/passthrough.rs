@@ -130,7 +130,8 @@ impl FamilyBin {
 
     /// The member `k` turn steps clockwise of this one (wrapping around).
     pub fn turned(self, k: i32) -> FamilyBin {
-        let t = (self.turn + k + FAMILY_TURNS / 2 - 1).rem_euclid(FAMILY_TURNS) - FAMILY_TURNS / 2 + 1;
+        let t =
+            (self.turn + k + FAMILY_TURNS / 2 - 1).rem_euclid(FAMILY_TURNS) - FAMILY_TURNS / 2 + 1;
         FamilyBin { turn: t, ..self }
     }
 
@@ -178,6 +179,11 @@ mod tests {
         assert_eq!(all.len(), 48);
         for b in &all {
             assert_eq!(FamilyBin::of(b.next_m(), b.turn_rad()), *b);
+            // A neighbour is the member of the turn one step on, around the full circle.
+            for k in [-7, -1, 1, 12] {
+                let t = b.turn_rad() + f64::from(k) * FAMILY_TURN_STEP_DEG.to_radians();
+                assert_eq!(b.turned(k), FamilyBin::of(b.next_m(), t), "{b:?} {k}");
+            }
         }
     }
 }

@@ -349,7 +349,10 @@ impl<'a> Guidance<'a> {
         let best = choices
             .iter()
             .min_by(|a, b| {
-                let (da, db) = (automaton::frame::wrap_pi(a.0 - turn).abs(), automaton::frame::wrap_pi(b.0 - turn).abs());
+                let (da, db) = (
+                    automaton::frame::wrap_pi(a.0 - turn).abs(),
+                    automaton::frame::wrap_pi(b.0 - turn).abs(),
+                );
                 da.total_cmp(&db)
             })
             .map(|&(_, p)| p);
@@ -544,11 +547,9 @@ impl<'a> Guidance<'a> {
         // Pass-through waypoint: reached on entering the radius, whatever the trim, also
         // between two estimates.
         let d_path = match self.last_pos {
-            Some((t, n, e)) if est.t_s - t <= PASS_SEGMENT_MAX_S => passed_within(
-                (n, e),
-                (est.north_m, est.east_m),
-                (leg.north_m, leg.east_m),
-            ),
+            Some((t, n, e)) if est.t_s - t <= PASS_SEGMENT_MAX_S => {
+                passed_within((n, e), (est.north_m, est.east_m), (leg.north_m, leg.east_m))
+            }
             _ => d,
         };
         if d_path <= leg.radius_m

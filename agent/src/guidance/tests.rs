@@ -278,6 +278,76 @@ fn pass_through_waypoints_are_reached_at_speed_but_the_last_in_hover() {
     assert_eq!(g.step(&fast(5.0, 9.5)).reached, None);
 }
 
+/// At 10 m/s two estimates 0.05 s apart are 0.5 m apart: a path through the edge of a 1 m
+/// circle can have both outside. The straight path between them counts (not across a gap
+/// of a dropped link).
+#[test]
+fn a_pass_through_waypoint_is_reached_when_the_path_between_two_estimates_crosses_it() {
+    let lib = lib();
+    let policy = robust(&lib);
+    let leg = |north_m| Leg {
+        north_m,
+        east_m: 0.0,
+        alt_m: 10.0,
+        radius_m: 1.0,
+        hold_s: 0.0,
+        pass_through: true,
+    };
+    let fast = |t_s, north_m| Estimate {
+        u_m_s: 10.0,
+        ..at(t_s, north_m, 0.9)
+    };
+    for (gap_s, reached) in [(0.05, Some((0, 0.9))), (0.5, None)] {
+        let mut g = Guidance::new(&policy, &lib, vec![leg(10.0), leg(40.0)], 0.05);
+        // 1.08 m from the waypoint before and after it, 0.9 m abeam it.
+        assert!(g.step(&fast(0.0, 9.4)).reached.is_none());
+        let out = g.step(&fast(gap_s, 10.6));
+        let got = out
+            .reached
+            .map(|r| (r.index, (r.error_m * 100.0).round() / 100.0));
+        assert_eq!(got, reached, "gap {gap_s} s");
+    }
+}
+
+/// With choices by turn, a pass-through leg decides with the table of the turn the
+/// vehicle's approach makes at the waypoint, from where the vehicle is, and keeps it near.
+#[test]
+fn the_pass_through_table_is_chosen_by_the_approach_to_the_waypoint() {
+    let lib = lib();
+    let (straight, right) = (robust(&lib), robust(&lib));
+    let leg = |north_m, east_m| Leg {
+        north_m,
+        east_m,
+        alt_m: 10.0,
+        radius_m: 1.0,
+        hold_s: 0.0,
+        pass_through: true,
+    };
+    // North to (10, 0), then east: a right turn of 90 deg on the mission's lines.
+    let legs = vec![leg(10.0, 0.0), leg(10.0, 10.0)];
+    let choices = vec![
+        vec![(0.0, &straight), (std::f64::consts::FRAC_PI_2, &right)],
+        Vec::new(),
+    ];
+    let chosen = |g: &Guidance| {
+        let p = g.pass_table().unwrap();
+        (std::ptr::eq(p, &straight), std::ptr::eq(p, &right))
+    };
+    let mut g = Guidance::new(&straight, &lib, legs, 0.05).with_pass_choices(choices);
+    g.step(&at(0.0, 0.0, 0.0));
+    assert_eq!(
+        chosen(&g),
+        (false, true),
+        "from home: the mission's right turn"
+    );
+    // Coming from the west, the waypoint's next leg goes straight on.
+    g.step(&at(0.05, 10.0, -20.0));
+    assert_eq!(chosen(&g), (true, false), "from the west: straight on");
+    // Within APPROACH_FREEZE_M the choice stays, whatever the bearing.
+    g.step(&at(0.1, 7.0, 0.0));
+    assert_eq!(chosen(&g), (true, false), "kept near the waypoint");
+}
+
 #[test]
 fn nearest_trim_is_the_measured_motion() {
     let lib = lib();
