@@ -10,7 +10,9 @@
 //! ArduPilot-like baseline, `agent::wpnav`) and `pursuit`; with `--pass-tables` also
 //! `robust-pass`, each mission with its own pass-through tables (`agent::pass_tables`).
 //! Per flight: the mission time, the worst miss (the true position's closest approach to
-//! each waypoint while it was active; a waypoint is missed beyond its radius), and the
+//! each waypoint on its pass: while it was active, and after the agent declared it
+//! reached for as long as the vehicle still closed on it; a waypoint is missed beyond its
+//! radius), and the
 //! predicted time (the sum of the table's time-to-go at each leg's start).
 
 use crate::scenarios::{start, stats, to_estimate, velocity_command, Case, Trace, CONTROL_DT_S};
@@ -141,7 +143,7 @@ fn fly_legs(
         h_m: ALT_M,
         ..Default::default()
     };
-    let mut closest = vec![f64::INFINITY; case.waypoints.len()];
+    let mut passes = PassMeter::new(&case.waypoints);
     let mut active = 0;
     let mut predicted = 0.0;
     let mut done_at = None;
@@ -164,8 +166,7 @@ fn fly_legs(
         }
         lp.step(&cmd);
         let p = lp.sim.state.pos();
-        let w = &case.waypoints[active];
-        closest[active] = closest[active].min((p[0] - w.north_m).hypot(p[1] - w.east_m));
+        passes.observe(active, p[0], p[1]);
     }
     let mut length_m = 0.0;
     let mut last = (0.0, 0.0);
@@ -181,7 +182,7 @@ fn fly_legs(
         reached: done_at.is_some(),
         mission_time_s: done_at.unwrap_or(f64::NAN),
         predicted_time_s: predicted,
-        worst_miss_m: closest.iter().copied().fold(0.0, f64::max),
+        worst_miss_m: passes.worst_m(),
     })
 }
 
@@ -503,4 +504,91 @@ fn report(rows: &[MissionRow], seeds: u64, wall_s: f64) -> String {
          table policies fly at up to 3 m/s, wpnav at up to 10 m/s: compare with `--library envelope`.\n",
     );
     md
+}
+
+/// The true closest approach to each waypoint on its pass: while it is the active one, and
+/// after the agent declared it reached for as long as the vehicle still closes on it (the
+/// agent decides on an estimate, between telemetry samples; the pass's closest point can
+/// come a moment later).
+struct PassMeter<'w> {
+    waypoints: &'w [Goal],
+    closest_m: Vec<f64>,
+    active: usize,
+    closing: Option<usize>,
+}
+
+impl<'w> PassMeter<'w> {
+    fn new(waypoints: &'w [Goal]) -> Self {
+        PassMeter {
+            waypoints,
+            closest_m: vec![f64::INFINITY; waypoints.len()],
+            active: 0,
+            closing: None,
+        }
+    }
+
+    /// The true position (north, east) while leg `active` is the agent's.
+    fn observe(&mut self, active: usize, north_m: f64, east_m: f64) {
+        if active != self.active {
+            self.closing = Some(self.active);
+            self.active = active;
+        }
+        let dist = |k: usize| {
+            let w = &self.waypoints[k];
+            (north_m - w.north_m).hypot(east_m - w.east_m)
+        };
+        if let Some(k) = self.closing {
+            let d = dist(k);
+            if d < self.closest_m[k] {
+                self.closest_m[k] = d;
+            } else {
+                self.closing = None;
+            }
+        }
+        if let Some(c) = self.closest_m.get(active).copied() {
+            self.closest_m[active] = c.min(dist(active));
+        }
+    }
+
+    fn worst_m(&self) -> f64 {
+        self.closest_m.iter().copied().fold(0.0, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wp(north_m: f64, east_m: f64) -> Goal {
+        Goal {
+            north_m,
+            east_m,
+            radius_m: 1.0,
+        }
+    }
+
+    #[test]
+    fn a_pass_counts_its_closest_point_after_the_switch_but_not_a_later_return() {
+        let wps = [wp(10.0, 0.0), wp(10.0, 20.0)];
+        let mut m = PassMeter::new(&wps);
+        // Flying north 0.5 m east of the first waypoint; the agent switches 1.2 m short.
+        for k in 0..=88 {
+            m.observe(0, f64::from(k) * 0.1, 0.5);
+        }
+        for k in 89..=120 {
+            m.observe(1, f64::from(k) * 0.1, 0.5);
+        }
+        assert!((m.closest_m[0] - 0.5).abs() < 1e-9, "{:?}", m.closest_m);
+        // Coming back over it on the next leg does not count.
+        m.observe(1, 10.0, 0.0);
+        assert!((m.closest_m[0] - 0.5).abs() < 1e-9);
+        assert!((m.closest_m[1] - 19.5).abs() < 1e-9, "{:?}", m.closest_m);
+        // A switch while already receding keeps the active leg's closest.
+        let mut m = PassMeter::new(&wps);
+        m.observe(0, 10.0, 0.3);
+        m.observe(0, 10.5, 0.3);
+        m.observe(1, 11.0, 0.3);
+        assert!((m.closest_m[0] - 0.3).abs() < 1e-9);
+        assert!(m.closing.is_none());
+    }
 }
