@@ -190,7 +190,8 @@ const PASS_SEGMENT_MAX_S: f64 = 0.25;
 
 /// Distance to a pass-through waypoint inside which its table chosen by the approach is
 /// kept, m (nearer, the bearing from the vehicle swings with every metre it is off the
-/// line).
+/// line). Not sensitive: over 400 seeds of the missions scenario robust-family minus wpnav
+/// is -0.52 s at 2 m, -0.50 s at 4 m, -0.45 s at 8 m (stop 25).
 pub const APPROACH_FREEZE_M: f64 = 4.0;
 
 /// Closest distance of waypoint (north, east) to the straight path from `from` (north,
