@@ -468,7 +468,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         } = legs_of(&mission, home, &opts)?;
         let leg_seqs: Option<Vec<u16>> =
             vehicle_seq_offset.map(|off| leg_items.iter().map(|&i| (i + off) as u16).collect());
-        let (pass, pass_choices) = match (&policy, opts.pass_tables) {
+        // (tables per leg, the family's choices per leg by the approach)
+        let pass = match (&policy, opts.pass_tables) {
             (Some(p), true) => {
                 let (l, p, g, family) = (lib.clone(), p.clone(), legs.clone(), opts.pass_family);
                 tokio::task::spawn_blocking(move || {
@@ -528,7 +529,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         Ok::<_, anyhow::Error>((
             lib,
             policy,
-            (pass, pass_choices),
+            pass,
             _sim,
             link,
             legs,
@@ -538,18 +539,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             leg_seqs,
         ))
     };
-    let (
-        lib,
-        policy,
-        (pass, pass_choices),
-        _sim,
-        link,
-        legs,
-        land_at_end,
-        period,
-        mut journal,
-        leg_seqs,
-    ) = tokio::select! {
+    let (lib, policy, pass, _sim, link, legs, land_at_end, period, mut journal, leg_seqs) = tokio::select! {
         r = setup => r?,
         _ = stop.wait_for(|&s| s) => {
             eprintln!("ma-agent: interrupted during set-up");
@@ -564,6 +554,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             });
         }
     };
+    let (pass, pass_choices) = pass;
     let n_legs = legs.len();
     // Waypoints an earlier run reached (journal): not flown again.
     let skip = journal.reached();

@@ -83,7 +83,7 @@ pub fn passes_via(
 }
 
 /// Distance from `p` to the segment a-b.
-fn segment_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+pub fn segment_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
     let len_sq = dx * dx + dy * dy;
     let t = if len_sq > 0.0 {

@@ -196,50 +196,13 @@ fn same_seed_same_flight() {
     assert_eq!(a, b);
 }
 
-/// Issue 10's margins: with each loop's feedback gains doubled (6 dB), and separately with
-/// 40 ms more estimator lag, every trim and maneuver of the catalogue still settles (a
-/// short characterization campaign fails with `NoSettle` otherwise).
-#[test]
-fn loops_keep_settling_with_doubled_gains_and_extra_lag() {
+/// Characterizes `base` with each loop's feedback gains times each of `factors`, then with
+/// 40 ms more estimator lag; panics naming the first that does not settle.
+fn assert_settles_under_margins(base: &simulator::characterize::CampaignConfig, factors: &[f64]) {
     use simulator::autopilot::Loop;
     use simulator::characterize::{characterize, CampaignConfig};
-    let base = CampaignConfig {
-        runs: 4,
-        ..CampaignConfig::default()
-    };
     for which in [Loop::Attitude, Loop::Velocity, Loop::Yaw, Loop::Climb] {
-        let cfg = CampaignConfig {
-            gains: Gains::default().scaled(which, 2.0),
-            ..base.clone()
-        };
-        if let Err(e) = characterize(&cfg, &|_, _| {}) {
-            panic!("{which:?} gains x2: {e}");
-        }
-    }
-    let mut lagged = base.clone();
-    lagged.sensors.lag_steps += 4;
-    if let Err(e) = characterize(&lagged, &|_, _| {}) {
-        panic!("40 ms more lag: {e}");
-    }
-}
-
-/// The full envelope (the default flight library, with its corner maneuvers) under the
-/// margins its screening used: each loop's gains doubled and halved, and 40 ms more lag.
-/// A corner maneuver that does not settle in every run fails this
-/// (`automaton::catalog::ENVELOPE_CORNERS_SCREENED_OUT` lists those left out). 16 runs, as
-/// the screening flew: the end trims' bands come from the campaign's own deviations, and
-/// 4 runs make them too narrow for the fast turns' entries under doubled gains.
-#[test]
-fn the_envelope_keeps_settling_with_each_loops_gains_doubled_and_halved() {
-    use simulator::autopilot::Loop;
-    use simulator::characterize::{characterize, CampaignConfig};
-    let base = CampaignConfig {
-        runs: 16,
-        catalog: automaton::catalog::Catalog::envelope(),
-        ..CampaignConfig::default()
-    };
-    for which in [Loop::Attitude, Loop::Velocity, Loop::Yaw, Loop::Climb] {
-        for f in [2.0, 0.5] {
+        for &f in factors {
             let cfg = CampaignConfig {
                 gains: Gains::default().scaled(which, f),
                 ..base.clone()
@@ -254,6 +217,34 @@ fn the_envelope_keeps_settling_with_each_loops_gains_doubled_and_halved() {
     if let Err(e) = characterize(&lagged, &|_, _| {}) {
         panic!("40 ms more lag: {e}");
     }
+}
+
+/// Issue 10's margins: with each loop's feedback gains doubled (6 dB), and separately with
+/// 40 ms more estimator lag, every trim and maneuver of the catalogue still settles (a
+/// short characterization campaign fails with `NoSettle` otherwise).
+#[test]
+fn loops_keep_settling_with_doubled_gains_and_extra_lag() {
+    let base = simulator::characterize::CampaignConfig {
+        runs: 4,
+        ..Default::default()
+    };
+    assert_settles_under_margins(&base, &[2.0]);
+}
+
+/// The full envelope (the default flight library, with its corner maneuvers) under the
+/// margins its screening used: each loop's gains doubled and halved, and 40 ms more lag.
+/// A corner maneuver that does not settle in every run fails this
+/// (`automaton::catalog::ENVELOPE_CORNERS_SCREENED_OUT` lists those left out). 16 runs, as
+/// the screening flew: the end trims' bands come from the campaign's own deviations, and
+/// 4 runs make them too narrow for the fast turns' entries under doubled gains.
+#[test]
+fn the_envelope_keeps_settling_with_each_loops_gains_doubled_and_halved() {
+    let base = simulator::characterize::CampaignConfig {
+        runs: 16,
+        catalog: automaton::catalog::Catalog::envelope(),
+        ..Default::default()
+    };
+    assert_settles_under_margins(&base, &[2.0, 0.5]);
 }
 
 /// Issue 10's responses, from the committed (100-run) library: hover to 3 m/s no slower

@@ -180,7 +180,7 @@ pub struct Guidance<'a> {
     /// reached`) and none is lost.
     reached_this_step: bool,
     /// The previous step's (time, north, east): a pass-through waypoint is reached if the
-    /// straight path since then passed inside its radius (see [`passed_within`]).
+    /// straight path since then passed inside its radius.
     last_pos: Option<(f64, f64, f64)>,
 }
 
@@ -193,21 +193,6 @@ const PASS_SEGMENT_MAX_S: f64 = 0.25;
 /// line). Not sensitive: over 400 seeds of the missions scenario robust-family minus wpnav
 /// is -0.52 s at 2 m, -0.50 s at 4 m, -0.45 s at 8 m (stop 25).
 pub const APPROACH_FREEZE_M: f64 = 4.0;
-
-/// Closest distance of waypoint (north, east) to the straight path from `from` (north,
-/// east) to `to`, m. The vehicle moves continuously between two estimates; ArduPilot tests
-/// its waypoint radius at its 400 Hz loop rate, we at the telemetry rate, 0.5 m apart at
-/// 10 m/s: a pass through the edge of a 1 m circle can fall between two samples.
-fn passed_within(from: (f64, f64), to: (f64, f64), wp: (f64, f64)) -> f64 {
-    let (dn, de) = (to.0 - from.0, to.1 - from.1);
-    let len2 = dn * dn + de * de;
-    let s = if len2 > 0.0 {
-        (((wp.0 - from.0) * dn + (wp.1 - from.1) * de) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (from.0 + s * dn - wp.0).hypot(from.1 + s * de - wp.1)
-}
 
 /// Flying through a pass-through waypoint on the way to the next: the policy decides for
 /// the next waypoint as soon as its open-loop plan from the current state passes within
@@ -549,7 +534,11 @@ impl<'a> Guidance<'a> {
         // between two estimates.
         let d_path = match self.last_pos {
             Some((t, n, e)) if est.t_s - t <= PASS_SEGMENT_MAX_S => {
-                passed_within((n, e), (est.north_m, est.east_m), (leg.north_m, leg.east_m))
+                // The vehicle moves continuously between two estimates; ArduPilot tests
+                // its radius at its 400 Hz loop, we at the telemetry rate, 0.5 m apart at
+                // 10 m/s.
+                let (wp, from) = ((leg.north_m, leg.east_m), (n, e));
+                automaton::plan::segment_distance(wp, from, (est.north_m, est.east_m))
             }
             _ => d,
         };
