@@ -498,7 +498,11 @@ fn report(rows: &[MissionRow], seeds: u64, wall_s: f64) -> String {
          cost at entry. `robust-pass` (with `--pass-tables`): each mission's own pass-through tables, \
          solved in memory. `robust-family` and `nominal-family` (with `--pass-family`): the \
          precomputed pass-through family (`cost_tables::passthrough::FamilyBin`: 4 next distances x 12 \
-         turns, terminal from the hover table), built once and cached. `wpnav`: ArduPilot's AUTO as AC_WPNav and SCurve fly it (`agent::wpnav`: jerk-limited \
+         turns, terminal from the hover table; per waypoint the member of the turn the vehicle's own \
+         approach makes, `Guidance::with_pass_choices`), built once and cached. The worst miss is each \
+         waypoint's true closest approach on its pass (while it is active, and after the agent's switch \
+         while the vehicle still closes on it). `wpnav`: ArduPilot's AUTO as AC_WPNav and SCurve fly it \
+         (`agent::wpnav`: jerk-limited \
          legs at WPNAV_SPEED 10 m/s, WPNAV_ACCEL 2.5 m/s^2, WPNAV_JERK 1 m/s^3, corners blended inside \
          WPNAV_RADIUS 2 m, so it passes 1 m radii outside by design). With the paper's 3 m/s library the \
          table policies fly at up to 3 m/s, wpnav at up to 10 m/s: compare with `--library envelope`.\n",
