@@ -3,6 +3,7 @@
 
 use crate::guidance::{Estimate, Guidance, Leg};
 use crate::link::Link;
+use crate::pass_tables::PassTables;
 use crate::ready::{prepare, wait_ready, StateRate, COMMAND_TIMEOUT};
 use crate::record::Record;
 use crate::supervisor::{Action, Event};
@@ -468,7 +469,6 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         } = legs_of(&mission, home, &opts)?;
         let leg_seqs: Option<Vec<u16>> =
             vehicle_seq_offset.map(|off| leg_items.iter().map(|&i| (i + off) as u16).collect());
-        // (tables per leg, the family's choices per leg by the approach)
         let pass = match (&policy, opts.pass_tables) {
             (Some(p), true) => {
                 let (l, p, g, family) = (lib.clone(), p.clone(), legs.clone(), opts.pass_family);
@@ -481,15 +481,15 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                                 bin.turn_rad().to_degrees()
                             )
                         })
-                        .map(|f| (f.tables_for(&g), f.owned_choices_for(&g)))
+                        .map(PassTables::Family)
                     } else {
-                        crate::pass_tables::build(&l, &p, &g, true).map(|t| (t, Vec::new()))
+                        crate::pass_tables::build(&l, &p, &g, true).map(PassTables::Exact)
                     }
                 })
                 .await
                 .context("building the pass-through tables")??
             }
-            _ => (Vec::new(), Vec::new()),
+            _ => PassTables::Exact(Vec::new()),
         };
         let mut journal = crate::journal::Journal::open(&legs, opts.restart)?;
         if let Some(seqs) = &leg_seqs {
@@ -554,7 +554,6 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             });
         }
     };
-    let (pass, pass_choices) = pass;
     let n_legs = legs.len();
     // Waypoints an earlier run reached (journal): not flown again.
     let skip = journal.reached();
@@ -583,14 +582,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         .collect();
     let guidance = match &policy {
         Some(p) => Guidance::new(p, &lib, legs[skip..].to_vec(), period.as_secs_f64())
-            .with_pass_tables(pass.iter().skip(skip).map(Option::as_ref).collect())
-            .with_pass_choices(
-                pass_choices
-                    .iter()
-                    .skip(skip)
-                    .map(|c| c.iter().map(|(t, p)| (*t, p)).collect())
-                    .collect(),
-            ),
+            .with_pass_tables(pass.tables(&legs).into_iter().skip(skip).collect())
+            .with_pass_choices(pass.choices(&legs).into_iter().skip(skip).collect()),
         None if opts.policy == "wpnav" => Guidance::wpnav(
             &lib,
             legs[skip..].to_vec(),

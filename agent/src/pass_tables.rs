@@ -33,13 +33,21 @@ fn geometry(legs: &[Leg], i: usize) -> Geometry {
     } else {
         (legs[i - 1].north_m, legs[i - 1].east_m)
     };
-    let inbound = (leg.east_m - pe).atan2(leg.north_m - pn);
-    let outbound = (next.east_m - leg.east_m).atan2(next.north_m - leg.north_m);
     Geometry {
         leg_m: (leg.north_m - pn).hypot(leg.east_m - pe),
         next_m: (next.north_m - leg.north_m).hypot(next.east_m - leg.east_m),
-        turn: automaton::frame::wrap_pi(outbound - inbound),
+        turn: turn_rad((pn, pe), &leg, &next),
     }
+}
+
+/// The turn at waypoint `at` (rad, clockwise) of a path arriving from `from` (north, east)
+/// and going on to `next`: the geometry a pass-through table is built for, from the
+/// previous waypoint ([`Family::for_missions`]) or from the vehicle
+/// ([`crate::guidance::Guidance::with_pass_choices`]).
+pub fn turn_rad(from: (f64, f64), at: &Leg, next: &Leg) -> f64 {
+    let inbound = (at.east_m - from.1).atan2(at.north_m - from.0);
+    let outbound = (next.east_m - at.east_m).atan2(next.north_m - at.north_m);
+    automaton::frame::wrap_pi(outbound - inbound)
 }
 
 /// Whether leg i is flown through: flagged, no hold, not the last.
@@ -191,20 +199,30 @@ impl Family {
             })
             .collect()
     }
+}
 
-    /// [`Family::choices_for`], the tables owned.
-    pub fn owned_choices_for(&self, legs: &[Leg]) -> Vec<Vec<(f64, Policy)>> {
-        self.choices_for(legs)
-            .into_iter()
-            .map(|c| c.into_iter().map(|(t, p)| (t, p.clone())).collect())
-            .collect()
+/// A flight's pass-through tables: the precomputed family's members (chosen per leg, and
+/// by the approach) or the mission's own ([`build`]; none when empty).
+pub enum PassTables {
+    Family(Family),
+    Exact(Vec<Option<Policy>>),
+}
+
+impl PassTables {
+    /// Per leg, its table (see [`Family::for_legs`]).
+    pub fn tables(&self, legs: &[Leg]) -> Vec<Option<&Policy>> {
+        match self {
+            PassTables::Family(f) => f.for_legs(legs),
+            PassTables::Exact(t) => t.iter().map(Option::as_ref).collect(),
+        }
     }
 
-    /// [`Family::for_legs`], the tables owned.
-    pub fn tables_for(&self, legs: &[Leg]) -> Vec<Option<Policy>> {
-        self.for_legs(legs)
-            .into_iter()
-            .map(|p| p.cloned())
-            .collect()
+    /// Per leg, the tables to choose from by the approach (see [`Family::choices_for`]);
+    /// none for a mission's own.
+    pub fn choices(&self, legs: &[Leg]) -> Vec<Vec<(f64, &Policy)>> {
+        match self {
+            PassTables::Family(f) => f.choices_for(legs),
+            PassTables::Exact(_) => Vec::new(),
+        }
     }
 }

@@ -10,13 +10,12 @@ fn envelope_from_env() -> bool {
     std::env::var("CATALOG").is_ok_and(|c| c.starts_with("envelope"))
 }
 
-/// CATALOG=envelope or envelope-corners (the candidates), else the paper's.
-fn catalog(envelope: bool) -> automaton::catalog::Catalog {
-    match std::env::var("CATALOG").ok().as_deref() {
-        Some("envelope-corners") => automaton::catalog::Catalog::envelope_corners(),
-        _ if envelope => automaton::catalog::Catalog::envelope(),
-        _ => automaton::catalog::Catalog::paper(),
-    }
+/// CATALOG=envelope or envelope-corners (the screening's rejects), else the paper's.
+fn catalog() -> automaton::catalog::Catalog {
+    std::env::var("CATALOG")
+        .ok()
+        .and_then(|name| automaton::catalog::Catalog::by_name(&name))
+        .unwrap_or_else(automaton::catalog::Catalog::paper)
 }
 
 /// ONE_BY_ONE=1 [FROM_ID=N]: each maneuver (id N on) in a campaign of its own, so that
@@ -76,7 +75,7 @@ fn main() {
         runs,
         gains,
         sensors,
-        catalog: catalog(envelope),
+        catalog: catalog(),
         ..CampaignConfig::default()
     };
     if let Some(pair) = args.next() {
@@ -131,7 +130,7 @@ fn trace(gains: Gains, pair: &str) {
     use simulator::sim::{ClosedLoop, Sim};
     use simulator::trim::{trim, TrimSpec};
     // FROM,TO: catalogue trim ids of the paper (or of CATALOG=envelope).
-    let catalog = catalog(envelope_from_env());
+    let catalog = catalog();
     let ids: Vec<u32> = pair.split(',').map(|x| x.parse().expect("id")).collect();
     let spec = |id: u32| {
         let t = catalog.trims.iter().find(|t| t.id == id).expect("trim id");

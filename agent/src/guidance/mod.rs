@@ -326,21 +326,14 @@ impl<'a> Guidance<'a> {
         let (Some(leg), Some(next)) = (legs.get(k), legs.get(k + 1)) else {
             return;
         };
-        let (dn, de) = (leg.north_m - north_m, leg.east_m - east_m);
-        if dn.hypot(de) <= APPROACH_FREEZE_M {
+        if (leg.north_m - north_m).hypot(leg.east_m - east_m) <= APPROACH_FREEZE_M {
             return;
         }
-        let outbound = (next.east_m - leg.east_m).atan2(next.north_m - leg.north_m);
-        let turn = automaton::frame::wrap_pi(outbound - de.atan2(dn));
+        let turn = crate::pass_tables::turn_rad((north_m, east_m), leg, next);
+        let off = |t: f64| automaton::frame::wrap_pi(t - turn).abs();
         let best = choices
             .iter()
-            .min_by(|a, b| {
-                let (da, db) = (
-                    automaton::frame::wrap_pi(a.0 - turn).abs(),
-                    automaton::frame::wrap_pi(b.0 - turn).abs(),
-                );
-                da.total_cmp(&db)
-            })
+            .min_by(|a, b| off(a.0).total_cmp(&off(b.0)))
             .map(|&(_, p)| p);
         if self.pass_tables.len() < legs.len() {
             self.pass_tables.resize(legs.len(), None);
