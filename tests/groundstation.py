@@ -47,6 +47,11 @@ class Sim:
             m.mav.request_data_stream_send(hb.get_srcSystem(), 1, M.MAV_DATA_STREAM_ALL, streams_hz, 1)
         return m
 
+    def hostile_link(self, source_system=99):
+        """Another peer on the vehicle's radio: its own TCP client, another system id,
+        no streams asked for."""
+        return self.connect(source_system=source_system, streams_hz=0)
+
     def close(self):
         if self.proc.poll() is None:
             self.proc.terminate()

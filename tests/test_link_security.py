@@ -124,3 +124,58 @@ def test_gcs_sysid_enforced_ignores_other_systems_commands_and_uploads():
         assert p is not None and p.param_id == "MAV_OPTIONS" and p.param_value == 1.0, p
     finally:
         sim.close()
+
+
+def test_a_key_set_by_setup_signing_survives_a_restart_with_state(tmp_path):
+    """`--state DIR` keeps the key as ArduPilot keeps it in storage: after a restart the
+    vehicle still drops unsigned frames and answers signed ones; an all-zero key stored
+    the same way turns signing off for the next start too."""
+    state = tmp_path / "state"
+    sim = Sim(binary("xcell-sim"), "--state", str(state))
+    try:
+        sim.m.mav.setup_signing_send(1, 1, KEY, int((time.time() - 1420070400) * 1e5))
+        time.sleep(0.5)
+        assert (state / "signing.key").read_text().strip() == KEY.hex()
+    finally:
+        sim.close()
+    sim = Sim(binary("xcell-sim"), "--state", str(state))
+    try:
+        m = sim.m
+        request_version(m)
+        assert ack_for(m, M.MAV_CMD_REQUEST_MESSAGE) is None  # still signed after the restart
+        m.setup_signing(KEY, sign_outgoing=True)
+        request_version(m)
+        assert ack_for(m, M.MAV_CMD_REQUEST_MESSAGE) is not None
+        m.mav.setup_signing_send(1, 1, bytes(32), 0)
+        time.sleep(0.5)
+    finally:
+        sim.close()
+    sim = Sim(binary("xcell-sim"), "--state", str(state))
+    try:
+        request_version(sim.m)
+        assert ack_for(sim.m, M.MAV_CMD_REQUEST_MESSAGE) is not None  # off after the restart
+    finally:
+        sim.close()
+
+
+def test_a_corrupt_state_key_is_refused_at_start_naming_the_file(tmp_path):
+    (tmp_path / "signing.key").write_text("not a key\n")
+    proc = subprocess.run([str(binary("xcell-sim")), "--tcp", "127.0.0.1:0", "--state", str(tmp_path),
+                           "--duration", "1"], capture_output=True, text=True, timeout=30)
+    assert proc.returncode != 0
+    assert "signing.key" in proc.stderr and "64 hex digits" in proc.stderr, proc.stderr
+
+
+def test_an_agent_without_the_key_says_the_vehicle_signs(tmp_path):
+    """A vehicle that signs (its key set before we connected, or by SETUP_SIGNING while
+    disarmed) drops everything an agent without the key sends: the agent says why instead
+    of timing out on a silent vehicle."""
+    sim = Sim(binary("xcell-sim"), "--passphrase", PASSPHRASE)
+    try:
+        fly = [str(binary("ma-agent")), "fly", str(ROOT / "missions" / "paper-example.waypoints"),
+               "--connect", f"tcp:127.0.0.1:{sim.port}", "--ready-timeout", "5"]
+        proc = subprocess.run(fly, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 1, proc.stderr
+        assert "frames from the vehicle are signed and we have no key" in proc.stderr, proc.stderr
+    finally:
+        sim.close()

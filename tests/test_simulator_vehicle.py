@@ -349,7 +349,7 @@ def test_params_list_read_set(sim):
         seen[p.param_id] = p
         if len(seen) == p.param_count:
             break
-    assert {"GUID_TIMEOUT", "SYSID_THISMAV", "H_RSC_RUNUP_TIME", "DISARM_DELAY"} <= set(seen)
+    assert {"GUID_TIMEOUT", "MAV_SYSID", "H_RSC_RUNUP_TIME", "DISARM_DELAY"} <= set(seen)
     assert seen["GUID_TIMEOUT"].param_value == pytest.approx(3.0)
     sim.m.mav.param_set_send(1, 1, b"GUID_TIMEOUT", 1.5, M.MAV_PARAM_TYPE_REAL32)
     p = sim.recv("PARAM_VALUE", 3.0, cond=lambda p: p.param_id == "GUID_TIMEOUT")

@@ -96,6 +96,18 @@ impl VehicleState {
             .map(String::as_str)
     }
 
+    /// [`VehicleState::last_text`] among the texts that came after the first `mark` ones
+    /// (`texts.len()` when the caller acted): a reason given since, not a stale one.
+    pub fn last_text_since(&self, mark: usize, prefixes: &[&str]) -> Option<&str> {
+        self.texts
+            .get(mark..)
+            .unwrap_or_default()
+            .iter()
+            .rev()
+            .find(|t| prefixes.iter().any(|p| t.starts_with(p)))
+            .map(String::as_str)
+    }
+
     pub fn armed(&self) -> bool {
         self.heartbeat.as_ref().is_some_and(|h| {
             h.base_mode
@@ -140,6 +152,10 @@ pub struct Link {
 /// long flight must not grow the state without bound).
 const MISSION_BACKLOG: usize = 64;
 
+/// Farthest GUIDED position target from the vehicle, m: the capture fallback only ever
+/// asks for a waypoint a few metres away.
+pub const MAX_POSITION_TARGET_M: f64 = 20.0;
+
 /// ArduCopter mode numbers used here.
 pub const MODE_GUIDED: u32 = 4;
 
@@ -157,6 +173,46 @@ impl Signals {
         let (events, event_rx) = watch::channel(0);
         (Signals { ticks, events }, tick_rx, event_rx)
     }
+}
+
+/// Set once a signed frame arrives on a link that has no key: the vehicle then drops
+/// every unsigned frame we send (ArduPilot with signing on), so nothing we ask is done.
+/// A process-wide fact, read by the error report ([`signing_hint`]).
+static SIGNED_WITHOUT_KEY: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
+/// What to add to an error when the vehicle's frames were signed and we have no key.
+pub fn signing_hint() -> Option<&'static str> {
+    SIGNED_WITHOUT_KEY
+        .load(std::sync::atomic::Ordering::Relaxed)
+        .then_some(
+            "frames from the vehicle are signed and we have no key: it ignores what we send \
+             (give the link's key with --signing-key FILE or --passphrase P)",
+        )
+}
+
+/// Note a received frame's signature: a signed one on a link without a key is reported
+/// once, when it is first seen (signing went on, or was on before we connected).
+fn note_signature(raw: &mavlink::MAVLinkMessageRaw, have_key: bool) {
+    let signed = matches!(raw, mavlink::MAVLinkMessageRaw::V2(m)
+        if m.incompatibility_flags() & mavlink::consts::v2::IFLAG_SIGNED != 0);
+    if signed && !have_key && !SIGNED_WITHOUT_KEY.swap(true, std::sync::atomic::Ordering::Relaxed) {
+        tracing::warn!("the vehicle signs its frames and we have no key");
+        eprintln!("ma-agent: {}", signing_hint().unwrap_or_default());
+    }
+}
+
+/// A raw frame parsed: its header and message (None for a message we do not know).
+fn parse_raw(raw: &mavlink::MAVLinkMessageRaw) -> Option<(MavHeader, MavMessage)> {
+    let msg =
+        <MavMessage as mavlink::Message>::parse(raw.version(), raw.message_id(), raw.payload())
+            .ok()?;
+    let h = MavHeader {
+        system_id: raw.system_id(),
+        component_id: raw.component_id(),
+        sequence: raw.sequence(),
+    };
+    Some((h, msg))
 }
 
 /// Fold one received message into the vehicle state.
@@ -309,10 +365,15 @@ impl Link {
                     let mut r = mavlink::AsyncMavlinkReader::new(read);
                     loop {
                         match r
-                            .read_any_message_signed::<MavMessage>(signing.as_deref())
+                            .read_any_raw_message_signed::<MavMessage>(signing.as_deref())
                             .await
                         {
-                            Ok((h, m)) => absorb(&state2, &signals2, h, m),
+                            Ok(raw) => {
+                                note_signature(&raw, signing.is_some());
+                                if let Some((h, m)) = parse_raw(&raw) {
+                                    absorb(&state2, &signals2, h, m);
+                                }
+                            }
                             Err(mavlink::error::MessageReadError::Io(e)) => {
                                 if closing2.load(std::sync::atomic::Ordering::Relaxed) {
                                     return;
@@ -331,6 +392,7 @@ impl Link {
             });
             conn
         } else {
+            let have_key = config.is_some();
             let mut c = mavlink::connect_async::<MavMessage>(&addr)
                 .await
                 .with_context(|| format!("connecting to {url}"))?;
@@ -341,8 +403,13 @@ impl Link {
             let (state2, signals2, c2) = (state.clone(), signals, c.clone());
             tokio::spawn(async move {
                 loop {
-                    match c2.recv().await {
-                        Ok((h, m)) => absorb(&state2, &signals2, h, m),
+                    match c2.recv_raw().await {
+                        Ok(raw) => {
+                            note_signature(&raw, have_key);
+                            if let Some((h, m)) = parse_raw(&raw) {
+                                absorb(&state2, &signals2, h, m);
+                            }
+                        }
                         Err(mavlink::error::MessageReadError::Io(e)) => {
                             if e.kind() == std::io::ErrorKind::UnexpectedEof {
                                 tracing::info!("link closed by the vehicle");
@@ -555,6 +622,49 @@ impl Link {
             vy: vy as f32,
             vz: vz as f32,
             yaw_rate: yaw_rate as f32,
+            ..Default::default()
+        });
+        self.send(&msg).await
+    }
+
+    /// GUIDED position set-point (SET_POSITION_TARGET_LOCAL_NED, MAV_FRAME_LOCAL_NED,
+    /// position and yaw; velocity, acceleration and yaw rate ignored): the autopilot's own
+    /// position controller flies there. A target that is not finite, or farther than
+    /// [`MAX_POSITION_TARGET_M`] from the vehicle, is not sent (a hover is, instead).
+    pub async fn position_target(&self, t: crate::guidance::PositionTarget) -> Result<()> {
+        let here = {
+            let s = self.state.lock().expect("state lock");
+            s.local
+                .as_ref()
+                .map(|l| (l.x as f64, l.y as f64, l.time_boot_ms))
+        };
+        let finite = [t.north_m, t.east_m, t.alt_m, t.heading_rad]
+            .iter()
+            .all(|v| v.is_finite());
+        let near = here
+            .is_some_and(|(n, e, _)| (t.north_m - n).hypot(t.east_m - e) <= MAX_POSITION_TARGET_M);
+        if !(finite && near) {
+            tracing::warn!("a position target {t:?} was replaced by a hover");
+            return self.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+        }
+        use PositionTargetTypemask as M;
+        let mask = M::POSITION_TARGET_TYPEMASK_VX_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_VY_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+        let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+            time_boot_ms: here.map_or(0, |h| h.2),
+            target_system: self.target(),
+            target_component: 1,
+            coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+            type_mask: mask,
+            x: t.north_m as f32,
+            y: t.east_m as f32,
+            z: -t.alt_m as f32,
+            yaw: t.heading_rad as f32,
             ..Default::default()
         });
         self.send(&msg).await

@@ -213,6 +213,9 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("ma-agent: error: {e:#}");
+            if let Some(hint) = agent::link::signing_hint() {
+                eprintln!("ma-agent: {hint}");
+            }
             std::process::ExitCode::FAILURE
         }
     }

@@ -124,14 +124,88 @@ fn next_messages(rng: &mut Pcg64Mcg, ids: &[u32], out: &mut Vec<(MavHeader, MavM
     }
 }
 
-#[test]
-fn hostile_frames_leave_vehicle_and_agent_alive_and_finite() {
-    let frames = budget("MA_FUZZ_FRAMES", 200_000);
-    let mut rng = Pcg64Mcg::seed_from_u64(seed());
-    let ids = message_ids();
-    // Airborne in GUIDED at 3 m/s, so that hostile set-points and commands meet a flying
-    // vehicle (half the seeds' frames would otherwise meet one on the ground).
-    let mut vehicle = Vehicle::new(VehicleConfig {
+/// Names of the vehicle's parameters a hostile peer writes. Left out: the ones that decide
+/// who may talk to the vehicle (MAV_SYSID, MAV_GCS_SYSID, MAV_OPTIONS). ArduPilot takes
+/// those from any unsigned peer too (measured on its SITL), and closing that is what
+/// signing is for; the end check below addresses the vehicle as a ground station would.
+const HOSTILE_PARAMS: [&str; 15] = [
+    "FRAME_CLASS",
+    "ARMING_CHECK",
+    "DISARM_DELAY",
+    "GUID_TIMEOUT",
+    "RC_OVERRIDE_TIME",
+    "H_RSC_RUNUP_TIME",
+    "WPNAV_SPEED",
+    "WPNAV_SPEED_UP",
+    "WPNAV_SPEED_DN",
+    "WPNAV_RADIUS",
+    "WPNAV_ACCEL",
+    "LAND_SPEED",
+    "RTL_ALT",
+    "ANGLE_MAX",
+    "ATC_RATE_Y_MAX",
+];
+
+/// One state-changing message of the kinds a peer on the radio could use to take the
+/// vehicle from its operator (issue 28): SETUP_SIGNING with a random key (sometimes all
+/// zero, to turn signing off), reboot and calibration commands, parameter writes; to us,
+/// to everyone or to another system.
+fn state_changing(rng: &mut Pcg64Mcg) -> MavMessage {
+    use mavlink::dialects::ardupilotmega::*;
+    let target_system = [0u8, 1, 1, 1, 7][rng.random_range(0..5)];
+    match rng.random_range(0..4) {
+        0 => MavMessage::SETUP_SIGNING(SETUP_SIGNING_DATA {
+            initial_timestamp: if rng.random_bool(0.2) {
+                0
+            } else {
+                rng.random()
+            },
+            target_system,
+            target_component: rng.random(),
+            secret_key: if rng.random_bool(0.2) {
+                [0; 32]
+            } else {
+                rng.random()
+            },
+        }),
+        1 | 2 => MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            target_system,
+            target_component: 1,
+            command: if rng.random_bool(0.5) {
+                MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN
+            } else {
+                MavCmd::MAV_CMD_PREFLIGHT_CALIBRATION
+            },
+            confirmation: 0,
+            param1: rng.random_range(0..4) as f32,
+            param2: rng.random_range(0..4) as f32,
+            param3: rng.random_range(0..2) as f32,
+            param4: 0.0,
+            param5: 0.0,
+            param6: 0.0,
+            param7: 0.0,
+        }),
+        _ => MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: [
+                f32::NAN,
+                -1e30,
+                0.0,
+                1.0,
+                1e9,
+                rng.random_range(-10.0..3000.0),
+            ][rng.random_range(0..6)],
+            target_system,
+            target_component: 1,
+            param_id: HOSTILE_PARAMS[rng.random_range(0..HOSTILE_PARAMS.len())].into(),
+            param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        }),
+    }
+}
+
+/// A vehicle in flight: airborne in GUIDED at 3 m/s, 20 m up, so that hostile set-points
+/// and commands meet a flying vehicle.
+fn vehicle_in_flight() -> Vehicle {
+    Vehicle::new(VehicleConfig {
         airborne: Some(simulator::vehicle::Airborne {
             north_m: 0.0,
             east_m: 0.0,
@@ -140,19 +214,124 @@ fn hostile_frames_leave_vehicle_and_agent_alive_and_finite() {
             speed_m_s: 3.0,
         }),
         ..VehicleConfig::default()
+    })
+}
+
+/// The real ground station on its own link (2, system 255, unsigned): does the vehicle
+/// answer its PARAM_REQUEST_READ and its COMMAND_LONG (REQUEST_MESSAGE), and send it a
+/// HEARTBEAT? With a key installed (`signing`), its unsigned frames would be dropped by
+/// the link, as `simulator::link` does. Returns (param answered, command answered,
+/// heartbeat sent).
+fn ground_station_answered(
+    vehicle: &mut Vehicle,
+    streams: &mut LinkStreams,
+    signing: Option<[u8; 32]>,
+) -> (bool, bool, bool) {
+    use mavlink::dialects::ardupilotmega::{MavCmd, COMMAND_LONG_DATA, PARAM_REQUEST_READ_DATA};
+    let _ = vehicle.drain();
+    let gcs = Peer {
+        link: 2,
+        system: 255,
+        component: 190,
+    };
+    // Addressed as a ground station does: to the system id of the vehicle's HEARTBEAT.
+    let sysid = vehicle.cfg.system_id;
+    let read = MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+        param_index: -1,
+        target_system: sysid,
+        target_component: 1,
+        param_id: "ARMING_CHECK".into(),
     });
+    let command = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        target_system: sysid,
+        target_component: 1,
+        command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        param1: 148.0, // AUTOPILOT_VERSION
+        ..Default::default()
+    });
+    if signing.is_none() {
+        vehicle.handle(gcs, &MavMessage::HEARTBEAT(HEARTBEAT_DATA::default()));
+        vehicle.handle(gcs, &read);
+        vehicle.handle(gcs, &command);
+    }
+    let mut out = vehicle.drain();
+    for _ in 0..200 {
+        vehicle.step();
+        out.extend(vehicle.drain());
+        out.extend(vehicle.telemetry(streams));
+    }
+    let to_gcs = |f: &dyn Fn(&MavMessage) -> bool| {
+        out.iter()
+            .any(|o| o.link.is_none_or(|l| l == 2) && f(&o.msg))
+    };
+    (
+        to_gcs(
+            &|m| matches!(m, MavMessage::PARAM_VALUE(p) if p.param_id.to_str().is_ok_and(|n| n == "ARMING_CHECK")),
+        ),
+        to_gcs(
+            &|m| matches!(m, MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_REQUEST_MESSAGE),
+        ),
+        to_gcs(&|m| matches!(m, MavMessage::HEARTBEAT(_))),
+    )
+}
+
+/// Hostile frames into a flying vehicle and into the agent's state: no panic, no
+/// non-finite set-point, and (issue 28) no peer locks the operator out in flight. Among
+/// the frames, 5 % are state-changing ([`state_changing`]: SETUP_SIGNING, reboot,
+/// calibration, parameter writes). Every [`CHECK_EVERY`] frames, while the vehicle is
+/// armed, the ground station on its own link must be answered. A hostile peer can bring
+/// an unsigned vehicle down (mode changes, set-points; ArduPilot too, which is what
+/// signing is for); once it is disarmed on the ground a SETUP_SIGNING is legitimately
+/// taken, so the flight ends there and a fresh vehicle flies the next frames (counted).
+#[test]
+fn hostile_frames_leave_vehicle_and_agent_alive_and_finite() {
+    const CHECK_EVERY: u64 = 100_000;
+    let frames = budget("MA_FUZZ_FRAMES", 200_000);
+    let mut rng = Pcg64Mcg::seed_from_u64(seed());
+    let ids = message_ids();
+    let mut vehicle = vehicle_in_flight();
     let mut streams = LinkStreams::default();
     streams.open(1);
+    streams.open(2);
     let state = Mutex::new(VehicleState::default());
     let (signals, _ticks, _events) = Signals::new();
     let limits = SetpointLimits::default();
     let mut batch = Vec::new();
     let (mut crashes, mut messages, mut non_finite) = (0u64, 0u64, 0u64);
+    // The link's signing as `simulator::link` applies SETUP_SIGNING (one key, every link).
+    let mut signing: Option<[u8; 32]> = None;
+    let (mut signing_requests, mut signing_changes_while_armed) = (0u64, 0u64);
+    let (mut flights, mut checks, mut unanswered) = (1u64, 0u64, Vec::new());
     let t0 = std::time::Instant::now();
     for k in 0..frames {
         next_messages(&mut rng, &ids, &mut batch);
+        if rng.random_bool(0.05) {
+            let h = MavHeader {
+                system_id: rng.random_range(1..=254),
+                component_id: rng.random(),
+                sequence: 0,
+            };
+            batch.push((h, state_changing(&mut rng)));
+        }
         for (h, m) in batch.drain(..) {
             messages += 1;
+            if let MavMessage::SETUP_SIGNING(s) = &m {
+                signing_requests += 1;
+                let armed = vehicle.armed;
+                let peer = Peer {
+                    link: 1,
+                    system: h.system_id as u8,
+                    component: h.component_id,
+                };
+                if let Some(change) = vehicle.setup_signing(peer, s) {
+                    signing_changes_while_armed += armed as u64;
+                    signing = match change {
+                        simulator::vehicle::SigningChange::Key(k) => Some(k),
+                        simulator::vehicle::SigningChange::Off => None,
+                    };
+                }
+                continue;
+            }
             let peer = Peer {
                 link: 1,
                 system: h.system_id as u8,
@@ -187,25 +366,24 @@ fn hostile_frames_leave_vehicle_and_agent_alive_and_finite() {
             }));
             crashes += r.is_err() as u64;
         }
+        if (k + 1) % CHECK_EVERY == 0 || k + 1 == frames {
+            if vehicle.armed {
+                checks += 1;
+                let answered = ground_station_answered(&mut vehicle, &mut streams, signing);
+                if answered != (true, true, true) {
+                    unanswered.push((k + 1, answered));
+                }
+            } else {
+                vehicle = vehicle_in_flight();
+                // Its clock starts again at 0: so do the links' stream schedules.
+                streams = LinkStreams::default();
+                streams.open(1);
+                streams.open(2);
+                signing = None;
+                flights += 1;
+            }
+        }
     }
-    // Still alive and answering: a HEARTBEAT from a ground station gets the vehicle's.
-    let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
-    vehicle.handle(
-        Peer {
-            link: 1,
-            system: 255,
-            component: 190,
-        },
-        &hb,
-    );
-    for _ in 0..200 {
-        vehicle.step();
-    }
-    let out: Vec<_> = vehicle
-        .drain()
-        .into_iter()
-        .chain(vehicle.telemetry(&mut streams))
-        .collect();
     let s = state.lock().expect("state lock");
     println!(
         "fuzz frames: {frames} inputs, {messages} parsed messages, {crashes} panics, {non_finite} non-finite set-points, \
@@ -214,13 +392,29 @@ fn hostile_frames_leave_vehicle_and_agent_alive_and_finite() {
         t0.elapsed().as_secs_f64(),
         seed()
     );
+    println!(
+        "fuzz frames: {flights} flights, {signing_requests} SETUP_SIGNING ({signing_changes_while_armed} taken while armed), \
+         {checks} ground-station checks in flight, {} unanswered",
+        unanswered.len()
+    );
     assert_eq!(crashes, 0, "panics on hostile frames (seed {})", seed());
     assert_eq!(non_finite, 0, "non-finite set-points (seed {})", seed());
     assert!(messages > frames / 4, "the generator made too few messages");
+    assert_eq!(
+        signing_changes_while_armed,
+        0,
+        "a SETUP_SIGNING was taken while armed (seed {})",
+        seed()
+    );
     assert!(
-        out.iter()
-            .any(|o| matches!(o.msg, MavMessage::HEARTBEAT(_))),
-        "the vehicle stopped sending its HEARTBEAT"
+        checks > 0,
+        "no check found the vehicle armed (seed {})",
+        seed()
+    );
+    assert!(
+        unanswered.is_empty(),
+        "the ground station was not answered in flight (frame, (param, command, heartbeat)): {unanswered:?} (seed {})",
+        seed()
     );
 }
 

@@ -38,6 +38,7 @@ fn start_vehicle(speedup: f64) -> (tokio::task::JoinHandle<()>, u16) {
         tlog: None,
         duration_s: None,
         signing_key: None,
+        state_dir: None,
     };
     let task = tokio::spawn(async move {
         let _ = simulator::link::serve(Vehicle::new(cfg), link).await;

@@ -94,6 +94,11 @@ struct RunArgs {
     /// `signing setup PASSPHRASE` sends).
     #[arg(long)]
     passphrase: Option<String>,
+    /// Keep what ArduPilot keeps in storage across a reboot in this directory: the signing
+    /// key a SETUP_SIGNING set (`DIR/signing.key`), used at the next start unless
+    /// --signing-key or --passphrase is given.
+    #[arg(long, value_name = "DIR")]
+    state: Option<PathBuf>,
     /// Accept MAVLink only from this ground-station system id (and our own, a companion
     /// computer's): MAV_GCS_SYSID with MAV_OPTIONS bit 0, as ArduPilot (older SYSID_MYGCS
     /// with SYSID_ENFORCE).
@@ -359,6 +364,7 @@ fn run(a: RunArgs) -> Result<()> {
             a.signing_key.as_deref(),
             a.passphrase.as_deref(),
         )?,
+        state_dir: a.state.clone(),
     };
     if a.exit_with_stdin {
         std::thread::spawn(|| {

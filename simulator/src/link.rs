@@ -10,15 +10,17 @@
 //! - Framing and parsing are the `mavlink` crate's. Frames that fail CRC or name unknown
 //!   messages are skipped; a client that closes its socket is dropped.
 //! - MAVLink 2 signing as ArduPilot does it (`GCS_Signing.cpp`): one key for every link,
-//!   from `--signing-key`/`--passphrase` or set by a SETUP_SIGNING message (all zero
-//!   disables it); while it is set every frame we send is signed, and a received frame is
+//!   from `--signing-key`/`--passphrase`, the `--state` directory, or set by a SETUP_SIGNING
+//!   message while disarmed ([`Vehicle::setup_signing`]: refused while armed, all zero
+//!   disables it; kept in the `--state` directory as ArduPilot keeps it in storage); while
+//!   it is set every frame we send is signed, and a received frame is
 //!   dropped unless its signature is valid with a timestamp newer than the last one of its
 //!   stream (no replays), except RADIO_STATUS and RADIO, which ArduPilot accepts unsigned.
 //!   ArduPilot also accepts unsigned frames on its channel 0 (USB; SITL's first TCP port);
 //!   here no link is exempt.
 
 use crate::vehicle::telemetry::LinkStreams;
-use crate::vehicle::{LinkId, Outgoing, Peer, Vehicle};
+use crate::vehicle::{LinkId, Outgoing, Peer, SigningChange, Vehicle};
 use anyhow::Context;
 use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::{MAVLinkMessageRaw, MavHeader, MavlinkVersion, Message, SigningConfig, SigningData};
@@ -40,8 +42,43 @@ pub struct LinkConfig {
     pub tlog: Option<PathBuf>,
     /// Stop after this much simulated time (None: run until interrupted).
     pub duration_s: Option<f64>,
-    /// MAVLink 2 signing key from the start (None: unsigned until a SETUP_SIGNING).
+    /// MAVLink 2 signing key from the start (None: the `state_dir`'s, else unsigned until
+    /// a SETUP_SIGNING).
     pub signing_key: Option<[u8; 32]>,
+    /// Where the vehicle keeps what ArduPilot keeps in storage across a reboot: the
+    /// signing key a SETUP_SIGNING set ([`SIGNING_KEY_FILE`]).
+    pub state_dir: Option<PathBuf>,
+}
+
+/// The signing key's file in the `--state` directory: 64 hex digits (all zero: off), the
+/// format `--signing-key` reads.
+pub const SIGNING_KEY_FILE: &str = "signing.key";
+
+/// The key kept in `dir`, if any (None when the file does not exist).
+pub fn stored_signing_key(dir: &std::path::Path) -> anyhow::Result<Option<[u8; 32]>> {
+    let path = dir.join(SIGNING_KEY_FILE);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let key = ma_link::signing::key_from_file(&path)?;
+    Ok(Some(key).filter(|k| k.iter().any(|&b| b != 0)))
+}
+
+/// Keep `key` (None: off) in `dir`, through a temporary file and a rename so that a
+/// crash never leaves half a key.
+fn store_signing_key(dir: &std::path::Path, key: Option<[u8; 32]>) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let hex: String = key
+        .unwrap_or([0; 32])
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    let tmp = dir.join(format!("{SIGNING_KEY_FILE}.{}.tmp", std::process::id()));
+    std::fs::write(&tmp, format!("{hex}\n"))
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    let path = dir.join(SIGNING_KEY_FILE);
+    std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
 }
 
 /// The signing state every link shares (ArduPilot keeps one key and one table of stream
@@ -53,11 +90,16 @@ pub struct Signing(std::sync::Arc<std::sync::RwLock<Option<std::sync::Arc<Signin
 const ACCEPT_UNSIGNED: [u32; 2] = [109, 166]; // RADIO_STATUS, RADIO
 
 impl Signing {
-    /// Signing with `key` (an all-zero key turns it off, as SETUP_SIGNING does). Outgoing
-    /// timestamps come from the wall clock (10 us units since 2015, mavlink.io), so
-    /// SETUP_SIGNING's initial timestamp is not needed to start them.
+    /// Signing with `key` (an all-zero key from the command line or the state directory
+    /// turns it off). Outgoing timestamps come from the wall clock (10 us units since
+    /// 2015, mavlink.io), so SETUP_SIGNING's initial timestamp is not needed to start them.
     pub fn set(&self, key: Option<[u8; 32]>) {
-        let data = key.filter(|k| k.iter().any(|&b| b != 0)).map(|k| {
+        self.install(key.filter(|k| k.iter().any(|&b| b != 0)));
+    }
+
+    /// Signing with exactly `key` (None: off).
+    fn install(&self, key: Option<[u8; 32]>) {
+        let data = key.map(|k| {
             std::sync::Arc::new(SigningData::from_config(SigningConfig::new(
                 k, 0, true, false,
             )))
@@ -249,7 +291,11 @@ async fn udp_peer(
 pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> {
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel::<Event>();
     let signing = Signing::default();
-    signing.set(cfg.signing_key);
+    let stored = match &cfg.state_dir {
+        Some(dir) => stored_signing_key(dir)?,
+        None => None,
+    };
+    signing.set(cfg.signing_key.or(stored));
     let mut next_id: LinkId = 1;
     for addr in &cfg.tcp {
         let listener = TcpListener::bind(addr)
@@ -304,8 +350,9 @@ pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> 
         }),
         None => None,
     };
-    let me = MavHeader {
-        system_id: vehicle.cfg.system_id as u32,
+    // Our header; its system id follows MAV_SYSID, which a PARAM_SET changes at once.
+    let me = |v: &Vehicle| MavHeader {
+        system_id: v.cfg.system_id as u32,
         component_id: 1,
         sequence: 0,
     };
@@ -356,11 +403,19 @@ pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> 
                         continue;
                     }
                     if let MavMessage::SETUP_SIGNING(s) = m.as_ref() {
-                        // GCS_MAVLINK::handle_setup_signing: the key for every link, now.
-                        if s.target_system == 0 || s.target_system as u32 == me.system_id {
-                            let off = s.secret_key.iter().all(|&b| b == 0);
-                            signing.set((!off).then_some(s.secret_key));
-                            tracing::info!(target: "link", "signing {} by SETUP_SIGNING from link {id}", if off { "off" } else { "on" });
+                        if let Some(change) = vehicle.setup_signing(peer, s) {
+                            let key = match change {
+                                SigningChange::Key(k) => Some(k),
+                                SigningChange::Off => None,
+                            };
+                            signing.install(key);
+                            tracing::info!(target: "link", "signing {} by SETUP_SIGNING from link {id}", if key.is_some() { "on" } else { "off" });
+                            if let Some(dir) = &cfg.state_dir {
+                                if let Err(e) = store_signing_key(dir, key) {
+                                    // ArduPilot: "ERROR: Failed to save signing key".
+                                    tracing::error!(target: "link", "{e:#}");
+                                }
+                            }
                         }
                         continue;
                     }
@@ -388,6 +443,7 @@ pub async fn serve(mut vehicle: Vehicle, cfg: LinkConfig) -> anyhow::Result<()> 
         // 3. Route.
         for o in out {
             let t_us = vehicle.unix_us();
+            let me = me(&vehicle);
             if let Some(t) = tlog.as_mut() {
                 let h = MavHeader {
                     sequence: t.seq,

@@ -24,6 +24,7 @@ fn target_system(msg: &MavMessage) -> Option<u8> {
         MavMessage::MISSION_REQUEST(m) => m.target_system,
         MavMessage::MISSION_CLEAR_ALL(m) => m.target_system,
         MavMessage::MISSION_SET_CURRENT(m) => m.target_system,
+        MavMessage::SETUP_SIGNING(m) => m.target_system,
         _ => return None,
     })
 }
@@ -70,7 +71,49 @@ fn ftp_refusal(f: &FILE_TRANSFER_PROTOCOL_DATA) -> Option<MavMessage> {
     ))
 }
 
+/// What an accepted SETUP_SIGNING asks of every link.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SigningChange {
+    /// Sign with this key from now on.
+    Key([u8; 32]),
+    /// Signing off (an all-zero key with a zero initial timestamp).
+    Off,
+}
+
 impl Vehicle {
+    /// SETUP_SIGNING as `GCS_MAVLINK::handle_setup_signing` (`GCS_Signing.cpp`): ignored
+    /// when addressed to another system; refused while armed with "ERROR: Won't setup
+    /// signing when armed" (so a peer on the radio cannot lock the operator out in flight;
+    /// the all-zero key cannot turn signing off then either); otherwise the key for every
+    /// link at once, off when key and initial timestamp are all zero (`load_signing_key`).
+    /// The link applies the change. A frame that reaches here passed the link's signature
+    /// check: with signing on, an unsigned SETUP_SIGNING is never seen.
+    pub fn setup_signing(&mut self, peer: Peer, s: &SETUP_SIGNING_DATA) -> Option<SigningChange> {
+        if !self.addressed_to_me(s.target_system) {
+            return None;
+        }
+        if self.armed {
+            // To the sender's link only (`GCS_MAVLINK::send_text`), with the severity the
+            // SITL sends (WARNING) and the text of its source.
+            self.outbox.push(Outgoing::to(
+                peer.link,
+                MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+                    severity: MavSeverity::MAV_SEVERITY_WARNING,
+                    text: "ERROR: Won't setup signing when armed".into(),
+                    id: 0,
+                    chunk_seq: 0,
+                }),
+            ));
+            return None;
+        }
+        let off = s.initial_timestamp == 0 && s.secret_key.iter().all(|&b| b == 0);
+        Some(if off {
+            SigningChange::Off
+        } else {
+            SigningChange::Key(s.secret_key)
+        })
+    }
+
     fn addressed_to_me(&self, target_system: u8) -> bool {
         target_system == 0 || target_system == self.cfg.system_id
     }
@@ -149,7 +192,14 @@ impl Vehicle {
                 }
             }
             MavMessage::PARAM_SET(m) => {
-                if let Some(v) = self.params.write(m) {
+                // ArduPilot takes every parameter this vehicle has while armed and in
+                // flight too (measured on its SITL: MAV_SYSID, FRAME_CLASS, H_RSC_*,
+                // ARMING_CHECK, MAV_GCS_SYSID all echoed); FRAME_CLASS acts at reboot.
+                if let Some((id, v)) = self.params.write(m) {
+                    if id == params::P::MavSysid {
+                        // In use at once: the next HEARTBEAT comes from the new id.
+                        self.cfg.system_id = self.params.get(id) as u8;
+                    }
                     // ArduPilot broadcasts the new value to every link.
                     self.outbox.push(Outgoing::all(v));
                 }
@@ -329,6 +379,25 @@ impl Vehicle {
                     MAV_RESULT_DENIED
                 }
             }
+            // GCS_MAVLINK::handle_preflight_reboot: refused while armed (FAILED, measured
+            // on the SITL). Disarmed, ArduPilot reboots; this simulator does not, and says
+            // so with UNSUPPORTED.
+            MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN if self.armed => MAV_RESULT_FAILED,
+            MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN => MAV_RESULT_UNSUPPORTED,
+            // GCS_MAVLINK::_handle_command_preflight_calibration: "Disarm to allow
+            // calibration" and FAILED while armed. Disarmed, the simulated sensors need
+            // no calibration: accepted at once.
+            MAV_CMD_PREFLIGHT_CALIBRATION if self.armed => {
+                self.statustext(
+                    MavSeverity::MAV_SEVERITY_NOTICE,
+                    "Disarm to allow calibration",
+                );
+                MAV_RESULT_FAILED
+            }
+            MAV_CMD_PREFLIGHT_CALIBRATION => MAV_RESULT_ACCEPTED,
+            // GCS_MAVLINK::handle_command_do_set_home: accepted armed or not (measured on
+            // the SITL); p1 = 1 uses the current position, else p5-p7 lat, lon, alt AMSL.
+            MAV_CMD_DO_SET_HOME => self.do_set_home(p, as_int),
             MAV_CMD_GET_HOME_POSITION => match self.message(telemetry::id::HOME_POSITION) {
                 Some(h) => {
                     self.outbox.push(Outgoing::to(peer.link, h));

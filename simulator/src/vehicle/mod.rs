@@ -38,6 +38,7 @@ use nalgebra::Vector3;
 
 pub use ma_link::mission_server::{self as mission, Missions};
 
+pub use command::SigningChange;
 pub use ma_link::peer::{LinkId, Outgoing, Peer};
 
 /// ArduCopter flight modes this vehicle knows (custom_mode numbers).
@@ -274,6 +275,10 @@ pub struct Vehicle {
     guided_speed_m_s: Option<f64>,
     outbox: Vec<Outgoing>,
     boot_unix_us: u64,
+    /// Home as HOME_POSITION, mission item 0 and GLOBAL_POSITION_INT's relative altitude
+    /// report it: `cfg.home` at boot, moved by DO_SET_HOME. `cfg.home` stays the origin
+    /// of the local frame (ArduPilot's EKF origin, which DO_SET_HOME does not move).
+    home: Home,
 }
 
 /// Above this speed "stop" means braking first, m/s.
@@ -348,10 +353,10 @@ impl Vehicle {
             guided_speed_m_s: None,
             outbox: Vec::new(),
             boot_unix_us,
+            home: cfg.home,
             cfg,
         };
-        v.params
-            .set(params::P::SysidThismav, v.cfg.system_id as f32);
+        v.params.set(params::P::MavSysid, v.cfg.system_id as f32);
         if let Some(a) = v.cfg.airborne {
             let hdg = a.heading_deg.to_radians();
             v.nav = Nav::Velocity {
@@ -526,10 +531,63 @@ impl Vehicle {
 
     pub fn home_item(&self) -> mission::HomeItem {
         mission::HomeItem {
-            lat_e7: (self.cfg.home.lat_deg * 1e7).round() as i32,
-            lon_e7: (self.cfg.home.lon_deg * 1e7).round() as i32,
-            alt_amsl_m: self.cfg.home.alt_amsl_m as f32,
+            lat_e7: (self.home.lat_deg * 1e7).round() as i32,
+            lon_e7: (self.home.lon_deg * 1e7).round() as i32,
+            alt_amsl_m: self.home.alt_amsl_m as f32,
         }
+    }
+
+    /// Home now (see the field).
+    pub fn home(&self) -> Home {
+        self.home
+    }
+
+    /// MAV_CMD_DO_SET_HOME: p1 = 1 the current position, else p5, p6, p7 latitude,
+    /// longitude (deg; COMMAND_INT: degE7) and altitude AMSL (m). ArduPilot refuses a home
+    /// far from the EKF origin (`AP_AHRS::set_home`, 50 km here as a bound); the new home
+    /// is sent as HOME_POSITION to every link.
+    pub(super) fn do_set_home(
+        &mut self,
+        p: [f32; 7],
+        as_int: Option<&COMMAND_INT_DATA>,
+    ) -> MavResult {
+        if !self.position_ok() {
+            return MavResult::MAV_RESULT_FAILED;
+        }
+        let home = if p[0] == 1.0 {
+            let (lat, lon) = self
+                .cfg
+                .home
+                .to_geo(self.est.pos_ned_m[0], self.est.pos_ned_m[1]);
+            Home {
+                lat_deg: lat,
+                lon_deg: lon,
+                alt_amsl_m: self.cfg.home.alt_amsl_m + self.est.altitude_m(),
+            }
+        } else {
+            let (lat, lon) = match as_int {
+                Some(c) => (c.x as f64 / 1e7, c.y as f64 / 1e7),
+                None => (p[4] as f64, p[5] as f64),
+            };
+            Home {
+                lat_deg: lat,
+                lon_deg: lon,
+                alt_amsl_m: p[6] as f64,
+            }
+        };
+        let finite =
+            home.lat_deg.is_finite() && home.lon_deg.is_finite() && home.alt_amsl_m.is_finite();
+        if !finite || home.lat_deg.abs() > 90.0 || home.lon_deg.abs() > 180.0 {
+            return MavResult::MAV_RESULT_DENIED;
+        }
+        let (n, e) = self.cfg.home.to_ned(home.lat_deg, home.lon_deg);
+        if n.hypot(e) > 50_000.0 {
+            return MavResult::MAV_RESULT_FAILED;
+        }
+        self.home = home;
+        let hp = self.home_position();
+        self.outbox.push(Outgoing::all(hp));
+        MavResult::MAV_RESULT_ACCEPTED
     }
 
     /// Advance the vehicle by one physics step (0.01 s of simulated time).

@@ -8,7 +8,7 @@ use mavlink::dialects::ardupilotmega::*;
 /// protocol only. Order = PARAM index order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum P {
-    SysidThismav,
+    MavSysid,
     FrameClass,
     ArmingCheck,
     DisarmDelay,
@@ -62,7 +62,9 @@ use MavParamType::{MAV_PARAM_TYPE_INT8 as I8, MAV_PARAM_TYPE_REAL32 as F32};
 
 /// Indexed by `P as usize` (checked by a test).
 const DEFS: [Def; 18] = [
-    def(P::SysidThismav, "SYSID_THISMAV", 1.0, I16, 1.0, 255.0),
+    // This firmware's name (`libraries/GCS_MAVLink/GCS.cpp`); older ones: SYSID_THISMAV.
+    // ArduPilot uses a new value at once, armed or not (measured on its SITL).
+    def(P::MavSysid, "MAV_SYSID", 1.0, I16, 1.0, 255.0),
     def(P::FrameClass, "FRAME_CLASS", 6.0, I8, 0.0, 20.0), // 6 = helicopter
     def(P::ArmingCheck, "ARMING_CHECK", 1.0, I32, 0.0, 1e9),
     def(P::DisarmDelay, "DISARM_DELAY", 10.0, I8, 0.0, 127.0),
@@ -76,7 +78,8 @@ const DEFS: [Def; 18] = [
     def(P::WpnavSpeedUp, "WPNAV_SPEED_UP", 250.0, F32, 10.0, 1000.0),
     def(P::WpnavSpeedDn, "WPNAV_SPEED_DN", 150.0, F32, 10.0, 500.0),
     def(P::WpnavRadius, "WPNAV_RADIUS", 200.0, F32, 5.0, 1000.0),
-    def(P::WpnavAccel, "WPNAV_ACCEL", 100.0, F32, 50.0, 500.0),
+    // AC_WPNav's default at the SITL's commit (older firmware: 100).
+    def(P::WpnavAccel, "WPNAV_ACCEL", 250.0, F32, 50.0, 500.0),
     def(P::LandSpeed, "LAND_SPEED", 50.0, I16, 30.0, 200.0),
     def(P::RtlAlt, "RTL_ALT", 1500.0, I32, 200.0, 300000.0),
     def(P::AngleMax, "ANGLE_MAX", 3000.0, I16, 1000.0, 8000.0),
@@ -193,13 +196,20 @@ impl Params {
         DEFS.is_empty()
     }
 
-    /// PARAM_VALUE for index `i`.
+    /// PARAM_VALUE for index `i`, as PARAM_REQUEST_LIST and a read by index answer.
     pub fn value_msg(&self, i: usize) -> MavMessage {
+        self.value_msg_indexed(i, i as u16)
+    }
+
+    /// PARAM_VALUE for index `i` carrying `param_index` (ArduPilot answers a read by name
+    /// and echoes a PARAM_SET with index 65535, `GCS_MAVLINK::handle_param_request_read`,
+    /// `AP_Param::send_param`; measured on its SITL).
+    fn value_msg_indexed(&self, i: usize, param_index: u16) -> MavMessage {
         let d = &DEFS[i];
         MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
             param_value: self.values[i],
             param_count: DEFS.len() as u16,
-            param_index: i as u16,
+            param_index,
             param_id: d.name.into(),
             param_type: d.kind,
         })
@@ -207,22 +217,22 @@ impl Params {
 
     /// PARAM_REQUEST_READ: by name, or by index when the index is not -1.
     pub fn read(&self, m: &PARAM_REQUEST_READ_DATA) -> Option<MavMessage> {
-        let i = if m.param_index >= 0 {
-            Some(m.param_index as usize).filter(|&i| i < DEFS.len())
-        } else {
-            Self::id(&name_of(&m.param_id)).map(|id| id as usize)
-        }?;
-        Some(self.value_msg(i))
+        if m.param_index >= 0 {
+            let i = Some(m.param_index as usize).filter(|&i| i < DEFS.len())?;
+            return Some(self.value_msg(i));
+        }
+        let id = Self::id(&name_of(&m.param_id))?;
+        Some(self.value_msg_indexed(id as usize, u16::MAX))
     }
 
     /// PARAM_SET: store and echo the (clamped) value; unknown names get no answer, as on
     /// ArduPilot.
-    pub fn write(&mut self, m: &PARAM_SET_DATA) -> Option<MavMessage> {
+    pub fn write(&mut self, m: &PARAM_SET_DATA) -> Option<(P, MavMessage)> {
         let id = Self::id(&name_of(&m.param_id))?;
         if !self.set(id, m.param_value) {
             return None;
         }
-        Some(self.value_msg(id as usize))
+        Some((id, self.value_msg_indexed(id as usize, u16::MAX)))
     }
 }
 

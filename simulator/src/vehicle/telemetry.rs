@@ -228,10 +228,16 @@ impl Vehicle {
 
     pub fn home_position(&self) -> MavMessage {
         let h = self.home_item();
+        let home = self.home();
+        // Home in the local frame, whose origin is the boot home (ArduPilot: EKF origin).
+        let (x, y) = self.cfg.home.to_ned(home.lat_deg, home.lon_deg);
         MavMessage::HOME_POSITION(HOME_POSITION_DATA {
             latitude: h.lat_e7,
             longitude: h.lon_e7,
-            altitude: (self.cfg.home.alt_amsl_m * 1000.0).round() as i32,
+            altitude: (home.alt_amsl_m * 1000.0).round() as i32,
+            x: x as f32,
+            y: y as f32,
+            z: (self.cfg.home.alt_amsl_m - home.alt_amsl_m) as f32,
             q: [1.0, 0.0, 0.0, 0.0],
             time_usec: self.unix_us(),
             ..Default::default()
@@ -346,7 +352,9 @@ impl Vehicle {
                 lat: (lat * 1e7).round() as i32,
                 lon: (lon * 1e7).round() as i32,
                 alt: ((home.alt_amsl_m + alt_rel) * 1000.0).round() as i32,
-                relative_alt: (alt_rel * 1000.0).round() as i32,
+                // Above home, which DO_SET_HOME may have moved off the origin.
+                relative_alt: ((home.alt_amsl_m + alt_rel - self.home().alt_amsl_m) * 1000.0)
+                    .round() as i32,
                 vx: (e.vel_ned_m_s[0] * 100.0).round() as i16,
                 vy: (e.vel_ned_m_s[1] * 100.0).round() as i16,
                 vz: (e.vel_ned_m_s[2] * 100.0).round() as i16,
