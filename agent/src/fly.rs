@@ -103,6 +103,9 @@ pub struct WaypointSummary {
     pub flown_time_s: Option<f64>,
     pub predicted_time_s: Option<f64>,
     pub error_m: Option<f64>,
+    /// Reached under the capture fallback: the autopilot's position controller took it
+    /// after no progress near it (`guidance::capture`).
+    pub captured: bool,
 }
 
 /// What `--json` prints.
@@ -113,6 +116,8 @@ pub struct FlightSummary {
     pub final_error_m: Option<f64>,
     pub policy: String,
     pub waypoints: Vec<WaypointSummary>,
+    /// Waypoints the capture fallback took (`guidance::capture`).
+    pub captures: usize,
     pub message: String,
     /// Samples from the link dropped as non-finite, out of range or off the clock.
     pub rejected_samples: crate::telemetry::Rejected,
@@ -400,6 +405,43 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         let (lib, policy) = tokio::task::spawn_blocking(move || load_policy(&o))
             .await
             .context("building the table")??;
+        // What a file mission needs is known before connecting: its pass-through family
+        // members start building now, from the mission's own home (or first waypoint),
+        // while the vehicle boots and its EKF converges. The legs from the vehicle's home
+        // are the same up to the first approach; a member still missing then is built
+        // after `wait_ready` (and that time is not counted in --ready-timeout).
+        let prebuild = match (&file_mission, &policy, opts.pass_tables && opts.pass_family) {
+            (Some(m), Some(p), true) => {
+                let home = m
+                    .home
+                    .map(|h| (h.lat_deg, h.lon_deg, h.alt_amsl_m))
+                    .or_else(|| {
+                        m.items.iter().find_map(|it| match it.position {
+                            Position::Global {
+                                lat_deg, lon_deg, ..
+                            } => Some((lat_deg, lon_deg, 0.0)),
+                            _ => None,
+                        })
+                    });
+                match home.map(|h| legs_of(m, h, &opts)) {
+                    Some(Ok(ml)) => {
+                        let (l, p) = (lib.clone(), p.clone());
+                        Some(tokio::task::spawn_blocking(move || {
+                            crate::pass_tables::Family::for_missions(&l, &p, [ml.legs.as_slice()], &mut |k, n, bin| {
+                                eprintln!(
+                                    "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
+                                    bin.next_m(),
+                                    bin.turn_rad().to_degrees()
+                                )
+                            })
+                            .map(|_| ())
+                        }))
+                    }
+                    _ => None, // the same error comes again, with the vehicle's home
+                }
+            }
+            _ => None,
+        };
         let (_sim, url) = match &opts.connect {
             Some(u) => (None, u.clone()),
             None => {
@@ -413,7 +455,6 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 (Some(sim), url)
             }
         };
-        let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
         let mut link = Link::connect_signed(
             &url,
             opts.system_id,
@@ -427,7 +468,11 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         );
         eprintln!("ma-agent: connected to system {} on {url}", link.target());
         let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
+        // The ready deadline runs from here, when the agent starts waiting for the vehicle;
+        // time spent on tables after the vehicle is ready is added to it.
+        let mut ready_by = tokio::time::Instant::now() + opts.ready_timeout;
         let home = wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
+        let tables_from = tokio::time::Instant::now();
         // ArduPilot's item 0 is home: mission item i is the vehicle's seq i + 1.
         let mut vehicle_seq_offset: Option<usize> = None;
         let mission = match file_mission {
@@ -467,8 +512,31 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             land_at_end,
             items: leg_items,
         } = legs_of(&mission, home, &opts)?;
+        // The estimate is in the local frame, whose origin is the EKF's, not home (ArduPilot
+        // sets home again at arming): the legs move by home's local position.
+        let legs: Vec<Leg> = {
+            let s = link.state.lock().expect("state lock");
+            let finite = |v: f32| if v.is_finite() { v as f64 } else { 0.0 };
+            let (hx, hy, hz) = s
+                .home
+                .as_ref()
+                .map_or((0.0, 0.0, 0.0), |h| (finite(h.x), finite(h.y), finite(h.z)));
+            legs.into_iter()
+                .map(|l| Leg {
+                    north_m: l.north_m + hx,
+                    east_m: l.east_m + hy,
+                    alt_m: l.alt_m - hz,
+                    ..l
+                })
+                .collect()
+        };
         let leg_seqs: Option<Vec<u16>> =
             vehicle_seq_offset.map(|off| leg_items.iter().map(|&i| (i + off) as u16).collect());
+        if let Some(prebuild) = prebuild {
+            prebuild
+                .await
+                .context("building the pass-through tables")??;
+        }
         let pass = match (&policy, opts.pass_tables) {
             (Some(p), true) => {
                 let (l, p, g, family) = (lib.clone(), p.clone(), legs.clone(), opts.pass_family);
@@ -491,6 +559,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             }
             _ => PassTables::Exact(Vec::new()),
         };
+        ready_by += tables_from.elapsed();
         let mut journal = crate::journal::Journal::open(&legs, opts.restart)?;
         if let Some(seqs) = &leg_seqs {
             if opts.restart {
@@ -549,6 +618,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 final_error_m: None,
                 policy: opts.policy.clone(),
                 waypoints: Vec::new(),
+                captures: 0,
                 message: "interrupted during set-up".into(),
                 rejected_samples: Default::default(),
             });
@@ -627,6 +697,13 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                     let sent = link.velocity_body(u_m_s, v_m_s, vz_m_s, r_rad_s).await;
                     if matches!(event, Event::State { .. }) && !supervisor.finished() {
                         // A set-point of the control loop: a failure to send is an error.
+                        sent?;
+                        streamed = true;
+                    }
+                }
+                Action::Position(target) => {
+                    let sent = link.position_target(target).await;
+                    if matches!(event, Event::State { .. }) && !supervisor.finished() {
                         sent?;
                         streamed = true;
                     }
@@ -718,15 +795,18 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 flown_time_s: r.map(|r| r.flown_time_s),
                 predicted_time_s: r.map(|r| r.predicted_time_s),
                 error_m: r.map(|r| r.error_m),
+                captured: r.is_some_and(|r| r.captured),
             }
         })
         .collect();
+    let captures = results.iter().filter(|r| r.captured).count();
     Ok(FlightSummary {
         reached,
         flight_time_s: t_end - t_start,
         final_error_m: results.last().map(|r| r.error_m),
         policy: opts.policy.clone(),
         waypoints,
+        captures,
         message,
         rejected_samples,
     })

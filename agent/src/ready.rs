@@ -171,28 +171,32 @@ impl StateRate {
 
 /// Arm, retrying while the vehicle refuses for a pre-arm check (SITL's "Gyros
 /// inconsistent" clears after a few seconds), until `deadline`; waits first for the
-/// pre-arm bit of SYS_STATUS where the vehicle reports it. Prints the vehicle's reason.
+/// pre-arm bit of SYS_STATUS where the vehicle reports it. Prints the vehicle's reason:
+/// only one given since this call (the caller has just taken the motor interlock low, so
+/// an earlier "PreArm: Motor Interlock Enabled" is stale), else the reply to an arming
+/// attempt made here.
 async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<()> {
+    let mark = link.state.lock().expect("state lock").texts.len();
     let mut last_report = None::<String>;
     let mut try_anyway_at = tokio::time::Instant::now() + Duration::from_secs(5);
+    let mut last_refusal = None::<String>;
     loop {
         let (prearm, why) = {
             let s = link.state.lock().expect("state lock");
             (
                 s.prearm_ok(),
-                s.last_text(&["PreArm"])
-                    .or(s.texts.last().map(String::as_str))
-                    .unwrap_or("no reason given")
-                    .to_owned(),
+                s.last_text_since(mark, &["PreArm"])
+                    .map(str::to_owned)
+                    .or(last_refusal.clone())
+                    .unwrap_or_else(|| {
+                        "the pre-arm bit is not set yet (no reason given since)".into()
+                    }),
             )
         };
         let now = tokio::time::Instant::now();
         // Wait for the pre-arm bit, but try arming at least every 5 s: the attempt is what
         // makes a vehicle say why it refuses.
-        if prearm == Some(false) && now < try_anyway_at {
-            if now >= deadline {
-                bail!("pre-arm checks still failing at --ready-timeout: {why}");
-            }
+        if prearm == Some(false) && now < try_anyway_at && now < deadline {
             if last_report.as_deref() != Some(why.as_str()) {
                 eprintln!("ma-agent: waiting for the pre-arm checks: {why}");
                 last_report = Some(why);
@@ -201,6 +205,7 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
             continue;
         }
         try_anyway_at = now + Duration::from_secs(5);
+        let attempt = link.state.lock().expect("state lock").texts.len();
         let r = link
             .command(
                 MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
@@ -215,11 +220,11 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
         tokio::time::sleep(Duration::from_millis(200)).await;
         let why = {
             let s = link.state.lock().expect("state lock");
-            s.last_text(&["PreArm", "Arm"])
-                .or(s.texts.last().map(String::as_str))
+            s.last_text_since(attempt, &["PreArm", "Arm"])
                 .unwrap_or("no reason given")
                 .to_owned()
         };
+        last_refusal = Some(why.clone());
         if tokio::time::Instant::now() >= deadline {
             bail!("arming refused ({r:?}) until --ready-timeout: {why}");
         }

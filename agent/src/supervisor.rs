@@ -55,6 +55,9 @@ pub enum Action {
         vz_m_s: f64,
         r_rad_s: f64,
     },
+    /// GUIDED position set-point (local NED from home, altitude up, heading held): the
+    /// capture fallback hands the waypoint to the autopilot's position controller.
+    Position(crate::guidance::PositionTarget),
     /// A line for the operator (stderr).
     Say(String),
     /// A waypoint was reached (`index` counts the whole mission's legs).
@@ -100,6 +103,8 @@ pub struct Supervisor<'a> {
     last_print: f64,
     paused: bool,
     link_lost: bool,
+    /// The previous step was under the capture fallback.
+    capturing: bool,
     finished: bool,
     /// Waypoints reached in this flight.
     pub results: Vec<LegResult>,
@@ -124,6 +129,7 @@ impl<'a> Supervisor<'a> {
             last_print: f64::NEG_INFINITY,
             paused: false,
             link_lost: false,
+            capturing: false,
             finished: false,
             results: Vec::new(),
         }
@@ -216,12 +222,17 @@ impl<'a> Supervisor<'a> {
             // "reached") leaves the journal saying so.
             out.push(Action::Reached(r));
             out.push(Action::Say(format!(
-                "waypoint {}/{} reached in {:.2} s (table predicted {:.2} s), error {:.2} m",
+                "waypoint {}/{} reached in {:.2} s (table predicted {:.2} s), error {:.2} m{}",
                 r.index + 1,
                 self.n_legs,
                 r.flown_time_s,
                 r.predicted_time_s,
-                r.error_m
+                r.error_m,
+                if r.captured {
+                    " (captured by the autopilot)"
+                } else {
+                    ""
+                }
             )));
             self.results.push(r);
         }
@@ -233,13 +244,30 @@ impl<'a> Supervisor<'a> {
             estimate: est,
             output: o,
         });
-        let sp = o.setpoint;
-        out.push(Action::Velocity {
-            u_m_s: sp.u_m_s,
-            v_m_s: sp.v_m_s,
-            vz_m_s: -(ALT_GAIN_1_S * (sp.alt_m - est.alt_m)).clamp(-MAX_CLIMB_M_S, MAX_CLIMB_M_S),
-            r_rad_s: sp.r_rad_s,
-        });
+        let capturing = o.position_target.is_some();
+        if capturing && !self.capturing {
+            out.push(Action::Say(format!(
+                "no progress within {:.0} m of waypoint {}/{} for {:.0} s: the autopilot's position controller captures it",
+                crate::guidance::capture::CAPTURE_NEAR_M,
+                o.leg + self.skip + 1,
+                self.n_legs,
+                crate::guidance::capture::CAPTURE_NO_PROGRESS_S
+            )));
+        }
+        self.capturing = capturing;
+        match o.position_target {
+            Some(target) => out.push(Action::Position(target)),
+            None => {
+                let sp = o.setpoint;
+                out.push(Action::Velocity {
+                    u_m_s: sp.u_m_s,
+                    v_m_s: sp.v_m_s,
+                    vz_m_s: -(ALT_GAIN_1_S * (sp.alt_m - est.alt_m))
+                        .clamp(-MAX_CLIMB_M_S, MAX_CLIMB_M_S),
+                    r_rad_s: sp.r_rad_s,
+                });
+            }
+        }
         if est.t_s - self.last_print >= 1.0 {
             self.last_print = est.t_s;
             out.push(Action::Progress {

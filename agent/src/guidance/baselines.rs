@@ -87,6 +87,7 @@ impl<'a> Guidance<'a> {
             distance_m: d,
             time_to_go_s: remaining_s,
             reached: None,
+            position_target: None,
         }
     }
 
@@ -122,6 +123,7 @@ impl<'a> Guidance<'a> {
             distance_m: d,
             time_to_go_s: eta,
             reached: None,
+            position_target: None,
         }
     }
 }

@@ -20,6 +20,7 @@ use automaton::frame::Pose;
 use automaton::{Library, Policy};
 
 mod baselines;
+pub mod capture;
 pub use baselines::{PURSUIT_ALIGN_RAD, PURSUIT_DECEL_M_S2, PURSUIT_RATE_RAD_S, PURSUIT_YAW_GAIN};
 
 /// One waypoint to reach in hover, in metres from home (NED), altitude up.
@@ -78,6 +79,8 @@ pub enum Activity {
     Pursuit,
     /// The ArduPilot-like waypoint-navigation baseline is flying.
     Wpnav,
+    /// The autopilot's position controller captures the waypoint ([`capture`]).
+    Capture,
     Done,
 }
 
@@ -108,6 +111,7 @@ impl Activity {
             }
             Activity::Pursuit => "pursuit".into(),
             Activity::Wpnav => "waypoint navigation (ArduPilot-like)".into(),
+            Activity::Capture => "capture by the autopilot's position controller".into(),
             Activity::Done => "done".into(),
         }
     }
@@ -121,6 +125,18 @@ pub struct LegResult {
     /// The table's time-to-go when the leg started.
     pub predicted_time_s: f64,
     pub error_m: f64,
+    /// Reached under the capture fallback ([`capture`]), not by the table.
+    pub captured: bool,
+}
+
+/// A GUIDED position set-point: where the autopilot's own position controller should
+/// hold the vehicle (local NED from home, altitude up, heading held).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionTarget {
+    pub north_m: f64,
+    pub east_m: f64,
+    pub alt_m: f64,
+    pub heading_rad: f64,
 }
 
 /// One step's result.
@@ -134,6 +150,10 @@ pub struct Output {
     pub time_to_go_s: f64,
     /// Set on the step a leg was reached.
     pub reached: Option<LegResult>,
+    /// Under the capture fallback: the position set-point to send instead of `setpoint`
+    /// (which then holds the in-process stand-in's velocity, for vehicles that take
+    /// velocity only).
+    pub position_target: Option<PositionTarget>,
 }
 
 enum Phase {
@@ -182,6 +202,10 @@ pub struct Guidance<'a> {
     /// The previous step's (time, north, east): a pass-through waypoint is reached if the
     /// straight path since then passed inside its radius.
     last_pos: Option<(f64, f64, f64)>,
+    /// Progress near the active waypoint, when it ends in hover ([`capture`]).
+    capture: capture::CaptureWatch,
+    /// Waypoints captured by the fallback so far.
+    captures: usize,
 }
 
 /// Longest gap between two estimates over which the path is taken as straight, s (20 Hz
@@ -292,7 +316,14 @@ impl<'a> Guidance<'a> {
             pass_choices: Vec::new(),
             reached_this_step: false,
             last_pos: None,
+            capture: capture::CaptureWatch::default(),
+            captures: 0,
         }
+    }
+
+    /// How many waypoints the capture fallback ([`capture`]) has taken so far.
+    pub fn captures(&self) -> usize {
+        self.captures
     }
 
     /// Pass-through tables, one per leg (None: the leg uses the hover table): a leg with
@@ -348,11 +379,15 @@ impl<'a> Guidance<'a> {
     /// The leg is reached: record it, then hold or go on to the next leg.
     fn reach(&mut self, est: &Estimate, d: f64, t0: f64, predicted: f64) -> Output {
         let leg = self.legs[self.leg];
+        let captured = self.capture.fallen_back();
+        self.captures += captured as usize;
+        self.capture = capture::CaptureWatch::default();
         let result = LegResult {
             index: self.leg,
             flown_time_s: est.t_s - t0,
             predicted_time_s: predicted,
             error_m: d,
+            captured,
         };
         if leg.hold_s > 0.0 {
             self.phase = Phase::Holding {
@@ -386,6 +421,7 @@ impl<'a> Guidance<'a> {
                 distance_m: d,
                 time_to_go_s: 0.0,
                 reached: None,
+                position_target: None,
             };
         }
         self.phase = Phase::Coast;
@@ -472,11 +508,50 @@ impl<'a> Guidance<'a> {
             distance_m: d,
             time_to_go_s,
             reached: None,
+            position_target: None,
         }
     }
 
     pub fn legs(&self) -> &[Leg] {
         &self.legs
+    }
+
+    /// Under the capture fallback: the position set-point at the waypoint, reached inside
+    /// its radius, once settled ([`capture::CAPTURE_SETTLED_M_S`]) unless it is passed
+    /// through; the table's trim is hover from then on.
+    fn capture_step(&mut self, est: &Estimate, d: f64, t0: f64, predicted: f64) -> Output {
+        let leg = self.legs[self.leg];
+        self.phase = Phase::Coast;
+        self.trim = Some(self.lib.hover);
+        let speed = est.u_m_s.hypot(est.v_m_s);
+        let settled = self.passes() || speed <= capture::CAPTURE_SETTLED_M_S;
+        if d <= leg.radius_m && settled && !self.reached_this_step {
+            return self.reach(est, d, t0, predicted);
+        }
+        let (u, v) = capture::stand_in_velocity(
+            leg.north_m - est.north_m,
+            leg.east_m - est.east_m,
+            est.heading_rad,
+        );
+        Output {
+            setpoint: Setpoint {
+                u_m_s: u,
+                v_m_s: v,
+                alt_m: leg.alt_m,
+                r_rad_s: 0.0,
+            },
+            activity: Activity::Capture,
+            leg: self.leg,
+            distance_m: d,
+            time_to_go_s: f64::NAN,
+            reached: None,
+            position_target: Some(PositionTarget {
+                north_m: leg.north_m,
+                east_m: leg.east_m,
+                alt_m: leg.alt_m,
+                heading_rad: est.heading_rad,
+            }),
+        }
     }
 
     /// One control step.
@@ -503,6 +578,7 @@ impl<'a> Guidance<'a> {
                 distance_m: 0.0,
                 time_to_go_s: 0.0,
                 reached: None,
+                position_target: None,
             };
         }
         let Some(policy) = self.policy else {
@@ -548,6 +624,14 @@ impl<'a> Guidance<'a> {
             };
             return self.reach(est, d_path, t0, predicted);
         }
+        // No progress near a waypoint gives it to the autopilot (pass-through ones too: on
+        // ArduPilot's SITL the envelope table circled one 1.7-2.2 m away for minutes).
+        if !matches!(self.phase, Phase::Holding { .. }) {
+            self.capture.update(est.t_s, d);
+            if self.capture.fallen_back() {
+                return self.capture_step(est, d, t0, predicted);
+            }
+        }
         // A running maneuver goes on until T_p.
         if let Phase::Maneuver {
             p,
@@ -567,6 +651,7 @@ impl<'a> Guidance<'a> {
                     distance_m: d,
                     time_to_go_s: (until_s - est.t_s) + after_s,
                     reached: None,
+                    position_target: None,
                 };
             }
             self.trim = Some(self.lib.to_of(p));
@@ -624,6 +709,7 @@ impl<'a> Guidance<'a> {
             distance_m: d,
             time_to_go_s: best.time_to_go_s,
             reached: None,
+            position_target: None,
         }
     }
 }

@@ -356,3 +356,84 @@ fn nearest_trim_is_the_measured_motion() {
     let q = Guidance::nearest_trim(&lib, 0.02, -0.01, 0.0);
     assert_eq!(q, lib.hover);
 }
+
+/// Issue 24: a vehicle that circles the last waypoint 1.3-1.8 m away (what the envelope
+/// table flew on ArduPilot's SITL, whatever it commanded) is handed to the autopilot's
+/// position controller within a few seconds, and the waypoint is then reached, counted as
+/// captured, once the vehicle settles inside the radius. A pass-through waypoint circled
+/// the same way is captured too, and reached on entering its radius.
+#[test]
+fn a_waypoint_circled_without_progress_is_captured_by_the_autopilot() {
+    let lib = lib();
+    let policy = robust(&lib);
+    for pass_through in [false, true] {
+        let legs = vec![
+            Leg {
+                north_m: 20.0,
+                east_m: 0.0,
+                alt_m: 10.0,
+                radius_m: 1.0,
+                hold_s: 0.0,
+                pass_through,
+            },
+            Leg {
+                north_m: 20.0,
+                east_m: 30.0,
+                alt_m: 10.0,
+                radius_m: 1.0,
+                hold_s: 0.0,
+                pass_through: false,
+            },
+        ];
+        let mut g = Guidance::new(&policy, &lib, legs, 0.05);
+        let mut fell_back_at = None;
+        for k in 0..400 {
+            let t = k as f64 * 0.05;
+            let a = 0.8 * t;
+            let r = 1.55 + 0.25 * (2.0 * t).sin();
+            let e = Estimate {
+                u_m_s: 1.2,
+                heading_rad: a + std::f64::consts::FRAC_PI_2,
+                ..at(t, 20.0 + r * a.cos(), r * a.sin())
+            };
+            let o = g.step(&e);
+            assert!(
+                o.reached.is_none(),
+                "circling outside the radius is not reaching"
+            );
+            if let Some(target) = o.position_target {
+                assert_eq!((target.north_m, target.east_m), (20.0, 0.0));
+                assert_eq!(o.activity, Activity::Capture);
+                fell_back_at = Some(t);
+                break;
+            }
+        }
+        let t = fell_back_at.expect("the orbit was never handed to the autopilot");
+        assert!(t <= 6.0, "fell back only after {t} s");
+        // The autopilot brings the vehicle in: reached once inside and settled.
+        let mut reached = None;
+        for k in 1..100 {
+            let t = t + k as f64 * 0.05;
+            let d = (1.5 - 0.05 * k as f64).max(0.2);
+            let o = g.step(&Estimate {
+                u_m_s: if d > 0.2 { 0.5 } else { 0.1 },
+                ..at(t, 20.0 + d, 0.0)
+            });
+            if let Some(r) = o.reached {
+                reached = Some((r, d));
+                break;
+            }
+        }
+        let (r, d) = reached.expect("not reached under the capture");
+        assert!(r.captured && r.index == 0 && r.error_m <= 1.0, "{r:?}");
+        if pass_through {
+            assert!(
+                d > 0.9,
+                "a pass-through waypoint is reached on entering the radius ({d} m)"
+            );
+        } else {
+            assert!(d <= 0.25, "a stop waypoint is reached once settled ({d} m)");
+        }
+        assert_eq!(g.captures(), 1);
+    }
+}

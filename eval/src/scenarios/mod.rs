@@ -293,6 +293,7 @@ impl Trace {
             Activity::Holding { .. } => "holding".into(),
             Activity::Pursuit => "pursuit".into(),
             Activity::Wpnav => format!("wpnav {:.0}", est.t_s.floor()),
+            Activity::Capture => "capture (autopilot position)".into(),
             Activity::Done => "done".into(),
         };
         let what = format!("leg {}: {what}", out.leg);
