@@ -380,6 +380,50 @@ pub fn estimate_of(s: &crate::link::VehicleState) -> Option<Estimate> {
     })
 }
 
+/// The options with the library to fly (see [`crate::identity`]): `--library` as given,
+/// with a warning when it records another vehicle; else the built-in library whose
+/// recorded vehicle is this one; else the envelope library, with a warning saying how to
+/// characterize this vehicle.
+async fn choose_library(link: &Link, opts: &FlyOptions, url: &str) -> FlyOptions {
+    let seen = crate::identity::read(link, Duration::from_secs(5)).await;
+    let mut o = opts.clone();
+    let how = format!(
+        "characterize this one: ma-agent characterize --connect {url} --catalog envelope --out my-heli.toml, then --library my-heli.toml"
+    );
+    match &opts.library {
+        Some(given) => {
+            let recorded = cost_tables::defaults::load_library(Some(given), cost_tables::defaults::Builtin::Envelope)
+                .ok()
+                .and_then(|l| crate::identity::Identity::of_library(&l));
+            match recorded.map(|r| r.differences(&seen)) {
+                Some(d) if d.is_empty() => {}
+                Some(d) => eprintln!(
+                    "ma-agent: warning: library {} was characterized on another vehicle ({}); {how}",
+                    given.display(),
+                    d.join(", ")
+                ),
+                None => eprintln!(
+                    "ma-agent: library {} records no vehicle identity: it cannot be checked against this one",
+                    given.display()
+                ),
+            }
+        }
+        None => match crate::identity::matching_builtin(&seen) {
+            Some(b) => {
+                if b != cost_tables::defaults::Builtin::Envelope {
+                    eprintln!("ma-agent: flying the built-in library `{}`, characterized on this vehicle", b.name());
+                }
+                o.library = Some(PathBuf::from(b.name()));
+            }
+            None => eprintln!(
+                "ma-agent: warning: no built-in library was characterized on this vehicle ({} {}, firmware {}): flying the bundled simulator's envelope library, whose predictions will be off; {how}",
+                seen.autopilot, seen.mav_type, seen.firmware
+            ),
+        },
+    }
+    o
+}
+
 /// Fly a mission; returns the summary (also when the flight fails).
 pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     let file_mission = match &opts.mission {
@@ -401,47 +445,6 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         None => None,
     };
     let setup = async {
-        let o = opts.clone();
-        let (lib, policy) = tokio::task::spawn_blocking(move || load_policy(&o))
-            .await
-            .context("building the table")??;
-        // What a file mission needs is known before connecting: its pass-through family
-        // members start building now, from the mission's own home (or first waypoint),
-        // while the vehicle boots and its EKF converges. The legs from the vehicle's home
-        // are the same up to the first approach; a member still missing then is built
-        // after `wait_ready` (and that time is not counted in --ready-timeout).
-        let prebuild = match (&file_mission, &policy, opts.pass_tables && opts.pass_family) {
-            (Some(m), Some(p), true) => {
-                let home = m
-                    .home
-                    .map(|h| (h.lat_deg, h.lon_deg, h.alt_amsl_m))
-                    .or_else(|| {
-                        m.items.iter().find_map(|it| match it.position {
-                            Position::Global {
-                                lat_deg, lon_deg, ..
-                            } => Some((lat_deg, lon_deg, 0.0)),
-                            _ => None,
-                        })
-                    });
-                match home.map(|h| legs_of(m, h, &opts)) {
-                    Some(Ok(ml)) => {
-                        let (l, p) = (lib.clone(), p.clone());
-                        Some(tokio::task::spawn_blocking(move || {
-                            crate::pass_tables::Family::for_missions(&l, &p, [ml.legs.as_slice()], &mut |k, n, bin| {
-                                eprintln!(
-                                    "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
-                                    bin.next_m(),
-                                    bin.turn_rad().to_degrees()
-                                )
-                            })
-                            .map(|_| ())
-                        }))
-                    }
-                    _ => None, // the same error comes again, with the vehicle's home
-                }
-            }
-            _ => None,
-        };
         let (_sim, url) = match &opts.connect {
             Some(u) => (None, u.clone()),
             None => {
@@ -463,16 +466,60 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             opts.signing.as_ref(),
         )
         .await?;
-        link.set_limits(
-            crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s),
-        );
         eprintln!("ma-agent: connected to system {} on {url}", link.target());
+        // The library for the vehicle met (`identity`): --library, else the built-in one
+        // characterized on it, else the envelope library with a warning.
+        let o = choose_library(&link, &opts, &url).await;
+        // The tables build while the vehicle boots and its EKF converges: the hover table,
+        // then, for a file mission, the pass-through family members it needs, from the
+        // mission's own home (or first waypoint). The legs from the vehicle's home are the
+        // same up to the first approach; a member still missing then is built after
+        // `wait_ready`. Time spent on tables after the vehicle is ready is not counted in
+        // --ready-timeout.
+        let prelim_legs = file_mission.as_ref().and_then(|m| {
+            let home = m
+                .home
+                .map(|h| (h.lat_deg, h.lon_deg, h.alt_amsl_m))
+                .or_else(|| {
+                    m.items.iter().find_map(|it| match it.position {
+                        Position::Global {
+                            lat_deg, lon_deg, ..
+                        } => Some((lat_deg, lon_deg, 0.0)),
+                        _ => None,
+                    })
+                })?;
+            legs_of(m, home, &o).ok().map(|ml| ml.legs)
+        });
+        let tables = tokio::task::spawn_blocking(move || {
+            let (lib, policy) = load_policy(&o)?;
+            if let (Some(p), Some(legs), true) =
+                (&policy, prelim_legs, o.pass_tables && o.pass_family)
+            {
+                crate::pass_tables::Family::for_missions(
+                    &lib,
+                    p,
+                    [legs.as_slice()],
+                    &mut |k, n, bin| {
+                        eprintln!(
+                        "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
+                        bin.next_m(),
+                        bin.turn_rad().to_degrees()
+                    )
+                    },
+                )?;
+            }
+            Ok::<_, anyhow::Error>((lib, policy))
+        });
         let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
         // The ready deadline runs from here, when the agent starts waiting for the vehicle;
         // time spent on tables after the vehicle is ready is added to it.
         let mut ready_by = tokio::time::Instant::now() + opts.ready_timeout;
         let home = wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
         let tables_from = tokio::time::Instant::now();
+        let (lib, policy) = tables.await.context("building the tables")??;
+        link.set_limits(
+            crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s),
+        );
         // ArduPilot's item 0 is home: mission item i is the vehicle's seq i + 1.
         let mut vehicle_seq_offset: Option<usize> = None;
         let mission = match file_mission {
@@ -532,11 +579,6 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         };
         let leg_seqs: Option<Vec<u16>> =
             vehicle_seq_offset.map(|off| leg_items.iter().map(|&i| (i + off) as u16).collect());
-        if let Some(prebuild) = prebuild {
-            prebuild
-                .await
-                .context("building the pass-through tables")??;
-        }
         let pass = match (&policy, opts.pass_tables) {
             (Some(p), true) => {
                 let (l, p, g, family) = (lib.clone(), p.clone(), legs.clone(), opts.pass_family);

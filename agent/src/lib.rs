@@ -6,6 +6,7 @@ pub mod bench;
 pub mod characterize;
 pub mod fly;
 pub mod guidance;
+pub mod identity;
 pub mod journal;
 pub mod link;
 pub mod pass_tables;

@@ -73,7 +73,15 @@ pub struct VehicleState {
     /// The state clock's check (`telemetry::Clock`) and the samples dropped as bad.
     pub clock: Clock,
     pub rejected: Rejected,
+    /// The vehicle's AUTOPILOT_VERSION, once asked for (`identity`).
+    pub autopilot_version: Option<AUTOPILOT_VERSION_DATA>,
+    /// PARAM_VALUEs heard, by name (bounded: the names `identity` asks for, and any the
+    /// vehicle broadcasts, at most [`MAX_PARAMS`]).
+    pub params: std::collections::BTreeMap<String, f32>,
 }
+
+/// Parameters kept in the state at most.
+pub const MAX_PARAMS: usize = 64;
 
 impl VehicleState {
     /// The pre-arm checks as SYS_STATUS reports them (MAV_SYS_STATUS_PREARM_CHECK): None
@@ -283,6 +291,20 @@ fn fold(s: &mut VehicleState, tick_tx: &watch::Sender<u64>, h: MavHeader, msg: M
                 s.mission.remove(0);
             }
             s.mission.push(m);
+        }
+        MavMessage::AUTOPILOT_VERSION(v) => s.autopilot_version = Some(v),
+        MavMessage::PARAM_VALUE(p) => {
+            let name = p
+                .param_id
+                .to_str()
+                .unwrap_or("")
+                .trim_end_matches('\0')
+                .to_owned();
+            if p.param_value.is_finite()
+                && (s.params.len() < MAX_PARAMS || s.params.contains_key(&name))
+            {
+                s.params.insert(name, p.param_value);
+            }
         }
         MavMessage::STATUSTEXT(t) => {
             let text = t

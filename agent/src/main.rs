@@ -204,6 +204,14 @@ enum Command {
         #[arg(long, default_value_t = 1000)]
         samples: usize,
     },
+    /// Print what a vehicle reports about itself (HEARTBEAT, AUTOPILOT_VERSION, the
+    /// parameters that shape its response) as the `[meta.identity]` table a library
+    /// characterized on it records, and which built-in library matches it.
+    Identity {
+        /// Vehicle connection (as `fly --connect`).
+        #[arg(long)]
+        connect: String,
+    },
 }
 
 /// Errors print as one line with their cause chain (`{:#}`), whatever RUST_BACKTRACE says:
@@ -324,6 +332,33 @@ fn real_main() -> Result<()> {
             std::process::exit(2);
         }
         return Ok(());
+    }
+    if let Command::Identity { connect } = &command {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()?;
+        return rt.block_on(async {
+            let link =
+                agent::link::Link::connect(connect, 255, 191, std::time::Duration::from_secs(10))
+                    .await?;
+            let id = agent::identity::read(&link, std::time::Duration::from_secs(5)).await;
+            let mut identity = toml::map::Map::new();
+            identity.insert("identity".into(), id.to_toml());
+            let mut meta = toml::map::Map::new();
+            meta.insert("meta".into(), toml::Value::Table(identity));
+            print!("{}", toml::to_string(&meta)?);
+            match agent::identity::matching_builtin(&id) {
+                Some(b) => eprintln!(
+                    "ma-agent: the built-in library `{}` was characterized on this vehicle",
+                    b.name()
+                ),
+                None => {
+                    eprintln!("ma-agent: no built-in library was characterized on this vehicle")
+                }
+            }
+            Ok(())
+        });
     }
     if let Command::Bench { samples } = command {
         let rt = tokio::runtime::Builder::new_multi_thread()

@@ -43,6 +43,9 @@ pub enum Builtin {
     Paper,
     /// The full envelope up to 10 m/s (`xcell-envelope.toml`).
     Envelope,
+    /// The full envelope catalogue characterized on ArduPilot's trad-heli SITL over
+    /// MAVLink (`ardupilot-heli.toml`, `ma-agent characterize --connect`).
+    ArduPilotHeli,
 }
 
 impl Builtin {
@@ -50,6 +53,7 @@ impl Builtin {
         match self {
             Builtin::Paper => "paper",
             Builtin::Envelope => "envelope",
+            Builtin::ArduPilotHeli => "ardupilot-heli",
         }
     }
 
@@ -57,6 +61,7 @@ impl Builtin {
         match self {
             Builtin::Paper => include_str!("../library/xcell.toml"),
             Builtin::Envelope => include_str!("../library/xcell-envelope.toml"),
+            Builtin::ArduPilotHeli => include_str!("../library/ardupilot-heli.toml"),
         }
     }
 
@@ -64,6 +69,7 @@ impl Builtin {
         let file = match self {
             Builtin::Paper => "xcell.toml (built in)",
             Builtin::Envelope => "xcell-envelope.toml (built in)",
+            Builtin::ArduPilotHeli => "ardupilot-heli.toml (built in)",
         };
         Library::parse(self.text(), Path::new(file))
     }
@@ -79,6 +85,7 @@ pub fn load_library(
         None => default.load(),
         Some(p) if p == Path::new(Builtin::Paper.name()) => Builtin::Paper.load(),
         Some(p) if p == Path::new(Builtin::Envelope.name()) => Builtin::Envelope.load(),
+        Some(p) if p == Path::new(Builtin::ArduPilotHeli.name()) => Builtin::ArduPilotHeli.load(),
         Some(p) => Library::load(p),
     }
 }

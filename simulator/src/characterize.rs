@@ -411,6 +411,10 @@ pub fn characterize(
         "method".to_owned(),
         s("see simulator/src/characterize.rs: trims from 1-s block means, maneuvers from command steps until settled in the end trim's band for 1 s, displacements at the mean settling time".to_owned()),
     );
+    extra.insert(
+        "identity".to_owned(),
+        crate::vehicle::Vehicle::new(crate::vehicle::VehicleConfig::default()).identity_toml(),
+    );
     let meta = Meta {
         name: catalog.name.clone(),
         vehicle: "X-Cell 60 (Gavrilets model, velocity control system, characterized by xcell-sim)"

@@ -432,6 +432,9 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
                 .into(),
         ),
     );
+    // What the vehicle reports, so that `fly` knows the library is this vehicle's.
+    let identity = crate::identity::read(&link, Duration::from_secs(5)).await;
+    extra.insert("identity".into(), identity.to_toml());
     let vehicle = match &opts.connect {
         Some(u) => format!("MAVLink system {} on {u}", link.target()),
         None => "the bundled xcell-sim over MAVLink".into(),

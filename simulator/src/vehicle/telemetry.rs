@@ -61,6 +61,11 @@ pub fn group(stream: u8) -> &'static [u32] {
     }
 }
 
+/// Reported as ArduPilot 4.6.0 official, so version-aware clients behave.
+pub const FLIGHT_SW_VERSION: u32 = (4 << 24) | (6 << 16) | 255;
+/// AUTOPILOT_VERSION uid: "XCELL60".
+pub const UID: u64 = 0x0058_4345_4c4c_3630;
+
 const ALL_GROUPS: [u8; 6] = [2, 3, 6, 10, 11, 12];
 
 /// Rates a new link starts with under `--lenient`, Hz, per group: as if a ground station
@@ -244,6 +249,35 @@ impl Vehicle {
         })
     }
 
+    /// What the vehicle says it is, as `ma-agent identity` reads it and a library
+    /// characterized on it records (`[meta.identity]`, `agent::identity`): HEARTBEAT
+    /// autopilot and type, firmware, uid and the parameters that shape the response.
+    pub fn identity_toml(&self) -> toml::Value {
+        let fw = FLIGHT_SW_VERSION;
+        let mut params = toml::map::Map::new();
+        for name in ["ANGLE_MAX", "ATC_RATE_Y_MAX", "FRAME_CLASS", "WPNAV_ACCEL"] {
+            let id =
+                super::params::Params::id(name).expect("the vehicle has its response parameters");
+            params.insert(name.into(), toml::Value::Float(self.params.get(id) as f64));
+        }
+        let mut t = toml::map::Map::new();
+        t.insert("autopilot".into(), "MAV_AUTOPILOT_ARDUPILOTMEGA".into());
+        t.insert(
+            "firmware".into(),
+            format!(
+                "{}.{}.{}-official",
+                fw >> 24,
+                (fw >> 16) & 0xff,
+                (fw >> 8) & 0xff
+            )
+            .into(),
+        );
+        t.insert("mav_type".into(), "MAV_TYPE_HELICOPTER".into());
+        t.insert("uid".into(), format!("{UID:#x}").into());
+        t.insert("params".into(), toml::Value::Table(params));
+        toml::Value::Table(t)
+    }
+
     pub fn autopilot_version(&self) -> MavMessage {
         use MavProtocolCapability as C;
         MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
@@ -255,9 +289,8 @@ impl Vehicle {
                 | C::MAV_PROTOCOL_CAPABILITY_MAVLINK2
                 | C::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
                 | C::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY,
-            // Reported as ArduPilot 4.6.0 official, so version-aware clients behave.
-            flight_sw_version: (4 << 24) | (6 << 16) | 255,
-            uid: 0x0058_4345_4c4c_3630, // "XCELL60"
+            flight_sw_version: FLIGHT_SW_VERSION,
+            uid: UID,
             ..Default::default()
         })
     }
