@@ -126,6 +126,15 @@ class Sitl(Sim):
         if os.environ.get("MA_KEEP_SITL_DIR") is None:
             shutil.rmtree(self.dir, ignore_errors=True)
 
+    def quiet(self):
+        """Stop this link's streams while another program flies (the SITL blocks when a
+        client does not read what it streams: its TCP buffer fills); HEARTBEAT and
+        STATUSTEXT still come, a few bytes a second."""
+        self.m.mav.request_data_stream_send(1, 1, M.MAV_DATA_STREAM_ALL, 0, 0)
+
+    def stream(self, hz=4):
+        self.m.mav.request_data_stream_send(1, 1, M.MAV_DATA_STREAM_ALL, hz, 1)
+
     # ---- ArduPilot specifics -----------------------------------------------------------
     def set_param(self, name, value, m=None):
         m = m or self.m

@@ -42,7 +42,7 @@ def default_flight_tables():
     nothing, which tests of its timing would misread."""
     exe = binary("cost-tables")
     env = {**os.environ, "MA_TABLE_CACHE": os.environ.get("MA_TABLE_CACHE", str(ROOT / "target" / "cost-tables"))}
-    for policy in ("robust", "nominal"):
-        subprocess.run([str(exe), "plan", "--library", str(ROOT / "cost-tables" / "library" / "xcell-envelope.toml"),
+    for library, policy in (("xcell-envelope", "robust"), ("xcell-envelope", "nominal"), ("ardupilot-heli", "robust")):
+        subprocess.run([str(exe), "plan", "--library", str(ROOT / "cost-tables" / "library" / f"{library}.toml"),
                         "--policy", policy, "--start", "0,0,0,1", "--goal", "5,5"],
                        check=True, capture_output=True, timeout=900, env=env)

@@ -6,7 +6,8 @@ run, as the baseline a user compares against (times are printed, not asserted: t
 benchmarks, `tests/bench_ardupilot.py`).
 
 The ArduPilot library (`cost-tables/library/ardupilot-heli.toml`) was characterized on
-this SITL with `ma-agent characterize --connect`; the agent picks it for this vehicle."""
+this SITL with `ma-agent characterize --connect`; the agent picks it for this vehicle (the
+tests check that it says so)."""
 import json
 import math
 import subprocess
@@ -34,7 +35,11 @@ def agent(v, *args):
     """`ma-agent fly` against the SITL on its SERIAL1 (TCP 5762 + 10 I), as a companion
     computer on a second radio would connect. Its stderr goes to a file in the SITL's
     directory (`proc.err_path`)."""
-    cmd = [str(binary("ma-agent")), "fly", *args, "--connect", f"tcp:127.0.0.1:{v.port + 2}", "--json"]
+    cmd = [str(binary("ma-agent")), "fly", *args, "--connect", f"tcp:127.0.0.1:{v.port + 2}", "--json", "--restart",
+           # The hover table only (built once for the suite, conftest): the pass-through
+           # family members of every mission would take minutes each on 2 cores. The
+           # family's figures against AUTO are the benchmark's (tests/bench_ardupilot.py).
+           "--no-pass-tables"]
     err_path = f"{v.dir}/agent.err"
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=open(err_path, "w"), text=True)
     proc.err_path = err_path
@@ -60,10 +65,13 @@ def assert_flown(summary, err, n_waypoints):
 def test_the_agent_takes_off_from_the_ground_and_flies_a_mission_file_on_ardupilot(sitl):
     """From the ground, as a user would start it: EKF, GUIDED, interlock low, arm,
     interlock high, run-up, take-off, the mission through 1 m radii, hover at the end."""
+    sitl.quiet()
     proc = agent(sitl, str(MISSIONS / "rectangle.waypoints"))
     summary, err = finish(proc)
+    sitl.stream()
     assert_flown(summary, err, 4)
-    assert "take" in err and "off" in err, err[-3000:]
+    assert "taking off" in err, err[-3000:]
+    assert "flying the built-in library `ardupilot-heli`" in err, err[-3000:]
     # It ends in hover at the last waypoint, still in GUIDED.
     lp = sitl.recv("LOCAL_POSITION_NED", 5.0)
     assert lp is not None and math.hypot(lp.vx, lp.vy) < 0.5, lp
