@@ -20,7 +20,7 @@ import subprocess
 import tempfile
 import time
 
-from groundstation import M, Sim, mavutil
+from groundstation import M, Sim
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 PEER = ROOT.parent / "shared" / "peers" / "ardupilot-heli"
@@ -94,15 +94,8 @@ class Sitl(Sim):
         # The probe connection above was SERIAL0's first client; the SITL takes the next.
         return self.connect(source_system=source_system)
 
-    def connect(self, source_system=255, source_component=190, streams_hz=4, port=None):
-        m = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port or self.port}", source_system=source_system,
-                                       source_component=source_component, dialect="ardupilotmega",
-                                       autoreconnect=False)
-        hb = m.wait_heartbeat(timeout=30)
-        assert hb is not None, "no HEARTBEAT from the ArduPilot SITL"
-        if streams_hz:
-            m.mav.request_data_stream_send(hb.get_srcSystem(), 1, M.MAV_DATA_STREAM_ALL, streams_hz, 1)
-        return m
+    def connect(self, source_system=255, source_component=190, streams_hz=4, port=None, heartbeat_s=30):
+        return super().connect(source_system, source_component, streams_hz, port, heartbeat_s)
 
     def hostile_link(self, source_system=99):
         """Another peer on another radio: SERIAL1 (TCP 5762 + 10 I), another system id,

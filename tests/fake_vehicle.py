@@ -36,6 +36,8 @@ class FakeVehicle:
         self.lose_interval_requests = 0
         self.default_hz = None
         self.texts = []  # STATUSTEXT
+        # ArduCopter's defaults for the parameters the agent reads (agent::identity).
+        self.params = {"FRAME_CLASS": 6.0, "ANGLE_MAX": 3000.0, "ATC_RATE_Y_MAX": 0.0, "WPNAV_ACCEL": 250.0}
         self.t0 = time.time()
         self._stop = False
         self._drop = False
@@ -87,6 +89,9 @@ class FakeVehicle:
                 self.named.append(msg)
             elif kind == "STATUSTEXT":
                 self.texts.append(msg.text)
+            elif kind == "PARAM_REQUEST_READ" and msg.param_id in self.params:
+                self.m.mav.param_value_send(msg.param_id.encode(), self.params[msg.param_id],
+                                            M.MAV_PARAM_TYPE_REAL32, len(self.params), 65535)
             elif kind == "COMMAND_LONG":
                 if msg.command == M.MAV_CMD_SET_MESSAGE_INTERVAL and int(msg.param1) == 32:
                     if self.lose_interval_requests > 0:
@@ -96,6 +101,10 @@ class FakeVehicle:
                 self.commands.append(msg)
                 self.m.mav.command_ack_send(msg.command, M.MAV_RESULT_ACCEPTED, 0, 0, msg.get_srcSystem(),
                                             msg.get_srcComponent())
+                if msg.command == M.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == 148:
+                    # As ArduPilot: AUTOPILOT_VERSION on request (the agent reads the identity).
+                    self.m.mav.autopilot_version_send(0, (4 << 24) | (6 << 16) | 255, 0, 0, 0,
+                                                      [0] * 8, [0] * 8, [0] * 8, 0, 0, 0)
                 if msg.command == M.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == 242:
                     self.m.mav.home_position_send(int(-35.363262e7), int(149.165237e7), 584000, 0, 0, 0,
                                                   [1, 0, 0, 0], 0, 0, 0)

@@ -34,15 +34,15 @@ class Sim:
         self.speedup = speedup
         self.m = self.connect(source_component=source_component)
 
-    def connect(self, source_system=255, source_component=190, streams_hz=4):
-        """A pymavlink link; like MAVProxy, it asks for every stream at `streams_hz` (the
-        simulator, as ArduPilot, sends only HEARTBEAT to a link until it asks; 0: ask for
-        nothing)."""
-        m = mavutil.mavlink_connection(f"tcp:127.0.0.1:{self.port}", source_system=source_system,
+    def connect(self, source_system=255, source_component=190, streams_hz=4, port=None, heartbeat_s=10):
+        """A pymavlink link (to `port`, default the vehicle's first); like MAVProxy, it asks
+        for every stream at `streams_hz` (the vehicle, as ArduPilot, sends only HEARTBEAT to
+        a link until it asks; 0: ask for nothing)."""
+        m = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port or self.port}", source_system=source_system,
                                        source_component=source_component, dialect="ardupilotmega",
                                        autoreconnect=False)
-        hb = m.wait_heartbeat(timeout=10)
-        assert hb is not None, "no HEARTBEAT from the simulator"
+        hb = m.wait_heartbeat(timeout=heartbeat_s)
+        assert hb is not None, f"no HEARTBEAT from the vehicle on tcp:{port or self.port}"
         if streams_hz:
             m.mav.request_data_stream_send(hb.get_srcSystem(), 1, M.MAV_DATA_STREAM_ALL, streams_hz, 1)
         return m

@@ -385,7 +385,7 @@ pub fn estimate_of(s: &crate::link::VehicleState) -> Option<Estimate> {
 /// recorded vehicle is this one; else the envelope library, with a warning saying how to
 /// characterize this vehicle.
 async fn choose_library(link: &Link, opts: &FlyOptions, url: &str) -> FlyOptions {
-    let seen = crate::identity::read(link, Duration::from_secs(5)).await;
+    let seen = crate::identity::read(link, Duration::from_secs(3)).await;
     let mut o = opts.clone();
     let how = format!(
         "characterize this one: ma-agent characterize --connect {url} --catalog envelope --out my-heli.toml, then --library my-heli.toml"

@@ -10,7 +10,7 @@
 //! characterized on another vehicle.
 
 use crate::link::Link;
-use mavlink::dialects::ardupilotmega::{MavCmd, MavMessage, PARAM_REQUEST_READ_DATA};
+use mavlink::dialects::ardupilotmega::{MavMessage, PARAM_REQUEST_READ_DATA};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Duration;
@@ -127,18 +127,7 @@ pub async fn read(link: &Link, timeout: Duration) -> Identity {
         }
         if now >= next_ask {
             let _ = link
-                .command_nowait(
-                    MavCmd::MAV_CMD_REQUEST_MESSAGE,
-                    [
-                        ma_link::message_id::param(ma_link::message_id::AUTOPILOT_VERSION),
-                        0.0,
-                        0.0,
-                        0.0,
-                        0.0,
-                        0.0,
-                        0.0,
-                    ],
-                )
+                .request_message(ma_link::message_id::AUTOPILOT_VERSION)
                 .await;
             for name in RESPONSE_PARAMS {
                 let _ = link

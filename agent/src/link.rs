@@ -160,6 +160,19 @@ pub struct Link {
 /// long flight must not grow the state without bound).
 const MISSION_BACKLOG: usize = 64;
 
+/// SET_POSITION_TARGET_LOCAL_NED's mask for a position and a yaw (velocity, acceleration
+/// and yaw rate ignored).
+pub fn position_yaw_mask() -> PositionTargetTypemask {
+    use PositionTargetTypemask as M;
+    M::POSITION_TARGET_TYPEMASK_VX_IGNORE
+        | M::POSITION_TARGET_TYPEMASK_VY_IGNORE
+        | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE
+        | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
+        | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
+        | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+        | M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
+}
+
 /// Farthest GUIDED position target from the vehicle, m: the capture fallback only ever
 /// asks for a waypoint a few metres away.
 pub const MAX_POSITION_TARGET_M: f64 = 20.0;
@@ -584,6 +597,16 @@ impl Link {
         bail!("no COMMAND_ACK for {command:?} within {timeout:?}")
     }
 
+    /// MAV_CMD_REQUEST_MESSAGE for message `id`, without waiting (asked again until it comes).
+    pub async fn request_message(&self, id: u32) -> Result<()> {
+        let p1 = ma_link::message_id::param(id);
+        self.command_nowait(
+            MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            [p1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        )
+        .await
+    }
+
     /// COMMAND_LONG without waiting for the ACK: for requests that are repeated until
     /// their effect shows (a stream starts, a HOME_POSITION arrives), as ground stations do.
     pub async fn command_nowait(&self, command: MavCmd, p: [f32; 7]) -> Result<()> {
@@ -669,20 +692,12 @@ impl Link {
             tracing::warn!("a position target {t:?} was replaced by a hover");
             return self.velocity_body(0.0, 0.0, 0.0, 0.0).await;
         }
-        use PositionTargetTypemask as M;
-        let mask = M::POSITION_TARGET_TYPEMASK_VX_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_VY_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
         let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
             time_boot_ms: here.map_or(0, |h| h.2),
             target_system: self.target(),
             target_component: 1,
             coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
-            type_mask: mask,
+            type_mask: position_yaw_mask(),
             x: t.north_m as f32,
             y: t.east_m as f32,
             z: -t.alt_m as f32,

@@ -51,7 +51,7 @@ pub async fn wait_ready(
         }
         let now = Instant::now();
         if now >= next_request {
-            use MavCmd::{MAV_CMD_REQUEST_MESSAGE, MAV_CMD_SET_MESSAGE_INTERVAL};
+            use MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL;
             let ms = Duration::from_millis;
             use ma_link::message_id as id;
             let wanted = [
@@ -72,19 +72,8 @@ pub async fn wait_ready(
                 }
             }
             if home.is_none() {
-                link.command_nowait(
-                    MAV_CMD_REQUEST_MESSAGE,
-                    [
-                        ma_link::message_id::param(ma_link::message_id::HOME_POSITION),
-                        0.0,
-                        0.0,
-                        0.0,
-                        0.0,
-                        0.0,
-                        0.0,
-                    ],
-                )
-                .await?;
+                link.request_message(ma_link::message_id::HOME_POSITION)
+                    .await?;
             }
             next_request = now + Duration::from_secs(2);
         }

@@ -10,9 +10,7 @@ use anyhow::{bail, Result};
 use automaton::catalog::CatalogTrim;
 use automaton::frame::wrap_pi;
 use automaton::steady::{Band, BlockMeans, Rules, Settle};
-use mavlink::dialects::ardupilotmega::{
-    MavFrame, MavMessage, PositionTargetTypemask, SET_POSITION_TARGET_LOCAL_NED_DATA,
-};
+use mavlink::dialects::ardupilotmega::{MavFrame, MavMessage, SET_POSITION_TARGET_LOCAL_NED_DATA};
 use std::time::Duration;
 
 /// The flight-side state of a campaign.
@@ -125,14 +123,7 @@ impl<'a> Flyer<'a> {
         north_m: f64,
         east_m: f64,
     ) -> Result<Result<(), Halt>> {
-        use PositionTargetTypemask as M;
-        let mask = M::POSITION_TARGET_TYPEMASK_VX_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_VY_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE;
+        let mask = crate::link::position_yaw_mask();
         let target =
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
                 target_system: self.link.target(),
