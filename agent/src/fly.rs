@@ -380,6 +380,51 @@ pub fn estimate_of(s: &crate::link::VehicleState) -> Option<Estimate> {
     })
 }
 
+/// Builds (or loads from the cache) the tables of `o`'s library in the background: the
+/// hover table, then, for a file mission, the pass-through family members it needs, from
+/// the mission's own home (or first waypoint). The legs from the vehicle's home are the
+/// same up to the first approach; a member still missing then is built after
+/// `wait_ready`. Time spent on tables after the vehicle is ready is not counted in
+/// --ready-timeout.
+fn build_tables(
+    o: FlyOptions,
+    file_mission: Option<&Mission>,
+) -> tokio::task::JoinHandle<Result<(Library, Option<Policy>)>> {
+    let prelim_legs = file_mission.and_then(|m| {
+        let home = m
+            .home
+            .map(|h| (h.lat_deg, h.lon_deg, h.alt_amsl_m))
+            .or_else(|| {
+                m.items.iter().find_map(|it| match it.position {
+                    Position::Global {
+                        lat_deg, lon_deg, ..
+                    } => Some((lat_deg, lon_deg, 0.0)),
+                    _ => None,
+                })
+            })?;
+        legs_of(m, home, &o).ok().map(|ml| ml.legs)
+    });
+    tokio::task::spawn_blocking(move || {
+        let (lib, policy) = load_policy(&o)?;
+        if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
+        {
+            crate::pass_tables::Family::for_missions(
+                &lib,
+                p,
+                [legs.as_slice()],
+                &mut |k, n, bin| {
+                    eprintln!(
+                        "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
+                        bin.next_m(),
+                        bin.turn_rad().to_degrees()
+                    )
+                },
+            )?;
+        }
+        Ok::<_, anyhow::Error>((lib, policy))
+    })
+}
+
 /// The options with the library to fly (see [`crate::identity`]): `--library` as given,
 /// with a warning when it records another vehicle; else the built-in library whose
 /// recorded vehicle is this one; else the envelope library, with a warning saying how to
@@ -445,6 +490,16 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         None => None,
     };
     let setup = async {
+        // The bundled simulator starts in the sidecar's state (e.g. flying north at 3 m/s):
+        // its tables are built first, so that the agent takes over in that state.
+        let mut bundled_tables = match &opts.connect {
+            None => Some(
+                build_tables(opts.clone(), file_mission.as_ref())
+                    .await
+                    .context("building the tables")??,
+            ),
+            Some(_) => None,
+        };
         let (_sim, url) = match &opts.connect {
             Some(u) => (None, u.clone()),
             None => {
@@ -470,46 +525,12 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         // The library for the vehicle met (`identity`): --library, else the built-in one
         // characterized on it, else the envelope library with a warning.
         let o = choose_library(&link, &opts, &url).await;
-        // The tables build while the vehicle boots and its EKF converges: the hover table,
-        // then, for a file mission, the pass-through family members it needs, from the
-        // mission's own home (or first waypoint). The legs from the vehicle's home are the
-        // same up to the first approach; a member still missing then is built after
-        // `wait_ready`. Time spent on tables after the vehicle is ready is not counted in
-        // --ready-timeout.
-        let prelim_legs = file_mission.as_ref().and_then(|m| {
-            let home = m
-                .home
-                .map(|h| (h.lat_deg, h.lon_deg, h.alt_amsl_m))
-                .or_else(|| {
-                    m.items.iter().find_map(|it| match it.position {
-                        Position::Global {
-                            lat_deg, lon_deg, ..
-                        } => Some((lat_deg, lon_deg, 0.0)),
-                        _ => None,
-                    })
-                })?;
-            legs_of(m, home, &o).ok().map(|ml| ml.legs)
-        });
-        let tables = tokio::task::spawn_blocking(move || {
-            let (lib, policy) = load_policy(&o)?;
-            if let (Some(p), Some(legs), true) =
-                (&policy, prelim_legs, o.pass_tables && o.pass_family)
-            {
-                crate::pass_tables::Family::for_missions(
-                    &lib,
-                    p,
-                    [legs.as_slice()],
-                    &mut |k, n, bin| {
-                        eprintln!(
-                        "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
-                        bin.next_m(),
-                        bin.turn_rad().to_degrees()
-                    )
-                    },
-                )?;
-            }
-            Ok::<_, anyhow::Error>((lib, policy))
-        });
+        // The tables build while the vehicle boots and its EKF converges (the bundled
+        // simulator's were built before it started, above).
+        let tables = match bundled_tables.take() {
+            Some(built) => tokio::task::spawn_blocking(move || Ok(built)),
+            None => build_tables(o, file_mission.as_ref()),
+        };
         let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
         // The ready deadline runs from here, when the agent starts waiting for the vehicle;
         // time spent on tables after the vehicle is ready is added to it.
