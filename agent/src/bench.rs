@@ -37,7 +37,7 @@ pub async fn run(samples: usize) -> Result<()> {
     let grid = cost_tables::defaults::default_grid(&lib, 0.5);
     let spec = automaton::PolicySpec::robust();
     let settings = automaton::SolverSettings::default();
-    let table = cost_tables::defaults::load_or_solve(&lib, grid, spec, settings, || {
+    let table = cost_tables::cache::load_or_solve(&lib, grid, spec, settings, || {
         eprintln!("bench: building the robust table (first use)...")
     })?;
     let policy = automaton::Policy::new(table, &lib, 0.05)?;

@@ -35,7 +35,7 @@ pub fn key(legs: &[Leg]) -> String {
             )
         })
         .collect();
-    cost_tables::defaults::fingerprint(text.as_bytes())
+    cost_tables::cache::fingerprint(text.as_bytes())
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]

@@ -104,6 +104,14 @@ enum Command {
         /// family's.
         #[arg(long, conflicts_with = "no_pass_tables")]
         exact_pass_tables: bool,
+        /// Pass-through tables that are not cached build in the background, from when the
+        /// mission is known, while the vehicle arms and takes off. If they are still
+        /// building this long after the take-off, s, the mission starts with the hover
+        /// table and a look-ahead and switches to them when they are ready (the vehicle is
+        /// never kept waiting longer); at the end the agent finishes them, for the next
+        /// flight, unless interrupted.
+        #[arg(long, value_name = "S", default_value_t = 5.0)]
+        pass_wait: f64,
         /// The vehicle's speed limit, m/s: trims of the library faster than this are not
         /// flown (the tables of the reduced library are built on first use and cached),
         /// set-points are clamped to it, and wpnav's WPNAV_SPEED is at most this. Default:
@@ -212,6 +220,26 @@ enum Command {
         #[arg(long)]
         connect: String,
     },
+    /// The table cache ($MA_TABLE_CACHE, else ~/.cache/ma-guidance/tables): what is there
+    /// and how big, or clear it.
+    Cache {
+        #[command(subcommand)]
+        action: CacheAction,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum CacheAction {
+    /// Every cached table: file, size, library and kind (hover or pass-through), and the
+    /// total.
+    List {
+        /// One JSON object: `dir`, `tables` (`path`, `bytes`, `library`, `kind`,
+        /// `modified_s`), `total_bytes`.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Remove every cached table (except one another process is building now).
+    Clear,
 }
 
 /// Errors print as one line with their cause chain (`{:#}`), whatever RUST_BACKTRACE says:
@@ -360,6 +388,9 @@ fn real_main() -> Result<()> {
             Ok(())
         });
     }
+    if let Command::Cache { action } = &command {
+        return cache_command(action);
+    }
     if let Command::Bench { samples } = command {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
@@ -389,6 +420,7 @@ fn real_main() -> Result<()> {
         no_pass_tables,
         pass_family: _,
         exact_pass_tables,
+        pass_wait,
         max_speed,
         signing_key,
         passphrase,
@@ -428,6 +460,8 @@ fn real_main() -> Result<()> {
         restart,
         pass_tables: !no_pass_tables && !stop_at_waypoints,
         pass_family: !exact_pass_tables,
+        pass_wait: std::time::Duration::try_from_secs_f64(pass_wait)
+            .map_err(|_| anyhow::anyhow!("--pass-wait must be a number of seconds >= 0"))?,
         max_speed_m_s: max_speed,
         signing: agent::link::SigningArg::from_options(signing_key, passphrase),
     };
@@ -493,4 +527,58 @@ fn run_eval(args: &[std::ffi::OsString]) -> Result<()> {
             )
         })?;
     std::process::exit(status.code().unwrap_or(1));
+}
+
+/// `ma-agent cache list|clear`. Output closed early (`| head`) is not an error.
+fn cache_command(action: &CacheAction) -> Result<()> {
+    use std::io::Write;
+    match write_cache(action, &mut std::io::stdout().lock()) {
+        Err(e)
+            if e.downcast_ref::<std::io::Error>()
+                .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) =>
+        {
+            Ok(())
+        }
+        r => r.and_then(|()| Ok(std::io::stdout().flush()?)),
+    }
+}
+
+fn write_cache(action: &CacheAction, out: &mut impl std::io::Write) -> Result<()> {
+    use cost_tables::cache;
+    let dir = cache::cache_dir();
+    match action {
+        CacheAction::List { json } => {
+            let tables = cache::entries()
+                .map_err(|e| anyhow::anyhow!("reading the table cache {}: {e}", dir.display()))?;
+            let total: u64 = tables.iter().map(|t| t.bytes).sum();
+            if *json {
+                let v = serde_json::json!({"dir": dir, "tables": tables, "total_bytes": total});
+                writeln!(out, "{v}")?;
+                return Ok(());
+            }
+            writeln!(out, "{}", dir.display())?;
+            for t in &tables {
+                writeln!(
+                    out,
+                    "{:>9.1} MB  {:<16} {:<13} {}",
+                    t.bytes as f64 / 1e6,
+                    t.library.as_deref().unwrap_or("?"),
+                    t.kind.as_deref().unwrap_or("unreadable"),
+                    t.path.file_name().unwrap_or_default().to_string_lossy()
+                )?;
+            }
+            writeln!(out, "{} tables, {:.1} MB", tables.len(), total as f64 / 1e6)?;
+        }
+        CacheAction::Clear => {
+            let (n, bytes) = cache::clear()
+                .map_err(|e| anyhow::anyhow!("clearing the table cache {}: {e}", dir.display()))?;
+            writeln!(
+                out,
+                "removed {n} files, {:.1} MB, from {}",
+                bytes as f64 / 1e6,
+                dir.display()
+            )?;
+        }
+    }
+    Ok(())
 }

@@ -84,14 +84,21 @@ pub fn build(
         grid.radius_m = CIRCLE_OF_RADIUS * leg.radius_m;
         let terminal = passthrough::terminal_from(next_policy, &grid, next_m, turn);
         let solve = || -> Result<automaton::CostTable> {
-            let (t, s) = passthrough::build(lib, grid, h.policy, h.solver, terminal.clone())?;
+            let (t, s) = passthrough::build(
+                lib,
+                grid,
+                h.policy,
+                h.solver,
+                terminal.clone(),
+                Some(&base.table),
+            )?;
             if cache {
                 eprintln!("ma-agent: built in {:.1} s", s.wall_s);
             }
             Ok(t)
         };
         let t = if cache {
-            cost_tables::defaults::load_or_build_pass(lib, grid, h.policy, h.solver, Some(&terminal), || {
+            cost_tables::cache::load_or_build_pass(lib, grid, h.policy, h.solver, Some(&terminal), || {
                 eprintln!(
                     "ma-agent: building the pass-through table of waypoint {} (next {next_m:.1} m, turn {:.0} deg; first use)...",
                     i + 1,
@@ -143,7 +150,7 @@ impl Family {
             let grid = cost_tables::passthrough::family_grid(&h.grid, f64::from(circle_mm) / 1e3);
             let terminal =
                 cost_tables::passthrough::terminal_from(base, &grid, bin.next_m(), bin.turn_rad());
-            let (table, _, _) = cost_tables::defaults::load_or_build_pass(
+            let (table, _, _) = cost_tables::cache::load_or_build_pass(
                 lib,
                 grid,
                 h.policy,
@@ -158,6 +165,7 @@ impl Family {
                         h.policy,
                         h.solver,
                         terminal.clone(),
+                        Some(&base.table),
                     )?;
                     Ok(t)
                 },

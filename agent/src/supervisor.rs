@@ -136,6 +136,11 @@ impl<'a> Supervisor<'a> {
     }
 
     /// The flight's first vehicle time, s (the time base of the progress lines).
+    /// The guidance core, e.g. to hand it pass-through tables built during the flight.
+    pub fn guidance_mut(&mut self) -> &mut Guidance<'a> {
+        &mut self.guidance
+    }
+
     pub fn start_at(&mut self, t_s: f64) {
         self.t_start = Some(t_s);
     }

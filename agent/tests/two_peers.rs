@@ -131,6 +131,7 @@ fn options(port: u16) -> FlyOptions {
         restart: true,
         pass_tables: false,
         pass_family: false,
+        pass_wait: Duration::from_secs(600),
         max_speed_m_s: None,
         signing: None,
     }

@@ -36,7 +36,12 @@
 //! alone shrink by only w per sweep). Two exact prunings keep the search cheap: a distance
 //! bound, and the interpolated minimum over p of M_p (see `Sweeper::update_m`).
 //! Measured (`cost-tables bench`, 2 cores): default robust table 9.96 s -> 4.5 s, 16 -> 8
-//! full sweeps, values within 2.3e-4 s of the previous solver's. A trim's backup never reads its own J (every
+//! full sweeps, values within 2.3e-4 s of the previous solver's.
+//! The first-level bound also takes the smallest M of the two distance rows a coast end
+//! falls between (see [`Sweeper::coast_bound`]): the envelope library's robust table (`cost-tables build --library
+//! envelope --policy robust`, 2 cores) 50.3 s -> 44.0 s, the same 8 sweeps. A pass-through
+//! table starts from the hover table ([`solve_from`]): 1.2-1.5x faster, values within
+//! 1e-5 s. A trim's backup never reads its own J (every
 //! maneuver changes trim), so nodes are independent within a block, the order is fixed,
 //! and the residual is a max: the output is bit-identical for any thread count. The inner
 //! loop works on stack arrays and allocates nothing.
@@ -66,6 +71,9 @@ pub const MAX_MANEUVERS_PER_TRIM: usize = 32;
 const MAX_TRIM_POINTS: usize = 8;
 /// Policy evaluations after each full sweep, at most (fewer once they stop changing J).
 const EVALUATIONS_PER_SWEEP: u32 = 4;
+/// The row-minimum bound, shrunk by a few float roundings: the bilinear weights of a
+/// stencil sum to 1 only up to rounding.
+const ROW_BOUND_SHRINK: f32 = 1.0 - 8.0 * f32::EPSILON;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SolveError {
@@ -102,6 +110,27 @@ struct CoastSamples {
     taus: Vec<f32>,
     motions: Vec<RigidF32>,
     weights: Vec<f32>,
+}
+
+/// A backup's per-node working arrays (on the stack: the inner loop allocates nothing).
+struct Scratch {
+    acc: [f32; MAX_MANEUVERS_PER_TRIM],
+    tmp: [f32; MAX_MANEUVERS_PER_TRIM],
+    ends: [(f32, f32); MAX_TRIM_POINTS],
+    stencils: [Stencil; MAX_TRIM_POINTS],
+    goals: [Option<f32>; MAX_TRIM_POINTS],
+}
+
+impl Default for Scratch {
+    fn default() -> Self {
+        Scratch {
+            acc: [0.0; MAX_MANEUVERS_PER_TRIM],
+            tmp: [0.0; MAX_MANEUVERS_PER_TRIM],
+            ends: [(0.0, 0.0); MAX_TRIM_POINTS],
+            stencils: [Stencil::default(); MAX_TRIM_POINTS],
+            goals: [None; MAX_TRIM_POINTS],
+        }
+    }
 }
 
 /// Per-trim preparation: its maneuvers (positions), the interleaved M buffer, coasting.
@@ -187,6 +216,33 @@ pub fn solve_with_terminal(
     terminal: Option<Terminal>,
     progress: &mut dyn FnMut(u32, f64),
 ) -> Result<(CostTable, Stats), SolveError> {
+    solve_from(lib, grid, policy, settings, terminal, None, progress)
+}
+
+/// [`solve_with_terminal`] from a warm start: `upper` holds, per node, a value known to be
+/// at least the solution's (e.g. the time of some policy that reaches the goal, see
+/// `passthrough::upper_bound_from_hover`). The iteration decreases monotonically from any
+/// such bound to the same fixed point as from +inf; from a finite bound every node is
+/// reachable from the first sweep, so the pruning works at once, and the sweeps that
+/// carry "not reachable yet" from the goal outward are not needed.
+pub fn solve_from(
+    lib: &Library,
+    grid: GridSpec,
+    policy: PolicySpec,
+    settings: SolverSettings,
+    terminal: Option<Terminal>,
+    upper: Option<&[f32]>,
+    progress: &mut dyn FnMut(u32, f64),
+) -> Result<(CostTable, Stats), SolveError> {
+    if let Some(u) = upper {
+        if u.len() != grid.len() || u.iter().any(|v| !(*v >= 0.0)) {
+            return Err(SolveError::Grid(format!(
+                "warm start: {} values, want {} that are >= 0",
+                u.len(),
+                grid.len()
+            )));
+        }
+    }
     policy.validate().map_err(SolveError::Policy)?;
     if let Some(t) = &terminal {
         if t.values_s.len() != grid.n_bearing * lib.trims.len()
@@ -208,8 +264,15 @@ pub fn solve_with_terminal(
         return Err(SolveError::Grid(format!("{grid:?}")));
     }
     let start = Instant::now();
-    let (values, actions, mut stats) =
-        iterate(lib, grid, policy, settings, terminal.as_ref(), progress)?;
+    let (values, actions, mut stats) = iterate(
+        lib,
+        grid,
+        policy,
+        settings,
+        terminal.as_ref(),
+        upper,
+        progress,
+    )?;
     stats.wall_s = start.elapsed().as_secs_f64();
     stats.backups_per_s = stats.backups as f64 / stats.wall_s.max(1e-9);
     let header = TableHeader {
@@ -267,7 +330,8 @@ struct Sweeper<'a> {
 /// below BIG, and the per-node minimum over p (the pruning bound).
 struct MTables {
     values: Vec<f32>,
-    rows: Vec<bool>,
+    /// Per distance row, the smallest of `mins` (BIG: nothing reachable in the row).
+    row_mins: Vec<f32>,
     mins: Vec<f32>,
 }
 
@@ -294,11 +358,6 @@ impl Sweeper<'_> {
                     }
                 }
             });
-        for (k, f) in m.rows.iter_mut().enumerate() {
-            *f = m.values[k * nb * np..(k + 1) * nb * np]
-                .iter()
-                .any(|&v| v < BIG_S);
-        }
         // Bilinear weights are >= 0 and the aggregations are monotone, so AGG_i
         // interp(min_p M_p) <= AGG_i interp(M_p) for every p, also in floats (each
         // rounding is monotone in its operands): a coast sample whose bound is not below
@@ -307,21 +366,132 @@ impl Sweeper<'_> {
         for (mn, ms) in m.mins.iter_mut().zip(m.values.chunks_exact(np)) {
             *mn = ms.iter().copied().fold(BIG_S, f32::min);
         }
+        for (rm, row) in m.row_mins.iter_mut().zip(m.mins.chunks_exact(nb)) {
+            *rm = row.iter().copied().fold(BIG_S, f32::min);
+        }
+    }
+
+    /// The lower bound of coast sample `t` from the node at goal position (gx, gy), tau
+    /// included, when it is below `best` (None: the sample cannot improve on `best`, or
+    /// every end is still unreachable). Two exact bounds, cheapest first: per trim point
+    /// the distance bound and the smallest M of the two distance rows the end falls
+    /// between; then the interpolated minimum over p of M_p. Fills `ends`, `goals` and
+    /// `stencils` for [`Self::coast_value`].
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn coast_bound(
+        &self,
+        q: usize,
+        m: &MTables,
+        (gx, gy): (f32, f32),
+        t: usize,
+        best: f32,
+        scratch: &mut Scratch,
+    ) -> Option<f32> {
+        let w = &self.work[q];
+        let grid = &self.grid;
+        let agg = self.model.agg;
+        let stationary = self.model.stationary[q];
+        let radius = grid.radius_m as f32;
+        let ni = w.coast.weights.len();
+        let tau = w.coast.taus[t];
+        let mut lb = agg.init();
+        for i in 0..ni {
+            let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
+            scratch.ends[i] = (x, y);
+            // A coast end in the goal set (a pass-through circle): its value.
+            scratch.goals[i] = self.model.goal_value(grid, self.terminal, q, x, y);
+            let mut d = (x * x + y * y).sqrt();
+            if stationary {
+                d = grid.same_side_m(d);
+            }
+            let k0 = ((d * self.inv_dd) as usize).min(self.last_row);
+            let lbi = if let Some(g) = scratch.goals[i] {
+                g
+            } else {
+                // A stencil blends rows k0 and k0 + 1 with weights >= 0 summing to 1, and
+                // adds the extension's time (>= 0).
+                let rm = m.row_mins[k0].min(m.row_mins[k0 + 1]);
+                if rm >= BIG_S {
+                    BIG_S // every M value around this end point is unreachable
+                } else {
+                    // A row whose values are still shrinking from BIG (see the
+                    // convergence note) bounds nothing: the skip below must not drop it.
+                    let row = if rm < UNREACHABLE_ABOVE {
+                        rm * ROW_BOUND_SHRINK
+                    } else {
+                        0.0
+                    };
+                    ((d - radius) * self.inv_speed).max(w.min_cost_s).max(row)
+                }
+            };
+            lb = agg.fold(lb, w.coast.weights[i], lbi);
+        }
+        if tau + lb >= best || lb >= UNREACHABLE_ABOVE {
+            return None;
+        }
+        let mut lb = agg.init();
+        for i in 0..ni {
+            let (x, y) = scratch.ends[i];
+            scratch.stencils[i] = grid.stencil_for(stationary, x, y);
+            let v = scratch.goals[i].unwrap_or_else(|| scratch.stencils[i].apply(&m.mins));
+            lb = agg.fold(lb, w.coast.weights[i], v);
+        }
+        (tau + lb < best).then_some(tau + lb)
+    }
+
+    /// Values every maneuver after coast sample `t` (from the stencils [`Self::coast_bound`]
+    /// left in `scratch`) and keeps the best in (best, action).
+    #[inline(always)]
+    fn coast_value(
+        &self,
+        q: usize,
+        m: &MTables,
+        t: usize,
+        scratch: &mut Scratch,
+        (best, action): (&mut f32, &mut u32),
+    ) {
+        let w = &self.work[q];
+        let np = w.maneuvers.len();
+        let agg = self.model.agg;
+        let ni = w.coast.weights.len();
+        let tau = w.coast.taus[t];
+        let Scratch {
+            acc,
+            tmp,
+            goals,
+            stencils,
+            ..
+        } = scratch;
+        acc[..np].fill(agg.init());
+        for i in 0..ni {
+            match goals[i] {
+                Some(g) => tmp[..np].fill(g),
+                None => stencils[i].apply_interleaved(&m.values, np, tmp),
+            }
+            let wi = w.coast.weights[i];
+            for (a, &v) in acc[..np].iter_mut().zip(&tmp[..np]) {
+                *a = agg.fold(*a, wi, v);
+            }
+        }
+        for (pi, &a) in acc[..np].iter().enumerate() {
+            let v = tau + a;
+            if v < *best {
+                (*best, *action) = (v, pack_action(Some(t), pi));
+            }
+        }
     }
 
     /// Phase B, the Bellman backup: J_q from M_q (coast tau, then maneuver), in place
     /// (J_q is not read by its own backup: a maneuver always changes trim), recording each
     /// improved node's action. Returns (residual over reachable nodes, nodes improving
     /// while still above the reachability threshold).
-    // Index loops: several parallel arrays share one index in the hot loop.
-    #[allow(clippy::needless_range_loop)]
+    /// Coast samples are scanned in order of duration, until the duration alone is no
+    /// better than the best value so far.
     fn backup(&self, q: usize, m: &MTables, jq: &mut [f32], aq: &mut [u32]) -> (f64, u64) {
         let w = &self.work[q];
         let np = w.maneuvers.len();
-        let (grid, nb) = (&self.grid, self.grid.n_bearing);
-        let agg = self.model.agg;
-        let stationary = self.model.stationary[q];
-        let radius = grid.radius_m as f32;
+        let nb = self.grid.n_bearing;
         jq.par_chunks_mut(nb)
             .zip(aq.par_chunks_mut(nb))
             .enumerate()
@@ -331,12 +501,7 @@ impl Sweeper<'_> {
                 if (q == self.hover || self.terminal.is_some()) && k < self.goal_rows {
                     return (res, newly);
                 }
-                let mut acc = [0.0f32; MAX_MANEUVERS_PER_TRIM];
-                let mut tmp = [0.0f32; MAX_MANEUVERS_PER_TRIM];
-                let mut ends = [(0.0f32, 0.0f32); MAX_TRIM_POINTS];
-                let mut stencils = [Stencil::default(); MAX_TRIM_POINTS];
-                let mut goals = [None; MAX_TRIM_POINTS];
-                let ni = w.coast.weights.len();
+                let mut scratch = Scratch::default();
                 for b in 0..nb {
                     let node = k * nb + b;
                     // From J = +inf the iteration decreases monotonically (also in floats:
@@ -345,67 +510,18 @@ impl Sweeper<'_> {
                     let old = out[b];
                     let mut best = old;
                     let mut action = NO_ACTION;
-                    for pi in 0..np {
-                        let v = m.values[node * np + pi];
+                    for (pi, &v) in m.values[node * np..(node + 1) * np].iter().enumerate() {
                         if v < best {
                             (best, action) = (v, pack_action(None, pi));
                         }
                     }
-                    let (gx, gy) = self.node_xy[node];
+                    let g = self.node_xy[node];
                     for (t, &tau) in w.coast.taus.iter().enumerate() {
                         if tau + w.min_cost_s >= best {
                             break;
                         }
-                        // Coast end points and the distance lower bound.
-                        let mut lb = agg.init();
-                        for i in 0..ni {
-                            let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
-                            ends[i] = (x, y);
-                            // A coast end in the goal set (a pass-through circle): its value.
-                            goals[i] = self.model.goal_value(grid, self.terminal, q, x, y);
-                            let mut d = (x * x + y * y).sqrt();
-                            if stationary {
-                                d = grid.same_side_m(d);
-                            }
-                            let k0 = ((d * self.inv_dd) as usize).min(self.last_row);
-                            let lbi = if let Some(g) = goals[i] {
-                                g
-                            } else if m.rows[k0] || m.rows[k0 + 1] {
-                                ((d - radius) * self.inv_speed).max(w.min_cost_s)
-                            } else {
-                                BIG_S // every M value around this end point is unreachable
-                            };
-                            lb = agg.fold(lb, w.coast.weights[i], lbi);
-                        }
-                        if tau + lb >= best || lb >= UNREACHABLE_ABOVE {
-                            continue;
-                        }
-                        let mut lb = agg.init();
-                        for i in 0..ni {
-                            let (x, y) = ends[i];
-                            stencils[i] = grid.stencil_for(stationary, x, y);
-                            let v = goals[i].unwrap_or_else(|| stencils[i].apply(&m.mins));
-                            lb = agg.fold(lb, w.coast.weights[i], v);
-                        }
-                        if tau + lb >= best {
-                            continue;
-                        }
-                        acc[..np].fill(agg.init());
-                        for i in 0..ni {
-                            match goals[i] {
-                                Some(g) => tmp[..np].fill(g),
-                                None => stencils[i].apply_interleaved(&m.values, np, &mut tmp),
-                            }
-                            let wi = w.coast.weights[i];
-                            for pi in 0..np {
-                                acc[pi] = agg.fold(acc[pi], wi, tmp[pi]);
-                            }
-                        }
-                        for pi in 0..np {
-                            let v = tau + acc[pi];
-                            if v < best {
-                                (best, action) = (v, pack_action(Some(t), pi));
-                            }
+                        if self.coast_bound(q, m, g, t, best, &mut scratch).is_some() {
+                            self.coast_value(q, m, t, &mut scratch, (&mut best, &mut action));
                         }
                     }
                     let v = best.min(BIG_S);
@@ -496,6 +612,7 @@ fn iterate(
     policy: PolicySpec,
     settings: SolverSettings,
     terminal: Option<&Terminal>,
+    upper: Option<&[f32]>,
     progress: &mut dyn FnMut(u32, f64),
 ) -> Result<(Vec<f32>, Vec<u32>, Stats), SolveError> {
     let model = Model::new(lib, policy);
@@ -544,7 +661,10 @@ fn iterate(
         terminal,
     };
 
-    let mut j = vec![BIG_S; grid.len()];
+    let mut j = match upper {
+        Some(u) => u.iter().map(|v| v.min(BIG_S)).collect(),
+        None => vec![BIG_S; grid.len()],
+    };
     for k in 0..goal_rows {
         match terminal {
             None => {
@@ -569,7 +689,7 @@ fn iterate(
         .iter()
         .map(|w| MTables {
             values: vec![BIG_S; slab * w.maneuvers.len()],
-            rows: vec![false; grid.n_d],
+            row_mins: vec![BIG_S; grid.n_d],
             mins: vec![BIG_S; slab],
         })
         .collect();
@@ -594,6 +714,7 @@ fn iterate(
             sweep_newly += newly;
         }
         residual = sweep_res;
+
         progress(sweeps, residual);
         if sweep_newly == 0 && residual < settings.tolerance_s {
             converged = true;

@@ -383,7 +383,7 @@ fn table_for(table: Option<&Path>, spec: &SpecArgs, lib: &Library) -> Result<Cos
     }
     let grid = spec.grid(lib)?;
     let (t, path, built) =
-        defaults::load_or_build(lib, grid, spec.policy()?, spec.solver()?, || {
+        cost_tables::cache::load_or_build(lib, grid, spec.policy()?, spec.solver()?, || {
             eprintln!(
                 "building the {:?} table for {} (first use; cached afterwards)...",
                 spec.policy()?.kind,

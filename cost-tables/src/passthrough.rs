@@ -17,7 +17,7 @@
 //! its table said; with this terminal 21.15-22.0 s). Tables
 //! are built backward from the last leg, so every terminal values the rest of the mission.
 
-use crate::bellman::{solve_with_terminal, SolveError, Stats};
+use crate::bellman::{solve_from, SolveError, Stats};
 use automaton::table::Terminal;
 use automaton::{CostTable, GridSpec, Library, Policy, PolicySpec, SolverSettings};
 
@@ -72,15 +72,60 @@ pub fn grid_for_leg(flight: &GridSpec, leg_m: f64) -> GridSpec {
     )
 }
 
-/// Builds the pass-through table of one leg.
+/// Builds the pass-through table of one leg; with `hover` (the hover table of the same
+/// library and policy), from the warm start [`upper_bound_from_hover`].
 pub fn build(
     lib: &Library,
     grid: GridSpec,
     policy: PolicySpec,
     settings: SolverSettings,
     terminal: Terminal,
+    hover: Option<&CostTable>,
 ) -> Result<(CostTable, Stats), SolveError> {
-    solve_with_terminal(lib, grid, policy, settings, Some(terminal), &mut |_, _| {})
+    let upper = hover.and_then(|h| upper_bound_from_hover(h, &grid, &terminal));
+    solve_from(
+        lib,
+        grid,
+        policy,
+        settings,
+        Some(terminal),
+        upper.as_deref(),
+        &mut |_, _| {},
+    )
+}
+
+/// A warm start for a pass-through table: the hover table's time plus the largest
+/// terminal cost, `U(s, q) = J_hover(s, q) + max T`, an upper bound on the pass-through
+/// time. Flying the hover table's policy from s ends in hover inside the hover table's
+/// radius, inside the pass-through circle (at least as large), so it enters the circle
+/// no later, in some trim, and pays at most max T there; the perturbed branches of the
+/// robust value alike (the aggregations are monotone and a constant passes through them).
+/// None when the hover table's grid does not share the nodes of `grid` (same steps,
+/// bearings and trims, at least as many distance rows: a cut grid takes the first rows)
+/// or its radius is larger.
+pub fn upper_bound_from_hover(
+    hover: &CostTable,
+    grid: &GridSpec,
+    terminal: &Terminal,
+) -> Option<Vec<f32>> {
+    let h = &hover.header.grid;
+    let same_nodes = h.dd_m == grid.dd_m
+        && h.n_bearing == grid.n_bearing
+        && h.n_trims == grid.n_trims
+        && h.n_d >= grid.n_d
+        && h.radius_m <= grid.radius_m
+        && hover.header.terminal.is_none();
+    if !same_nodes {
+        return None;
+    }
+    let t_max = terminal.values_s.iter().copied().fold(0.0f32, f32::max);
+    let rows = grid.n_d * grid.n_bearing;
+    let mut upper = Vec::with_capacity(grid.len());
+    for q in 0..grid.n_trims {
+        let slab = &hover.values[q * h.slab()..q * h.slab() + rows];
+        upper.extend(slab.iter().map(|v| v + t_max));
+    }
+    Some(upper)
 }
 
 /// Next-waypoint distances of the precomputed family, m (nearest on a log scale; farther

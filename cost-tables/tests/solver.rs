@@ -355,6 +355,7 @@ fn pass_through_goal_is_entered_sooner_than_hover_is_reached() {
         PolicySpec::robust(),
         SolverSettings::default(),
         terminal,
+        None,
     )
     .unwrap();
     assert!(stats.converged, "{stats:?}");
@@ -449,4 +450,69 @@ fn an_entry_grazing_the_inside_of_a_turn_still_has_the_turn_to_fly() {
         graze > straight + 0.5,
         "graze {graze} s, next dead ahead {straight} s"
     );
+}
+
+/// A pass-through table warm-started from the hover table (`passthrough::build` with the
+/// hover table: J_hover + max T, an upper bound) is the table solved from +inf: the same
+/// values within the tolerance and the same best actions, on the full grid and on a grid
+/// cut to a leg; a warm start of the wrong size is refused.
+#[test]
+fn pass_through_tables_from_the_hover_table_equal_those_from_scratch() {
+    let lib = default_lib();
+    let spec = PolicySpec::robust();
+    let settings = SolverSettings::default();
+    let grid = GridSpec::new(20.0, 0.5, 36, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    let hover = build(&lib, grid, spec);
+    let hover_policy = Policy::new(hover.clone(), &lib, 0.05).unwrap();
+    let full = cost_tables::passthrough::family_grid(&grid, 0.8);
+    let cut = cost_tables::passthrough::grid_for_leg(&full, 4.0);
+    assert!(cut.n_d < full.n_d);
+    for (g, next_m, turn_deg) in [(full, 6.0, 90.0f64), (full, 10.0, 180.0), (cut, 8.0, -60.0)] {
+        let terminal = cost_tables::passthrough::terminal_from(
+            &hover_policy,
+            &g,
+            next_m,
+            turn_deg.to_radians(),
+        );
+        let solve = |warm: Option<&CostTable>| {
+            let (t, s) =
+                cost_tables::passthrough::build(&lib, g, spec, settings, terminal.clone(), warm)
+                    .unwrap();
+            assert!(s.converged, "{s:?}");
+            t
+        };
+        let (cold, warm) = (solve(None), solve(Some(&hover)));
+        let worst = cold
+            .values
+            .iter()
+            .zip(&warm.values)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst < 2e-3,
+            "next {next_m} m, turn {turn_deg} deg: |dJ| up to {worst} s"
+        );
+        let same = cold
+            .actions
+            .iter()
+            .zip(&warm.actions)
+            .filter(|(a, b)| a == b)
+            .count();
+        assert!(
+            same as f64 >= 0.99 * cold.actions.len() as f64,
+            "next {next_m} m, turn {turn_deg} deg: {same} of {} actions the same",
+            cold.actions.len()
+        );
+    }
+    let err = cost_tables::solve_from(
+        &lib,
+        grid,
+        spec,
+        settings,
+        None,
+        Some(&[1.0; 10]),
+        &mut |_, _| {},
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("warm start"), "{err}");
 }

@@ -96,7 +96,7 @@ fn run(e: Eval) -> Result<()> {
     let load =
         |spec: automaton::PolicySpec, grid: automaton::GridSpec| -> Result<automaton::Policy> {
             let settings = automaton::SolverSettings::default();
-            let t = cost_tables::defaults::load_or_solve(&lib, grid, spec, settings, || {
+            let t = cost_tables::cache::load_or_solve(&lib, grid, spec, settings, || {
                 eprintln!(
                     "ma-agent eval: building the {:?} table for radius {} m (first use)...",
                     spec.kind, grid.radius_m

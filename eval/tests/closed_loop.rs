@@ -7,7 +7,7 @@ use ma_eval::scenarios::{cases, closed_loop};
 fn policy(lib: &Library, spec: PolicySpec) -> Policy {
     let grid = cost_tables::defaults::default_grid(lib, 0.5);
     let settings = SolverSettings::default();
-    let t = cost_tables::defaults::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
+    let t = cost_tables::cache::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
     Policy::new(t, lib, 0.05).unwrap()
 }
 

@@ -51,6 +51,9 @@ pub struct FlyOptions {
     /// With `pass_tables`: take them from the precomputed family
     /// (`pass_tables::Family`, shared by every mission) instead of solving this mission's.
     pub pass_family: bool,
+    /// How long after the take-off to wait for pass-through tables still building before
+    /// flying without them (they are switched in when ready).
+    pub pass_wait: Duration,
     /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
     /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
     pub max_speed_m_s: Option<f64>,
@@ -122,6 +125,22 @@ pub struct FlightSummary {
     pub message: String,
     /// Samples from the link dropped as non-finite, out of range or off the clock.
     pub rejected_samples: crate::telemetry::Rejected,
+    /// Where the set-up's wall time went.
+    pub timings: SetupTimings,
+}
+
+/// Wall-clock seconds from the start of `fly` (None: not reached): when the vehicle was
+/// ready (position, home, pre-arm), when the hover table was (built or loaded), when the
+/// vehicle was airborne in GUIDED, when the first mission set-point went out, and when
+/// the pass-through tables were ready (after the first set-point: switched in during the
+/// flight).
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct SetupTimings {
+    pub vehicle_ready_s: Option<f64>,
+    pub tables_ready_s: Option<f64>,
+    pub airborne_s: Option<f64>,
+    pub first_setpoint_s: Option<f64>,
+    pub pass_tables_ready_s: Option<f64>,
 }
 
 /// The bundled simulator, stopped when dropped.
@@ -246,12 +265,15 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         Some(dir) => Some(Record::create(dir)?),
         None => None,
     };
+    let started = std::time::Instant::now();
+    let since = move || Some(started.elapsed().as_secs_f64());
+    let mut timings = SetupTimings::default();
     let setup = async {
         // The bundled simulator starts in the sidecar's state (e.g. flying north at 3 m/s):
         // its tables are built first, so that the agent takes over in that state.
         let mut bundled_tables = match &opts.connect {
             None => Some(
-                build_tables(opts.clone(), file_mission.as_ref())
+                build_tables(opts.clone(), file_mission.as_ref(), true)
                     .await
                     .context("building the tables")??,
             ),
@@ -286,15 +308,17 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         // simulator's were built before it started, above).
         let tables = match bundled_tables.take() {
             Some(built) => tokio::task::spawn_blocking(move || Ok(built)),
-            None => build_tables(o, file_mission.as_ref()),
+            None => build_tables(o, file_mission.as_ref(), false),
         };
         let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
         // The ready deadline runs from here, when the agent starts waiting for the vehicle;
         // time spent on tables after the vehicle is ready is added to it.
         let mut ready_by = tokio::time::Instant::now() + opts.ready_timeout;
         let home = wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
+        timings.vehicle_ready_s = since();
         let tables_from = tokio::time::Instant::now();
         let (lib, policy) = tables.await.context("building the tables")??;
+        timings.tables_ready_s = since();
         link.set_limits(
             crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s),
         );
@@ -357,27 +381,16 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         };
         let leg_seqs: Option<Vec<u16>> =
             vehicle_seq_offset.map(|off| leg_items.iter().map(|&i| (i + off) as u16).collect());
-        let pass = match (&policy, opts.pass_tables) {
-            (Some(p), true) => {
-                let (l, p, g, family) = (lib.clone(), p.clone(), legs.clone(), opts.pass_family);
-                tokio::task::spawn_blocking(move || {
-                    if family {
-                        crate::pass_tables::Family::for_missions(&l, &p, [g.as_slice()], &mut |k, n, bin| {
-                            eprintln!(
-                                "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
-                                bin.next_m(),
-                                bin.turn_rad().to_degrees()
-                            )
-                        })
-                        .map(PassTables::Family)
-                    } else {
-                        crate::pass_tables::build(&l, &p, &g, true).map(PassTables::Exact)
-                    }
-                })
-                .await
-                .context("building the pass-through tables")??
-            }
-            _ => PassTables::Exact(Vec::new()),
+        // Pass-through tables build on a thread of their own while the vehicle arms and
+        // takes off; the flight waits for them at most --pass-wait after that.
+        let mut pass_later = match (&policy, opts.pass_tables) {
+            (Some(p), true) => Some(spawn_pass_tables(
+                lib.clone(),
+                p.clone(),
+                legs.clone(),
+                opts.pass_family,
+            )),
+            _ => None,
         };
         ready_by += tables_from.elapsed();
         let mut journal = crate::journal::Journal::open(&legs, opts.restart)?;
@@ -409,6 +422,24 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             );
         }
         prepare(&link, takeoff_alt.unwrap_or(legs[0].alt_m), ready_by).await?;
+        timings.airborne_s = since();
+        let pass = match pass_later.as_mut() {
+            None => PassTables::Exact(Vec::new()),
+            Some(rx) => match tokio::time::timeout(opts.pass_wait, rx).await {
+                Ok(built) => {
+                    pass_later = None;
+                    timings.pass_tables_ready_s = since();
+                    built.context("building the pass-through tables")??
+                }
+                Err(_) => {
+                    eprintln!(
+                        "ma-agent: the pass-through tables are still building {:.0} s after the take-off (--pass-wait): flying with the hover table and a look-ahead until they are ready",
+                        opts.pass_wait.as_secs_f64()
+                    );
+                    PassTables::Exact(Vec::new())
+                }
+            },
+        };
         link.statustext(&format!(
             "ma-agent: flying {} waypoints ({})",
             legs.len(),
@@ -419,6 +450,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             lib,
             policy,
             pass,
+            pass_later,
             _sim,
             link,
             legs,
@@ -428,7 +460,19 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             leg_seqs,
         ))
     };
-    let (lib, policy, pass, _sim, link, legs, land_at_end, period, mut journal, leg_seqs) = tokio::select! {
+    let (
+        lib,
+        policy,
+        pass,
+        mut pass_later,
+        _sim,
+        link,
+        legs,
+        land_at_end,
+        period,
+        mut journal,
+        leg_seqs,
+    ) = tokio::select! {
         r = setup => r?,
         _ = stop.wait_for(|&s| s) => {
             eprintln!("ma-agent: interrupted during set-up");
@@ -441,6 +485,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 captures: 0,
                 message: "interrupted during set-up".into(),
                 rejected_samples: Default::default(),
+                timings,
             });
         }
     };
@@ -493,6 +538,24 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     while !supervisor.finished() {
         let event = tokio::select! {
             _ = stop.wait_for(|&s| s) => Event::Interrupt,
+            built = async { pass_later.as_mut().expect("guarded").await }, if pass_later.is_some() => {
+                pass_later = None;
+                match built {
+                    Ok(Ok(tables)) => {
+                        // Built during the flight: they live until the process ends.
+                        let tables: &'static PassTables = Box::leak(Box::new(tables));
+                        supervisor.guidance_mut().set_pass_tables(
+                            tables.tables(&legs).into_iter().skip(skip).collect(),
+                            tables.choices(&legs).into_iter().skip(skip).collect(),
+                        );
+                        timings.pass_tables_ready_s = since();
+                        eprintln!("ma-agent: the pass-through tables are ready: flying with them from now on");
+                    }
+                    Ok(Err(e)) => eprintln!("ma-agent: warning: building the pass-through tables failed ({e:#}): flying on with the hover table"),
+                    Err(_) => eprintln!("ma-agent: warning: the pass-through table builder stopped: flying on with the hover table"),
+                }
+                continue;
+            }
             r = tokio::time::timeout(STALE_STATE, ticks.changed()) => {
                 let heartbeat_age = link.state.lock().expect("state lock").heartbeat_at.map_or(Duration::MAX, |t| t.elapsed());
                 match r {
@@ -515,6 +578,9 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                     r_rad_s,
                 } => {
                     let sent = link.velocity_body(u_m_s, v_m_s, vz_m_s, r_rad_s).await;
+                    if timings.first_setpoint_s.is_none() {
+                        timings.first_setpoint_s = since();
+                    }
                     if matches!(event, Event::State { .. }) && !supervisor.finished() {
                         // A set-point of the control loop: a failure to send is an error.
                         sent?;
@@ -589,6 +655,17 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             .unwrap_or(MavResult::MAV_RESULT_FAILED);
         eprintln!("ma-agent: landing ({r:?})");
     }
+    // After the flight (its time is taken above): tables still building finish, for the
+    // next flight.
+    if let Some(rx) = pass_later.take() {
+        eprintln!(
+            "ma-agent: finishing the pass-through tables for the next flight (Ctrl-C skips)..."
+        );
+        tokio::select! {
+            _ = rx => {}
+            _ = stop.wait_for(|&s| s) => {}
+        }
+    }
     link.shutdown();
     let rejected_samples = link.state.lock().expect("state lock").rejected;
     if rejected_samples.total() > 0 {
@@ -629,7 +706,35 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         captures,
         message,
         rejected_samples,
+        timings,
     })
+}
+
+/// Builds (or loads from the cache) the pass-through tables of `legs` on a thread of its
+/// own: the precomputed family's members, or with `family` false the mission's own.
+fn spawn_pass_tables(
+    lib: automaton::Library,
+    base: automaton::Policy,
+    legs: Vec<Leg>,
+    family: bool,
+) -> tokio::sync::oneshot::Receiver<Result<PassTables>> {
+    let (tx, rx) = tokio::sync::oneshot::channel();
+    std::thread::spawn(move || {
+        let built = if family {
+            crate::pass_tables::Family::for_missions(&lib, &base, [legs.as_slice()], &mut |k, n, bin| {
+                eprintln!(
+                    "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
+                    bin.next_m(),
+                    bin.turn_rad().to_degrees()
+                )
+            })
+            .map(PassTables::Family)
+        } else {
+            crate::pass_tables::build(&lib, &base, &legs, true).map(PassTables::Exact)
+        };
+        let _ = tx.send(built);
+    });
+    rx
 }
 
 /// Becomes true on SIGINT or SIGTERM.

@@ -149,7 +149,7 @@ fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
             let grid = cost_tables::defaults::default_grid(&lib, opts.radius_m.min(0.5));
             let settings = SolverSettings::default();
             let (t, path, built) =
-                cost_tables::defaults::load_or_build(&lib, grid, spec, settings, || {
+                cost_tables::cache::load_or_build(&lib, grid, spec, settings, || {
                     eprintln!(
                         "ma-agent: building the {} table (first use; cached afterwards)...",
                         opts.policy
@@ -171,13 +171,16 @@ fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
 
 /// Builds (or loads from the cache) the tables of `o`'s library in the background: the
 /// hover table, then, for a file mission, the pass-through family members it needs, from
-/// the mission's own home (or first waypoint). The legs from the vehicle's home are the
-/// same up to the first approach; a member still missing then is built after
-/// `wait_ready`. Time spent on tables after the vehicle is ready is not counted in
-/// --ready-timeout.
+/// the mission's own home (or first waypoint). With `members_first` (the bundled
+/// simulator, built before it starts) the handle returns once the members are built too;
+/// otherwise it returns with the hover table and the members go on building on a thread of
+/// their own, into the cache, while the vehicle boots (the flight's own request for them,
+/// `spawn_pass_tables`, loads them or waits on the cache's lock for the one in progress).
+/// The legs from the vehicle's home are the same up to the first approach.
 pub(super) fn build_tables(
     o: FlyOptions,
     file_mission: Option<&Mission>,
+    members_first: bool,
 ) -> tokio::task::JoinHandle<Result<(Library, Option<Policy>)>> {
     let prelim_legs = file_mission.and_then(|m| {
         let home = m
@@ -197,18 +200,27 @@ pub(super) fn build_tables(
         let (lib, policy) = load_policy(&o)?;
         if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
         {
-            crate::pass_tables::Family::for_missions(
-                &lib,
-                p,
-                [legs.as_slice()],
-                &mut |k, n, bin| {
-                    eprintln!(
-                        "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
-                        bin.next_m(),
-                        bin.turn_rad().to_degrees()
-                    )
-                },
-            )?;
+            let (lib, p) = (lib.clone(), p.clone());
+            let members = move || {
+                crate::pass_tables::Family::for_missions(
+                    &lib,
+                    &p,
+                    [legs.as_slice()],
+                    &mut |k, n, bin| {
+                        eprintln!(
+                            "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
+                            bin.next_m(),
+                            bin.turn_rad().to_degrees()
+                        )
+                    },
+                )
+            };
+            if members_first {
+                members()?;
+            } else {
+                // Errors show again when the flight asks for the members.
+                std::thread::spawn(move || drop(members()));
+            }
         }
         Ok::<_, anyhow::Error>((lib, policy))
     })

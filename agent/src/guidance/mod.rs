@@ -347,6 +347,17 @@ impl<'a> Guidance<'a> {
         self
     }
 
+    /// Pass-through tables that arrive during the flight ([`Guidance::with_pass_tables`]
+    /// and [`Guidance::with_pass_choices`]): the next decision uses them.
+    pub fn set_pass_tables(
+        &mut self,
+        tables: Vec<Option<&'a Policy>>,
+        choices: Vec<Vec<(f64, &'a Policy)>>,
+    ) {
+        self.pass_tables = tables;
+        self.pass_choices = choices;
+    }
+
     /// The pass-through table for the approach from (north, east), see
     /// [`Guidance::with_pass_choices`].
     fn choose_pass_table(&mut self, north_m: f64, east_m: f64) {

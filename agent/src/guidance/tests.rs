@@ -14,7 +14,7 @@ fn robust(lib: &Library) -> Policy {
     let grid = cost_tables::defaults::default_grid(lib, 0.5);
     let spec = automaton::PolicySpec::robust();
     let settings = automaton::SolverSettings::default();
-    let t = cost_tables::defaults::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
+    let t = cost_tables::cache::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
     Policy::new(t, lib, 0.05).unwrap()
 }
 

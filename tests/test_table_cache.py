@@ -1,0 +1,60 @@
+"""The table cache shared by several agents (issue 26): two `ma-agent fly` processes started
+at once on a cold cache both fly; one builds each table, the other waits for it, and the
+cache ends with one copy of each and no temporary file. `ma-agent cache list|clear`."""
+import json
+import os
+import pathlib
+import subprocess
+
+from conftest import ROOT, binary
+
+MISSION = ROOT / "missions" / "paper-example.waypoints"
+
+
+def fly(cache: pathlib.Path) -> subprocess.Popen:
+    # The paper's 3 m/s library and nominal table: the cheapest cold build (a few seconds),
+    # long enough for the second process to find the first one building.
+    return subprocess.Popen(
+        [str(binary("ma-agent")), "fly", str(MISSION), "--library", "paper", "--policy", "nominal",
+         "--no-pass-tables", "--json"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "MA_TABLE_CACHE": str(cache)})
+
+
+def test_two_agents_on_a_cold_cache_both_fly_and_build_each_table_once(tmp_path):
+    cache = tmp_path / "tables"
+    procs = [fly(cache), fly(cache)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    for p, (out, err) in zip(procs, outs):
+        assert p.returncode == 0, err
+        assert json.loads(out)["reached"], err
+    errs = [err for _, err in outs]
+    builders = [e for e in errs if "building the nominal table" in e]
+    waiters = [e for e in errs if "is being built by another process" in e]
+    assert len(builders) == 1, errs
+    assert len(waiters) == 1, errs
+    files = sorted(p.name for p in cache.iterdir())
+    tables = [f for f in files if f.endswith(".mat")]
+    assert len(tables) == 1, files
+    assert not [f for f in files if f.endswith(".tmp")], files
+    listed = json.loads(subprocess.run(
+        [str(binary("ma-agent")), "cache", "list", "--json"], capture_output=True, text=True,
+        check=True, env={**os.environ, "MA_TABLE_CACHE": str(cache)}).stdout)
+    assert [pathlib.Path(t["path"]).name for t in listed["tables"]] == tables
+    assert listed["tables"][0]["library"] == "xcell"
+    assert listed["tables"][0]["kind"] == "nominal"
+    assert listed["total_bytes"] == (cache / tables[0]).stat().st_size
+
+
+def test_cache_clear_removes_the_tables_and_a_corrupt_one_is_listed_as_unreadable(tmp_path):
+    cache = tmp_path / "tables"
+    cache.mkdir()
+    (cache / "broken-robust-0000.mat").write_bytes(b"not a table")
+    env = {**os.environ, "MA_TABLE_CACHE": str(cache)}
+    listed = subprocess.run([str(binary("ma-agent")), "cache", "list"], capture_output=True,
+                            text=True, check=True, env=env).stdout
+    assert "unreadable" in listed and "broken-robust-0000.mat" in listed, listed
+    cleared = subprocess.run([str(binary("ma-agent")), "cache", "clear"], capture_output=True,
+                             text=True, check=True, env=env).stdout
+    assert "removed 1 files" in cleared, cleared
+    assert list(cache.iterdir()) == []
