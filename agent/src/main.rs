@@ -112,6 +112,11 @@ enum Command {
         /// flight, unless interrupted.
         #[arg(long, value_name = "S", default_value_t = 5.0)]
         pass_wait: f64,
+        /// Fly a mission that has items the agent does not fly (camera, servo, DO_JUMP,
+        /// loiter turns, ...: the error lists them by line), leaving them out with a
+        /// warning each.
+        #[arg(long)]
+        skip_unsupported: bool,
         /// The vehicle's speed limit, m/s: trims of the library faster than this are not
         /// flown (the tables of the reduced library are built on first use and cached),
         /// set-points are clamped to it, and wpnav's WPNAV_SPEED is at most this. Default:
@@ -421,6 +426,7 @@ fn real_main() -> Result<()> {
         pass_family: _,
         exact_pass_tables,
         pass_wait,
+        skip_unsupported,
         max_speed,
         signing_key,
         passphrase,
@@ -462,6 +468,7 @@ fn real_main() -> Result<()> {
         pass_family: !exact_pass_tables,
         pass_wait: std::time::Duration::try_from_secs_f64(pass_wait)
             .map_err(|_| anyhow::anyhow!("--pass-wait must be a number of seconds >= 0"))?,
+        skip_unsupported,
         max_speed_m_s: max_speed,
         signing: agent::link::SigningArg::from_options(signing_key, passphrase),
     };

@@ -132,6 +132,7 @@ fn options(port: u16) -> FlyOptions {
         pass_tables: false,
         pass_family: false,
         pass_wait: Duration::from_secs(600),
+        skip_unsupported: false,
         max_speed_m_s: None,
         signing: None,
     }

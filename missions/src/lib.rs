@@ -71,6 +71,102 @@ pub struct Mission {
     pub file: PathBuf,
     pub home: Option<GeoPoint>,
     pub items: Vec<Item>,
+    /// Items the agent cannot fly, left out ([`load_skipping`]; the strict readers refuse
+    /// a mission with any).
+    pub skipped: Vec<Unsupported>,
+}
+
+/// A mission item of a command the agent does not fly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unsupported {
+    pub command: u32,
+    /// "line 7" or "mission.items[3]".
+    pub origin: String,
+}
+
+impl Unsupported {
+    /// "line 7: command 177 (DO_JUMP)".
+    pub fn describe(&self) -> String {
+        match command_name(self.command) {
+            Some(n) => format!("{}: command {} ({n})", self.origin, self.command),
+            None => format!("{}: command {}", self.origin, self.command),
+        }
+    }
+}
+
+/// MAVLink names of the mission commands ground stations write (MAV_CMD).
+pub fn command_name(command: u32) -> Option<&'static str> {
+    Some(match command {
+        16 => "NAV_WAYPOINT",
+        17 => "NAV_LOITER_UNLIM",
+        18 => "NAV_LOITER_TURNS",
+        19 => "NAV_LOITER_TIME",
+        20 => "NAV_RETURN_TO_LAUNCH",
+        21 => "NAV_LAND",
+        22 => "NAV_TAKEOFF",
+        31 => "NAV_LOITER_TO_ALT",
+        82 => "NAV_SPLINE_WAYPOINT",
+        84 => "NAV_VTOL_TAKEOFF",
+        85 => "NAV_VTOL_LAND",
+        92 => "NAV_GUIDED_ENABLE",
+        93 => "NAV_DELAY",
+        112 => "CONDITION_DELAY",
+        113 => "CONDITION_CHANGE_ALT",
+        114 => "CONDITION_DISTANCE",
+        115 => "CONDITION_YAW",
+        177 => "DO_JUMP",
+        178 => "DO_CHANGE_SPEED",
+        179 => "DO_SET_HOME",
+        181 => "DO_SET_RELAY",
+        182 => "DO_REPEAT_RELAY",
+        183 => "DO_SET_SERVO",
+        184 => "DO_REPEAT_SERVO",
+        189 => "DO_LAND_START",
+        195 => "DO_SET_ROI_LOCATION",
+        197 => "DO_SET_ROI_NONE",
+        201 => "DO_SET_ROI",
+        202 => "DO_DIGICAM_CONFIGURE",
+        203 => "DO_DIGICAM_CONTROL",
+        205 => "DO_MOUNT_CONTROL",
+        206 => "DO_SET_CAM_TRIGG_DIST",
+        211 => "DO_GRIPPER",
+        530 => "SET_CAMERA_MODE",
+        531 => "SET_CAMERA_ZOOM",
+        532 => "SET_CAMERA_FOCUS",
+        1000 => "DO_GIMBAL_MANAGER_PITCHYAW",
+        2000 => "IMAGE_START_CAPTURE",
+        2001 => "IMAGE_STOP_CAPTURE",
+        2500 => "VIDEO_START_CAPTURE",
+        2501 => "VIDEO_STOP_CAPTURE",
+        _ => return None,
+    })
+}
+
+/// The commands the agent flies, for messages.
+const FLOWN: &str = "NAV_WAYPOINT 16, NAV_SPLINE_WAYPOINT 82 (as a pass-through waypoint), NAV_LOITER_TIME 19, NAV_RETURN_TO_LAUNCH 20, NAV_LAND 21, NAV_TAKEOFF 22";
+
+impl Mission {
+    /// The strict readers' rule: an error listing every item the agent cannot fly, by line.
+    fn refuse_skipped(self) -> Result<Mission, MissionError> {
+        if self.skipped.is_empty() {
+            return Ok(self);
+        }
+        let list: Vec<String> = self
+            .skipped
+            .iter()
+            .map(|u| match command_name(u.command) {
+                Some(n) => format!("{}: command {} is not supported ({n})", u.origin, u.command),
+                None => format!("{}: command {} is not supported", u.origin, u.command),
+            })
+            .collect();
+        Err(MissionError::Format {
+            file: self.file,
+            message: format!(
+                "{} (the agent flies {FLOWN}; --skip-unsupported flies the rest)",
+                list.join("; ")
+            ),
+        })
+    }
 }
 
 /// Why a mission file was refused.
@@ -98,17 +194,29 @@ const MAV_FRAME_GLOBAL_RELATIVE_ALT: u32 = 3;
 const MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: u32 = 6;
 
 /// Read a mission file; the format is chosen by the content (a `QGC WPL` header or JSON).
+/// Items of commands the agent does not fly are refused, all of them listed by line.
 pub fn load(path: impl AsRef<Path>) -> Result<Mission, MissionError> {
+    load_skipping(path)?.refuse_skipped()
+}
+
+/// [`load`], with the items of commands the agent does not fly left out and listed in
+/// [`Mission::skipped`] (`ma-agent fly --skip-unsupported`).
+pub fn load_skipping(path: impl AsRef<Path>) -> Result<Mission, MissionError> {
     let path = path.as_ref();
     let text = std::fs::read_to_string(path).map_err(|source| MissionError::Io {
         file: path.to_owned(),
         source,
     })?;
-    parse(&text, path)
+    parse_skipping(&text, path)
 }
 
-/// Parse mission text (`file` names it in errors).
+/// Parse mission text (`file` names it in errors); unsupported commands are refused.
 pub fn parse(text: &str, file: &Path) -> Result<Mission, MissionError> {
+    parse_skipping(text, file)?.refuse_skipped()
+}
+
+/// [`parse`], with unsupported commands left out and listed in [`Mission::skipped`].
+pub fn parse_skipping(text: &str, file: &Path) -> Result<Mission, MissionError> {
     let trimmed = text.trim_start_matches('\u{feff}').trim_start();
     if trimmed.starts_with("QGC WPL") {
         parse_wpl(text, file)
@@ -139,7 +247,8 @@ fn bad(file: &Path, origin: &str, message: String) -> MissionError {
     }
 }
 
-fn interpret(raw: &Raw, file: &Path) -> Result<Item, MissionError> {
+/// One item: None when the agent does not fly its command (the caller lists it).
+fn interpret(raw: &Raw, file: &Path) -> Result<Option<Item>, MissionError> {
     let [p1, p2, _p3, _p4, x, y, z] = raw.params;
     let origin = &raw.origin;
     let command = match raw.command {
@@ -147,22 +256,19 @@ fn interpret(raw: &Raw, file: &Path) -> Result<Item, MissionError> {
             hold_s: if p1.is_finite() { p1.max(0.0) } else { 0.0 },
             radius_m: (p2.is_finite() && p2 > 0.0).then_some(p2),
         },
+        // ArduPilot flies a spline through it; the table makes its own path through the
+        // waypoint (param1 is the hold; a spline waypoint has no radius: the default).
+        82 => Command::Waypoint {
+            hold_s: if p1.is_finite() { p1.max(0.0) } else { 0.0 },
+            radius_m: None,
+        },
         19 => Command::LoiterTime {
             time_s: if p1.is_finite() { p1.max(0.0) } else { 0.0 },
         },
         20 => Command::ReturnToLaunch,
         21 => Command::Land,
         22 => Command::Takeoff,
-        other => {
-            return Err(bad(
-                file,
-                origin,
-                format!(
-                    "command {other} is not supported (the agent flies NAV_WAYPOINT 16, NAV_LOITER_TIME 19, \
-                     NAV_RETURN_TO_LAUNCH 20, NAV_LAND 21, NAV_TAKEOFF 22)"
-                ),
-            ))
-        }
+        _ => return Ok(None),
     };
     let needs_position = matches!(
         command,
@@ -216,11 +322,28 @@ fn interpret(raw: &Raw, file: &Path) -> Result<Item, MissionError> {
             ))
         }
     };
-    Ok(Item {
+    Ok(Some(Item {
         command,
         position,
         origin: origin.clone(),
-    })
+    }))
+}
+
+/// Sorts an interpreted item into the mission's items or its skipped ones.
+fn push(
+    raw: &Raw,
+    file: &Path,
+    items: &mut Vec<Item>,
+    skipped: &mut Vec<Unsupported>,
+) -> Result<(), MissionError> {
+    match interpret(raw, file)? {
+        Some(item) => items.push(item),
+        None => skipped.push(Unsupported {
+            command: raw.command,
+            origin: raw.origin.clone(),
+        }),
+    }
+    Ok(())
 }
 
 fn parse_wpl(text: &str, file: &Path) -> Result<Mission, MissionError> {
@@ -236,6 +359,7 @@ fn parse_wpl(text: &str, file: &Path) -> Result<Mission, MissionError> {
     }
     let mut home = None;
     let mut items = Vec::new();
+    let mut skipped = Vec::new();
     let mut first = true;
     for (i, line) in lines {
         let lineno = i + 1;
@@ -295,7 +419,7 @@ fn parse_wpl(text: &str, file: &Path) -> Result<Mission, MissionError> {
                 continue;
             }
         }
-        items.push(interpret(
+        push(
             &Raw {
                 command,
                 frame,
@@ -303,9 +427,11 @@ fn parse_wpl(text: &str, file: &Path) -> Result<Mission, MissionError> {
                 origin,
             },
             file,
-        )?);
+            &mut items,
+            &mut skipped,
+        )?;
     }
-    if items.is_empty() {
+    if items.is_empty() && skipped.is_empty() {
         return Err(MissionError::Format {
             file: file.to_owned(),
             message: "the mission has no items after home".into(),
@@ -315,6 +441,7 @@ fn parse_wpl(text: &str, file: &Path) -> Result<Mission, MissionError> {
         file: file.to_owned(),
         home,
         items,
+        skipped,
     })
 }
 
@@ -360,71 +487,106 @@ fn parse_plan(text: &str, file: &Path) -> Result<Mission, MissionError> {
         .and_then(|i| i.as_array())
         .ok_or_else(|| fmt("no \"mission.items\" array".into()))?;
     let mut items = Vec::new();
+    let mut skipped = Vec::new();
     for (k, it) in list.iter().enumerate() {
         let origin = format!("mission.items[{k}]");
         match it.get("type").and_then(|t| t.as_str()) {
-            Some("SimpleItem") => {}
+            Some("SimpleItem") => push(
+                &plan_simple(it, origin, file)?,
+                file,
+                &mut items,
+                &mut skipped,
+            )?,
             Some("ComplexItem") => {
+                // Survey and corridor scan store the simple items QGroundControl flies
+                // (`TransectStyleComplexItem.Items`, camera triggering included).
                 let kind = it
                     .get("complexItemType")
                     .and_then(|t| t.as_str())
                     .unwrap_or("?");
-                return Err(bad(
-                    file,
-                    &origin,
-                    format!("complex item ({kind}) is not supported: export the mission from QGroundControl as a .waypoints file, which expands it"),
-                ));
+                let inner = it
+                    .get("TransectStyleComplexItem")
+                    .and_then(|t| t.get("Items"))
+                    .and_then(|i| i.as_array())
+                    .filter(|i| !i.is_empty())
+                    .ok_or_else(|| {
+                        bad(
+                            file,
+                            &origin,
+                            format!("complex item ({kind}) stores no mission items (TransectStyleComplexItem.Items): export the mission from QGroundControl as a .waypoints file, which expands it"),
+                        )
+                    })?;
+                for (j, sub) in inner.iter().enumerate() {
+                    let o = format!("{origin}.TransectStyleComplexItem.Items[{j}]");
+                    push(&plan_simple(sub, o, file)?, file, &mut items, &mut skipped)?;
+                }
             }
             other => return Err(bad(file, &origin, format!("unknown item type {other:?}"))),
         }
-        let command = it
-            .get("command")
-            .and_then(|c| c.as_u64())
-            .ok_or_else(|| bad(file, &origin, "no integer \"command\"".into()))?
-            as u32;
-        let frame = it
-            .get("frame")
-            .and_then(|c| c.as_u64())
-            .ok_or_else(|| bad(file, &origin, "no integer \"frame\"".into()))?
-            as u32;
-        let ps = it
-            .get("params")
-            .and_then(|p| p.as_array())
-            .filter(|p| p.len() == 7)
-            .ok_or_else(|| {
-                bad(
-                    file,
-                    &origin,
-                    "\"params\" must be an array of 7 numbers".into(),
-                )
-            })?;
-        let mut params = [0.0; 7];
-        for (j, p) in ps.iter().enumerate() {
-            // QGC writes NaN as null.
-            params[j] = if p.is_null() {
-                f64::NAN
-            } else {
-                p.as_f64()
-                    .ok_or_else(|| bad(file, &origin, format!("params[{j}] is not a number")))?
-            };
-        }
-        items.push(interpret(
-            &Raw {
-                command,
-                frame,
-                params,
-                origin,
-            },
-            file,
-        )?);
     }
-    if items.is_empty() {
+    if items.is_empty() && skipped.is_empty() {
         return Err(fmt("the plan has no mission items".into()));
     }
     Ok(Mission {
         file: file.to_owned(),
         home,
         items,
+        skipped,
+    })
+}
+
+/// A .plan SimpleItem in either of the forms QGroundControl writes and reads: `params` of
+/// 7 (param1-4, latitude, longitude, altitude), or `coordinate` [latitude, longitude,
+/// altitude] with `params` of 4 (the plan format's version 1 items). QGroundControl
+/// writes NaN as null.
+fn plan_simple(it: &serde_json::Value, origin: String, file: &Path) -> Result<Raw, MissionError> {
+    let command =
+        it.get("command")
+            .and_then(|c| c.as_u64())
+            .ok_or_else(|| bad(file, &origin, "no integer \"command\"".into()))? as u32;
+    let frame = it
+        .get("frame")
+        .and_then(|c| c.as_u64())
+        .ok_or_else(|| bad(file, &origin, "no integer \"frame\"".into()))? as u32;
+    let number = |p: &serde_json::Value, what: &str| -> Result<f64, MissionError> {
+        if p.is_null() {
+            Ok(f64::NAN)
+        } else {
+            p.as_f64()
+                .ok_or_else(|| bad(file, &origin, format!("{what} is not a number")))
+        }
+    };
+    let ps = it.get("params").and_then(|p| p.as_array());
+    let coordinate = it.get("coordinate").and_then(|c| c.as_array());
+    let mut params = [0.0; 7];
+    match (ps, coordinate) {
+        (Some(ps), None) if ps.len() == 7 => {
+            for (j, p) in ps.iter().enumerate() {
+                params[j] = number(p, &format!("params[{j}]"))?;
+            }
+        }
+        (Some(ps), Some(c)) if ps.len() == 4 && c.len() == 3 => {
+            for (j, p) in ps.iter().enumerate() {
+                params[j] = number(p, &format!("params[{j}]"))?;
+            }
+            for (j, p) in c.iter().enumerate() {
+                params[4 + j] = number(p, &format!("coordinate[{j}]"))?;
+            }
+        }
+        _ => {
+            return Err(bad(
+                file,
+                &origin,
+                "expected \"params\" of 7 numbers, or \"coordinate\" of 3 with \"params\" of 4"
+                    .into(),
+            ))
+        }
+    }
+    Ok(Raw {
+        command,
+        frame,
+        params,
+        origin,
     })
 }
 
@@ -439,14 +601,25 @@ pub struct RawItem {
 }
 
 /// A mission downloaded from a vehicle (`source` names it in errors, e.g.
-/// "vehicle tcp:127.0.0.1:5760"); items are given after home.
+/// "vehicle tcp:127.0.0.1:5760"); items are given after home. Unsupported commands are
+/// refused, as by [`load`].
 pub fn from_items(
+    items: &[RawItem],
+    home: Option<GeoPoint>,
+    source: &str,
+) -> Result<Mission, MissionError> {
+    from_items_skipping(items, home, source)?.refuse_skipped()
+}
+
+/// [`from_items`], with unsupported commands left out and listed in [`Mission::skipped`].
+pub fn from_items_skipping(
     items: &[RawItem],
     home: Option<GeoPoint>,
     source: &str,
 ) -> Result<Mission, MissionError> {
     let file = PathBuf::from(source);
     let mut out = Vec::with_capacity(items.len());
+    let mut skipped = Vec::new();
     for (i, it) in items.iter().enumerate() {
         let raw = Raw {
             command: it.command,
@@ -454,9 +627,9 @@ pub fn from_items(
             params: it.params,
             origin: format!("item {}", i + 1),
         };
-        out.push(interpret(&raw, &file)?);
+        push(&raw, &file, &mut out, &mut skipped)?;
     }
-    if out.is_empty() {
+    if out.is_empty() && skipped.is_empty() {
         return Err(MissionError::Format {
             file,
             message: "the vehicle has no mission items after home".into(),
@@ -466,6 +639,7 @@ pub fn from_items(
         file,
         home,
         items: out,
+        skipped,
     })
 }
 
@@ -545,6 +719,97 @@ mod tests {
         let e = parse(&survey, Path::new("m.plan")).unwrap_err();
         assert!(
             e.to_string().contains("mission.items[0]") && e.to_string().contains("survey"),
+            "{e}"
+        );
+    }
+
+    /// Every unsupported item is listed by line, not only the first; the lenient reader
+    /// flies the rest and keeps the list; a spline waypoint is a waypoint.
+    #[test]
+    fn unsupported_items_are_all_listed_and_can_be_skipped() {
+        let text = "QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584.0\t1\n\
+                    1\t0\t3\t22\t0\t0\t0\t0\t0\t0\t10\t1\n\
+                    2\t0\t3\t82\t0\t0\t0\t0\t-35.3627\t149.1652\t10\t1\n\
+                    3\t0\t3\t178\t1\t5\t-1\t0\t0\t0\t0\t1\n\
+                    4\t0\t3\t16\t0\t0\t0\t0\t-35.3627\t149.1656\t10\t1\n\
+                    5\t0\t3\t177\t2\t-1\t0\t0\t0\t0\t0\t1\n";
+        let e = p(text).unwrap_err().to_string();
+        assert!(
+            e.contains("line 5: command 178 is not supported (DO_CHANGE_SPEED)"),
+            "{e}"
+        );
+        assert!(
+            e.contains("line 7: command 177 is not supported (DO_JUMP)"),
+            "{e}"
+        );
+        assert!(e.contains("--skip-unsupported"), "{e}");
+        let m = parse_skipping(text, Path::new("m.waypoints")).unwrap();
+        assert_eq!(m.items.len(), 3);
+        assert_eq!(
+            m.items[1].command,
+            Command::Waypoint {
+                hold_s: 0.0,
+                radius_m: None
+            }
+        );
+        let skipped: Vec<String> = m.skipped.iter().map(Unsupported::describe).collect();
+        assert_eq!(
+            skipped,
+            [
+                "line 5: command 178 (DO_CHANGE_SPEED)",
+                "line 7: command 177 (DO_JUMP)"
+            ]
+        );
+        // Mission Planner separates with spaces as well as tabs.
+        let spaced = text.replace('\t', "  ");
+        assert_eq!(
+            parse_skipping(&spaced, Path::new("m.waypoints")).unwrap(),
+            Mission {
+                file: PathBuf::from("m.waypoints"),
+                ..m
+            }
+        );
+    }
+
+    /// QGroundControl's two item forms, null as NaN, and a survey flown from the simple
+    /// items it stores (camera triggering among them, left out by the lenient reader).
+    #[test]
+    fn plan_item_forms_and_survey_items() {
+        let plan = r#"{"fileType":"Plan","version":1,"mission":{"version":2,"plannedHomePosition":[-35.3632,149.1652,584],
+          "items":[
+            {"type":"SimpleItem","command":22,"frame":3,"coordinate":[0,0,10],"params":[0,0,0,null]},
+            {"type":"SimpleItem","command":16,"frame":3,"coordinate":[-35.3629,149.1652,12],"params":[0,1.5,0,null]},
+            {"type":"ComplexItem","complexItemType":"survey","TransectStyleComplexItem":{"Items":[
+              {"type":"SimpleItem","command":16,"frame":3,"params":[0,0,0,null,-35.3628,149.1653,12]},
+              {"type":"SimpleItem","command":206,"frame":2,"params":[25,0,1,0,0,0,0]},
+              {"type":"SimpleItem","command":16,"frame":3,"params":[0,0,0,null,-35.3628,149.1657,12]}]}}]}}"#;
+        let file = Path::new("m.plan");
+        let e = parse(plan, file).unwrap_err().to_string();
+        assert!(
+            e.contains("mission.items[2].TransectStyleComplexItem.Items[1]: command 206 is not supported (DO_SET_CAM_TRIGG_DIST)"),
+            "{e}"
+        );
+        let m = parse_skipping(plan, file).unwrap();
+        assert_eq!(m.items.len(), 4);
+        assert_eq!(
+            m.items[1].command,
+            Command::Waypoint {
+                hold_s: 0.0,
+                radius_m: Some(1.5)
+            }
+        );
+        assert!(
+            matches!(m.items[3].position, Position::Global { lon_deg, .. } if lon_deg == 149.1657)
+        );
+        assert_eq!(
+            m.items[3].origin,
+            "mission.items[2].TransectStyleComplexItem.Items[2]"
+        );
+        assert_eq!(m.skipped.len(), 1);
+        let short = plan.replace(r#""coordinate":[-35.3629,149.1652,12],"#, "");
+        let e = parse_skipping(&short, file).unwrap_err().to_string();
+        assert!(
+            e.contains("mission.items[1]") && e.contains("coordinate"),
             "{e}"
         );
     }

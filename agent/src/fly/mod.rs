@@ -54,6 +54,9 @@ pub struct FlyOptions {
     /// How long after the take-off to wait for pass-through tables still building before
     /// flying without them (they are switched in when ready).
     pub pass_wait: Duration,
+    /// Fly a mission with items of commands the agent does not fly, leaving them out
+    /// with a warning each (else the mission is refused, listing them).
+    pub skip_unsupported: bool,
     /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
     /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
     pub max_speed_m_s: Option<f64>,
@@ -248,6 +251,7 @@ pub fn estimate_of(s: &crate::link::VehicleState) -> Option<Estimate> {
 /// Fly a mission; returns the summary (also when the flight fails).
 pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     let file_mission = match &opts.mission {
+        Some(p) if opts.skip_unsupported => Some(warn_skipped(missions::load_skipping(p)?)),
         Some(p) => Some(missions::load(p)?),
         None if opts.connect.is_none() => {
             bail!("--from-vehicle needs --connect (the bundled simulator starts with no mission)")
@@ -352,7 +356,16 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                     lon_deg: home.1,
                     alt_amsl_m: home.2,
                 };
-                missions::from_items(items, Some(home_geo), &format!("vehicle {url}"))?
+                let source = format!("vehicle {url}");
+                if opts.skip_unsupported {
+                    warn_skipped(missions::from_items_skipping(
+                        items,
+                        Some(home_geo),
+                        &source,
+                    )?)
+                } else {
+                    missions::from_items(items, Some(home_geo), &source)?
+                }
             }
         };
         let MissionLegs {
@@ -708,6 +721,18 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         rejected_samples,
         timings,
     })
+}
+
+/// `--skip-unsupported`: a warning for every item left out.
+fn warn_skipped(mission: missions::Mission) -> missions::Mission {
+    for u in &mission.skipped {
+        eprintln!(
+            "ma-agent: warning: {}: {} is not flown (--skip-unsupported)",
+            mission.file.display(),
+            u.describe()
+        );
+    }
+    mission
 }
 
 /// Builds (or loads from the cache) the pass-through tables of `legs` on a thread of its

@@ -1,0 +1,47 @@
+"""Missions as ground stations write them (issue 25, first part): every item the agent does
+not fly is listed by line before take-off; `--skip-unsupported` flies the rest with a
+warning per item left out; a spline waypoint is flown as a waypoint; QGroundControl's
+survey is flown from the simple items it stores."""
+import json
+import os
+import subprocess
+
+from conftest import binary
+
+HOME = "0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584\t1\n"
+MISSION = ("QGC WPL 110\n" + HOME +
+           "1\t0\t3\t178\t1\t5\t-1\t0\t0\t0\t0\t1\n"                       # DO_CHANGE_SPEED
+           "2\t0\t3\t82\t0\t0\t0\t0\t-35.36308\t149.165237\t10\t1\n"       # NAV_SPLINE_WAYPOINT, 20 m north
+           "3\t0\t3\t206\t25\t0\t1\t0\t0\t0\t0\t1\n"                       # DO_SET_CAM_TRIGG_DIST
+           "4\t0\t3\t16\t0\t1.0\t0\t0\t-35.36308\t149.16546\t10\t1\n")     # NAV_WAYPOINT, 20 m east of it
+
+
+def run(path, *args):
+    return subprocess.run([str(binary("ma-agent")), "fly", str(path), "--json", "--no-pass-tables", *args],
+                          capture_output=True, text=True, timeout=600, env={**os.environ, "RUST_BACKTRACE": "1"})
+
+
+def test_every_unsupported_item_is_listed_by_line_before_take_off(tmp_path):
+    path = tmp_path / "camera.waypoints"
+    path.write_text(MISSION)
+    proc = run(path)
+    assert proc.returncode == 1, proc.stderr
+    err = proc.stderr.strip()
+    assert len(err.splitlines()) == 1 and "panicked" not in err, err
+    assert "line 3: command 178 is not supported (DO_CHANGE_SPEED)" in err, err
+    assert "line 5: command 206 is not supported (DO_SET_CAM_TRIGG_DIST)" in err, err
+    assert "--skip-unsupported" in err and "started the bundled simulator" not in err, err
+
+
+def test_skip_unsupported_flies_the_rest_and_warns_per_item(tmp_path):
+    path = tmp_path / "camera.waypoints"
+    path.write_text(MISSION.replace("\t", " "))  # Mission Planner's spaces
+    proc = run(path, "--skip-unsupported")
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    assert s["reached"] and len(s["waypoints"]) == 2, (s, proc.stderr[-3000:])
+    assert all(w["error_m"] <= 1.0 for w in s["waypoints"]), s
+    warnings = [line for line in proc.stderr.splitlines() if "is not flown (--skip-unsupported)" in line]
+    assert len(warnings) == 2, proc.stderr
+    assert "line 3: command 178 (DO_CHANGE_SPEED)" in warnings[0], warnings
+    assert "line 5: command 206 (DO_SET_CAM_TRIGG_DIST)" in warnings[1], warnings
