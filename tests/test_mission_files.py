@@ -45,3 +45,25 @@ def test_skip_unsupported_flies_the_rest_and_warns_per_item(tmp_path):
     assert len(warnings) == 2, proc.stderr
     assert "line 3: command 178 (DO_CHANGE_SPEED)" in warnings[0], warnings
     assert "line 5: command 206 (DO_SET_CAM_TRIGG_DIST)" in warnings[1], warnings
+
+
+def test_the_bundled_simulator_starts_at_the_plans_home(tmp_path):
+    """A plan made in Zurich flies on the bundled simulator (it used to be refused as
+    16,000 km from the simulator's default home at CMAC)."""
+    lat, lon = 47.397742, 8.545594
+    plan = {"fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
+            "mission": {"version": 2, "firmwareType": 3, "vehicleType": 4, "cruiseSpeed": 15, "hoverSpeed": 5,
+                        "plannedHomePosition": [lat, lon, 488.0],
+                        "items": [
+                            {"type": "SimpleItem", "command": 22, "frame": 3, "autoContinue": True, "doJumpId": 1,
+                             "params": [0, 0, 0, None, lat, lon, 10]},
+                            {"type": "SimpleItem", "command": 16, "frame": 3, "autoContinue": True, "doJumpId": 2,
+                             "params": [0, 0, 0, None, lat + 0.00018, lon, 10]}]},
+            "geoFence": {"version": 2, "circles": [], "polygons": []},
+            "rallyPoints": {"version": 2, "points": []}}
+    path = tmp_path / "zurich.plan"
+    path.write_text(json.dumps(plan))
+    proc = run(path)
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    assert s["reached"] and s["waypoints"][0]["error_m"] <= 0.5, (s, proc.stderr[-3000:])

@@ -104,12 +104,13 @@ enum Command {
         /// family's.
         #[arg(long, conflicts_with = "no_pass_tables")]
         exact_pass_tables: bool,
-        /// Pass-through tables that are not cached build in the background, from when the
-        /// mission is known, while the vehicle arms and takes off. If they are still
-        /// building this long after the take-off, s, the mission starts with the hover
-        /// table and a look-ahead and switches to them when they are ready (the vehicle is
-        /// never kept waiting longer); at the end the agent finishes them, for the next
-        /// flight, unless interrupted.
+        /// With --connect, pass-through tables that are not cached build in the background,
+        /// from when the mission is known, while the vehicle arms and takes off. If they
+        /// are still building this long after the take-off, s, the mission starts with the
+        /// hover table and a look-ahead and switches to them when they are ready (the
+        /// vehicle is never kept waiting longer); at the end the agent finishes them, for
+        /// the next flight, unless interrupted. The bundled simulator started by `fly`
+        /// waits for them.
         #[arg(long, value_name = "S", default_value_t = 5.0)]
         pass_wait: f64,
         /// Fly a mission that has items the agent does not fly (camera, servo, DO_JUMP,

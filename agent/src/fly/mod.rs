@@ -77,6 +77,9 @@ pub struct SimSidecar {
     /// Relative spread of the physical parameters, as `xcell-sim --param-spread`.
     pub param_spread: Option<f64>,
     pub speedup: Option<f64>,
+    /// `LAT,LON,ALT_AMSL`, as `xcell-sim --home`. Default: the mission's home (WPL item 0,
+    /// a plan's `plannedHomePosition`), else the simulator's (ArduPilot SITL's CMAC).
+    pub home: Option<String>,
     /// Signing of the bundled simulator's links: not a sidecar key, the agent's own
     /// `--signing-key`/`--passphrase`.
     #[serde(skip)]
@@ -196,6 +199,10 @@ pub(crate) async fn start_bundled_sim(
     if let Some(p) = side.param_spread {
         cmd.args(["--param-spread", &p.to_string()]);
     }
+    if let Some(h) = &side.home {
+        // One argument: a southern latitude starts with '-'.
+        cmd.arg(format!("--home={h}"));
+    }
     if let Some(s) = &side.signing {
         cmd.args(s.sim_args());
     }
@@ -287,8 +294,15 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             Some(u) => (None, u.clone()),
             None => {
                 let speedup = opts.speedup.or(side.speedup).unwrap_or(10.0);
+                // The vehicle starts where the mission was planned, unless the sidecar
+                // says otherwise.
+                let home = side.home.clone().or_else(|| {
+                    let h = file_mission.as_ref()?.home?;
+                    Some(format!("{},{},{}", h.lat_deg, h.lon_deg, h.alt_amsl_m))
+                });
                 let side = SimSidecar {
                     signing: opts.signing.clone(),
+                    home,
                     ..side.clone()
                 };
                 let (sim, url) = start_bundled_sim(&side, speedup).await?;
@@ -436,9 +450,15 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         }
         prepare(&link, takeoff_alt.unwrap_or(legs[0].alt_m), ready_by).await?;
         timings.airborne_s = since();
+        // The bundled simulator that `fly` started is ours: its flight waits for them, as
+        // the tests that compare pass-through flights expect.
+        let pass_wait = match opts.connect {
+            Some(_) => opts.pass_wait,
+            None => Duration::from_secs(24 * 3600),
+        };
         let pass = match pass_later.as_mut() {
             None => PassTables::Exact(Vec::new()),
-            Some(rx) => match tokio::time::timeout(opts.pass_wait, rx).await {
+            Some(rx) => match tokio::time::timeout(pass_wait, rx).await {
                 Ok(built) => {
                     pass_later = None;
                     timings.pass_tables_ready_s = since();

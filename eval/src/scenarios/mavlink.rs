@@ -55,6 +55,7 @@ pub fn mavlink_sample(
             gust: Some(case.disturbances.gust_sigma_m_s),
             param_spread: Some(case.disturbances.param_spread),
             speedup: Some(speedup),
+            home: None,
             signing: None,
         };
         std::fs::write(
