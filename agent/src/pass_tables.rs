@@ -175,6 +175,18 @@ impl Family {
         Ok(Family { members })
     }
 
+    /// [`Family::for_missions`] for one mission, saying on stderr which member it builds
+    /// (`fly`'s background builds).
+    pub fn for_mission_reporting(lib: &Library, base: &Policy, legs: &[Leg]) -> Result<Family> {
+        Self::for_missions(lib, base, [legs], &mut |k, n, bin| {
+            eprintln!(
+                "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
+                bin.next_m(),
+                bin.turn_rad().to_degrees()
+            )
+        })
+    }
+
     fn key(legs: &[Leg], i: usize) -> Option<(FamilyBin, u32)> {
         passes(legs, i).then(|| {
             let g = geometry(legs, i);

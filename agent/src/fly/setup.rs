@@ -201,20 +201,8 @@ pub(super) fn build_tables(
         if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
         {
             let (lib, p) = (lib.clone(), p.clone());
-            let members = move || {
-                crate::pass_tables::Family::for_missions(
-                    &lib,
-                    &p,
-                    [legs.as_slice()],
-                    &mut |k, n, bin| {
-                        eprintln!(
-                            "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
-                            bin.next_m(),
-                            bin.turn_rad().to_degrees()
-                        )
-                    },
-                )
-            };
+            let members =
+                move || crate::pass_tables::Family::for_mission_reporting(&lib, &p, &legs);
             if members_first {
                 members()?;
             } else {
