@@ -79,10 +79,27 @@ def fly_agent(v, mission, args):
            "--policy", args.policy]
     if args.no_pass_tables:
         cmd.append("--no-pass-tables")
+    if args.library:
+        cmd += ["--library", str(args.library)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
     if not proc.stdout.strip():
         raise AssertionError(f"ma-agent gave no summary:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout), proc.stderr
+
+
+def leg_fit(waypoints):
+    """Sum over legs of abs(predicted - flown) over the sum flown. A leg's prediction is
+    the table's share: its time-to-go at the leg's start less the next leg's at its start
+    (a pass-through table's value includes the rest of the mission), the last leg's whole."""
+    legs = [w for w in waypoints if w["flown_time_s"]]
+    err = 0.0
+    for k, w in enumerate(legs):
+        start = w.get("time_to_go_at_start_s", w["predicted_time_s"])
+        nxt = legs[k + 1].get("time_to_go_at_start_s") if k + 1 < len(legs) else None
+        predicted = start - nxt if nxt is not None and w["predicted_time_s"] != start else w["predicted_time_s"]
+        w["table_share_s"] = predicted
+        err += abs(predicted - w["flown_time_s"])
+    return err / max(1e-9, sum(w["flown_time_s"] for w in legs))
 
 
 def bootstrap(diffs, rng, n=10000):
@@ -97,6 +114,7 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--policy", default="robust")
     ap.add_argument("--no-pass-tables", action="store_true")
+    ap.add_argument("--library", help="ma-agent fly --library (default: the one it picks for the vehicle)")
     ap.add_argument("--wind", type=float, default=0.0, help="SIM_WIND_SPD, m/s (SIM_WIND_TURB 1 with it)")
     ap.add_argument("--json", type=pathlib.Path)
     args = ap.parse_args()
@@ -127,8 +145,7 @@ def main():
         (work / f"{name}.agent.err").write_text(err)
         if not summary["reached"]:
             print(f"{name}: {summary['message']} (stderr: {work / (name + '.agent.err')})", flush=True)
-        legs = [w for w in summary["waypoints"] if w["flown_time_s"]]
-        fit = sum(abs(w["predicted_time_s"] - w["flown_time_s"]) for w in legs) / max(1e-9, sum(w["flown_time_s"] for w in legs))
+        fit = leg_fit(summary["waypoints"])
         worst = max((w["error_m"] or math.inf) for w in summary["waypoints"])
         row = dict(mission=name, agent_s=summary["flight_time_s"], reached=summary["reached"], auto_s=auto_s,
                    captures=summary["captures"], agent_worst_m=worst, auto_worst_m=max(auto_miss), fit=fit,

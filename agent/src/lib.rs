@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod characterize;
 pub mod fly;
+pub mod frame;
 pub mod guidance;
 pub mod identity;
 pub mod journal;

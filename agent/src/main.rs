@@ -153,10 +153,17 @@ enum Command {
         /// The library to write (TOML); the report goes beside it as .md.
         #[arg(long, value_name = "LIB.toml")]
         out: PathBuf,
-        /// Which primitives: `paper`, `envelope` or a library file (its trims' commands and
-        /// its maneuvers' links).
+        /// Which primitives: `paper`, `envelope`, `course` (for a course-frame vehicle such
+        /// as ArduPilot's GUIDED) or a library file (its trims' commands and its maneuvers'
+        /// links).
         #[arg(long, default_value = "paper")]
         catalog: String,
+        /// The command frame the primitives are flown and measured in: `body` (body
+        /// velocity and yaw rate) or `course` (NED velocity about a course heading the
+        /// agent turns at r; the yaw follows). Default: `course` for the `course`
+        /// catalogue, a library file's own, else `body`.
+        #[arg(long)]
+        frame: Option<automaton::frame::CommandFrame>,
         /// Only these trim ids (comma-separated) and the maneuvers between them.
         #[arg(long, value_delimiter = ',', value_name = "IDS")]
         only: Vec<u32>,
@@ -288,6 +295,7 @@ fn real_main() -> Result<()> {
         connect,
         out,
         catalog,
+        frame,
         only,
         runs,
         safety_box,
@@ -325,6 +333,7 @@ fn real_main() -> Result<()> {
             connect,
             out,
             catalog,
+            frame,
             only,
             runs,
             safety_box,

@@ -128,6 +128,13 @@ pub struct Catalog {
     pub maneuvers: Vec<CatalogManeuver>,
 }
 
+/// Forward speeds of the course-frame catalogue ([`Catalog::course`]), m/s.
+pub const COURSE_FORWARD_M_S: [f64; 7] = [0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0];
+/// Lateral acceleration of the course catalogue's coordinated turns, m/s^2: 80 % of
+/// ArduPilot's default WPNAV_ACCEL (2.5 m/s^2), the limit its GUIDED velocity input is
+/// shaped with, so a turn is flown as commanded rather than sliding outwards.
+pub const COURSE_LATERAL_M_S2: f64 = 2.0;
+
 /// Forward speeds of the full-envelope catalogue, m/s: creep for the last metre, the
 /// paper's 0.5-3 m/s, and the fast range up to the 10 m/s of ArduPilot's WPNAV_SPEED.
 pub const ENVELOPE_FORWARD_M_S: [f64; 8] = [0.2, 0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0];
@@ -314,6 +321,93 @@ impl Catalog {
         c
     }
 
+    /// The course-frame catalogue ([`crate::frame::CommandFrame::Course`]): for a vehicle
+    /// whose velocity loop is a point mass with a horizontal acceleration limit, as
+    /// ArduPilot's GUIDED velocity input is (its position controller shapes the target
+    /// with WPNAV_ACCEL, 2.5 m/s^2 by default, and PSC_JERK_XY). Trims: hover; forward
+    /// ([`COURSE_FORWARD_M_S`]); sideways at 0.5 m/s; course turns on the spot at 1 rad/s;
+    /// coordinated turns left and right at 1-10 m/s at r = min(1 rad/s, A / u) with the
+    /// lateral acceleration A = [`COURSE_LATERAL_M_S2`]. Maneuvers: up and down the
+    /// forward ladder one and two steps, hover to and from every speed, the hover-based
+    /// ones, each turn from and to the straight trim of its speed, corners (from the next
+    /// speed up straight into each turn and out of it straight to the next speed up), and
+    /// the 1-3 m/s turns to hover.
+    pub fn course() -> Catalog {
+        let mut c = Catalog {
+            name: "course".into(),
+            trims: Vec::new(),
+            maneuvers: Vec::new(),
+        };
+        let mut add = |d: String, u: f64, v: f64, r: f64| -> u32 {
+            let id = c.trims.len() as u32 + 1;
+            c.trims.push(CatalogTrim {
+                id,
+                description: d,
+                u_cmd: u,
+                v_cmd: v,
+                r_cmd: r,
+            });
+            id
+        };
+        let hover = add("hover".into(), 0.0, 0.0, 0.0);
+        let forward: Vec<u32> = COURSE_FORWARD_M_S
+            .iter()
+            .map(|&u| add(format!("forward at {u} m/s"), u, 0.0, 0.0))
+            .collect();
+        let around_hover = [
+            add("right sideways at 0.5 m/s".into(), 0.0, 0.5, 0.0),
+            add("left sideways at 0.5 m/s".into(), 0.0, -0.5, 0.0),
+            add("right turn on the spot".into(), 0.0, 0.0, 1.0),
+            add("left turn on the spot".into(), 0.0, 0.0, -1.0),
+        ];
+        // (turn id, index of its speed in COURSE_FORWARD_M_S)
+        let mut turns: Vec<(u32, usize)> = Vec::new();
+        for (k, &u) in COURSE_FORWARD_M_S.iter().enumerate() {
+            if u < 1.0 {
+                continue;
+            }
+            let r = (COURSE_LATERAL_M_S2 / u * 100.0).floor().min(100.0) / 100.0;
+            for (side, sign) in [("right", 1.0), ("left", -1.0)] {
+                turns.push((
+                    add(
+                        format!("{side} turn at {u} m/s, {r} rad/s"),
+                        u,
+                        0.0,
+                        sign * r,
+                    ),
+                    k,
+                ));
+            }
+        }
+        let n = forward.len();
+        for k in 0..n {
+            c.link(hover, forward[k]);
+            c.link(forward[k], hover);
+            for step in [1, 2] {
+                if k + step < n && (step == 1 || COURSE_FORWARD_M_S[k] >= 1.0) {
+                    c.link(forward[k], forward[k + step]);
+                    c.link(forward[k + step], forward[k]);
+                }
+            }
+        }
+        for &t in &around_hover {
+            c.link(hover, t);
+            c.link(t, hover);
+        }
+        for &(t, k) in &turns {
+            c.link(forward[k], t);
+            c.link(t, forward[k]);
+            if k + 1 < n {
+                c.link(forward[k + 1], t);
+                c.link(t, forward[k + 1]);
+            }
+            if COURSE_FORWARD_M_S[k] <= 3.0 {
+                c.link(t, hover);
+            }
+        }
+        c
+    }
+
     /// Appends the maneuver `from` -> `to` (trim ids), numbered after the last and named
     /// "FROM to TO" from the trims' descriptions.
     fn link(&mut self, from: u32, to: u32) {
@@ -413,12 +507,13 @@ impl Catalog {
         c
     }
 
-    /// A catalogue by name: `paper`, `envelope` or `envelope-corners` (candidates).
+    /// A catalogue by name: `paper`, `envelope`, `envelope-corners` (candidates) or `course`.
     pub fn by_name(name: &str) -> Option<Catalog> {
         match name {
             "paper" => Some(Catalog::paper()),
             "envelope" => Some(Catalog::envelope()),
             "envelope-corners" => Some(Catalog::envelope_corners()),
+            "course" => Some(Catalog::course()),
             _ => None,
         }
     }
@@ -475,6 +570,38 @@ mod tests {
             base.maneuvers.len(),
             104 + 2 * (10 + 3 + 2 + 4 + 4) - extra.len()
         );
+    }
+
+    #[test]
+    fn the_course_catalogue_turns_within_its_lateral_acceleration() {
+        let c = Catalog::course();
+        assert_eq!(Catalog::by_name("course"), Some(c.clone()));
+        let max_u = c.trims.iter().map(|t| t.u_cmd).fold(0.0, f64::max);
+        assert_eq!(max_u, 10.0);
+        for t in c.trims.iter().filter(|t| t.u_cmd >= 1.0 && t.r_cmd != 0.0) {
+            assert!(
+                t.u_cmd * t.r_cmd.abs() <= COURSE_LATERAL_M_S2 + 1e-9,
+                "{t:?}"
+            );
+        }
+        // Every trim is entered and left, and every maneuver links trims of the catalogue.
+        for t in &c.trims {
+            assert!(
+                c.maneuvers.iter().any(|m| m.to == t.id),
+                "{t:?} is never entered"
+            );
+            assert!(
+                c.maneuvers.iter().any(|m| m.from == t.id),
+                "{t:?} is never left"
+            );
+        }
+        for m in &c.maneuvers {
+            assert!(c.trim(m.from).is_some() && c.trim(m.to).is_some() && m.from != m.to);
+        }
+        let mut links: Vec<(u32, u32)> = c.maneuvers.iter().map(|m| (m.from, m.to)).collect();
+        links.sort();
+        links.dedup();
+        assert_eq!(links.len(), c.maneuvers.len(), "no maneuver twice");
     }
 
     #[test]

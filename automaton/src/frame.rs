@@ -63,6 +63,89 @@ pub fn heading_frame_from_ned(heading_rad: f64, north: f64, east: f64) -> (f64, 
     (c * north + s * east, -s * north + c * east)
 }
 
+/// The frame a library's trims are flown in: which heading the trims' (u, v, r) are
+/// measured from and the set-points are sent in.
+///
+/// * `Body` (the paper's velocity control system): u, v along the body axes, r the yaw
+///   rate of the nose; set-points go out as body-frame velocity and yaw rate.
+/// * `Course`: u, v along a *course heading* that the agent integrates from the
+///   commanded r ([`CourseHeading`]); set-points go out as NED velocity with that heading
+///   as the yaw target. The translational response is then the autopilot's velocity
+///   loop alone, not limited by its yaw slew (ArduPilot GUIDED: ATC_SLEW_YAW, 60 deg/s by
+///   default), and the nose follows the course as fast as the autopilot turns it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CommandFrame {
+    #[default]
+    Body,
+    Course,
+}
+
+impl CommandFrame {
+    pub fn is_body(&self) -> bool {
+        *self == CommandFrame::Body
+    }
+}
+
+impl std::fmt::Display for CommandFrame {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            CommandFrame::Body => "body",
+            CommandFrame::Course => "course",
+        })
+    }
+}
+
+impl std::str::FromStr for CommandFrame {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "body" => Ok(CommandFrame::Body),
+            "course" => Ok(CommandFrame::Course),
+            _ => Err(format!("unknown command frame `{s}` (body or course)")),
+        }
+    }
+}
+
+/// The course heading of [`CommandFrame::Course`]: psi_c, clockwise from north, advanced
+/// by the last commanded rate over vehicle time, psi_c(t) = psi_c(t0) + r_cmd (t - t0).
+/// Starts at the vehicle's yaw; unwrapped (it is a state of the agent, not a measurement).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CourseHeading {
+    psi_rad: f64,
+    r_rad_s: f64,
+    t_s: f64,
+}
+
+impl CourseHeading {
+    pub fn new(psi_rad: f64, t_s: f64) -> Self {
+        CourseHeading {
+            psi_rad,
+            r_rad_s: 0.0,
+            t_s,
+        }
+    }
+
+    /// The course heading at vehicle time `t_s` (a time before the last one holds it).
+    pub fn at(&mut self, t_s: f64) -> f64 {
+        if t_s > self.t_s {
+            self.psi_rad += self.r_rad_s * (t_s - self.t_s);
+            self.t_s = t_s;
+        }
+        self.psi_rad
+    }
+
+    /// The commanded course rate from now on, rad/s.
+    pub fn command(&mut self, r_rad_s: f64) {
+        self.r_rad_s = if r_rad_s.is_finite() { r_rad_s } else { 0.0 };
+    }
+
+    /// The commanded course rate, rad/s.
+    pub fn rate(&self) -> f64 {
+        self.r_rad_s
+    }
+}
+
 /// A planar pose in the world frame: NED position and heading.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {

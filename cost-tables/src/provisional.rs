@@ -151,6 +151,7 @@ pub fn provisional_library() -> Result<Library, LibraryError> {
         toml::Value::String("cost-tables provisional (first-order kinematic model, see cost-tables/src/provisional.rs)".into()),
     );
     let meta = Meta {
+        command_frame: Default::default(),
         name: "xcell-provisional".into(),
         vehicle: "X-Cell 60 (provisional kinematic model, not characterized)".into(),
         complete: true,

@@ -416,6 +416,7 @@ pub fn characterize(
         crate::vehicle::Vehicle::new(crate::vehicle::VehicleConfig::default()).identity_toml(),
     );
     let meta = Meta {
+        command_frame: Default::default(),
         name: catalog.name.clone(),
         vehicle: "X-Cell 60 (Gavrilets model, velocity control system, characterized by xcell-sim)"
             .into(),

@@ -26,6 +26,8 @@ pub(super) struct Flyer<'a> {
     /// Sum and count of state-sample intervals.
     pub(super) intervals: (f64, u64),
     pub(super) last_t: Option<f64>,
+    /// The frame the catalogue is flown and measured in.
+    pub(super) commander: crate::frame::Commander,
 }
 
 /// Why a campaign stopped early.
@@ -52,8 +54,21 @@ impl std::fmt::Display for Halt {
 }
 
 impl<'a> Flyer<'a> {
-    /// The next state sample (the set-point answering it is the caller's), or why not.
+    /// The next state sample in the command frame (the set-point answering it is the
+    /// caller's), or why not.
     pub(super) async fn next(&mut self) -> Result<Estimate, Halt> {
+        let e = self.next_measured().await?;
+        let e = self.commander.estimate(e);
+        self.heading += match self.last_yaw {
+            Some(y) => wrap_pi(e.heading_rad - y),
+            None => e.heading_rad,
+        };
+        self.last_yaw = Some(e.heading_rad);
+        Ok(e)
+    }
+
+    /// The next state sample as measured (heading: the nose), with the safety rules.
+    async fn next_measured(&mut self) -> Result<Estimate, Halt> {
         loop {
             tokio::select! {
                 _ = self.stop.wait_for(|&s| s) => {
@@ -87,11 +102,6 @@ impl<'a> Flyer<'a> {
                     e.north_m, e.east_m, e.alt_m
                 )));
             }
-            self.heading += match self.last_yaw {
-                Some(y) => wrap_pi(e.heading_rad - y),
-                None => e.heading_rad,
-            };
-            self.last_yaw = Some(e.heading_rad);
             if let Some(t) = self.last_t {
                 if e.t_s > t {
                     self.intervals.0 += e.t_s - t;
@@ -111,9 +121,11 @@ impl<'a> Flyer<'a> {
         }
     }
 
-    pub(super) async fn velocity(&self, c: &CatalogTrim, e: &Estimate) -> Result<()> {
+    pub(super) async fn velocity(&mut self, c: &CatalogTrim, e: &Estimate) -> Result<()> {
         let vz = -(1.0 * (self.alt_m - e.alt_m)).clamp(-1.5, 1.5);
-        self.link.velocity_body(c.u_cmd, c.v_cmd, vz, c.r_cmd).await
+        self.commander
+            .velocity(self.link, c.u_cmd, c.v_cmd, vz, c.r_cmd)
+            .await
     }
 
     /// Fly to (north, east) at the campaign altitude, heading north, and hover there:
@@ -140,7 +152,7 @@ impl<'a> Flyer<'a> {
         let mut started: Option<f64> = None;
         let mut last_sent = f64::NEG_INFINITY;
         loop {
-            let e = match self.next().await {
+            let e = match self.next_measured().await {
                 Ok(e) => e,
                 Err(h) => return Ok(Err(h)),
             };
@@ -155,7 +167,11 @@ impl<'a> Flyer<'a> {
                 && wrap_pi(e.heading_rad).abs() < 3f64.to_radians();
             match (close, since) {
                 (true, None) => since = Some(e.t_s),
-                (true, Some(s)) if e.t_s - s >= 1.0 => return Ok(Ok(())),
+                (true, Some(s)) if e.t_s - s >= 1.0 => {
+                    // The run's frame: the course (if any) starts north, as the nose is.
+                    self.commander.restart_course(0.0, e.t_s);
+                    return Ok(Ok(()));
+                }
                 (false, _) => since = None,
                 _ => {}
             }

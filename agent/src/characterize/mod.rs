@@ -29,6 +29,7 @@ use crate::link::Link;
 use crate::ready::{prepare, wait_ready, COMMAND_TIMEOUT};
 use anyhow::{bail, Context, Result};
 use automaton::catalog::{Catalog, CatalogManeuver, CatalogTrim};
+use automaton::frame::CommandFrame;
 use automaton::library::{Library, Meta};
 use automaton::steady::{maneuver_row, trim_row, Band, Rules};
 use flyer::{Flyer, Halt};
@@ -52,6 +53,8 @@ pub struct CharacterizeOptions {
     pub out: PathBuf,
     /// `paper`, `envelope` or a library file whose trims and maneuvers are the catalogue.
     pub catalog: String,
+    /// The command frame (None: the catalogue's, see [`resolve_catalog`]).
+    pub frame: Option<CommandFrame>,
     /// Only these trims (and the maneuvers between them); empty: all.
     pub only: Vec<u32>,
     pub runs: usize,
@@ -88,12 +91,20 @@ pub struct CharacterizeSummary {
     pub sample_interval_s: f64,
 }
 
-/// The catalogue to fly.
-fn resolve_catalog(name: &str, only: &[u32]) -> Result<Catalog> {
+/// The catalogue to fly and its command frame: `course` for the course catalogue, a
+/// library file's own, else `body`.
+fn resolve_catalog(name: &str, only: &[u32]) -> Result<(Catalog, CommandFrame)> {
+    let mut frame = CommandFrame::Body;
     let mut c = match Catalog::by_name(name) {
-        Some(c) => c,
+        Some(c) => {
+            if name == "course" {
+                frame = CommandFrame::Course;
+            }
+            c
+        }
         None => {
             let lib = Library::load(name)?;
+            frame = lib.meta.command_frame;
             Catalog {
                 name: lib.meta.name.clone(),
                 trims: lib
@@ -131,13 +142,14 @@ fn resolve_catalog(name: &str, only: &[u32]) -> Result<Catalog> {
             .retain(|m| only.contains(&m.from) && only.contains(&m.to));
         c.name = format!("{}-part", c.name);
     }
-    Ok(c)
+    Ok((c, frame))
 }
 
 /// Run a campaign (see the module doc).
 pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSummary> {
     let wall = std::time::Instant::now();
-    let catalog = resolve_catalog(&opts.catalog, &opts.only)?;
+    let (catalog, catalog_frame) = resolve_catalog(&opts.catalog, &opts.only)?;
+    let frame = opts.frame.unwrap_or(catalog_frame);
     let rules = Rules::default();
     // Every run must fit the box: refuse before take-off.
     let trim_of = |id: u32| {
@@ -273,6 +285,7 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
         last_yaw: None,
         intervals: (0.0, 0),
         last_t: None,
+        commander: crate::frame::Commander::new(frame),
     };
     let bar = indicatif::ProgressBar::new(total as u64);
     bar.set_style(
@@ -444,6 +457,7 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
         vehicle,
         complete: true,
         provisional: false,
+        command_frame: frame,
         extra,
     };
     let lib = Library::from_parts(meta, trims, maneuvers, &opts.out)?;

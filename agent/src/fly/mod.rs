@@ -77,6 +77,8 @@ pub struct WaypointSummary {
     pub earlier_run: bool,
     pub flown_time_s: Option<f64>,
     pub predicted_time_s: Option<f64>,
+    /// The table's time-to-go when the leg started ([`crate::guidance::LegResult`]).
+    pub time_to_go_at_start_s: Option<f64>,
     pub error_m: Option<f64>,
     /// Reached under the capture fallback: the autopilot's position controller took it
     /// after no progress near it (`guidance::capture`).
@@ -407,7 +409,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     let n_legs = legs.len();
     // Waypoints an earlier run reached (journal): not flown again.
     let skip = journal.reached();
-    let first_plan = match (&policy, estimate(&link)) {
+    let mut commander = crate::frame::Commander::new(lib.meta.command_frame);
+    let first_plan = match (&policy, commander.estimate_opt(estimate(&link))) {
         (Some(p), Some(e)) => {
             let q = Guidance::nearest_trim(&lib, e.u_m_s, e.v_m_s, e.r_rad_s);
             let goal = automaton::plan::Goal {
@@ -476,7 +479,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 match r {
                     Err(_) => Event::Stale { heartbeat_age },
                     Ok(_) => Event::State {
-                        estimate: estimate(&link),
+                        estimate: commander.estimate_opt(estimate(&link)),
                         mode: link.state.lock().expect("state lock").mode(),
                         heartbeat_age,
                     },
@@ -492,7 +495,9 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                     vz_m_s,
                     r_rad_s,
                 } => {
-                    let sent = link.velocity_body(u_m_s, v_m_s, vz_m_s, r_rad_s).await;
+                    let sent = commander
+                        .velocity(&link, u_m_s, v_m_s, vz_m_s, r_rad_s)
+                        .await;
                     if timings.first_setpoint_s.is_none() {
                         timings.first_setpoint_s = since();
                     }
@@ -503,6 +508,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                     }
                 }
                 Action::Position(target) => {
+                    commander.hold_course();
                     let sent = link.position_target(target).await;
                     if matches!(event, Event::State { .. }) && !supervisor.finished() {
                         sent?;
@@ -606,6 +612,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 earlier_run: i < skip,
                 flown_time_s: r.map(|r| r.flown_time_s),
                 predicted_time_s: r.map(|r| r.predicted_time_s),
+                time_to_go_at_start_s: r.map(|r| r.time_to_go_at_start_s),
                 error_m: r.map(|r| r.error_m),
                 captured: r.is_some_and(|r| r.captured),
             }

@@ -72,7 +72,7 @@ impl<'a> Guidance<'a> {
             d <= leg.radius_m && speed < 0.2
         };
         if reached && !self.reached_this_step {
-            return self.reach(est, d, t0, predicted);
+            return self.reach(est, d, t0, (predicted, predicted));
         }
         let (u, v, r) = crate::wpnav::follow(&p, &target, pos, est.heading_rad);
         Output {
@@ -103,7 +103,7 @@ impl<'a> Guidance<'a> {
             return self.hold(est, d, until_s);
         }
         if d <= leg.radius_m && (speed < 0.2 || self.passes()) && !self.reached_this_step {
-            return self.reach(est, d, t0, predicted);
+            return self.reach(est, d, t0, (predicted, predicted));
         }
         let r = (PURSUIT_YAW_GAIN * b).clamp(-PURSUIT_RATE_RAD_S, PURSUIT_RATE_RAD_S);
         let u = if b.abs() > PURSUIT_ALIGN_RAD || d < 0.5 * leg.radius_m {

@@ -122,8 +122,13 @@ impl Activity {
 pub struct LegResult {
     pub index: usize,
     pub flown_time_s: f64,
-    /// The table's time-to-go when the leg started.
+    /// The table's prediction for this leg: its time-to-go when the leg started (for a
+    /// pass-through leg, less its terminal value at the entry into the radius).
     pub predicted_time_s: f64,
+    /// The table's time-to-go when the leg started (a pass-through table's includes the
+    /// rest of the mission): the start of leg k less that of leg k + 1 is the table's
+    /// share for leg k, and the shares add up to the first leg's value.
+    pub time_to_go_at_start_s: f64,
     pub error_m: f64,
     /// Reached under the capture fallback ([`capture`]), not by the table.
     pub captured: bool,
@@ -388,7 +393,7 @@ impl<'a> Guidance<'a> {
     }
 
     /// The leg is reached: record it, then hold or go on to the next leg.
-    fn reach(&mut self, est: &Estimate, d: f64, t0: f64, predicted: f64) -> Output {
+    fn reach(&mut self, est: &Estimate, d: f64, t0: f64, predicted: (f64, f64)) -> Output {
         let leg = self.legs[self.leg];
         let captured = self.capture.fallen_back();
         self.captures += captured as usize;
@@ -396,7 +401,8 @@ impl<'a> Guidance<'a> {
         let result = LegResult {
             index: self.leg,
             flown_time_s: est.t_s - t0,
-            predicted_time_s: predicted,
+            predicted_time_s: predicted.0,
+            time_to_go_at_start_s: predicted.1,
             error_m: d,
             captured,
         };
@@ -530,7 +536,7 @@ impl<'a> Guidance<'a> {
     /// Under the capture fallback: the position set-point at the waypoint, reached inside
     /// its radius, once settled ([`capture::CAPTURE_SETTLED_M_S`]) unless it is passed
     /// through; the table's trim is hover from then on.
-    fn capture_step(&mut self, est: &Estimate, d: f64, t0: f64, predicted: f64) -> Output {
+    fn capture_step(&mut self, est: &Estimate, d: f64, t0: f64, predicted: (f64, f64)) -> Output {
         let leg = self.legs[self.leg];
         self.phase = Phase::Coast;
         self.trim = Some(self.lib.hover);
@@ -629,18 +635,18 @@ impl<'a> Guidance<'a> {
         {
             // A pass-through table's value includes the rest of the mission (its terminal
             // cost): this leg's share is the start value less the terminal at entry.
-            let predicted = match pass_table {
+            let share = match pass_table {
                 Some(_) => predicted - ttg_now,
                 None => predicted,
             };
-            return self.reach(est, d_path, t0, predicted);
+            return self.reach(est, d_path, t0, (share, predicted));
         }
         // No progress near a waypoint gives it to the autopilot (pass-through ones too: on
         // ArduPilot's SITL the envelope table circled one 1.7-2.2 m away for minutes).
         if !matches!(self.phase, Phase::Holding { .. }) {
             self.capture.update(est.t_s, d);
             if self.capture.fallen_back() {
-                return self.capture_step(est, d, t0, predicted);
+                return self.capture_step(est, d, t0, (predicted, predicted));
             }
         }
         // A running maneuver goes on until T_p.
@@ -675,7 +681,7 @@ impl<'a> Guidance<'a> {
         // Reached: in hover inside the radius.
         if q == hover && d <= leg.radius_m {
             if !self.reached_this_step {
-                return self.reach(est, d, t0, predicted);
+                return self.reach(est, d, t0, (predicted, predicted));
             }
             // Reached on the next step: hover until then.
             return self.coast_output(hover, hover, d, 0.0);

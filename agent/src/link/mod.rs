@@ -636,6 +636,65 @@ impl Link {
         self.send(&msg).await
     }
 
+    /// Course-frame velocity ([`automaton::frame::CommandFrame::Course`]): (u, v) along
+    /// the course heading `course_rad` sent as NED velocity (MAV_FRAME_LOCAL_NED, mask
+    /// velocity + yaw + yaw rate), the course heading as the yaw target and `r` as its
+    /// rate feed-forward (ArduCopter's `set_yaw_angle_rate`). Bounded like
+    /// [`Link::velocity_body`], in the course frame, before the rotation.
+    pub async fn velocity_course(
+        &self,
+        course_rad: f64,
+        u: f64,
+        v: f64,
+        vz: f64,
+        r: f64,
+    ) -> Result<()> {
+        let ([u, v, vz, r], mut replaced) = self.limits.bound(u, v, vz, r);
+        let course_rad = if course_rad.is_finite() {
+            course_rad
+        } else {
+            replaced = true;
+            self.state
+                .lock()
+                .expect("state lock")
+                .attitude
+                .as_ref()
+                .map_or(0.0, |a| a.yaw as f64)
+        };
+        if replaced {
+            tracing::warn!("a non-finite set-point was replaced by a hover");
+        }
+        let (vn, ve) = automaton::frame::ned_from_heading_frame(course_rad, u, v);
+        use PositionTargetTypemask as M;
+        let mask = M::POSITION_TARGET_TYPEMASK_X_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_Y_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_Z_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
+            | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE;
+        let time_boot_ms = self
+            .state
+            .lock()
+            .expect("state lock")
+            .local
+            .as_ref()
+            .map_or(0, |l| l.time_boot_ms);
+        let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+            time_boot_ms,
+            target_system: self.target(),
+            target_component: 1,
+            coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+            type_mask: mask,
+            vx: vn as f32,
+            vy: ve as f32,
+            vz: vz as f32,
+            yaw: automaton::frame::wrap_pi(course_rad) as f32,
+            yaw_rate: r as f32,
+            ..Default::default()
+        });
+        self.send(&msg).await
+    }
+
     /// GUIDED position set-point (SET_POSITION_TARGET_LOCAL_NED, MAV_FRAME_LOCAL_NED,
     /// position and yaw; velocity, acceleration and yaw rate ignored): the autopilot's own
     /// position controller flies there. A target that is not finite, or farther than
