@@ -7,7 +7,7 @@ same vehicle, same run, same start (hovering 10 m above home).
 For each mission: a fresh SITL (`run-sitl --speedup 4 --wipe`), take-off in GUIDED, AUTO flies
 the mission (pymavlink, as MAVProxy's `wp load` + `mode auto` would), GUIDED brings the
 vehicle back over home, then `ma-agent fly MISSION --connect` flies it (the library it
-picks for this vehicle, `ardupilot-heli`, with its tables; the first use builds them). It
+picks for this vehicle, `ardupilot-heli`, or `--library`, with its tables; the first use builds them). It
 prints one row per mission: both mission times (vehicle seconds, from the first command to
 the last waypoint reached in hover), the closest approach to each waypoint, the agent's
 captures and its per-leg abs(predicted - flown), and for random missions the paired mean
@@ -88,17 +88,11 @@ def fly_agent(v, mission, args):
 
 
 def leg_fit(waypoints):
-    """Sum over legs of abs(predicted - flown) over the sum flown. A leg's prediction is
-    the table's share: its time-to-go at the leg's start less the next leg's at its start
-    (a pass-through table's value includes the rest of the mission), the last leg's whole."""
+    """Sum over legs of abs(predicted - flown) over the sum flown; a leg's prediction is the
+    table's share (`predicted_time_s`: for a pass-through leg its time-to-go at the leg's
+    start less its terminal value at the entry into the radius)."""
     legs = [w for w in waypoints if w["flown_time_s"]]
-    err = 0.0
-    for k, w in enumerate(legs):
-        start = w.get("time_to_go_at_start_s", w["predicted_time_s"])
-        nxt = legs[k + 1].get("time_to_go_at_start_s") if k + 1 < len(legs) else None
-        predicted = start - nxt if nxt is not None and w["predicted_time_s"] != start else w["predicted_time_s"]
-        w["table_share_s"] = predicted
-        err += abs(predicted - w["flown_time_s"])
+    err = sum(abs(w["predicted_time_s"] - w["flown_time_s"]) for w in legs)
     return err / max(1e-9, sum(w["flown_time_s"] for w in legs))
 
 

@@ -125,9 +125,8 @@ pub struct LegResult {
     /// The table's prediction for this leg: its time-to-go when the leg started (for a
     /// pass-through leg, less its terminal value at the entry into the radius).
     pub predicted_time_s: f64,
-    /// The table's time-to-go when the leg started (a pass-through table's includes the
-    /// rest of the mission): the start of leg k less that of leg k + 1 is the table's
-    /// share for leg k, and the shares add up to the first leg's value.
+    /// The table's time-to-go when the leg started (a pass-through table's includes its
+    /// terminal value: the time on from the entry into the radius to the next waypoint).
     pub time_to_go_at_start_s: f64,
     pub error_m: f64,
     /// Reached under the capture fallback ([`capture`]), not by the table.
