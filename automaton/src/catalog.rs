@@ -126,6 +126,8 @@ pub struct Catalog {
     pub name: String,
     pub trims: Vec<CatalogTrim>,
     pub maneuvers: Vec<CatalogManeuver>,
+    /// The frame its trims are flown and measured in (the library's `meta.command_frame`).
+    pub frame: crate::frame::CommandFrame,
 }
 
 /// Forward speeds of the course-frame catalogue ([`Catalog::course`]), m/s.
@@ -207,6 +209,7 @@ impl Catalog {
                     to,
                 })
                 .collect(),
+            frame: crate::frame::CommandFrame::Body,
         }
     }
 
@@ -280,6 +283,7 @@ impl Catalog {
             name: "xcell-envelope".into(),
             trims,
             maneuvers: Vec::new(),
+            frame: crate::frame::CommandFrame::Body,
         };
         let mut link = |from: u32, to: u32| c.link(from, to);
         for (k, &u) in ENVELOPE_FORWARD_M_S.iter().enumerate() {
@@ -337,6 +341,7 @@ impl Catalog {
             name: "course".into(),
             trims: Vec::new(),
             maneuvers: Vec::new(),
+            frame: crate::frame::CommandFrame::Course,
         };
         let mut add = |d: String, u: f64, v: f64, r: f64| -> u32 {
             let id = c.trims.len() as u32 + 1;

@@ -53,7 +53,7 @@ pub struct CharacterizeOptions {
     pub out: PathBuf,
     /// `paper`, `envelope` or a library file whose trims and maneuvers are the catalogue.
     pub catalog: String,
-    /// The command frame (None: the catalogue's, see [`resolve_catalog`]).
+    /// The command frame (None: the catalogue's, [`Catalog::frame`]).
     pub frame: Option<CommandFrame>,
     /// Only these trims (and the maneuvers between them); empty: all.
     pub only: Vec<u32>,
@@ -91,20 +91,12 @@ pub struct CharacterizeSummary {
     pub sample_interval_s: f64,
 }
 
-/// The catalogue to fly and its command frame: `course` for the course catalogue, a
-/// library file's own, else `body`.
-fn resolve_catalog(name: &str, only: &[u32]) -> Result<(Catalog, CommandFrame)> {
-    let mut frame = CommandFrame::Body;
+/// The catalogue to fly: a named one, or a library file's trims, maneuvers and frame.
+fn resolve_catalog(name: &str, only: &[u32]) -> Result<Catalog> {
     let mut c = match Catalog::by_name(name) {
-        Some(c) => {
-            if name == "course" {
-                frame = CommandFrame::Course;
-            }
-            c
-        }
+        Some(c) => c,
         None => {
             let lib = Library::load(name)?;
-            frame = lib.meta.command_frame;
             Catalog {
                 name: lib.meta.name.clone(),
                 trims: lib
@@ -128,6 +120,7 @@ fn resolve_catalog(name: &str, only: &[u32]) -> Result<(Catalog, CommandFrame)> 
                         to: m.to,
                     })
                     .collect(),
+                frame: lib.meta.command_frame,
             }
         }
     };
@@ -142,14 +135,14 @@ fn resolve_catalog(name: &str, only: &[u32]) -> Result<(Catalog, CommandFrame)> 
             .retain(|m| only.contains(&m.from) && only.contains(&m.to));
         c.name = format!("{}-part", c.name);
     }
-    Ok((c, frame))
+    Ok(c)
 }
 
 /// Run a campaign (see the module doc).
 pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSummary> {
     let wall = std::time::Instant::now();
-    let (catalog, catalog_frame) = resolve_catalog(&opts.catalog, &opts.only)?;
-    let frame = opts.frame.unwrap_or(catalog_frame);
+    let catalog = resolve_catalog(&opts.catalog, &opts.only)?;
+    let frame = opts.frame.unwrap_or(catalog.frame);
     let rules = Rules::default();
     // Every run must fit the box: refuse before take-off.
     let trim_of = |id: u32| {

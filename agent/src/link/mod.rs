@@ -15,7 +15,10 @@ use tokio::sync::watch;
 
 use crate::telemetry::{self, Clock, Rejected, SetpointLimits};
 
+mod setpoint;
 mod signature;
+
+pub use setpoint::{position_yaw_mask, MAX_POSITION_TARGET_M};
 pub use signature::signing_hint;
 use signature::{note_signature, parse_raw};
 
@@ -163,23 +166,6 @@ pub struct Link {
 /// Mission-protocol messages kept for a download at most (a ground station's traffic on a
 /// long flight must not grow the state without bound).
 const MISSION_BACKLOG: usize = 64;
-
-/// SET_POSITION_TARGET_LOCAL_NED's mask for a position and a yaw (velocity, acceleration
-/// and yaw rate ignored).
-pub fn position_yaw_mask() -> PositionTargetTypemask {
-    use PositionTargetTypemask as M;
-    M::POSITION_TARGET_TYPEMASK_VX_IGNORE
-        | M::POSITION_TARGET_TYPEMASK_VY_IGNORE
-        | M::POSITION_TARGET_TYPEMASK_VZ_IGNORE
-        | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
-        | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
-        | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE
-        | M::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
-}
-
-/// Farthest GUIDED position target from the vehicle, m: the capture fallback only ever
-/// asks for a waypoint a few metres away.
-pub const MAX_POSITION_TARGET_M: f64 = 20.0;
 
 /// ArduCopter mode numbers used here.
 pub const MODE_GUIDED: u32 = 4;
@@ -592,142 +578,6 @@ impl Link {
             target_component: 1,
             confirmation: 0,
         })
-    }
-
-    /// Body-frame velocity and yaw rate, the way ArduCopter takes them (frame 9, mask
-    /// velocity + yaw rate, mavlink.md 3.1). `time_boot_ms` echoes the vehicle time of the
-    /// state the set-point answers (ArduPilot ignores the field; logs and the latency
-    /// benchmark use it). The last gate: [`SetpointLimits::bound`] turns anything
-    /// non-finite into a hover and clamps the rest to the envelope.
-    pub async fn velocity_body(&self, vx: f64, vy: f64, vz: f64, yaw_rate: f64) -> Result<()> {
-        let ([vx, vy, vz, yaw_rate], replaced) = self.limits.bound(vx, vy, vz, yaw_rate);
-        if replaced {
-            tracing::warn!("a non-finite set-point was replaced by a hover");
-        }
-        use PositionTargetTypemask as M;
-        let mask = M::POSITION_TARGET_TYPEMASK_X_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_Y_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_Z_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_YAW_IGNORE;
-        // ArduCopter wants BODY_OFFSET_NED (9), not BODY_FRD.
-        let frame = MavFrame::MAV_FRAME_BODY_OFFSET_NED;
-        let time_boot_ms = self
-            .state
-            .lock()
-            .expect("state lock")
-            .local
-            .as_ref()
-            .map_or(0, |l| l.time_boot_ms);
-        let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
-            time_boot_ms,
-            target_system: self.target(),
-            target_component: 1,
-            coordinate_frame: frame,
-            type_mask: mask,
-            vx: vx as f32,
-            vy: vy as f32,
-            vz: vz as f32,
-            yaw_rate: yaw_rate as f32,
-            ..Default::default()
-        });
-        self.send(&msg).await
-    }
-
-    /// Course-frame velocity ([`automaton::frame::CommandFrame::Course`]): (u, v) along
-    /// the course heading `course_rad` sent as NED velocity (MAV_FRAME_LOCAL_NED, mask
-    /// velocity + yaw + yaw rate), the course heading as the yaw target and `r` as its
-    /// rate feed-forward (ArduCopter's `set_yaw_angle_rate`). Bounded like
-    /// [`Link::velocity_body`], in the course frame, before the rotation.
-    pub async fn velocity_course(
-        &self,
-        course_rad: f64,
-        u: f64,
-        v: f64,
-        vz: f64,
-        r: f64,
-    ) -> Result<()> {
-        let ([u, v, vz, r], mut replaced) = self.limits.bound(u, v, vz, r);
-        let course_rad = if course_rad.is_finite() {
-            course_rad
-        } else {
-            replaced = true;
-            self.state
-                .lock()
-                .expect("state lock")
-                .attitude
-                .as_ref()
-                .map_or(0.0, |a| a.yaw as f64)
-        };
-        if replaced {
-            tracing::warn!("a non-finite set-point was replaced by a hover");
-        }
-        let (vn, ve) = automaton::frame::ned_from_heading_frame(course_rad, u, v);
-        use PositionTargetTypemask as M;
-        let mask = M::POSITION_TARGET_TYPEMASK_X_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_Y_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_Z_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AX_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
-            | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE;
-        let time_boot_ms = self
-            .state
-            .lock()
-            .expect("state lock")
-            .local
-            .as_ref()
-            .map_or(0, |l| l.time_boot_ms);
-        let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
-            time_boot_ms,
-            target_system: self.target(),
-            target_component: 1,
-            coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
-            type_mask: mask,
-            vx: vn as f32,
-            vy: ve as f32,
-            vz: vz as f32,
-            yaw: automaton::frame::wrap_pi(course_rad) as f32,
-            yaw_rate: r as f32,
-            ..Default::default()
-        });
-        self.send(&msg).await
-    }
-
-    /// GUIDED position set-point (SET_POSITION_TARGET_LOCAL_NED, MAV_FRAME_LOCAL_NED,
-    /// position and yaw; velocity, acceleration and yaw rate ignored): the autopilot's own
-    /// position controller flies there. A target that is not finite, or farther than
-    /// [`MAX_POSITION_TARGET_M`] from the vehicle, is not sent (a hover is, instead).
-    pub async fn position_target(&self, t: crate::guidance::PositionTarget) -> Result<()> {
-        let here = {
-            let s = self.state.lock().expect("state lock");
-            s.local
-                .as_ref()
-                .map(|l| (l.x as f64, l.y as f64, l.time_boot_ms))
-        };
-        let finite = [t.north_m, t.east_m, t.alt_m, t.heading_rad]
-            .iter()
-            .all(|v| v.is_finite());
-        let near = here
-            .is_some_and(|(n, e, _)| (t.north_m - n).hypot(t.east_m - e) <= MAX_POSITION_TARGET_M);
-        if !(finite && near) {
-            tracing::warn!("a position target {t:?} was replaced by a hover");
-            return self.velocity_body(0.0, 0.0, 0.0, 0.0).await;
-        }
-        let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
-            time_boot_ms: here.map_or(0, |h| h.2),
-            target_system: self.target(),
-            target_component: 1,
-            coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
-            type_mask: position_yaw_mask(),
-            x: t.north_m as f32,
-            y: t.east_m as f32,
-            z: -t.alt_m as f32,
-            yaw: t.heading_rad as f32,
-            ..Default::default()
-        });
-        self.send(&msg).await
     }
 
     /// Download the mission (`ma_link::mission_client`: the spec's timeouts, 1.5 s for
