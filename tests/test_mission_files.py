@@ -1,7 +1,7 @@
-"""Missions as ground stations write them (issue 25, first part): every item the agent does
-not fly is listed by line before take-off; `--skip-unsupported` flies the rest with a
-warning per item left out; a spline waypoint is flown as a waypoint; QGroundControl's
-survey is flown from the simple items it stores."""
+"""Missions as ground stations write them (issue 25): every item the agent does not fly is
+listed by line before take-off; `--skip-unsupported` flies the rest with a warning per item
+left out; a spline waypoint is flown as a waypoint; QGroundControl's survey is flown from
+the simple items it stores."""
 import json
 import os
 import subprocess
@@ -10,9 +10,9 @@ from conftest import binary
 
 HOME = "0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584\t1\n"
 MISSION = ("QGC WPL 110\n" + HOME +
-           "1\t0\t3\t178\t1\t5\t-1\t0\t0\t0\t0\t1\n"                       # DO_CHANGE_SPEED
+           "1\t0\t3\t113\t1\t5\t-1\t0\t0\t0\t0\t1\n"                       # CONDITION_CHANGE_ALT
            "2\t0\t3\t82\t0\t0\t0\t0\t-35.36308\t149.165237\t10\t1\n"       # NAV_SPLINE_WAYPOINT, 20 m north
-           "3\t0\t3\t206\t25\t0\t1\t0\t0\t0\t0\t1\n"                       # DO_SET_CAM_TRIGG_DIST
+           "3\t0\t3\t92\t1\t0\t0\t0\t0\t0\t0\t1\n"                         # NAV_GUIDED_ENABLE
            "4\t0\t3\t16\t0\t1.0\t0\t0\t-35.36308\t149.16546\t10\t1\n")     # NAV_WAYPOINT, 20 m east of it
 
 
@@ -28,9 +28,16 @@ def test_every_unsupported_item_is_listed_by_line_before_take_off(tmp_path):
     assert proc.returncode == 1, proc.stderr
     err = proc.stderr.strip()
     assert len(err.splitlines()) == 1 and "panicked" not in err, err
-    assert "line 3: command 178 is not supported (DO_CHANGE_SPEED)" in err, err
-    assert "line 5: command 206 is not supported (DO_SET_CAM_TRIGG_DIST)" in err, err
+    assert "line 3: command 113 is not supported (CONDITION_CHANGE_ALT)" in err, err
+    assert "line 5: command 92 is not supported (NAV_GUIDED_ENABLE)" in err, err
     assert "--skip-unsupported" in err and "started the bundled simulator" not in err, err
+    # DO_CHANGE_SPEED is read but not flown yet: refused as early, with its line.
+    path.write_text(MISSION.replace("\t113\t", "\t178\t").replace("\t92\t", "\t206\t"))
+    proc = run(path)
+    assert proc.returncode == 1, proc.stderr
+    err = proc.stderr.strip()
+    assert "line 3: DO_CHANGE_SPEED (178) is not flown yet" in err and "panicked" not in err, err
+    assert "started the bundled simulator" not in err, err
 
 
 def test_skip_unsupported_flies_the_rest_and_warns_per_item(tmp_path):
@@ -43,8 +50,8 @@ def test_skip_unsupported_flies_the_rest_and_warns_per_item(tmp_path):
     assert all(w["error_m"] <= 1.0 for w in s["waypoints"]), s
     warnings = [line for line in proc.stderr.splitlines() if "is not flown (--skip-unsupported)" in line]
     assert len(warnings) == 2, proc.stderr
-    assert "line 3: command 178 (DO_CHANGE_SPEED)" in warnings[0], warnings
-    assert "line 5: command 206 (DO_SET_CAM_TRIGG_DIST)" in warnings[1], warnings
+    assert "line 3: command 113 (CONDITION_CHANGE_ALT)" in warnings[0], warnings
+    assert "line 5: command 92 (NAV_GUIDED_ENABLE)" in warnings[1], warnings
 
 
 def test_the_bundled_simulator_starts_at_the_plans_home(tmp_path):

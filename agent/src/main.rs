@@ -113,11 +113,14 @@ enum Command {
         /// waits for them.
         #[arg(long, value_name = "S", default_value_t = 5.0)]
         pass_wait: f64,
-        /// Fly a mission that has items the agent does not fly (camera, servo, DO_JUMP,
-        /// loiter turns, ...: the error lists them by line), leaving them out with a
-        /// warning each.
+        /// Fly a mission that has items the agent does not fly (the error lists them by
+        /// line; DO_CHANGE_SPEED among them), leaving them out with a warning each.
         #[arg(long)]
         skip_unsupported: bool,
+        /// A DO_JUMP that repeats for ever (repeat -1) is followed until this lap; the
+        /// mission then goes on after it (Ctrl-C ends it earlier, in hover).
+        #[arg(long, value_name = "N", default_value_t = 100)]
+        max_laps: u32,
         /// The vehicle's speed limit, m/s: trims of the library faster than this are not
         /// flown (the tables of the reduced library are built on first use and cached),
         /// set-points are clamped to it, and wpnav's WPNAV_SPEED is at most this. Default:
@@ -437,6 +440,7 @@ fn real_main() -> Result<()> {
         exact_pass_tables,
         pass_wait,
         skip_unsupported,
+        max_laps,
         max_speed,
         signing_key,
         passphrase,
@@ -479,6 +483,7 @@ fn real_main() -> Result<()> {
         pass_wait: std::time::Duration::try_from_secs_f64(pass_wait)
             .map_err(|_| anyhow::anyhow!("--pass-wait must be a number of seconds >= 0"))?,
         skip_unsupported,
+        max_laps,
         max_speed_m_s: max_speed,
         signing: agent::link::SigningArg::from_options(signing_key, passphrase),
     };

@@ -106,6 +106,8 @@ pub struct Supervisor<'a> {
     /// The previous step was under the capture fallback.
     capturing: bool,
     finished: bool,
+    /// Per leg of the mission: its lap (DO_JUMP), shown when there is more than one.
+    laps: Vec<u32>,
     /// Waypoints reached in this flight.
     pub results: Vec<LegResult>,
 }
@@ -131,7 +133,25 @@ impl<'a> Supervisor<'a> {
             link_lost: false,
             capturing: false,
             finished: false,
+            laps: Vec::new(),
             results: Vec::new(),
+        }
+    }
+
+    /// The lap of every leg of the mission (DO_JUMP repeats), for the progress lines.
+    pub fn with_laps(mut self, laps: Vec<u32>) -> Self {
+        self.laps = laps;
+        self
+    }
+
+    /// "waypoint 5/12", with " (lap 2)" on a mission that repeats (`index` counts the
+    /// mission's legs from 0).
+    fn waypoint(&self, index: usize) -> String {
+        match self.laps.get(index) {
+            Some(lap) if self.laps.iter().any(|&l| l > 1) => {
+                format!("waypoint {}/{} (lap {lap})", index + 1, self.n_legs)
+            }
+            _ => format!("waypoint {}/{}", index + 1, self.n_legs),
         }
     }
 
@@ -227,9 +247,8 @@ impl<'a> Supervisor<'a> {
             // "reached") leaves the journal saying so.
             out.push(Action::Reached(r));
             out.push(Action::Say(format!(
-                "waypoint {}/{} reached in {:.2} s (table predicted {:.2} s), error {:.2} m{}",
-                r.index + 1,
-                self.n_legs,
+                "{} reached in {:.2} s (table predicted {:.2} s), error {:.2} m{}",
+                self.waypoint(r.index),
                 r.flown_time_s,
                 r.predicted_time_s,
                 r.error_m,
@@ -252,10 +271,9 @@ impl<'a> Supervisor<'a> {
         let capturing = o.position_target.is_some();
         if capturing && !self.capturing {
             out.push(Action::Say(format!(
-                "no progress within {:.0} m of waypoint {}/{} for {:.0} s: the autopilot's position controller captures it",
+                "no progress within {:.0} m of {} for {:.0} s: the autopilot's position controller captures it",
                 crate::guidance::capture::CAPTURE_NEAR_M,
-                o.leg + self.skip + 1,
-                self.n_legs,
+                self.waypoint(o.leg + self.skip),
                 crate::guidance::capture::CAPTURE_NO_PROGRESS_S
             )));
         }
@@ -286,10 +304,9 @@ impl<'a> Supervisor<'a> {
                 time_boot_ms: (est.t_s * 1000.0) as u32,
             });
             out.push(Action::Say(format!(
-                "t {:6.1} s  waypoint {}/{}  distance {:6.2} m  time-to-go {:6.2} s  {}",
+                "t {:6.1} s  {}  distance {:6.2} m  time-to-go {:6.2} s  {}",
                 est.t_s - t_start,
-                o.leg + 1,
-                self.n_legs,
+                self.waypoint(o.leg + self.skip),
                 o.distance_m,
                 o.time_to_go_s,
                 o.activity.describe(self.lib, est.t_s)

@@ -22,6 +22,7 @@ pub const AUTOPILOT_VERSION: u32 = AUTOPILOT_VERSION_DATA::ID;
 pub const EKF_STATUS_REPORT: u32 = EKF_STATUS_REPORT_DATA::ID;
 pub const HOME_POSITION: u32 = HOME_POSITION_DATA::ID;
 pub const EXTENDED_SYS_STATE: u32 = EXTENDED_SYS_STATE_DATA::ID;
+pub const SERVO_OUTPUT_RAW: u32 = SERVO_OUTPUT_RAW_DATA::ID;
 
 /// A message id as a command parameter (the protocol sends it as a float).
 pub fn param(id: u32) -> f32 {

@@ -12,6 +12,12 @@
 
 use std::path::{Path, PathBuf};
 
+pub mod command;
+pub mod sequence;
+use command::interpret;
+pub use command::{Command, PAYLOAD_COMMANDS};
+pub use sequence::{sequence, Sequence, Step};
+
 /// A geodetic point: degrees and metres above mean sea level.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GeoPoint {
@@ -40,27 +46,15 @@ pub enum Position {
     None { alt_m: f64 },
 }
 
-/// What an item asks for.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Command {
-    /// Fly to the position and reach it in hover; hold there `hold_s`; `radius_m` is the
-    /// acceptance radius (None: the agent's default).
-    Waypoint { hold_s: f64, radius_m: Option<f64> },
-    /// Climb to the altitude where the vehicle is.
-    Takeoff,
-    /// Fly to the position and hover there `time_s`.
-    LoiterTime { time_s: f64 },
-    /// Land at the position (or where the vehicle is, for lat/lon 0).
-    Land,
-    /// Return to home and land.
-    ReturnToLaunch,
-}
-
 /// One mission item and where it was read.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Item {
     pub command: Command,
     pub position: Position,
+    /// The item's number in the mission as the vehicle numbers it (MISSION_CURRENT, the
+    /// target of DO_JUMP): home is 0, the first item after it 1. A WPL file's INDEX; a
+    /// plan's position in its items, complex items expanded; the protocol's seq.
+    pub seq: u32,
     /// "line 3" or "mission.items[2]".
     pub origin: String,
 }
@@ -80,6 +74,7 @@ pub struct Mission {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Unsupported {
     pub command: u32,
+    pub seq: u32,
     /// "line 7" or "mission.items[3]".
     pub origin: String,
 }
@@ -143,7 +138,7 @@ pub fn command_name(command: u32) -> Option<&'static str> {
 }
 
 /// The commands the agent flies, for messages.
-const FLOWN: &str = "NAV_WAYPOINT 16, NAV_SPLINE_WAYPOINT 82 (as a pass-through waypoint), NAV_LOITER_TIME 19, NAV_RETURN_TO_LAUNCH 20, NAV_LAND 21, NAV_TAKEOFF 22";
+const FLOWN: &str = "navigation 16-22, 31, 82 (as a pass-through waypoint), 93; conditions 112, 114, 115; DO_JUMP 177, DO_CHANGE_SPEED 178, DO_SET_HOME 179, DO_LAND_START 189 and the camera, mount, servo, relay, ROI and gripper commands (sent to the autopilot)";
 
 impl Mission {
     /// The strict readers' rule: an error listing every item the agent cannot fly, by line.
@@ -187,12 +182,6 @@ pub enum MissionError {
     Format { file: PathBuf, message: String },
 }
 
-const MAV_FRAME_GLOBAL: u32 = 0;
-const MAV_FRAME_LOCAL_NED: u32 = 1;
-const MAV_FRAME_MISSION: u32 = 2;
-const MAV_FRAME_GLOBAL_RELATIVE_ALT: u32 = 3;
-const MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: u32 = 6;
-
 /// Read a mission file; the format is chosen by the content (a `QGC WPL` header or JSON).
 /// Items of commands the agent does not fly are refused, all of them listed by line.
 pub fn load(path: impl AsRef<Path>) -> Result<Mission, MissionError> {
@@ -232,101 +221,20 @@ pub fn parse_skipping(text: &str, file: &Path) -> Result<Mission, MissionError> 
 }
 
 /// The raw fields of one item, before interpretation.
-struct Raw {
-    command: u32,
-    frame: u32,
-    params: [f64; 7],
-    origin: String,
+pub(crate) struct Raw {
+    pub(crate) command: u32,
+    pub(crate) frame: u32,
+    pub(crate) params: [f64; 7],
+    pub(crate) seq: u32,
+    pub(crate) origin: String,
 }
 
-fn bad(file: &Path, origin: &str, message: String) -> MissionError {
+pub(crate) fn bad(file: &Path, origin: &str, message: String) -> MissionError {
     MissionError::Bad {
         file: file.to_owned(),
         origin: origin.to_owned(),
         message,
     }
-}
-
-/// One item: None when the agent does not fly its command (the caller lists it).
-fn interpret(raw: &Raw, file: &Path) -> Result<Option<Item>, MissionError> {
-    let [p1, p2, _p3, _p4, x, y, z] = raw.params;
-    let origin = &raw.origin;
-    let command = match raw.command {
-        16 => Command::Waypoint {
-            hold_s: if p1.is_finite() { p1.max(0.0) } else { 0.0 },
-            radius_m: (p2.is_finite() && p2 > 0.0).then_some(p2),
-        },
-        // ArduPilot flies a spline through it; the table makes its own path through the
-        // waypoint (param1 is the hold; a spline waypoint has no radius: the default).
-        82 => Command::Waypoint {
-            hold_s: if p1.is_finite() { p1.max(0.0) } else { 0.0 },
-            radius_m: None,
-        },
-        19 => Command::LoiterTime {
-            time_s: if p1.is_finite() { p1.max(0.0) } else { 0.0 },
-        },
-        20 => Command::ReturnToLaunch,
-        21 => Command::Land,
-        22 => Command::Takeoff,
-        _ => return Ok(None),
-    };
-    let needs_position = matches!(
-        command,
-        Command::Waypoint { .. } | Command::LoiterTime { .. }
-    );
-    let zero_latlon = x == 0.0 && y == 0.0;
-    if !z.is_finite() && raw.command != 20 {
-        return Err(bad(file, origin, format!("altitude {z} is not a number")));
-    }
-    let position = match raw.frame {
-        MAV_FRAME_GLOBAL | MAV_FRAME_GLOBAL_RELATIVE_ALT | MAV_FRAME_GLOBAL_RELATIVE_ALT_INT => {
-            if zero_latlon && !needs_position {
-                Position::None { alt_m: z }
-            } else {
-                if !(x.is_finite() && x.abs() <= 90.0) {
-                    return Err(bad(file, origin, format!("latitude {x} is out of range (-90..90)")));
-                }
-                if !(y.is_finite() && y.abs() <= 180.0) {
-                    return Err(bad(file, origin, format!("longitude {y} is out of range (-180..180)")));
-                }
-                if zero_latlon {
-                    return Err(bad(file, origin, "a waypoint at latitude 0, longitude 0 (unset position?)".into()));
-                }
-                Position::Global {
-                    lat_deg: x,
-                    lon_deg: y,
-                    alt_m: z,
-                    amsl: raw.frame == MAV_FRAME_GLOBAL,
-                }
-            }
-        }
-        MAV_FRAME_LOCAL_NED => {
-            if !(x.is_finite() && y.is_finite()) {
-                return Err(bad(file, origin, "local position is not a number".into()));
-            }
-            Position::Local {
-                north_m: x,
-                east_m: y,
-                alt_m: -z,
-            }
-        }
-        MAV_FRAME_MISSION if !needs_position => Position::None { alt_m: z },
-        other => {
-            return Err(bad(
-                file,
-                origin,
-                format!(
-                    "frame {other} is not supported for command {} (use 3 GLOBAL_RELATIVE_ALT, 0 GLOBAL, 1 LOCAL_NED, or 2 MISSION for items without a position)",
-                    raw.command
-                ),
-            ))
-        }
-    };
-    Ok(Some(Item {
-        command,
-        position,
-        origin: origin.clone(),
-    }))
 }
 
 /// Sorts an interpreted item into the mission's items or its skipped ones.
@@ -340,6 +248,7 @@ fn push(
         Some(item) => items.push(item),
         None => skipped.push(Unsupported {
             command: raw.command,
+            seq: raw.seq,
             origin: raw.origin.clone(),
         }),
     }
@@ -424,6 +333,7 @@ fn parse_wpl(text: &str, file: &Path) -> Result<Mission, MissionError> {
                 command,
                 frame,
                 params,
+                seq: index,
                 origin,
             },
             file,
@@ -488,11 +398,22 @@ fn parse_plan(text: &str, file: &Path) -> Result<Mission, MissionError> {
         .ok_or_else(|| fmt("no \"mission.items\" array".into()))?;
     let mut items = Vec::new();
     let mut skipped = Vec::new();
+    // QGroundControl numbers the items as it uploads them, home 0, complex items
+    // expanded; a DO_JUMP's param1 names its target by `doJumpId`.
+    let mut seq = 0u32;
+    let mut jump_ids = std::collections::HashMap::new();
+    let mut number = |it: &serde_json::Value| {
+        seq += 1;
+        if let Some(id) = it.get("doJumpId").and_then(|i| i.as_u64()) {
+            jump_ids.insert(id, seq);
+        }
+        seq
+    };
     for (k, it) in list.iter().enumerate() {
         let origin = format!("mission.items[{k}]");
         match it.get("type").and_then(|t| t.as_str()) {
             Some("SimpleItem") => push(
-                &plan_simple(it, origin, file)?,
+                &plan_simple(it, number(it), origin, file)?,
                 file,
                 &mut items,
                 &mut skipped,
@@ -518,7 +439,12 @@ fn parse_plan(text: &str, file: &Path) -> Result<Mission, MissionError> {
                     })?;
                 for (j, sub) in inner.iter().enumerate() {
                     let o = format!("{origin}.TransectStyleComplexItem.Items[{j}]");
-                    push(&plan_simple(sub, o, file)?, file, &mut items, &mut skipped)?;
+                    push(
+                        &plan_simple(sub, number(sub), o, file)?,
+                        file,
+                        &mut items,
+                        &mut skipped,
+                    )?;
                 }
             }
             other => return Err(bad(file, &origin, format!("unknown item type {other:?}"))),
@@ -526,6 +452,17 @@ fn parse_plan(text: &str, file: &Path) -> Result<Mission, MissionError> {
     }
     if items.is_empty() && skipped.is_empty() {
         return Err(fmt("the plan has no mission items".into()));
+    }
+    for it in &mut items {
+        if let Command::Jump { target_seq, .. } = &mut it.command {
+            *target_seq = *jump_ids.get(&(*target_seq as u64)).ok_or_else(|| {
+                bad(
+                    file,
+                    &it.origin,
+                    format!("DO_JUMP to doJumpId {target_seq}, which no item has"),
+                )
+            })?;
+        }
     }
     Ok(Mission {
         file: file.to_owned(),
@@ -539,7 +476,12 @@ fn parse_plan(text: &str, file: &Path) -> Result<Mission, MissionError> {
 /// 7 (param1-4, latitude, longitude, altitude), or `coordinate` [latitude, longitude,
 /// altitude] with `params` of 4 (the plan format's version 1 items). QGroundControl
 /// writes NaN as null.
-fn plan_simple(it: &serde_json::Value, origin: String, file: &Path) -> Result<Raw, MissionError> {
+fn plan_simple(
+    it: &serde_json::Value,
+    seq: u32,
+    origin: String,
+    file: &Path,
+) -> Result<Raw, MissionError> {
     let command =
         it.get("command")
             .and_then(|c| c.as_u64())
@@ -586,6 +528,7 @@ fn plan_simple(it: &serde_json::Value, origin: String, file: &Path) -> Result<Ra
         command,
         frame,
         params,
+        seq,
         origin,
     })
 }
@@ -601,19 +544,22 @@ pub struct RawItem {
 }
 
 /// A mission downloaded from a vehicle (`source` names it in errors, e.g.
-/// "vehicle tcp:127.0.0.1:5760"); items are given after home. Unsupported commands are
-/// refused, as by [`load`].
+/// "vehicle tcp:127.0.0.1:5760"); items are given after home, the first of them numbered
+/// `first_seq` by the vehicle (1 on ArduPilot, whose seq 0 is home). Unsupported commands
+/// are refused, as by [`load`].
 pub fn from_items(
     items: &[RawItem],
+    first_seq: u32,
     home: Option<GeoPoint>,
     source: &str,
 ) -> Result<Mission, MissionError> {
-    from_items_skipping(items, home, source)?.refuse_skipped()
+    from_items_skipping(items, first_seq, home, source)?.refuse_skipped()
 }
 
 /// [`from_items`], with unsupported commands left out and listed in [`Mission::skipped`].
 pub fn from_items_skipping(
     items: &[RawItem],
+    first_seq: u32,
     home: Option<GeoPoint>,
     source: &str,
 ) -> Result<Mission, MissionError> {
@@ -621,11 +567,13 @@ pub fn from_items_skipping(
     let mut out = Vec::with_capacity(items.len());
     let mut skipped = Vec::new();
     for (i, it) in items.iter().enumerate() {
+        let seq = first_seq + i as u32;
         let raw = Raw {
             command: it.command,
             frame: it.frame,
             params: it.params,
-            origin: format!("item {}", i + 1),
+            seq,
+            origin: format!("item {seq}"),
         };
         push(&raw, &file, &mut out, &mut skipped)?;
     }

@@ -13,6 +13,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Duration;
 
+pub mod actions;
 mod setup;
 mod sim;
 use sim::load_sidecar;
@@ -66,6 +67,8 @@ pub struct FlyOptions {
     pub max_speed_m_s: Option<f64>,
     /// MAVLink 2 signing (the bundled simulator gets the same key).
     pub signing: Option<crate::link::SigningArg>,
+    /// A DO_JUMP that repeats for ever (-1) is followed until this lap.
+    pub max_laps: u32,
 }
 
 /// Per-leg summary.
@@ -100,6 +103,11 @@ pub struct FlightSummary {
     pub rejected_samples: crate::telemetry::Rejected,
     /// Where the set-up's wall time went.
     pub timings: SetupTimings,
+    /// The mission's DO commands and conditions, in the order run, with the autopilot's
+    /// answers ([`actions`]).
+    pub actions: Vec<actions::ActionReport>,
+    /// The last lap flown (1 without DO_JUMP).
+    pub laps: u32,
 }
 
 /// Wall-clock seconds from the start of `fly` (None: not reached): when the vehicle was
@@ -149,6 +157,12 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         }
         None => None,
     };
+    // What cannot be flown is an error now, before a vehicle is started or met.
+    if let Some(m) = &file_mission {
+        for line in legs_of(m, setup::file_home(m), &opts)?.left_out {
+            eprintln!("ma-agent: warning: {line}");
+        }
+    }
     let side = match &opts.mission {
         Some(p) => load_sidecar(p)?,
         None => SimSidecar::default(),
@@ -224,8 +238,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         link.set_limits(
             crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s),
         );
-        // ArduPilot's item 0 is home: mission item i is the vehicle's seq i + 1.
-        let mut vehicle_seq_offset: Option<usize> = None;
+        // The vehicle's own mission: its item numbers are the vehicle's (MISSION_CURRENT).
+        let mut from_vehicle = false;
         let mission = match file_mission {
             Some(m) => m,
             None => {
@@ -238,12 +252,11 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                     .as_ref()
                     .is_some_and(|h| h.autopilot == mavlink::dialects::ardupilotmega::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
                 // ArduPilot's item 0 is home; PX4 has no home slot.
-                let items = if ardupilot && !items.is_empty() {
-                    vehicle_seq_offset = Some(1);
-                    &items[1..]
+                from_vehicle = true;
+                let (items, first_seq) = if ardupilot && !items.is_empty() {
+                    (&items[1..], 1)
                 } else {
-                    vehicle_seq_offset = Some(0);
-                    &items[..]
+                    (&items[..], 0)
                 };
                 eprintln!(
                     "ma-agent: downloaded {} mission items from the vehicle",
@@ -258,11 +271,12 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 if opts.skip_unsupported {
                     warn_skipped(missions::from_items_skipping(
                         items,
+                        first_seq,
                         Some(home_geo),
                         &source,
                     )?)
                 } else {
-                    missions::from_items(items, Some(home_geo), &source)?
+                    missions::from_items(items, first_seq, Some(home_geo), &source)?
                 }
             }
         };
@@ -270,8 +284,28 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             legs,
             takeoff_alt,
             land_at_end,
-            items: leg_items,
+            seqs,
+            actions: leg_actions,
+            after,
+            headings,
+            capped_at_lap,
+            left_out,
         } = legs_of(&mission, home, &opts)?;
+        if opts.mission.is_none() {
+            for line in left_out {
+                eprintln!("ma-agent: warning: {line}");
+            }
+        }
+        if let Some(lap) = capped_at_lap {
+            eprintln!(
+                "ma-agent: {}: a DO_JUMP repeats for ever: flying until interrupted or lap {lap} (--max-laps)",
+                mission.file.display()
+            );
+        }
+        let laps = leg_actions
+            .iter()
+            .map(|(_, lap)| *lap)
+            .collect::<Vec<u32>>();
         // The estimate is in the local frame, whose origin is the EKF's, not home (ArduPilot
         // sets home again at arming): the legs move by home's local position.
         let legs: Vec<Leg> = {
@@ -290,8 +324,11 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 })
                 .collect()
         };
-        let leg_seqs: Option<Vec<u16>> =
-            vehicle_seq_offset.map(|off| leg_items.iter().map(|&i| (i + off) as u16).collect());
+        let leg_seqs: Option<Vec<u16>> = from_vehicle.then(|| {
+            seqs.iter()
+                .map(|&s| s.min(u16::MAX as u32) as u16)
+                .collect()
+        });
         // Pass-through tables build on a thread of their own while the vehicle arms and
         // takes off; the flight waits for them at most --pass-wait after that.
         let mut pass_later = match (&policy, opts.pass_tables) {
@@ -375,6 +412,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             period,
             journal,
             leg_seqs,
+            (leg_actions, after, headings, laps),
         ))
     };
     let (
@@ -389,6 +427,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         period,
         mut journal,
         leg_seqs,
+        (leg_actions, after, headings, laps),
     ) = tokio::select! {
         r = setup => r?,
         _ = stop.wait_for(|&s| s) => {
@@ -403,6 +442,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 message: "interrupted during set-up".into(),
                 rejected_samples: Default::default(),
                 timings,
+                actions: Vec::new(),
+                laps: 0,
             });
         }
     };
@@ -445,8 +486,18 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         ),
         None => Guidance::pursuit(&lib, legs[skip..].to_vec(), period.as_secs_f64()),
     };
+    let guidance = guidance.with_hold_headings(headings[skip..].to_vec());
     let mut supervisor =
-        crate::supervisor::Supervisor::new(guidance, &lib, skip, n_legs, opts.timeout_s);
+        crate::supervisor::Supervisor::new(guidance, &lib, skip, n_legs, opts.timeout_s)
+            .with_laps(laps.clone());
+    // The DO commands of the legs still to fly, run at their place (`actions`).
+    let mut runner = actions::Actions::new(
+        leg_actions.into_iter().skip(skip).collect(),
+        after,
+        (link.target(), 1),
+        (opts.system_id, opts.component_id),
+    );
+    let lap_of = |leg: usize| laps.get(leg).copied().unwrap_or(1);
     let mut ticks = link.ticks.clone();
     let mut state_rate = StateRate::new(&link, period);
     let t_start = estimate(&link).map_or(0.0, |e| e.t_s);
@@ -521,13 +572,33 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                     if let Some(&next) = leg_seqs.as_ref().and_then(|s| s.get(r.index + 1)) {
                         crate::journal::set_mission_current(&link, next).await;
                     }
-                    link.statustext(&format!("ma-agent: waypoint {} reached", r.index + 1))
-                        .await?;
+                    let lap = lap_of(r.index);
+                    let text = if laps.last().is_some_and(|&l| l > 1) {
+                        format!("ma-agent: waypoint {} reached (lap {lap})", r.index + 1)
+                    } else {
+                        format!("ma-agent: waypoint {} reached", r.index + 1)
+                    };
+                    link.statustext(&text).await?;
                 }
                 Action::Record {
                     estimate: est,
                     output: out,
                 } => {
+                    let acks: Vec<_> = link
+                        .state
+                        .lock()
+                        .expect("state lock")
+                        .acks
+                        .drain(..)
+                        .collect();
+                    let at = actions::Where {
+                        leg: out.leg,
+                        t_s: est.t_s,
+                        distance_m: out.distance_m,
+                    };
+                    if let Some(m) = runner.step(at, &acks, std::time::Instant::now()) {
+                        link.send(&m).await?;
+                    }
                     if let Some(rec) = record.as_mut() {
                         let sp = out.setpoint;
                         rec.row(est.north_m, est.east_m, &format!(
@@ -562,6 +633,15 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     }
     let results = std::mem::take(&mut supervisor.results);
     let t_end = estimate(&link).map_or(t_start, |e| e.t_s);
+    if skip + results.len() == n_legs {
+        finish_actions(&link, &mut runner, n_legs - skip, t_end).await?;
+    }
+    let mut action_reports = std::mem::take(&mut runner.reports);
+    for r in &mut action_reports {
+        if r.leg > 0 {
+            r.leg += skip;
+        }
+    }
     if let Some(rec) = record.take() {
         rec.finish(first_plan.as_ref(), &goals, &opts.policy)?;
     }
@@ -629,7 +709,41 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         message,
         rejected_samples,
         timings,
+        actions: action_reports,
+        laps: results.last().map_or(0, |r| lap_of(r.index)),
     })
+}
+
+/// The mission's end: the DO command after the last waypoint goes out, and the answers
+/// still awaited come in (at most [`actions::ACK_TIMEOUT`]), the vehicle holding its hover.
+async fn finish_actions(
+    link: &Link,
+    runner: &mut actions::Actions,
+    legs: usize,
+    t_s: f64,
+) -> Result<()> {
+    runner.finish(t_s);
+    let until = std::time::Instant::now() + actions::ACK_TIMEOUT + Duration::from_secs(1);
+    while !runner.idle() && std::time::Instant::now() < until {
+        let acks: Vec<_> = link
+            .state
+            .lock()
+            .expect("state lock")
+            .acks
+            .drain(..)
+            .collect();
+        let t = estimate(link).map_or(t_s, |e| e.t_s);
+        let at = actions::Where {
+            leg: legs,
+            t_s: t,
+            distance_m: 0.0,
+        };
+        if let Some(m) = runner.step(at, &acks, std::time::Instant::now()) {
+            link.send(&m).await?;
+        }
+        link.next_message(Duration::from_millis(100)).await;
+    }
+    Ok(())
 }
 
 /// `--skip-unsupported`: a warning for every item left out.

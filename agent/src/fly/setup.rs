@@ -1,8 +1,9 @@
 //! The flight's set-up: the mission as legs, the library for the vehicle met and its
 //! tables (built in the background while the vehicle boots).
 
+use super::actions::Pending;
 use super::FlyOptions;
-use crate::guidance::Leg;
+use crate::guidance::{HeadingGoal, Leg};
 use crate::link::Link;
 use anyhow::{bail, Context, Result};
 use automaton::{Library, Policy, PolicySpec, SolverSettings};
@@ -10,14 +11,63 @@ use missions::{Command, Mission, Position};
 use std::path::PathBuf;
 use std::time::Duration;
 
-/// The mission as legs in metres from home, plus what to do at the end.
-/// A mission as legs: the take-off altitude (if it has a take-off), whether it ends
-/// landing, and the mission item each leg comes from.
+/// A mission as legs in metres from home, in the order flown (`missions::sequence`:
+/// DO_JUMPs unrolled): the take-off altitude (if it has a take-off), whether it ends
+/// landing, and per leg its mission item, lap, DO commands and hold heading.
 pub(super) struct MissionLegs {
     pub(super) legs: Vec<Leg>,
     pub(super) takeoff_alt: Option<f64>,
     pub(super) land_at_end: bool,
-    pub(super) items: Vec<usize>,
+    /// Per leg: the mission number of its navigation item (for MISSION_CURRENT).
+    pub(super) seqs: Vec<u32>,
+    /// Per leg: the DO commands and conditions run while it is flown, and its lap.
+    pub(super) actions: Vec<(Vec<Pending>, u32)>,
+    /// The DO command started when the last leg is reached.
+    pub(super) after: Option<Pending>,
+    /// Per leg: the heading to turn to in hover at its waypoint (CONDITION_YAW).
+    pub(super) headings: Vec<Option<HeadingGoal>>,
+    /// Some(n): a DO_JUMP repeats for ever and the flight stops at lap n (--max-laps).
+    pub(super) capped_at_lap: Option<u32>,
+    /// Items left out with --skip-unsupported, for a warning each.
+    pub(super) left_out: Vec<String>,
+}
+
+impl MissionLegs {
+    fn push(&mut self, leg: Leg, seq: u32, lap: u32, during: Vec<Pending>) {
+        self.legs.push(leg);
+        self.seqs.push(seq);
+        self.actions.push((during, lap));
+        self.headings.push(None);
+    }
+}
+
+/// Points flown around a NAV_LOITER_TURNS circle per turn (pass-through waypoints 45
+/// degrees apart).
+pub const LOITER_POINTS_PER_TURN: usize = 8;
+
+/// A position in metres from home (north, east, altitude up); None for "here".
+fn ned_of(p: Position, home: (f64, f64, f64)) -> (Option<(f64, f64)>, f64) {
+    match p {
+        Position::Global {
+            lat_deg,
+            lon_deg,
+            alt_m,
+            amsl,
+        } => (
+            Some(automaton::frame::ned_from_geo(
+                (home.0, home.1),
+                lat_deg,
+                lon_deg,
+            )),
+            if amsl { alt_m - home.2 } else { alt_m },
+        ),
+        Position::Local {
+            north_m,
+            east_m,
+            alt_m,
+        } => (Some((north_m, east_m)), alt_m),
+        Position::None { alt_m } => (None, alt_m),
+    }
 }
 
 pub(super) fn legs_of(
@@ -25,31 +75,37 @@ pub(super) fn legs_of(
     home: (f64, f64, f64),
     opts: &FlyOptions,
 ) -> Result<MissionLegs> {
-    let mut legs = Vec::new();
-    // The mission item each leg comes from (for the vehicle's MISSION_CURRENT).
-    let mut items = Vec::new();
-    let mut takeoff_alt = None;
-    let mut land_at_end = false;
     let file = mission.file.display();
-    for (index, it) in mission.items.iter().enumerate() {
-        let (n, e, alt) = match it.position {
-            Position::Global {
-                lat_deg,
-                lon_deg,
-                alt_m,
-                amsl,
-            } => {
-                let (n, e) = automaton::frame::ned_from_geo((home.0, home.1), lat_deg, lon_deg);
-                (Some(n), Some(e), if amsl { alt_m - home.2 } else { alt_m })
-            }
-            Position::Local {
-                north_m,
-                east_m,
-                alt_m,
-            } => (Some(north_m), Some(east_m), alt_m),
-            Position::None { alt_m } => (None, None, alt_m),
-        };
-        if let (Some(n), Some(e)) = (n, e) {
+    let seq = missions::sequence(mission, opts.max_laps)?;
+    let mut out = MissionLegs {
+        legs: Vec::new(),
+        takeoff_alt: None,
+        land_at_end: false,
+        seqs: Vec::new(),
+        actions: Vec::new(),
+        after: None,
+        headings: Vec::new(),
+        capped_at_lap: seq.capped_at_lap,
+        left_out: Vec::new(),
+    };
+    let pending = |k: usize| {
+        let it = &mission.items[k];
+        Pending {
+            seq: it.seq,
+            command: it.command,
+            origin: it.origin.clone(),
+        }
+    };
+    // Where RTL returns to (DO_SET_HOME moves it), and DO commands of steps without a leg
+    // of their own (a take-off's), carried to the next leg.
+    let mut rtl_to = (0.0, 0.0);
+    let mut carried: Vec<Pending> = Vec::new();
+    let mut ended = false;
+    let mut ended_at_last = false;
+    for (si, step) in seq.steps.iter().enumerate() {
+        let it = &mission.items[step.nav];
+        let (ne, alt) = ned_of(it.position, home);
+        if let Some((n, e)) = ne {
             if n.hypot(e) > opts.max_range_m {
                 bail!(
                     "{file}: {}: the waypoint is {:.0} m from home, beyond --max-range {:.0} m",
@@ -59,71 +115,181 @@ pub(super) fn legs_of(
                 );
             }
         }
-        match it.command {
-            Command::Takeoff => takeoff_alt = Some(alt),
-            Command::Waypoint { hold_s, radius_m } => {
-                items.push(index);
-                legs.push(Leg {
-                    north_m: n.expect("waypoints have positions"),
-                    east_m: e.expect("waypoints have positions"),
-                    alt_m: alt,
-                    radius_m: radius_m.unwrap_or(opts.radius_m).max(opts.radius_m),
-                    hold_s,
-                    pass_through: !opts.stop_at_waypoints,
-                });
-            }
-            Command::LoiterTime { time_s } => {
-                items.push(index);
-                legs.push(Leg {
-                    north_m: n.expect("loiters have positions"),
-                    east_m: e.expect("loiters have positions"),
-                    alt_m: alt,
-                    radius_m: opts.radius_m,
-                    hold_s: time_s,
-                    pass_through: false,
-                });
-            }
-            Command::Land => {
-                if let (Some(n), Some(e)) = (n, e) {
-                    let alt = legs.last().map_or(10.0, |l: &Leg| l.alt_m);
-                    items.push(index);
-                    legs.push(Leg {
-                        north_m: n,
-                        east_m: e,
-                        alt_m: alt,
-                        radius_m: opts.radius_m,
-                        hold_s: 0.0,
-                        pass_through: false,
+        let mut during = std::mem::take(&mut carried);
+        let mut heading = None;
+        for &k in &step.during {
+            let d = &mission.items[k];
+            match d.command {
+                Command::ChangeSpeed { .. } if opts.skip_unsupported => {
+                    out.left_out.push(format!(
+                        "{file}: {}: command 178 (DO_CHANGE_SPEED) is not flown (--skip-unsupported): the legs keep the library's speed",
+                        d.origin
+                    ));
+                    continue;
+                }
+                Command::ChangeSpeed { .. } => bail!(
+                    "{file}: {}: DO_CHANGE_SPEED (178) is not flown yet: fly the whole mission at one speed with --max-speed, or --skip-unsupported",
+                    d.origin
+                ),
+                Command::ConditionYaw {
+                    angle_deg,
+                    rate_deg_s,
+                    direction,
+                    relative,
+                } => {
+                    let sign = if relative && direction < 0 { -1.0 } else { 1.0 };
+                    heading = Some(HeadingGoal {
+                        angle_rad: sign * angle_deg.to_radians(),
+                        relative,
+                        rate_rad_s: (rate_deg_s > 0.0).then(|| rate_deg_s.to_radians()),
                     });
                 }
-                land_at_end = true;
-                break;
+                Command::SetHome { .. } => {
+                    rtl_to = match missions::command::set_home_point(d, mission.home) {
+                        Some(p) => automaton::frame::ned_from_geo((home.0, home.1), p.lat_deg, p.lon_deg),
+                        // "Here": where the vehicle is when it runs, on the way to this leg.
+                        None => out.legs.last().map_or((0.0, 0.0), |l: &Leg| (l.north_m, l.east_m)),
+                    };
+                }
+                _ => {}
+            }
+            during.push(pending(k));
+        }
+        let last = out.legs.last().copied();
+        let here = last.map_or((rtl_to.0, rtl_to.1), |l| (l.north_m, l.east_m));
+        let prev_alt = last.map_or(opts_default_alt(out.takeoff_alt), |l| l.alt_m);
+        let leg = |(n, e): (f64, f64), alt_m: f64, hold_s: f64, pass_through: bool| Leg {
+            north_m: n,
+            east_m: e,
+            alt_m,
+            radius_m: opts.radius_m,
+            hold_s,
+            pass_through,
+        };
+        let before = out.legs.len();
+        let position = || ne.ok_or_else(|| anyhow::anyhow!("{file}: {}: no position", it.origin));
+        match it.command {
+            Command::Takeoff if out.legs.is_empty() => {
+                out.takeoff_alt = Some(alt);
+                carried = during;
+                continue;
+            }
+            // A take-off in the air climbs where the vehicle is.
+            Command::Takeoff => out.push(leg(here, alt, 0.0, false), it.seq, step.lap, during),
+            Command::Waypoint { hold_s, radius_m } => {
+                let mut l = leg(position()?, alt, hold_s, !opts.stop_at_waypoints);
+                l.radius_m = radius_m.unwrap_or(opts.radius_m).max(opts.radius_m);
+                out.push(l, it.seq, step.lap, during);
+            }
+            Command::LoiterTime { time_s } => out.push(
+                leg(position()?, alt, time_s, false),
+                it.seq,
+                step.lap,
+                during,
+            ),
+            Command::LoiterToAlt => {
+                out.push(leg(position()?, alt, 0.0, false), it.seq, step.lap, during)
+            }
+            // Until the mission is interrupted (Ctrl-C, --timeout) or the pilot takes over.
+            Command::LoiterUnlimited => out.push(
+                leg(position()?, alt, f64::INFINITY, false),
+                it.seq,
+                step.lap,
+                during,
+            ),
+            Command::LoiterTurns {
+                turns,
+                radius_m,
+                ccw,
+            } => {
+                let c = position()?;
+                for (k, p) in loiter_points(c, here, radius_m, turns, ccw)
+                    .into_iter()
+                    .enumerate()
+                {
+                    let d = if k == 0 {
+                        std::mem::take(&mut during)
+                    } else {
+                        Vec::new()
+                    };
+                    out.push(
+                        leg(p, alt, 0.0, !opts.stop_at_waypoints),
+                        it.seq,
+                        step.lap,
+                        d,
+                    );
+                }
+            }
+            // NAV_DELAY: hover where the vehicle is.
+            Command::Delay { time_s } => {
+                out.push(leg(here, prev_alt, time_s, false), it.seq, step.lap, during)
+            }
+            Command::Land => {
+                let p = ne.unwrap_or(here);
+                out.push(leg(p, prev_alt, 0.0, false), it.seq, step.lap, during);
+                out.land_at_end = true;
+                ended = true;
             }
             Command::ReturnToLaunch => {
-                let alt = legs.last().map_or(10.0, |l: &Leg| l.alt_m);
-                items.push(index);
-                legs.push(Leg {
-                    north_m: 0.0,
-                    east_m: 0.0,
-                    alt_m: alt,
-                    radius_m: opts.radius_m,
-                    hold_s: 0.0,
-                    pass_through: false,
-                });
-                land_at_end = true;
-                break;
+                out.push(leg(rtl_to, prev_alt, 0.0, false), it.seq, step.lap, during);
+                out.land_at_end = true;
+                ended = true;
             }
+            other => bail!(
+                "{file}: {}: {other:?} is not a navigation command",
+                it.origin
+            ),
+        }
+        // A leg whose hold is where the vehicle is (NAV_DELAY) ends the one before in
+        // hover; a CONDITION_YAW turns the nose in hover at the step's last leg.
+        if matches!(it.command, Command::Delay { .. }) && before > 0 {
+            out.legs[before - 1].pass_through = false;
+        }
+        if let (Some(h), Some(slot)) = (heading, out.headings.last_mut()) {
+            *slot = Some(h);
+            out.legs.last_mut().expect("a leg").pass_through = false;
+        }
+        if ended {
+            ended_at_last = si + 1 == seq.steps.len();
+            break;
         }
     }
-    if legs.is_empty() {
+    if out.legs.is_empty() {
         bail!("{file}: no waypoint to fly");
     }
-    Ok(MissionLegs {
-        legs,
-        takeoff_alt,
-        land_at_end,
-        items,
-    })
+    // The DO command after the last navigation item, unless a landing ended the flight
+    // before it.
+    if !ended || ended_at_last {
+        out.after = seq.after.map(pending);
+    }
+    Ok(out)
+}
+
+/// The altitude of a leg with no position before any other: the take-off's, else 10 m.
+fn opts_default_alt(takeoff_alt: Option<f64>) -> f64 {
+    takeoff_alt.unwrap_or(10.0)
+}
+
+/// Pass-through points around a circle of `radius_m` about `center` for `turns` turns,
+/// starting at the edge nearest `from` (ArduCopter flies to the circle's edge first),
+/// clockwise seen from above unless `ccw`; at least one point.
+pub fn loiter_points(
+    center: (f64, f64),
+    from: (f64, f64),
+    radius_m: f64,
+    turns: f64,
+    ccw: bool,
+) -> Vec<(f64, f64)> {
+    let start = (from.1 - center.1).atan2(from.0 - center.0);
+    let start = if start.is_finite() { start } else { 0.0 };
+    let steps = (turns * LOITER_POINTS_PER_TURN as f64).round().max(0.0) as usize;
+    let dir = if ccw { -1.0 } else { 1.0 };
+    (0..=steps)
+        .map(|k| {
+            let a = start + dir * k as f64 * std::f64::consts::TAU / LOITER_POINTS_PER_TURN as f64;
+            (center.0 + radius_m * a.cos(), center.1 + radius_m * a.sin())
+        })
+        .collect()
 }
 
 fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
@@ -169,6 +335,22 @@ fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
     Ok((lib, Some(policy)))
 }
 
+/// Where a file mission's legs are measured from before the vehicle's home is known: the
+/// mission's home, else its first global position.
+pub(super) fn file_home(m: &Mission) -> (f64, f64, f64) {
+    m.home
+        .map(|h| (h.lat_deg, h.lon_deg, h.alt_amsl_m))
+        .or_else(|| {
+            m.items.iter().find_map(|it| match it.position {
+                Position::Global {
+                    lat_deg, lon_deg, ..
+                } => Some((lat_deg, lon_deg, 0.0)),
+                _ => None,
+            })
+        })
+        .unwrap_or((0.0, 0.0, 0.0))
+}
+
 /// Builds (or loads from the cache) the tables of `o`'s library in the background: the
 /// hover table, then, for a file mission, the pass-through family members it needs, from
 /// the mission's own home (or first waypoint). With `members_first` (the bundled
@@ -182,20 +364,8 @@ pub(super) fn build_tables(
     file_mission: Option<&Mission>,
     members_first: bool,
 ) -> tokio::task::JoinHandle<Result<(Library, Option<Policy>)>> {
-    let prelim_legs = file_mission.and_then(|m| {
-        let home = m
-            .home
-            .map(|h| (h.lat_deg, h.lon_deg, h.alt_amsl_m))
-            .or_else(|| {
-                m.items.iter().find_map(|it| match it.position {
-                    Position::Global {
-                        lat_deg, lon_deg, ..
-                    } => Some((lat_deg, lon_deg, 0.0)),
-                    _ => None,
-                })
-            })?;
-        legs_of(m, home, &o).ok().map(|ml| ml.legs)
-    });
+    let prelim_legs =
+        file_mission.and_then(|m| legs_of(m, file_home(m), &o).ok().map(|ml| ml.legs));
     tokio::task::spawn_blocking(move || {
         let (lib, policy) = load_policy(&o)?;
         if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)

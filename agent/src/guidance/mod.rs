@@ -210,6 +210,44 @@ pub struct Guidance<'a> {
     capture: capture::CaptureWatch,
     /// Waypoints captured by the fallback so far.
     captures: usize,
+    /// Per leg: the heading to turn to in hover at its waypoint (CONDITION_YAW, see
+    /// [`Guidance::with_hold_headings`]).
+    hold_headings: Vec<Option<HeadingGoal>>,
+    /// The hold's heading target, rad, and turn rate, rad/s, once resolved at the waypoint.
+    hold_heading: Option<(f64, f64)>,
+}
+
+/// A heading to turn to in hover at a waypoint: a mission's CONDITION_YAW. ArduCopter
+/// turns the nose while it flies the leg; the table's primitives fly with their own
+/// heading, so the turn is made where the leg ends, in hover, and the hold lasts until
+/// the nose is within [`HEADING_REACHED_RAD`] of it (ArduPilot's `reached_fixed_yaw`
+/// tolerance), and at least the leg's hold time. It turns the shorter way.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeadingGoal {
+    /// Clockwise from north, or from the heading at the waypoint when `relative` (then
+    /// negative turns counter-clockwise).
+    pub angle_rad: f64,
+    pub relative: bool,
+    /// None: [`HOLD_TURN_RATE_MAX`] or the library's fastest turn, whichever is slower.
+    pub rate_rad_s: Option<f64>,
+}
+
+/// Heading error within which a hold's heading is reached (2 degrees, ArduCopter's
+/// `AutoYaw::reached_fixed_yaw`).
+pub const HEADING_REACHED_RAD: f64 = 2.0 * std::f64::consts::PI / 180.0;
+/// Fastest turn in a hold, rad/s (ArduCopter's AUTO_YAW_SLEW_RATE, 60 deg/s).
+pub const HOLD_TURN_RATE_MAX: f64 = std::f64::consts::PI / 3.0;
+/// Turn rate per rad of heading error in a hold, 1/s.
+const HOLD_HEADING_GAIN: f64 = 1.5;
+
+/// The turn rate toward `target_rad` from `heading_rad` at most `rate_rad_s`, and whether
+/// the heading is reached.
+pub fn heading_hold(heading_rad: f64, target_rad: f64, rate_rad_s: f64) -> (f64, bool) {
+    let err = automaton::frame::wrap_pi(target_rad - heading_rad);
+    (
+        (HOLD_HEADING_GAIN * err).clamp(-rate_rad_s, rate_rad_s),
+        err.abs() < HEADING_REACHED_RAD,
+    )
 }
 
 /// Longest gap between two estimates over which the path is taken as straight, s (20 Hz
@@ -322,7 +360,16 @@ impl<'a> Guidance<'a> {
             last_pos: None,
             capture: capture::CaptureWatch::default(),
             captures: 0,
+            hold_headings: Vec::new(),
+            hold_heading: None,
         }
+    }
+
+    /// Headings to turn to in hover at the waypoints, one per leg ([`HeadingGoal`]): a leg
+    /// with one ends in hover.
+    pub fn with_hold_headings(mut self, headings: Vec<Option<HeadingGoal>>) -> Self {
+        self.hold_headings = headings;
+        self
     }
 
     /// How many waypoints the capture fallback ([`capture`]) has taken so far.
@@ -405,7 +452,18 @@ impl<'a> Guidance<'a> {
             error_m: d,
             captured,
         };
-        if leg.hold_s > 0.0 {
+        let heading = self.hold_headings.get(self.leg).copied().flatten();
+        if leg.hold_s > 0.0 || heading.is_some() {
+            self.hold_heading = heading.map(|g| {
+                let target = if g.relative {
+                    est.heading_rad + g.angle_rad
+                } else {
+                    g.angle_rad
+                };
+                let fastest = self.lib.trims.iter().map(|t| t.r.abs()).fold(0.0, f64::max);
+                let rate = g.rate_rad_s.unwrap_or(HOLD_TURN_RATE_MAX.min(fastest));
+                (target, if rate > 0.0 { rate } else { HOLD_TURN_RATE_MAX })
+            });
             self.phase = Phase::Holding {
                 until_s: est.t_s + leg.hold_s,
             };
@@ -423,14 +481,18 @@ impl<'a> Guidance<'a> {
 
     /// Hover at a reached waypoint until the hold ends, then the next leg.
     fn hold(&mut self, est: &Estimate, d: f64, until_s: f64) -> Output {
-        if est.t_s < until_s {
+        let (r_rad_s, aligned) = match self.hold_heading {
+            Some((target, rate)) => heading_hold(est.heading_rad, target, rate),
+            None => (0.0, true),
+        };
+        if est.t_s < until_s || !aligned {
             let alt_m = self.legs[self.leg].alt_m;
             return Output {
                 setpoint: Setpoint {
                     u_m_s: 0.0,
                     v_m_s: 0.0,
                     alt_m,
-                    r_rad_s: 0.0,
+                    r_rad_s,
                 },
                 activity: Activity::Holding { until_s },
                 leg: self.leg,
@@ -441,6 +503,7 @@ impl<'a> Guidance<'a> {
             };
         }
         self.phase = Phase::Coast;
+        self.hold_heading = None;
         self.leg += 1;
         self.leg_start = None;
         self.guard.clear();
@@ -499,7 +562,10 @@ impl<'a> Guidance<'a> {
     /// Whether leg `k` is passed through: flagged so, no hold, not the last.
     fn leg_passes(&self, k: usize) -> bool {
         let leg = &self.legs[k];
-        leg.pass_through && leg.hold_s <= 0.0 && k + 1 < self.legs.len()
+        leg.pass_through
+            && leg.hold_s <= 0.0
+            && self.hold_headings.get(k).is_none_or(Option::is_none)
+            && k + 1 < self.legs.len()
     }
 
     fn trim_setpoint(&self, q: usize, alt_m: f64) -> Setpoint {

@@ -420,7 +420,7 @@ impl Vehicle {
                 None if !self.position_ok() => MAV_RESULT_FAILED,
                 None => MAV_RESULT_UNSUPPORTED,
             },
-            _ => MAV_RESULT_UNSUPPORTED,
+            c => self.payload.command(c, p).unwrap_or(MAV_RESULT_UNSUPPORTED),
         };
         Some(r)
     }

@@ -23,6 +23,7 @@ mod command;
 mod guided;
 mod nav;
 pub mod params;
+pub mod payload;
 pub mod telemetry;
 
 use crate::autopilot::{Gains, VelocityCommand, VelocityController};
@@ -258,6 +259,8 @@ pub struct Vehicle {
     ap: VelocityController,
     pub params: params::Params,
     pub missions: Missions,
+    /// Servo, relay and camera state the mission's payload commands set.
+    pub payload: payload::Payload,
     pub mode: Mode,
     pub armed: bool,
     /// Motor interlock (true: rotor allowed to run).
@@ -334,6 +337,7 @@ impl Vehicle {
             ap: VelocityController::new(cfg.gains),
             params: params::Params::default(),
             missions,
+            payload: Default::default(),
             mode: if airborne {
                 Mode::Guided
             } else {

@@ -16,10 +16,11 @@ pub mod id {
     pub use ma_link::message_id::{
         ATTITUDE, AUTOPILOT_VERSION, BATTERY_STATUS, EKF_STATUS_REPORT, EXTENDED_SYS_STATE,
         GLOBAL_POSITION_INT, GPS_RAW_INT, HEARTBEAT, HOME_POSITION, LOCAL_POSITION_NED,
-        MISSION_CURRENT, POSITION_TARGET_LOCAL_NED, RC_CHANNELS, SYSTEM_TIME, SYS_STATUS, VFR_HUD,
+        MISSION_CURRENT, POSITION_TARGET_LOCAL_NED, RC_CHANNELS, SERVO_OUTPUT_RAW, SYSTEM_TIME,
+        SYS_STATUS, VFR_HUD,
     };
     /// Every message this vehicle can stream (a SET_MESSAGE_INTERVAL for another is FAILED).
-    pub const STREAMABLE: [u32; 16] = [
+    pub const STREAMABLE: [u32; 17] = [
         HEARTBEAT,
         SYS_STATUS,
         SYSTEM_TIME,
@@ -36,6 +37,7 @@ pub mod id {
         EKF_STATUS_REPORT,
         HOME_POSITION,
         EXTENDED_SYS_STATE,
+        SERVO_OUTPUT_RAW,
     ];
 }
 
@@ -52,7 +54,8 @@ pub fn group(stream: u8) -> &'static [u32] {
             POSITION_TARGET_LOCAL_NED,
             EXTENDED_SYS_STATE,
         ],
-        3 => &[RC_CHANNELS],
+        // RC_CHANNELS group: ArduPilot sends SERVO_OUTPUT_RAW with RC_CHANNELS (MSG_SERVO_OUTPUT_RAW in STREAM_RC_CHANNELS).
+        3 => &[SERVO_OUTPUT_RAW, RC_CHANNELS],
         6 => &[GLOBAL_POSITION_INT, LOCAL_POSITION_NED],
         10 => &[ATTITUDE],
         11 => &[VFR_HUD],
@@ -443,6 +446,7 @@ impl Vehicle {
                     ..Default::default()
                 })
             }
+            id::SERVO_OUTPUT_RAW => self.payload.servo_output_raw(t.wrapping_mul(1000)),
             id::EXTENDED_SYS_STATE => MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
                 vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
                 landed_state: match self.landed() {

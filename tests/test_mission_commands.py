@@ -1,0 +1,102 @@
+"""Issue 25: a mission's DO commands reach the autopilot at their place in the sequence, as
+ArduPilot's AUTO runs them, and DO_JUMP repeats the circuit.
+
+`missions/circuit.waypoints` (Mission Planner's layout): take-off, a 20 m square whose
+second leg sets servo 9 to 1900 us and third takes a picture, servo 9 back to 1100 us
+before a DO_JUMP that flies the square once more, then home and relay 0 on. A pymavlink
+ground station on another link watches the vehicle's own SERVO_OUTPUT_RAW and position:
+servo 9 must change between the right waypoints, on both laps, on the bundled simulator
+and on ArduPilot's SITL alike, and every command must be acknowledged."""
+import json
+import math
+import subprocess
+import time
+
+import pytest
+
+import ardupilot
+from conftest import ROOT, binary
+from groundstation import M, Sim
+from vehicles import VEHICLES, require_sitl
+
+CIRCUIT = ROOT / "missions" / "circuit.waypoints"
+HOME = (-35.363262, 149.165237)
+# The legs flown, in order (north, east from home, m): the square twice (DO_JUMP), home.
+FLOWN = [(20, 0), (20, 20), (0, 20)] * 2 + [(0, 0)]
+# Servo 9 as it must read on the leg to each waypoint (the leg after the one reached).
+SERVO9_ON_LEG = {1: 1900, 3: 1100, 4: 1900, 6: 1100}
+
+
+def closest_approaches(track, points, near_m=3.0):
+    """The vehicle time of the closest approach to each point in turn: the first time
+    within `near_m` after the previous one, then the least distance while it lasts."""
+    times, i = [], 0
+    for (n, e) in points:
+        while i < len(track) and math.hypot(track[i][1] - n, track[i][2] - e) > near_m:
+            i += 1
+        if i == len(track):
+            break
+        best = i
+        while i < len(track) and math.hypot(track[i][1] - n, track[i][2] - e) <= near_m:
+            if math.hypot(track[i][1] - n, track[i][2] - e) < math.hypot(track[best][1] - n, track[best][2] - e):
+                best = i
+            i += 1
+        times.append(track[best][0])
+    return times
+
+
+def vehicle(kind):
+    if kind == "xcell-sim":
+        return Sim(binary("xcell-sim"), "--airborne", "0,0,10,0,0", speedup=10.0), 0
+    require_sitl()
+    return ardupilot.Sitl(), 2
+
+
+@pytest.mark.parametrize("kind", VEHICLES)
+def test_do_commands_reach_the_autopilot_between_the_right_waypoints(kind):
+    v, port_offset = vehicle(kind)
+    try:
+        v.wait_sim(1.0) if kind == "xcell-sim" else v.wait_ekf()
+        # The ground station watches the servo outputs and the position at 10 Hz.
+        for msg_id in (M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT):
+            v.m.mav.command_long_send(1, 1, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, 100_000, 0, 0, 0, 0, 0)
+        cmd = [str(binary("ma-agent")), "fly", str(CIRCUIT), "--connect", f"tcp:127.0.0.1:{v.port + port_offset}",
+               "--json", "--restart", "--no-pass-tables"]
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        track, servo9 = [], []
+        deadline = time.time() + 900
+        while proc.poll() is None and time.time() < deadline:
+            msg = v.m.recv_match(type=["GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW"], blocking=True, timeout=0.5)
+            if msg is None:
+                continue
+            if msg.get_type() == "GLOBAL_POSITION_INT":
+                n, e = ardupilot.ned_from_geo(*HOME, msg.lat / 1e7, msg.lon / 1e7)
+                track.append((msg.time_boot_ms / 1000.0, n, e))
+            elif not servo9 or servo9[-1][1] != msg.servo9_raw:
+                servo9.append((msg.time_usec / 1e6, msg.servo9_raw))
+        out, err = proc.communicate(timeout=60)
+        assert out.strip(), f"no summary (exit {proc.returncode}):\n{err[-4000:]}"
+        s = json.loads(out)
+        assert s["reached"] and len(s["waypoints"]) == len(FLOWN), (s, err[-3000:])
+        assert s["laps"] == 2 and "(lap 2)" in err, err[-3000:]
+        # Every command acknowledged, each at its leg: servo, camera, servo on each lap,
+        # the relay after the last waypoint.
+        got = [(a["name"], a["leg"], a["lap"], a["result"]) for a in s["actions"]]
+        ok = "MAV_RESULT_ACCEPTED"
+        assert got == [("DO_SET_SERVO", 2, 1, ok), ("DO_DIGICAM_CONTROL", 3, 1, ok), ("DO_SET_SERVO", 4, 2, ok),
+                       ("DO_SET_SERVO", 5, 2, ok), ("DO_DIGICAM_CONTROL", 6, 2, ok), ("DO_SET_SERVO", 7, 2, ok),
+                       ("DO_SET_RELAY", 0, 2, ok)], got
+        # What the ground station saw: servo 9 changed on the leg after the right waypoint.
+        passed = closest_approaches(track, FLOWN)
+        assert len(passed) == len(FLOWN), (passed, track[-5:])
+        changes = [(t, pwm) for t, pwm in servo9 if pwm in (1100, 1900)]
+        assert [pwm for _, pwm in changes] == [1900, 1100, 1900, 1100], servo9
+        for (t, pwm), (leg, want) in zip(changes, sorted(SERVO9_ON_LEG.items())):
+            assert pwm == want
+            # After the closest approach to waypoint `leg` (the agent reaches a waypoint
+            # on entering its radius, a little before), before the next one.
+            assert passed[leg - 1] - 1.0 <= t <= passed[leg], (leg, t, passed)
+        print(f"\n{kind}: circuit {s['flight_time_s']:.2f} s, servo 9 at "
+              f"{[round(t - passed[0], 2) for t, _ in changes]} s after the first waypoint")
+    finally:
+        v.close()
