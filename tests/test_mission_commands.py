@@ -27,21 +27,18 @@ FLOWN = [(20, 0), (20, 20), (0, 20)] * 2 + [(0, 0)]
 SERVO9_ON_LEG = {1: 1900, 3: 1100, 4: 1900, 6: 1100}
 
 
-def closest_approaches(track, points, near_m=3.0):
-    """The vehicle time of the closest approach to each point in turn: the first time
-    within `near_m` after the previous one, then the least distance while it lasts."""
+def arrivals(track, points, within_m=1.0):
+    """The vehicle time at which the track first comes within `within_m` of each point in
+    turn (each after the previous one): where the agent reaches the waypoint. (Not the
+    closest approach: at a corner the vehicle stops, turns on the spot and creeps on for a
+    second or two before it leaves.)"""
     times, i = [], 0
     for (n, e) in points:
-        while i < len(track) and math.hypot(track[i][1] - n, track[i][2] - e) > near_m:
+        while i < len(track) and math.hypot(track[i][1] - n, track[i][2] - e) > within_m:
             i += 1
         if i == len(track):
             break
-        best = i
-        while i < len(track) and math.hypot(track[i][1] - n, track[i][2] - e) <= near_m:
-            if math.hypot(track[i][1] - n, track[i][2] - e) < math.hypot(track[best][1] - n, track[best][2] - e):
-                best = i
-            i += 1
-        times.append(track[best][0])
+        times.append(track[i][0])
     return times
 
 
@@ -87,15 +84,15 @@ def test_do_commands_reach_the_autopilot_between_the_right_waypoints(kind):
                        ("DO_SET_SERVO", 5, 2, ok), ("DO_DIGICAM_CONTROL", 6, 2, ok), ("DO_SET_SERVO", 7, 2, ok),
                        ("DO_SET_RELAY", 0, 2, ok)], got
         # What the ground station saw: servo 9 changed on the leg after the right waypoint.
-        passed = closest_approaches(track, FLOWN)
+        passed = arrivals(track, FLOWN)
         assert len(passed) == len(FLOWN), (passed, track[-5:])
         changes = [(t, pwm) for t, pwm in servo9 if pwm in (1100, 1900)]
         assert [pwm for _, pwm in changes] == [1900, 1100, 1900, 1100], servo9
         for (t, pwm), (leg, want) in zip(changes, sorted(SERVO9_ON_LEG.items())):
             assert pwm == want
-            # After the closest approach to waypoint `leg` (the agent reaches a waypoint
-            # on entering its radius, a little before), before the next one.
-            assert passed[leg - 1] - 1.0 <= t <= passed[leg], (leg, t, passed)
+            # After the vehicle came within 1 m of waypoint `leg` (the agent reaches it
+            # at 0.5 m; both streams are sampled at 10 Hz), before the next one.
+            assert passed[leg - 1] - 0.2 <= t <= passed[leg], (leg, t, passed)
         print(f"\n{kind}: circuit {s['flight_time_s']:.2f} s, servo 9 at "
               f"{[round(t - passed[0], 2) for t, _ in changes]} s after the first waypoint")
     finally:

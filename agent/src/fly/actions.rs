@@ -154,9 +154,7 @@ impl Actions {
             }
         }
         loop {
-            let Some(p) = self.head_item().cloned() else {
-                return None;
-            };
+            let p = self.head_item().cloned()?;
             let since = *self.head_since_s.get_or_insert(at.t_s);
             match p.command {
                 Command::ConditionDelay { time_s } => {
