@@ -45,15 +45,20 @@ def _port_free(port):
 
 
 def free_instance():
-    """An instance number whose three TCP ports (5760, 5762, 5763 + 10 I) are all free,
-    starting from one chosen by the process id so that parallel workers rarely collide."""
-    start = 1 + (os.getpid() % 40)
-    for k in range(60):
-        i = 1 + (start + k) % 60
+    """An instance number whose three TCP ports (5760, 5762, 5763 + 10 I) are all free.
+    Each pytest-xdist worker searches its own block of instances (gw0: 1-19, gw1: 20-38,
+    ...), so that two workers never pick the same one between the probe and the bind;
+    inside a block the search starts from the process id."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    block = int(worker[2:]) % 3 if worker[2:].isdigit() else 0
+    first, size = 1 + 19 * block, 19
+    start = os.getpid() % size
+    for k in range(size):
+        i = first + (start + k) % size
         base = 5760 + 10 * i
         if all(_port_free(base + d) for d in (0, 2, 3)):
             return i
-    raise RuntimeError("no free SITL instance (ports 5770-6360 all busy)")
+    raise RuntimeError(f"no free SITL instance in {first}-{first + size - 1} (their TCP ports are busy)")
 
 
 class Sitl(Sim):

@@ -136,7 +136,7 @@ def test_max_speed_is_never_exceeded_and_costs_time(tmp_path):
 def test_bad_missions_are_refused_before_take_off(tmp_path):
     bad = tmp_path / "bad.waypoints"
     bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584\t1\n"
-                   "1\t0\t3\t183\t0\t0\t0\t0\t0\t0\t0\t1\n")
+                   "1\t0\t3\t113\t0\t0\t0\t0\t0\t0\t0\t1\n")
     # RUST_BACKTRACE=1, as on many developers' machines: still one line, no stack trace.
     env = {**os.environ, "RUST_BACKTRACE": "1"}
     proc = subprocess.run([str(binary("ma-agent")), "fly", str(bad)], capture_output=True, text=True, timeout=60,
@@ -144,7 +144,7 @@ def test_bad_missions_are_refused_before_take_off(tmp_path):
     assert proc.returncode == 1
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "backtrace" not in proc.stderr, proc.stderr
-    assert lines[0].startswith("ma-agent: error: " + str(bad) + ": line 3: command 183 is not supported"), lines
+    assert lines[0].startswith("ma-agent: error: " + str(bad) + ": line 3: command 113 is not supported"), lines
     far = tmp_path / "far.waypoints"
     far.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t-35.363262\t149.165237\t584\t1\n"
                    "1\t0\t3\t16\t0\t0\t0\t0\t-35.0\t149.165237\t10\t1\n")

@@ -275,7 +275,7 @@ def test_arming_and_takeoff_refusals_carry_the_right_result(sim):
     assert sim.set_mode("STABILIZE") == M.MAV_RESULT_ACCEPTED
     assert sim.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 10) == M.MAV_RESULT_FAILED
     # A command the vehicle does not implement.
-    assert sim.command(M.MAV_CMD_DO_SET_CAM_TRIGG_DIST, 5) == M.MAV_RESULT_UNSUPPORTED
+    assert sim.command(M.MAV_CMD_SET_CAMERA_ZOOM, 1, 50) == M.MAV_RESULT_UNSUPPORTED
     # An unknown mode number.
     assert sim.command(M.MAV_CMD_DO_SET_MODE, 1, 99) == M.MAV_RESULT_FAILED
     # Now fly, and refuse a disarm in flight without force.

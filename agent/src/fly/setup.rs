@@ -224,9 +224,13 @@ pub(super) fn legs_of(
             Command::Delay { time_s } => {
                 out.push(leg(here, prev_alt, time_s, false), it.seq, step.lap, during)
             }
+            // NAV_LAND at lat/lon 0 lands where the vehicle is: no leg of its own, unless
+            // DO commands run on it (or nothing was flown before it).
             Command::Land => {
-                let p = ne.unwrap_or(here);
-                out.push(leg(p, prev_alt, 0.0, false), it.seq, step.lap, during);
+                if ne.is_some() || !during.is_empty() || out.legs.is_empty() {
+                    let p = ne.unwrap_or(here);
+                    out.push(leg(p, prev_alt, 0.0, false), it.seq, step.lap, during);
+                }
                 out.land_at_end = true;
                 ended = true;
             }
