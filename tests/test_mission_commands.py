@@ -97,3 +97,59 @@ def test_do_commands_reach_the_autopilot_between_the_right_waypoints(kind):
               f"{[round(t - passed[0], 2) for t, _ in changes]} s after the first waypoint")
     finally:
         v.close()
+
+
+@pytest.mark.parametrize("kind", VEHICLES)
+def test_an_unlimited_loiter_holds_until_the_ground_station_sets_the_next_item(kind):
+    """NAV_LOITER_UNLIM in a mission a ground station uploaded: the agent (`--from-vehicle`)
+    hovers there until the ground station sets the next item current (MISSION_SET_CURRENT,
+    as QGroundControl's "continue from here"), then flies the rest, as AUTO would."""
+    v, port_offset = vehicle(kind)
+    try:
+        if kind == "xcell-sim":
+            v.wait_sim(1.0)
+        else:
+            v.takeoff(10.0)
+        v.m.mav.command_long_send(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0)
+        home = v.recv("HOME_POSITION", 5.0)
+        assert home is not None
+        lat0, lon0 = home.latitude / 1e7, home.longitude / 1e7
+        r = 6378137.0
+
+        def at(n, e):
+            return (int(round((lat0 + math.degrees(n / r)) * 1e7)),
+                    int(round((lon0 + math.degrees(e / (r * math.cos(math.radians(lat0))))) * 1e7)))
+
+        loiter = (12.0, 12.0)
+        items = [dict(frame=0, command=16, x=home.latitude, y=home.longitude, z=home.altitude / 1000.0)]
+        for cmd, (n, e) in ((16, (12.0, 0.0)), (17, loiter), (16, (0.0, 12.0))):
+            x, y = at(n, e)
+            items.append(dict(frame=3, command=cmd, x=x, y=y, z=10.0))
+        assert v.upload(items) == M.MAV_MISSION_ACCEPTED
+        proc = subprocess.Popen([str(binary("ma-agent")), "fly", "--from-vehicle", "--connect",
+                                 f"tcp:127.0.0.1:{v.port + port_offset}", "--json", "--restart"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        held_from, released_at = None, None
+        deadline = time.time() + 900
+        while proc.poll() is None and time.time() < deadline:
+            msg = v.m.recv_match(type="LOCAL_POSITION_NED", blocking=True, timeout=0.5)
+            if msg is None or released_at is not None:
+                continue
+            n, e = msg.x - home.x, msg.y - home.y
+            off = math.hypot(n - loiter[0], e - loiter[1])
+            if held_from is None and off < 1.0 and math.hypot(msg.vx, msg.vy) < 0.3:
+                held_from = msg.time_boot_ms / 1000.0
+            if held_from is not None and off > 2.0:
+                raise AssertionError(f"left the loiter before being told, at ({n:.1f}, {e:.1f})")
+            if held_from is not None and msg.time_boot_ms / 1000.0 - held_from > 8.0:
+                # Held 8 s of vehicle time: the ground station says go on.
+                v.m.mav.mission_set_current_send(1, 1, 3)
+                released_at = msg.time_boot_ms / 1000.0
+        out, err = proc.communicate(timeout=60)
+        assert released_at is not None, f"never held at the loiter:\n{err[-3000:]}"
+        s = json.loads(out)
+        assert s["reached"] and len(s["waypoints"]) == 3, (s, err[-3000:])
+        assert "the unlimited loiter at item 2 ends" in err, err[-3000:]
+        assert s["waypoints"][2]["error_m"] <= 1.0
+    finally:
+        v.close()

@@ -60,6 +60,9 @@ pub async fn wait_ready(
                 (!global, id::GLOBAL_POSITION_INT, ms(200)),
                 (!landed, id::EXTENDED_SYS_STATE, ms(500)),
                 (!sys, id::SYS_STATUS, ms(1000)),
+                // Where the vehicle's mission stands, also as a ground station sets it
+                // (`fly::current`); asked for once.
+                (false, id::MISSION_CURRENT, ms(1000)),
             ];
             // The first round asks for every stream at its rate (a vehicle may already
             // send some, but slower than the control rate); later rounds for what is

@@ -14,6 +14,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 pub mod actions;
+mod current;
 mod setup;
 mod sim;
 use sim::load_sidecar;
@@ -503,6 +504,13 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     let t_start = estimate(&link).map_or(0.0, |e| e.t_s);
     supervisor.start_at(t_start);
     let mut message = String::new();
+    // A ground station's change of the vehicle's current item (`current`).
+    let mut watch = current::CurrentWatch::default();
+    let mut watched_at = None;
+    let mut current_leg = None;
+    if let Some(&s) = leg_seqs.as_ref().and_then(|s| s.get(skip)) {
+        watch.agent_set(s);
+    }
     // The async edge: the link's state becomes events, the supervisor's actions go out.
     while !supervisor.finished() {
         let event = tokio::select! {
@@ -537,6 +545,15 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 }
             }
         };
+        if let Some(seqs) = &leg_seqs {
+            let reported = link.state.lock().expect("state lock").mission_current;
+            if let Some((at, seq)) = reported.filter(|&(at, _)| Some(at) != watched_at) {
+                watched_at = Some(at);
+                if let Some(seq) = watch.reported(seq) {
+                    on_ground_station_current(&mut supervisor, seqs, skip, seq);
+                }
+            }
+        }
         let mut streamed = false;
         for action in supervisor.on(event) {
             match action {
@@ -569,9 +586,6 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 Action::Say(line) => eprintln!("ma-agent: {line}"),
                 Action::Reached(r) => {
                     journal.record(r.index + 1)?;
-                    if let Some(&next) = leg_seqs.as_ref().and_then(|s| s.get(r.index + 1)) {
-                        crate::journal::set_mission_current(&link, next).await;
-                    }
                     let lap = lap_of(r.index);
                     let text = if laps.last().is_some_and(|&l| l > 1) {
                         format!("ma-agent: waypoint {} reached (lap {lap})", r.index + 1)
@@ -591,6 +605,15 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                         .acks
                         .drain(..)
                         .collect();
+                    // The vehicle's current item follows the leg being flown: a waypoint
+                    // with a hold stays current through the hold, as in AUTO.
+                    if let Some(&seq) = leg_seqs.as_ref().and_then(|s| s.get(skip + out.leg)) {
+                        if current_leg != Some(out.leg) {
+                            current_leg = Some(out.leg);
+                            watch.agent_set(seq);
+                            crate::journal::set_mission_current(&link, seq).await;
+                        }
+                    }
                     let at = actions::Where {
                         leg: out.leg,
                         t_s: est.t_s,
@@ -744,6 +767,27 @@ async fn finish_actions(
         link.next_message(Duration::from_millis(100)).await;
     }
     Ok(())
+}
+
+/// A ground station set mission item `seq` current on the vehicle: a later item ends the
+/// active leg's unlimited loiter; anything else is said and left (the agent flies its own
+/// sequence and sets the vehicle's current item at the next waypoint).
+fn on_ground_station_current(
+    supervisor: &mut crate::supervisor::Supervisor<'_>,
+    seqs: &[u16],
+    skip: usize,
+    seq: u16,
+) {
+    let guidance = supervisor.guidance_mut();
+    let here = seqs.get(skip + guidance.leg()).copied();
+    match here {
+        Some(h) if seq > h && guidance.end_unlimited_hold() => eprintln!(
+            "ma-agent: the ground station set mission item {seq} current: the unlimited loiter at item {h} ends, the mission goes on"
+        ),
+        _ => eprintln!(
+            "ma-agent: warning: the ground station set mission item {seq} current; the agent flies its own sequence (a later item only ends an unlimited loiter)"
+        ),
+    }
 }
 
 /// `--skip-unsupported`: a warning for every item left out.

@@ -598,6 +598,29 @@ impl<'a> Guidance<'a> {
         &self.legs
     }
 
+    /// The active leg (0-based over this core's legs).
+    pub fn leg(&self) -> usize {
+        self.leg
+    }
+
+    /// Ends the active leg's unlimited hold (NAV_LOITER_UNLIM, `hold_s` infinite), as
+    /// ArduPilot does when the ground station sets a later mission item current: at once
+    /// when the vehicle is holding there, else on arrival. False when the active leg has
+    /// no unlimited hold.
+    pub fn end_unlimited_hold(&mut self) -> bool {
+        let Some(leg) = self.legs.get_mut(self.leg) else {
+            return false;
+        };
+        if leg.hold_s.is_finite() {
+            return false;
+        }
+        leg.hold_s = 0.0;
+        if let Phase::Holding { until_s } = &mut self.phase {
+            *until_s = f64::NEG_INFINITY;
+        }
+        true
+    }
+
     /// Under the capture fallback: the position set-point at the waypoint, reached inside
     /// its radius, once settled ([`capture::CAPTURE_SETTLED_M_S`]) unless it is passed
     /// through; the table's trim is hover from then on.
