@@ -377,3 +377,30 @@ def test_missions_scenario_passes_through_every_waypoint(tmp_path):
     mean = lambda v: sum(v) / len(v)  # noqa: E731
     assert mean([float(r["mission_time_s"]) for r in robust]) < mean(list(stop.values()))
     assert "| robust faster than pursuit |" in (tmp_path / "missions.md").read_text()
+
+
+def test_do_change_speed_limits_the_legs_it_runs_on(tmp_path):
+    """Issue 25: `missions/speed-changes.waypoints` sets 2 m/s after its first waypoint
+    (DO_CHANGE_SPEED, ground speed) and the default speed back (-2) before the last. The
+    two legs between fly the reduced library (`--max-speed 2`'s): commanded at most 2 m/s,
+    flown at most 2.3 m/s once the vehicle has slowed (3 s into the first of them); the
+    legs before and after fly faster; every waypoint within its radius."""
+    proc = fly("speed-changes.waypoints", "--record", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["reached"] and len(out["waypoints"]) == 4, out
+    assert all(w["error_m"] <= 1.0 for w in out["waypoints"]), out
+    assert [a["name"] for a in out["actions"]] == ["DO_CHANGE_SPEED", "DO_CHANGE_SPEED"], out["actions"]
+    assert "waypoint 2 on flies at most 2 m/s" in proc.stderr, proc.stderr[-3000:]
+    rows = [r.split(",") for r in (tmp_path / "flight.csv").read_text().splitlines()]
+    head, cells = rows[0], rows[1:]
+    t, wp, u, v, cu, cv = (head.index(k) for k in ("t_s", "waypoint", "u_m_s", "v_m_s", "cmd_u_m_s", "cmd_v_m_s"))
+    legs = sorted({int(c[wp]) for c in cells})
+    assert len(legs) == 4, legs
+    slow = [c for c in cells if int(c[wp]) in legs[1:3]]
+    fast = [c for c in cells if int(c[wp]) in (legs[0], legs[3])]
+    slow_from = float(slow[0][t]) + 3.0
+    commanded = max(math.hypot(float(c[cu]), float(c[cv])) for c in slow[1:])
+    flown = max(math.hypot(float(c[u]), float(c[v])) for c in slow if float(c[t]) >= slow_from)
+    assert commanded <= 2.0 + 1e-6 and flown <= 2.3, (commanded, flown)
+    assert max(math.hypot(float(c[u]), float(c[v])) for c in fast) > 3.0

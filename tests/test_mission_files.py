@@ -31,13 +31,13 @@ def test_every_unsupported_item_is_listed_by_line_before_take_off(tmp_path):
     assert "line 3: command 113 is not supported (CONDITION_CHANGE_ALT)" in err, err
     assert "line 5: command 92 is not supported (NAV_GUIDED_ENABLE)" in err, err
     assert "--skip-unsupported" in err and "started the bundled simulator" not in err, err
-    # DO_CHANGE_SPEED is read but not flown yet: refused as early, with its line.
-    path.write_text(MISSION.replace("\t113\t", "\t178\t").replace("\t92\t", "\t206\t"))
+    # A DO_CHANGE_SPEED slower than any trim that moves: refused before take-off, with its line.
+    path.write_text(MISSION.replace("\t113\t1\t5\t", "\t178\t1\t0.05\t").replace("\t92\t", "\t206\t"))
     proc = run(path)
     assert proc.returncode == 1, proc.stderr
     err = proc.stderr.strip()
-    assert "line 3: DO_CHANGE_SPEED (178) is not flown yet" in err and "panicked" not in err, err
-    assert "started the bundled simulator" not in err, err
+    assert "line 3: DO_CHANGE_SPEED to 0.05 m/s" in err and "no trim that moves" in err, err
+    assert "panicked" not in err and "started the bundled simulator" not in err, err
 
 
 def test_skip_unsupported_flies_the_rest_and_warns_per_item(tmp_path):

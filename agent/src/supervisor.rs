@@ -161,6 +161,13 @@ impl<'a> Supervisor<'a> {
         &mut self.guidance
     }
 
+    /// Another core from here on, with its library (DO_CHANGE_SPEED: the reduced
+    /// library's core at the same leg); the flight's bookkeeping carries on.
+    pub fn replace_guidance(&mut self, guidance: Guidance<'a>, lib: &'a Library) {
+        self.guidance = guidance;
+        self.lib = lib;
+    }
+
     pub fn start_at(&mut self, t_s: f64) {
         self.t_start = Some(t_s);
     }

@@ -55,8 +55,9 @@ pub enum Command {
     },
     /// DO_JUMP (177): go on at mission item `target_seq`, `repeat` times (-1: for ever).
     Jump { target_seq: u32, repeat: i32 },
-    /// DO_CHANGE_SPEED (178): the following legs fly at most `speed_m_s` (param2; None
-    /// for -1, "no change").
+    /// DO_CHANGE_SPEED (178): the legs from this one on fly at most `speed_m_s` (param2,
+    /// m/s; None for -1 and other non-positive values, "no change"; infinite for -2, "back
+    /// to the default speed", as the MAVLink spec defines it).
     ChangeSpeed { speed_m_s: Option<f64> },
     /// DO_SET_HOME (179): home becomes where the vehicle is (`current`) or the item's
     /// position.
@@ -232,7 +233,11 @@ fn command_of(raw: &Raw, file: &Path) -> Result<Option<Command>, MissionError> {
             }
         }
         178 => Command::ChangeSpeed {
-            speed_m_s: (p2.is_finite() && p2 > 0.0).then_some(p2),
+            speed_m_s: if p2 == -2.0 {
+                Some(f64::INFINITY)
+            } else {
+                (p2.is_finite() && p2 > 0.0).then_some(p2)
+            },
         },
         179 => Command::SetHome {
             current: or(p1, 0.0) != 0.0,

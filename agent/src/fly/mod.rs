@@ -17,6 +17,7 @@ pub mod actions;
 mod current;
 mod setup;
 mod sim;
+mod speed;
 use sim::load_sidecar;
 pub(crate) use sim::start_bundled_sim;
 pub use sim::SimSidecar;
@@ -291,7 +292,29 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             headings,
             capped_at_lap,
             left_out,
+            speed_caps,
+            cap_lines,
+            ..
         } = legs_of(&mission, home, &opts)?;
+        // DO_CHANGE_SPEED: a reduced library and its tables per limit below the library's
+        // own top speed (cached by the table build above for a file mission).
+        let top = lib.max_speed_m_s();
+        let speed_caps: Vec<Option<f64>> = speed_caps
+            .into_iter()
+            .map(|c| c.filter(|&v| v < top - 1e-9))
+            .collect();
+        let caps: Vec<(f64, String)> = cap_lines
+            .into_iter()
+            .filter(|(v, _)| speed_caps.contains(&Some(*v)))
+            .collect();
+        let classes = if caps.is_empty() {
+            Vec::new()
+        } else {
+            let o = opts.clone();
+            tokio::task::spawn_blocking(move || setup::speed_classes(&o, &caps))
+                .await
+                .context("building the DO_CHANGE_SPEED tables")??
+        };
         if opts.mission.is_none() {
             for line in left_out {
                 eprintln!("ma-agent: warning: {line}");
@@ -414,6 +437,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             journal,
             leg_seqs,
             (leg_actions, after, headings, laps),
+            (speed_caps, classes),
         ))
     };
     let (
@@ -429,6 +453,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         mut journal,
         leg_seqs,
         (leg_actions, after, headings, laps),
+        (speed_caps, classes),
     ) = tokio::select! {
         r = setup => r?,
         _ = stop.wait_for(|&s| s) => {
@@ -475,21 +500,22 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
         .iter()
         .map(|l| (l.north_m, l.east_m, l.radius_m))
         .collect();
-    let guidance = match &policy {
-        Some(p) => Guidance::new(p, &lib, legs[skip..].to_vec(), period.as_secs_f64())
-            .with_pass_tables(pass.tables(&legs).into_iter().skip(skip).collect())
-            .with_pass_choices(pass.choices(&legs).into_iter().skip(skip).collect()),
-        None if opts.policy == "wpnav" => Guidance::wpnav(
-            &lib,
-            legs[skip..].to_vec(),
-            period.as_secs_f64(),
-            crate::wpnav::WpnavParams::default().capped(opts.max_speed_m_s),
-        ),
-        None => Guidance::pursuit(&lib, legs[skip..].to_vec(), period.as_secs_f64()),
+    // The core of the speed limit in force on a leg (DO_CHANGE_SPEED), at that leg.
+    let cores = speed::Cores {
+        lib: &lib,
+        policy: policy.as_ref(),
+        classes: &classes,
+        legs: &legs,
+        skip,
+        headings: &headings,
+        policy_name: &opts.policy,
+        max_speed_m_s: opts.max_speed_m_s,
+        dt_s: period.as_secs_f64(),
     };
-    let guidance = guidance.with_hold_headings(headings[skip..].to_vec());
+    let mut active_cap = speed_caps.get(skip).copied().flatten();
+    let (guidance, core_lib) = cores.core(active_cap, &pass);
     let mut supervisor =
-        crate::supervisor::Supervisor::new(guidance, &lib, skip, n_legs, opts.timeout_s)
+        crate::supervisor::Supervisor::new(guidance, core_lib, skip, n_legs, opts.timeout_s)
             .with_laps(laps.clone());
     // The DO commands of the legs still to fly, run at their place (`actions`).
     let mut runner = actions::Actions::new(
@@ -508,6 +534,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
     let mut watch = current::CurrentWatch::default();
     let mut watched_at = None;
     let mut current_leg = None;
+    // The pass-through tables of the library's own core (they may arrive in flight).
+    let mut main_pass: &PassTables = &pass;
     if let Some(&s) = leg_seqs.as_ref().and_then(|s| s.get(skip)) {
         watch.agent_set(s);
     }
@@ -521,10 +549,13 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                     Ok(Ok(tables)) => {
                         // Built during the flight: they live until the process ends.
                         let tables: &'static PassTables = Box::leak(Box::new(tables));
-                        supervisor.guidance_mut().set_pass_tables(
-                            tables.tables(&legs).into_iter().skip(skip).collect(),
-                            tables.choices(&legs).into_iter().skip(skip).collect(),
-                        );
+                        main_pass = tables;
+                        if active_cap.is_none() {
+                            supervisor.guidance_mut().set_pass_tables(
+                                tables.tables(&legs).into_iter().skip(skip).collect(),
+                                tables.choices(&legs).into_iter().skip(skip).collect(),
+                            );
+                        }
                         timings.pass_tables_ready_s = since();
                         eprintln!("ma-agent: the pass-through tables are ready: flying with them from now on");
                     }
@@ -605,6 +636,20 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                         .acks
                         .drain(..)
                         .collect();
+                    // DO_CHANGE_SPEED: the leg's speed limit flies with its own core.
+                    let cap = speed_caps.get(skip + out.leg).copied().flatten();
+                    if cap != active_cap && skip + out.leg < n_legs {
+                        active_cap = cap;
+                        let (g, l) = cores.core(cap, main_pass);
+                        supervisor.replace_guidance(g.starting_at_leg(out.leg), l);
+                        let speed = cap.map_or("the library's own speeds".to_string(), |v| {
+                            format!("at most {v} m/s")
+                        });
+                        eprintln!(
+                            "ma-agent: DO_CHANGE_SPEED: waypoint {} on flies {speed}",
+                            skip + out.leg + 1
+                        );
+                    }
                     // The vehicle's current item follows the leg being flown: a waypoint
                     // with a hold stays current through the hold, as in AUTO.
                     if let Some(&seq) = leg_seqs.as_ref().and_then(|s| s.get(skip + out.leg)) {

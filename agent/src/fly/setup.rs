@@ -30,6 +30,13 @@ pub(super) struct MissionLegs {
     pub(super) capped_at_lap: Option<u32>,
     /// Items left out with --skip-unsupported, for a warning each.
     pub(super) left_out: Vec<String>,
+    /// Per leg: the speed limit a DO_CHANGE_SPEED put in force on it, m/s (None: the
+    /// library's own speeds).
+    pub(super) speed_caps: Vec<Option<f64>>,
+    /// Each speed limit a DO_CHANGE_SPEED sets, with the file and line of the first.
+    pub(super) cap_lines: Vec<(f64, String)>,
+    /// The speed limit in force for the next leg pushed.
+    cap: Option<f64>,
 }
 
 impl MissionLegs {
@@ -38,6 +45,17 @@ impl MissionLegs {
         self.seqs.push(seq);
         self.actions.push((during, lap));
         self.headings.push(None);
+        self.speed_caps.push(self.cap);
+    }
+
+    /// The distinct speed limits the legs fly under (DO_CHANGE_SPEED), each with the
+    /// line that first sets it.
+    pub(super) fn distinct_caps(&self) -> Vec<(f64, String)> {
+        self.cap_lines
+            .iter()
+            .filter(|(v, _)| self.speed_caps.contains(&Some(*v)))
+            .cloned()
+            .collect()
     }
 }
 
@@ -87,6 +105,9 @@ pub(super) fn legs_of(
         headings: Vec::new(),
         capped_at_lap: seq.capped_at_lap,
         left_out: Vec::new(),
+        speed_caps: Vec::new(),
+        cap_lines: Vec::new(),
+        cap: None,
     };
     let pending = |k: usize| {
         let it = &mission.items[k];
@@ -120,17 +141,14 @@ pub(super) fn legs_of(
         for &k in &step.during {
             let d = &mission.items[k];
             match d.command {
-                Command::ChangeSpeed { .. } if opts.skip_unsupported => {
-                    out.left_out.push(format!(
-                        "{file}: {}: command 178 (DO_CHANGE_SPEED) is not flown (--skip-unsupported): the legs keep the library's speed",
-                        d.origin
-                    ));
-                    continue;
+                // In force from the leg it runs on (AP_Mission runs it at the start of
+                // the leg to the next waypoint), until the next one.
+                Command::ChangeSpeed { speed_m_s: Some(v) } => {
+                    out.cap = v.is_finite().then_some(v);
+                    if v.is_finite() && !out.cap_lines.iter().any(|(c, _)| *c == v) {
+                        out.cap_lines.push((v, format!("{file}: {}", d.origin)));
+                    }
                 }
-                Command::ChangeSpeed { .. } => bail!(
-                    "{file}: {}: DO_CHANGE_SPEED (178) is not flown yet: fly the whole mission at one speed with --max-speed, or --skip-unsupported",
-                    d.origin
-                ),
                 Command::ConditionYaw {
                     angle_deg,
                     rate_deg_s,
@@ -146,9 +164,14 @@ pub(super) fn legs_of(
                 }
                 Command::SetHome { .. } => {
                     rtl_to = match missions::command::set_home_point(d, mission.home) {
-                        Some(p) => automaton::frame::ned_from_geo((home.0, home.1), p.lat_deg, p.lon_deg),
+                        Some(p) => {
+                            automaton::frame::ned_from_geo((home.0, home.1), p.lat_deg, p.lon_deg)
+                        }
                         // "Here": where the vehicle is when it runs, on the way to this leg.
-                        None => out.legs.last().map_or((0.0, 0.0), |l: &Leg| (l.north_m, l.east_m)),
+                        None => out
+                            .legs
+                            .last()
+                            .map_or((0.0, 0.0), |l: &Leg| (l.north_m, l.east_m)),
                     };
                 }
                 _ => {}
@@ -339,6 +362,24 @@ fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
     Ok((lib, Some(policy)))
 }
 
+/// The library and policy of each speed limit a mission's DO_CHANGE_SPEED puts in force
+/// (`caps`, m/s): the library without its faster trims and its own tables, as
+/// `--max-speed` makes them (built on first use, cached).
+pub(super) fn speed_classes(
+    opts: &FlyOptions,
+    caps: &[(f64, String)],
+) -> Result<Vec<(f64, Library, Option<Policy>)>> {
+    caps.iter()
+        .map(|(v, line)| {
+            let mut o = opts.clone();
+            o.max_speed_m_s = Some(opts.max_speed_m_s.map_or(*v, |m| m.min(*v)));
+            let (lib, policy) =
+                load_policy(&o).with_context(|| format!("{line}: DO_CHANGE_SPEED to {v} m/s"))?;
+            Ok((*v, lib, policy))
+        })
+        .collect()
+}
+
 /// Where a file mission's legs are measured from before the vehicle's home is known: the
 /// mission's home, else its first global position.
 pub(super) fn file_home(m: &Mission) -> (f64, f64, f64) {
@@ -368,10 +409,13 @@ pub(super) fn build_tables(
     file_mission: Option<&Mission>,
     members_first: bool,
 ) -> tokio::task::JoinHandle<Result<(Library, Option<Policy>)>> {
-    let prelim_legs =
-        file_mission.and_then(|m| legs_of(m, file_home(m), &o).ok().map(|ml| ml.legs));
+    let prelim = file_mission.and_then(|m| legs_of(m, file_home(m), &o).ok());
+    let caps = prelim.as_ref().map_or(Vec::new(), |ml| ml.distinct_caps());
+    let prelim_legs = prelim.map(|ml| ml.legs);
     tokio::task::spawn_blocking(move || {
         let (lib, policy) = load_policy(&o)?;
+        // The DO_CHANGE_SPEED libraries' tables, into the cache for the flight.
+        speed_classes(&o, &caps)?;
         if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
         {
             let (lib, p) = (lib.clone(), p.clone());

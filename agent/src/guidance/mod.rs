@@ -598,6 +598,13 @@ impl<'a> Guidance<'a> {
         &self.legs
     }
 
+    /// A core that starts at leg `k` (the legs before it flown by another core: a
+    /// DO_CHANGE_SPEED hands the flight to the reduced library's core at its leg).
+    pub fn starting_at_leg(mut self, k: usize) -> Self {
+        self.leg = k.min(self.legs.len());
+        self
+    }
+
     /// The active leg (0-based over this core's legs).
     pub fn leg(&self) -> usize {
         self.leg
