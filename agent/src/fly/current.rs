@@ -28,6 +28,27 @@ impl CurrentWatch {
     }
 }
 
+/// A ground station set mission item `seq` current on the vehicle: a later item ends the
+/// active leg's unlimited loiter; anything else is said and left (the agent flies its own
+/// sequence and sets the vehicle's current item at the next waypoint).
+pub(super) fn on_ground_station_current(
+    supervisor: &mut crate::supervisor::Supervisor<'_>,
+    seqs: &[u16],
+    skip: usize,
+    seq: u16,
+) {
+    let guidance = supervisor.guidance_mut();
+    let here = seqs.get(skip + guidance.leg()).copied();
+    match here {
+        Some(h) if seq > h && guidance.end_unlimited_hold() => eprintln!(
+            "ma-agent: the ground station set mission item {seq} current: the unlimited loiter at item {h} ends, the mission goes on"
+        ),
+        _ => eprintln!(
+            "ma-agent: warning: the ground station set mission item {seq} current; the agent flies its own sequence (a later item only ends an unlimited loiter)"
+        ),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,7 +1,7 @@
 //! `ma-agent fly`: a mission, the vehicle (bundled simulator or a real one), the table,
 //! and the control loop between them.
 
-use crate::guidance::{Estimate, Guidance, Leg};
+use crate::guidance::{Guidance, Leg};
 use crate::link::Link;
 use crate::pass_tables::PassTables;
 use crate::ready::{prepare, wait_ready, StateRate, COMMAND_TIMEOUT};
@@ -9,8 +9,6 @@ use crate::record::Record;
 use crate::supervisor::{Action, Event};
 use anyhow::{bail, Context, Result};
 use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
-use serde::Serialize;
-use std::path::PathBuf;
 use std::time::Duration;
 
 pub mod actions;
@@ -18,136 +16,16 @@ mod current;
 mod setup;
 mod sim;
 mod speed;
+mod summary;
 use sim::load_sidecar;
 pub(crate) use sim::start_bundled_sim;
 pub use sim::SimSidecar;
+pub use summary::{
+    estimate, estimate_of, FlightSummary, FlyOptions, SetupTimings, WaypointSummary,
+};
 
 pub use crate::supervisor::{GIVE_UP_LINK, HEARTBEAT_LOST, STALE_STATE};
 use setup::{build_tables, choose_library, legs_of, MissionLegs};
-
-/// How to fly.
-#[derive(Clone, Debug)]
-pub struct FlyOptions {
-    /// The mission file; None: download the mission from the vehicle.
-    pub mission: Option<PathBuf>,
-    pub connect: Option<String>,
-    pub policy: String,
-    pub table: Option<PathBuf>,
-    /// The primitive library (`paper`, `envelope` or a file); None: the built-in envelope.
-    pub library: Option<PathBuf>,
-    pub radius_m: f64,
-    pub speedup: Option<f64>,
-    pub max_range_m: f64,
-    pub timeout_s: f64,
-    pub system_id: u8,
-    pub component_id: u8,
-    /// Write the flight (CSV) and the flown path over the planned one (SVG) here.
-    pub record: Option<PathBuf>,
-    /// Control rate, Hz of vehicle time: the agent asks for state at this rate and answers
-    /// every state message with a set-point.
-    pub rate_hz: f64,
-    /// Reach every waypoint in hover (no pass-through, see `guidance::Leg::pass_through`).
-    pub stop_at_waypoints: bool,
-    /// Longest wait for the vehicle to be flyable (heartbeat, home, position, pre-arm).
-    pub ready_timeout: Duration,
-    /// Fly the whole mission even if the journal says an earlier run reached waypoints.
-    pub restart: bool,
-    /// Build a pass-through table for every intermediate waypoint without a hold
-    /// (`cost_tables::passthrough`) before take-off, cached like the others.
-    pub pass_tables: bool,
-    /// With `pass_tables`: take them from the precomputed family
-    /// (`pass_tables::Family`, shared by every mission) instead of solving this mission's.
-    pub pass_family: bool,
-    /// How long after the take-off to wait for pass-through tables still building before
-    /// flying without them (they are switched in when ready).
-    pub pass_wait: Duration,
-    /// Fly a mission with items of commands the agent does not fly, leaving them out
-    /// with a warning each (else the mission is refused, listing them).
-    pub skip_unsupported: bool,
-    /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
-    /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
-    pub max_speed_m_s: Option<f64>,
-    /// MAVLink 2 signing (the bundled simulator gets the same key).
-    pub signing: Option<crate::link::SigningArg>,
-    /// A DO_JUMP that repeats for ever (-1) is followed until this lap.
-    pub max_laps: u32,
-}
-
-/// Per-leg summary.
-#[derive(Clone, Debug, Serialize)]
-pub struct WaypointSummary {
-    pub index: usize,
-    pub reached: bool,
-    /// Reached by an earlier run of the same mission (journal), not flown this time.
-    pub earlier_run: bool,
-    pub flown_time_s: Option<f64>,
-    pub predicted_time_s: Option<f64>,
-    /// The table's time-to-go when the leg started ([`crate::guidance::LegResult`]).
-    pub time_to_go_at_start_s: Option<f64>,
-    pub error_m: Option<f64>,
-    /// Reached under the capture fallback: the autopilot's position controller took it
-    /// after no progress near it (`guidance::capture`).
-    pub captured: bool,
-}
-
-/// What `--json` prints.
-#[derive(Clone, Debug, Serialize)]
-pub struct FlightSummary {
-    pub reached: bool,
-    pub flight_time_s: f64,
-    pub final_error_m: Option<f64>,
-    pub policy: String,
-    pub waypoints: Vec<WaypointSummary>,
-    /// Waypoints the capture fallback took (`guidance::capture`).
-    pub captures: usize,
-    pub message: String,
-    /// Samples from the link dropped as non-finite, out of range or off the clock.
-    pub rejected_samples: crate::telemetry::Rejected,
-    /// Where the set-up's wall time went.
-    pub timings: SetupTimings,
-    /// The mission's DO commands and conditions, in the order run, with the autopilot's
-    /// answers ([`actions`]).
-    pub actions: Vec<actions::ActionReport>,
-    /// The last lap flown (1 without DO_JUMP).
-    pub laps: u32,
-}
-
-/// Wall-clock seconds from the start of `fly` (None: not reached): when the vehicle was
-/// ready (position, home, pre-arm), when the hover table was (built or loaded), when the
-/// vehicle was airborne in GUIDED, when the first mission set-point went out, and when
-/// the pass-through tables were ready (after the first set-point: switched in during the
-/// flight).
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
-pub struct SetupTimings {
-    pub vehicle_ready_s: Option<f64>,
-    pub tables_ready_s: Option<f64>,
-    pub airborne_s: Option<f64>,
-    pub first_setpoint_s: Option<f64>,
-    pub pass_tables_ready_s: Option<f64>,
-}
-
-pub fn estimate(link: &Link) -> Option<Estimate> {
-    estimate_of(&link.state.lock().expect("state lock"))
-}
-
-/// The estimate from the last checked LOCAL_POSITION_NED and ATTITUDE.
-pub fn estimate_of(s: &crate::link::VehicleState) -> Option<Estimate> {
-    let (l, a) = (s.local.as_ref()?, s.attitude.as_ref()?);
-    let yaw = a.yaw as f64;
-    let (u_m_s, v_m_s) = automaton::frame::heading_frame_from_ned(yaw, l.vx as f64, l.vy as f64);
-    let (roll, pitch) = (a.roll as f64, a.pitch as f64);
-    let r = (a.pitchspeed as f64 * roll.sin() + a.yawspeed as f64 * roll.cos()) / pitch.cos();
-    Some(Estimate {
-        t_s: l.time_boot_ms as f64 / 1000.0,
-        north_m: l.x as f64,
-        east_m: l.y as f64,
-        alt_m: -l.z as f64,
-        heading_rad: yaw,
-        u_m_s,
-        v_m_s,
-        r_rad_s: r,
-    })
-}
 
 /// Fly a mission; returns the summary (also when the flight fails).
 pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
@@ -581,7 +459,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             if let Some((at, seq)) = reported.filter(|&(at, _)| Some(at) != watched_at) {
                 watched_at = Some(at);
                 if let Some(seq) = watch.reported(seq) {
-                    on_ground_station_current(&mut supervisor, seqs, skip, seq);
+                    current::on_ground_station_current(&mut supervisor, seqs, skip, seq);
                 }
             }
         }
@@ -812,27 +690,6 @@ async fn finish_actions(
         link.next_message(Duration::from_millis(100)).await;
     }
     Ok(())
-}
-
-/// A ground station set mission item `seq` current on the vehicle: a later item ends the
-/// active leg's unlimited loiter; anything else is said and left (the agent flies its own
-/// sequence and sets the vehicle's current item at the next waypoint).
-fn on_ground_station_current(
-    supervisor: &mut crate::supervisor::Supervisor<'_>,
-    seqs: &[u16],
-    skip: usize,
-    seq: u16,
-) {
-    let guidance = supervisor.guidance_mut();
-    let here = seqs.get(skip + guidance.leg()).copied();
-    match here {
-        Some(h) if seq > h && guidance.end_unlimited_hold() => eprintln!(
-            "ma-agent: the ground station set mission item {seq} current: the unlimited loiter at item {h} ends, the mission goes on"
-        ),
-        _ => eprintln!(
-            "ma-agent: warning: the ground station set mission item {seq} current; the agent flies its own sequence (a later item only ends an unlimited loiter)"
-        ),
-    }
 }
 
 /// `--skip-unsupported`: a warning for every item left out.
