@@ -16,7 +16,7 @@ RUNS = 2
 
 def characterize(out, *args):
     return [str(binary("ma-agent")), "characterize", "--out", str(out), "--only", ONLY, "--runs", str(RUNS),
-            "--speedup", "20", "--json", *args]
+            "--speedup", "5", "--json", *args]
 
 
 def test_over_the_link_agrees_with_the_in_process_library_and_resumes_after_sigint(tmp_path):
@@ -52,7 +52,9 @@ def test_over_the_link_agrees_with_the_in_process_library_and_resumes_after_sigi
     # The same vehicle characterized in-process (true state, 100 runs, cost-tables/library/
     # xcell.toml): trims within 0.05 m/s; maneuvers within 0.35 s or 20 % of T, and
     # 0.4 m or 20 % of dx (telemetry at about 40 Hz with the vehicle's estimator lag, 2 runs
-    # of one simulator seed against 100 runs of spread parameters and winds).
+    # of one simulator seed against 100 runs of spread parameters and winds; over the link at
+    # speed-up 5, where a set-point 10 ms late on the wall clock is 0.05 s of vehicle time; at 20,
+    # on a loaded 2-core machine, hover-to-forward came out 0.68 s and 0.69 m off).
     ref = tomllib.loads((ROOT / "cost-tables" / "library" / "xcell.toml").read_text())
     rt = {t["id"]: t for t in ref["trim"]}
     rm = {m["id"]: m for m in ref["maneuver"]}

@@ -153,3 +153,64 @@ def test_an_unlimited_loiter_holds_until_the_ground_station_sets_the_next_item(k
         assert s["waypoints"][2]["error_m"] <= 1.0
     finally:
         v.close()
+
+
+SPLINE_LOITER = ROOT / "missions" / "spline-loiter.waypoints"
+
+
+def longest_stay(track, point, within_m=1.0):
+    """The longest stretch of vehicle time the track stays within `within_m` of `point`,
+    and the yaws seen in it (deg)."""
+    best, start, yaws, best_yaws = 0.0, None, [], []
+    for t, n, e, yaw in track:
+        if math.hypot(n - point[0], e - point[1]) <= within_m:
+            if start is None:
+                start, yaws = t, []
+            yaws.append(yaw)
+            if t - start > best:
+                best, best_yaws = t - start, list(yaws)
+        else:
+            start = None
+    return best, best_yaws
+
+
+@pytest.mark.parametrize("kind", VEHICLES)
+def test_spline_loiter_holds_turns_and_circles_where_the_mission_says(kind):
+    """`missions/spline-loiter.waypoints` as a ground station sees it: the loiter turn is
+    flown around its centre (8 m, every octant), the LOITER_TIME hovers 3 s at its
+    waypoint with the nose turned to CONDITION_YAW's 90 degrees, the NAV_DELAY hovers 2 s,
+    and the RTL ends at home."""
+    v, port_offset = vehicle(kind)
+    try:
+        v.wait_sim(1.0) if kind == "xcell-sim" else v.wait_ekf()
+        for msg_id in (M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,):
+            v.m.mav.command_long_send(1, 1, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, 100_000, 0, 0, 0, 0, 0)
+        cmd = [str(binary("ma-agent")), "fly", str(SPLINE_LOITER), "--connect",
+               f"tcp:127.0.0.1:{v.port + port_offset}", "--json", "--restart", "--no-pass-tables"]
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        track = []
+        deadline = time.time() + 900
+        while proc.poll() is None and time.time() < deadline:
+            msg = v.m.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=0.5)
+            if msg is not None and msg.relative_alt > 5000:
+                n, e = ardupilot.ned_from_geo(*HOME, msg.lat / 1e7, msg.lon / 1e7)
+                track.append((msg.time_boot_ms / 1000.0, n, e, (msg.hdg / 100.0) % 360.0))
+        out, err = proc.communicate(timeout=60)
+        s = json.loads(out)
+        assert s["reached"], (s, err[-3000:])
+        # The loiter turn: around (30 N, 40 E) at 8 m, every octant visited.
+        octants = {int((math.degrees(math.atan2(e - 40, n - 30)) % 360) // 45)
+                   for _, n, e, _ in track if 6.5 <= math.hypot(n - 30, e - 40) <= 9.5}
+        assert len(octants) == 8, octants
+        # LOITER_TIME 3 s at (10 N, 40 E), nose to 90 degrees.
+        stay, yaws = longest_stay(track, (10.0, 40.0))
+        assert stay >= 3.0 - 0.2, stay
+        assert any(abs(y - 90.0) <= 5.0 for y in yaws), yaws[::5]
+        # NAV_DELAY 2 s after the waypoint at (0 N, 10 E).
+        stay, _ = longest_stay(track, (0.0, 10.0))
+        assert stay >= 2.0 - 0.2, stay
+        # RTL: back over home.
+        assert math.hypot(track[-1][1], track[-1][2]) <= 1.0, track[-1]
+        print(f"\n{kind}: spline-loiter {s['flight_time_s']:.2f} s")
+    finally:
+        v.close()
