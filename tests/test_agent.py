@@ -389,7 +389,9 @@ def test_do_change_speed_limits_the_legs_it_runs_on(tmp_path):
     two legs between fly the reduced library (`--max-speed 2`'s): commanded at most 2 m/s,
     flown at most 2.3 m/s once the vehicle has slowed (3 s into the first of them); the
     legs before and after fly faster; every waypoint within its radius."""
-    proc = fly("speed-changes.waypoints", "--record", str(tmp_path))
+    # The hover tables' look-ahead (no pass-through family to build on a cold cache: the
+    # speeds are what is checked).
+    proc = fly("speed-changes.waypoints", "--record", str(tmp_path), "--no-pass-tables")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert out["reached"] and len(out["waypoints"]) == 4, out
