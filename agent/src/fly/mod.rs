@@ -160,6 +160,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                 }
             }
         };
+        let mission_legs = legs_of(&mission, home, &opts)?;
+        let cap_lines = mission_legs.distinct_caps();
         let MissionLegs {
             legs,
             takeoff_alt,
@@ -171,9 +173,8 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             capped_at_lap,
             left_out,
             speed_caps,
-            cap_lines,
             ..
-        } = legs_of(&mission, home, &opts)?;
+        } = mission_legs;
         // DO_CHANGE_SPEED: a reduced library and its tables per limit below the library's
         // own top speed (cached by the table build above for a file mission).
         let top = lib.max_speed_m_s();
@@ -183,7 +184,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
             .collect();
         let caps: Vec<(f64, String)> = cap_lines
             .into_iter()
-            .filter(|(v, _)| speed_caps.contains(&Some(*v)))
+            .filter(|(v, _)| *v < top - 1e-9)
             .collect();
         let classes = if caps.is_empty() {
             Vec::new()
@@ -507,13 +508,7 @@ pub async fn fly(opts: FlyOptions) -> Result<FlightSummary> {
                     estimate: est,
                     output: out,
                 } => {
-                    let acks: Vec<_> = link
-                        .state
-                        .lock()
-                        .expect("state lock")
-                        .acks
-                        .drain(..)
-                        .collect();
+                    let acks = link.take_acks();
                     // DO_CHANGE_SPEED: the leg's speed limit flies with its own core.
                     let cap = speed_caps.get(skip + out.leg).copied().flatten();
                     if cap != active_cap && skip + out.leg < n_legs {
@@ -671,13 +666,7 @@ async fn finish_actions(
     runner.finish(t_s);
     let until = std::time::Instant::now() + actions::ACK_TIMEOUT + Duration::from_secs(1);
     while !runner.idle() && std::time::Instant::now() < until {
-        let acks: Vec<_> = link
-            .state
-            .lock()
-            .expect("state lock")
-            .acks
-            .drain(..)
-            .collect();
+        let acks = link.take_acks();
         let t = estimate(link).map_or(t_s, |e| e.t_s);
         let at = actions::Where {
             leg: legs,

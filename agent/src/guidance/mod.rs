@@ -21,7 +21,9 @@ use automaton::{Library, Policy};
 
 mod baselines;
 pub mod capture;
+mod hold;
 pub use baselines::{PURSUIT_ALIGN_RAD, PURSUIT_DECEL_M_S2, PURSUIT_RATE_RAD_S, PURSUIT_YAW_GAIN};
+pub use hold::{heading_hold, HeadingGoal, HEADING_REACHED_RAD, HOLD_TURN_RATE_MAX};
 
 /// One waypoint to reach in hover, in metres from home (NED), altitude up.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -215,39 +217,6 @@ pub struct Guidance<'a> {
     hold_headings: Vec<Option<HeadingGoal>>,
     /// The hold's heading target, rad, and turn rate, rad/s, once resolved at the waypoint.
     hold_heading: Option<(f64, f64)>,
-}
-
-/// A heading to turn to in hover at a waypoint: a mission's CONDITION_YAW. ArduCopter
-/// turns the nose while it flies the leg; the table's primitives fly with their own
-/// heading, so the turn is made where the leg ends, in hover, and the hold lasts until
-/// the nose is within [`HEADING_REACHED_RAD`] of it (ArduPilot's `reached_fixed_yaw`
-/// tolerance), and at least the leg's hold time. It turns the shorter way.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HeadingGoal {
-    /// Clockwise from north, or from the heading at the waypoint when `relative` (then
-    /// negative turns counter-clockwise).
-    pub angle_rad: f64,
-    pub relative: bool,
-    /// None: [`HOLD_TURN_RATE_MAX`] or the library's fastest turn, whichever is slower.
-    pub rate_rad_s: Option<f64>,
-}
-
-/// Heading error within which a hold's heading is reached (2 degrees, ArduCopter's
-/// `AutoYaw::reached_fixed_yaw`).
-pub const HEADING_REACHED_RAD: f64 = 2.0 * std::f64::consts::PI / 180.0;
-/// Fastest turn in a hold, rad/s (ArduCopter's AUTO_YAW_SLEW_RATE, 60 deg/s).
-pub const HOLD_TURN_RATE_MAX: f64 = std::f64::consts::PI / 3.0;
-/// Turn rate per rad of heading error in a hold, 1/s.
-const HOLD_HEADING_GAIN: f64 = 1.5;
-
-/// The turn rate toward `target_rad` from `heading_rad` at most `rate_rad_s`, and whether
-/// the heading is reached.
-pub fn heading_hold(heading_rad: f64, target_rad: f64, rate_rad_s: f64) -> (f64, bool) {
-    let err = automaton::frame::wrap_pi(target_rad - heading_rad);
-    (
-        (HOLD_HEADING_GAIN * err).clamp(-rate_rad_s, rate_rad_s),
-        err.abs() < HEADING_REACHED_RAD,
-    )
 }
 
 /// Longest gap between two estimates over which the path is taken as straight, s (20 Hz
@@ -479,37 +448,6 @@ impl<'a> Guidance<'a> {
         out
     }
 
-    /// Hover at a reached waypoint until the hold ends, then the next leg.
-    fn hold(&mut self, est: &Estimate, d: f64, until_s: f64) -> Output {
-        let (r_rad_s, aligned) = match self.hold_heading {
-            Some((target, rate)) => heading_hold(est.heading_rad, target, rate),
-            None => (0.0, true),
-        };
-        if est.t_s < until_s || !aligned {
-            let alt_m = self.legs[self.leg].alt_m;
-            return Output {
-                setpoint: Setpoint {
-                    u_m_s: 0.0,
-                    v_m_s: 0.0,
-                    alt_m,
-                    r_rad_s,
-                },
-                activity: Activity::Holding { until_s },
-                leg: self.leg,
-                distance_m: d,
-                time_to_go_s: 0.0,
-                reached: None,
-                position_target: None,
-            };
-        }
-        self.phase = Phase::Coast;
-        self.hold_heading = None;
-        self.leg += 1;
-        self.leg_start = None;
-        self.guard.clear();
-        self.step_inner(est)
-    }
-
     /// The library trim (position) nearest to a measured motion; turn rate weighted so
     /// that 0.1 rad/s counts like 0.3 m/s.
     pub fn nearest_trim(lib: &Library, u: f64, v: f64, r: f64) -> usize {
@@ -608,24 +546,6 @@ impl<'a> Guidance<'a> {
     /// The active leg (0-based over this core's legs).
     pub fn leg(&self) -> usize {
         self.leg
-    }
-
-    /// Ends the active leg's unlimited hold (NAV_LOITER_UNLIM, `hold_s` infinite), as
-    /// ArduPilot does when the ground station sets a later mission item current: at once
-    /// when the vehicle is holding there, else on arrival. False when the active leg has
-    /// no unlimited hold.
-    pub fn end_unlimited_hold(&mut self) -> bool {
-        let Some(leg) = self.legs.get_mut(self.leg) else {
-            return false;
-        };
-        if leg.hold_s.is_finite() {
-            return false;
-        }
-        leg.hold_s = 0.0;
-        if let Phase::Holding { until_s } = &mut self.phase {
-            *until_s = f64::NEG_INFINITY;
-        }
-        true
     }
 
     /// Under the capture fallback: the position set-point at the waypoint, reached inside

@@ -499,6 +499,12 @@ impl Link {
             .store(true, std::sync::atomic::Ordering::Relaxed);
     }
 
+    /// The COMMAND_ACKs received since the last call (for a runner that matches its own,
+    /// `fly::actions`), taken out of the state.
+    pub fn take_acks(&self) -> Vec<COMMAND_ACK_DATA> {
+        std::mem::take(&mut self.state.lock().expect("state lock").acks)
+    }
+
     pub fn target(&self) -> u8 {
         self.state.lock().expect("state lock").system
     }
