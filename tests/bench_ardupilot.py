@@ -14,6 +14,7 @@ captures and its per-leg abs(predicted - flown), and for random missions the pai
 difference with a bootstrap 95 % interval. Random missions: 3-6 waypoints, legs of 5-60 m,
 1 m radii, seeded (`--seed`), written as QGC WPL 110 files."""
 import argparse
+import csv
 import json
 import math
 import os
@@ -74,9 +75,9 @@ def back_over_home(v, alt=10.0):
     raise AssertionError("did not get back over home")
 
 
-def fly_agent(v, mission, args):
+def fly_agent(v, mission, args, record):
     cmd = [str(AGENT), "fly", str(mission), "--connect", f"tcp:127.0.0.1:{v.port + 2}", "--json", "--restart",
-           "--policy", args.policy]
+           "--policy", args.policy, "--record", str(record)]
     if args.no_pass_tables:
         cmd.append("--no-pass-tables")
     if args.library:
@@ -94,6 +95,15 @@ def leg_fit(waypoints):
     legs = [w for w in waypoints if w["flown_time_s"]]
     err = sum(abs(w["predicted_time_s"] - w["flown_time_s"]) for w in legs)
     return err / max(1e-9, sum(w["flown_time_s"] for w in legs))
+
+
+def near_final_s(record, legs, near_m=3.0):
+    """Vehicle seconds spent within `near_m` of the last waypoint while flying to it (the
+    record's rows of the last leg; the flight ends when it is reached in hover): what an
+    orbit or a slow capture would show."""
+    rows = list(csv.DictReader((record / "flight.csv").open()))
+    t = [float(r["t_s"]) for r in rows if int(r["waypoint"]) == legs and float(r["distance_m"]) <= near_m]
+    return (t[-1] - t[0]) if t else 0.0
 
 
 def bootstrap(diffs, rng, n=10000):
@@ -122,7 +132,7 @@ def main():
         missions.append((p.stem, p))
     rows = []
     print(f"{'mission':<18} {'agent s':>8} {'AUTO s':>8} {'agent-AUTO':>10} {'captures':>8} "
-          f"{'agent worst m':>13} {'AUTO worst m':>12} {'|pred-flown|/flown':>18}", flush=True)
+          f"{'agent worst m':>13} {'AUTO worst m':>12} {'|pred-flown|/flown':>18} {'s within 3 m of last':>20}", flush=True)
     for name, path in missions:
         params = {}
         if args.wind:
@@ -133,7 +143,7 @@ def main():
             auto_s, auto_miss = ardupilot.fly_auto(v, path)
             back_over_home(v)
             v.quiet()
-            summary, err = fly_agent(v, path, args)
+            summary, err = fly_agent(v, path, args, work / f"{name}.record")
         finally:
             v.close()
         (work / f"{name}.agent.err").write_text(err)
@@ -141,19 +151,22 @@ def main():
             print(f"{name}: {summary['message']} (stderr: {work / (name + '.agent.err')})", flush=True)
         fit = leg_fit(summary["waypoints"])
         worst = max((w["error_m"] or math.inf) for w in summary["waypoints"])
-        row = dict(mission=name, agent_s=summary["flight_time_s"], reached=summary["reached"], auto_s=auto_s,
+        near = near_final_s(work / f"{name}.record", len(summary["waypoints"]))
+        row = dict(mission=name, agent_s=summary["flight_time_s"], reached=summary["reached"], auto_s=auto_s, near_final_s=near,
                    captures=summary["captures"], agent_worst_m=worst, auto_worst_m=max(auto_miss), fit=fit,
                    waypoints=summary["waypoints"], auto_closest_m=auto_miss)
         rows.append(row)
         print(f"{name:<18} {row['agent_s']:>8.2f} {auto_s:>8.2f} {row['agent_s'] - auto_s:>+10.2f} "
-              f"{row['captures']:>8} {worst:>13.2f} {max(auto_miss):>12.2f} {fit:>18.2f}"
+              f"{row['captures']:>8} {worst:>13.2f} {max(auto_miss):>12.2f} {fit:>18.2f} {near:>20.2f}"
               f"{'' if summary['reached'] else '  NOT REACHED'}", flush=True)
     diffs = [r["agent_s"] - r["auto_s"] for r in rows]
     if len(diffs) > 1:
         lo, hi = bootstrap(diffs, random.Random(args.seed))
         print(f"agent - AUTO over {len(diffs)} missions: mean {sum(diffs) / len(diffs):+.2f} s [{lo:+.2f}, {hi:+.2f}] "
               f"(bootstrap 95 %); finished {sum(r['reached'] for r in rows)}/{len(rows)}; "
-              f"captures {sum(r['captures'] for r in rows)}")
+              f"captures {sum(r['captures'] for r in rows)}; most time within 3 m of a last waypoint "
+              f"{max(r['near_final_s'] for r in rows):.2f} s; mean |pred-flown|/flown "
+              f"{sum(r['fit'] for r in rows) / len(rows):.2f}")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
 

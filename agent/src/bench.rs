@@ -155,19 +155,16 @@ pub async fn run(samples: usize) -> Result<()> {
             {
                 break;
             }
-            let est = {
-                let s = link.state.lock().expect("state lock");
-                let l = s.local.clone().context("state")?;
-                Estimate {
-                    t_s: l.time_boot_ms as f64 / 1000.0,
-                    north_m: l.x as f64,
-                    east_m: l.y as f64,
-                    alt_m: -l.z as f64,
-                    heading_rad: 0.3,
-                    u_m_s: 3.0,
-                    v_m_s: 0.0,
-                    r_rad_s: 0.0,
-                }
+            let (t_s, north_m, east_m, alt_m) = link.read(|s| s.position()).context("state")?;
+            let est = Estimate {
+                t_s,
+                north_m,
+                east_m,
+                alt_m,
+                heading_rad: 0.3,
+                u_m_s: 3.0,
+                v_m_s: 0.0,
+                r_rad_s: 0.0,
             };
             let out = g.step(&est);
             let sp = out.setpoint;

@@ -116,11 +116,9 @@ pub async fn read(link: &Link, timeout: Duration) -> Identity {
     let deadline = tokio::time::Instant::now() + timeout;
     let mut next_ask = tokio::time::Instant::now();
     loop {
-        let done = {
-            let s = link.state.lock().expect("state lock");
-            s.autopilot_version.is_some()
-                && RESPONSE_PARAMS.iter().all(|p| s.params.contains_key(*p))
-        };
+        let done = link.read(|s| {
+            s.autopilot_version().is_some() && RESPONSE_PARAMS.iter().all(|p| s.param(p).is_some())
+        });
         let now = tokio::time::Instant::now();
         if done || now >= deadline {
             break;
@@ -143,30 +141,25 @@ pub async fn read(link: &Link, timeout: Duration) -> Identity {
         }
         link.next_message(next_ask.min(deadline) - now).await;
     }
-    let s = link.state.lock().expect("state lock");
-    let (firmware, uid) = s
-        .autopilot_version
-        .as_ref()
-        .map(firmware)
-        .unwrap_or_default();
-    Identity {
-        autopilot: s
-            .heartbeat
-            .as_ref()
-            .map(|h| format!("{:?}", h.autopilot))
-            .unwrap_or_default(),
-        mav_type: s
-            .heartbeat
-            .as_ref()
-            .map(|h| format!("{:?}", h.mavtype))
-            .unwrap_or_default(),
-        firmware,
-        uid,
-        params: RESPONSE_PARAMS
-            .iter()
-            .filter_map(|&n| s.params.get(n).map(|&v| (n.to_owned(), v as f64)))
-            .collect(),
-    }
+    link.read(|s| {
+        let (firmware, uid) = s.autopilot_version().map(firmware).unwrap_or_default();
+        Identity {
+            autopilot: s
+                .heartbeat()
+                .map(|h| format!("{:?}", h.autopilot))
+                .unwrap_or_default(),
+            mav_type: s
+                .heartbeat()
+                .map(|h| format!("{:?}", h.mavtype))
+                .unwrap_or_default(),
+            firmware,
+            uid,
+            params: RESPONSE_PARAMS
+                .iter()
+                .filter_map(|&n| s.param(n).map(|v| (n.to_owned(), v as f64)))
+                .collect(),
+        }
+    })
 }
 
 #[cfg(test)]

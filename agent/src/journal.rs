@@ -131,8 +131,8 @@ pub async fn vehicle_current(link: &crate::link::Link) -> Option<u16> {
         let _ = link
             .command_nowait(MavCmd::MAV_CMD_REQUEST_MESSAGE, p)
             .await;
-        let fresh = |s: &mut crate::link::VehicleState| {
-            s.mission_current
+        let fresh = |s: &crate::link::VehicleState| {
+            s.mission_current()
                 .and_then(|(at, seq)| (at >= asked).then_some(seq))
         };
         if let Some(seq) = link

@@ -9,6 +9,7 @@ pub mod frame;
 pub mod guidance;
 pub mod identity;
 pub mod journal;
+pub mod legs;
 pub mod link;
 pub mod pass_tables;
 pub mod ready;

@@ -3,7 +3,8 @@
 //! (next distance, turn) turned into a terminal cost and a table
 //! (`cost_tables::passthrough`).
 
-use crate::guidance::Leg;
+pub use crate::legs::turn_rad;
+use crate::legs::Leg;
 use anyhow::Result;
 use automaton::{Library, Policy};
 use cost_tables::passthrough::FamilyBin;
@@ -38,16 +39,6 @@ fn geometry(legs: &[Leg], i: usize) -> Geometry {
         next_m: (next.north_m - leg.north_m).hypot(next.east_m - leg.east_m),
         turn: turn_rad((pn, pe), &leg, &next),
     }
-}
-
-/// The turn at waypoint `at` (rad, clockwise) of a path arriving from `from` (north, east)
-/// and going on to `next`: the geometry a pass-through table is built for, from the
-/// previous waypoint ([`Family::for_missions`]) or from the vehicle
-/// ([`crate::guidance::Guidance::with_pass_choices`]).
-pub fn turn_rad(from: (f64, f64), at: &Leg, next: &Leg) -> f64 {
-    let inbound = (at.east_m - from.1).atan2(at.north_m - from.0);
-    let outbound = (next.east_m - at.east_m).atan2(next.north_m - at.north_m);
-    automaton::frame::wrap_pi(outbound - inbound)
 }
 
 /// Whether leg i is flown through: flagged, no hold, not the last.
@@ -110,7 +101,7 @@ pub fn build(
         } else {
             solve()?
         };
-        out[i] = Some(Policy::new(t, lib, 0.05)?);
+        out[i] = Some(Policy::new(t, lib, base.dt_s)?);
     }
     Ok(out)
 }
@@ -170,7 +161,7 @@ impl Family {
                     Ok(t)
                 },
             )?;
-            members.insert(key, Policy::new(table, lib, 0.05)?);
+            members.insert(key, Policy::new(table, lib, base.dt_s)?);
         }
         Ok(Family { members })
     }

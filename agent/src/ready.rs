@@ -5,7 +5,7 @@
 
 use crate::link::{Link, MODE_GUIDED};
 use anyhow::{bail, Context, Result};
-use mavlink::dialects::ardupilotmega::{MavCmd, MavLandedState, MavResult};
+use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
 use std::time::Duration;
 
 /// How long a command is re-sent (once a second) while its COMMAND_ACK does not come:
@@ -31,23 +31,16 @@ pub async fn wait_ready(
         [p1, every.as_micros() as f32, 0.0, 0.0, 0.0, 0.0, 0.0]
     };
     loop {
-        let (home, local, attitude, global, landed, sys) = {
-            let s = link.state.lock().expect("state lock");
-            (
-                s.home.clone(),
-                s.local.is_some(),
-                s.attitude.is_some(),
-                s.global.is_some(),
-                s.landed.is_some(),
-                s.sys_status.is_some(),
-            )
-        };
+        let (home, streams) = link.read(|s| (s.home(), s.streams()));
+        let crate::link::Streams {
+            local,
+            attitude,
+            global,
+            landed,
+            sys_status: sys,
+        } = streams;
         if let (Some(h), true, true) = (&home, local, attitude) {
-            return Ok((
-                h.latitude as f64 / 1e7,
-                h.longitude as f64 / 1e7,
-                h.altitude as f64 / 1000.0,
-            ));
+            return Ok((h.lat_deg, h.lon_deg, h.alt_amsl_m));
         }
         let now = Instant::now();
         if now >= next_request {
@@ -168,13 +161,12 @@ impl StateRate {
 /// an earlier "PreArm: Motor Interlock Enabled" is stale), else the reply to an arming
 /// attempt made here.
 async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<()> {
-    let mark = link.state.lock().expect("state lock").texts.len();
+    let mark = link.read(|s| s.text_mark());
     let mut last_report = None::<String>;
     let mut try_anyway_at = tokio::time::Instant::now() + Duration::from_secs(5);
     let mut last_refusal = None::<String>;
     loop {
-        let (prearm, why) = {
-            let s = link.state.lock().expect("state lock");
+        let (prearm, why) = link.read(|s| {
             (
                 s.prearm_ok(),
                 s.last_text_since(mark, &["PreArm"])
@@ -184,7 +176,7 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
                         "the pre-arm bit is not set yet (no reason given since)".into()
                     }),
             )
-        };
+        });
         let now = tokio::time::Instant::now();
         // Wait for the pre-arm bit, but try arming at least every 5 s: the attempt is what
         // makes a vehicle say why it refuses.
@@ -197,7 +189,7 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
             continue;
         }
         try_anyway_at = now + Duration::from_secs(5);
-        let attempt = link.state.lock().expect("state lock").texts.len();
+        let attempt = link.read(|s| s.text_mark());
         let r = link
             .command(
                 MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
@@ -210,12 +202,11 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
         }
         // The reason arrives as STATUSTEXT just before the ACK; give it a moment.
         tokio::time::sleep(Duration::from_millis(200)).await;
-        let why = {
-            let s = link.state.lock().expect("state lock");
+        let why = link.read(|s| {
             s.last_text_since(attempt, &["PreArm", "Arm"])
                 .unwrap_or("no reason given")
                 .to_owned()
-        };
+        });
         last_refusal = Some(why.clone());
         if tokio::time::Instant::now() >= deadline {
             bail!("arming refused ({r:?}) until --ready-timeout: {why}");
@@ -226,17 +217,7 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
 }
 
 pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Instant) -> Result<()> {
-    let (armed, landed, mode) = {
-        let s = link.state.lock().expect("state lock");
-        let alt = s
-            .global
-            .as_ref()
-            .map_or(0.0, |g| g.relative_alt as f64 / 1000.0);
-        let landed = s.landed.map_or(alt < 0.5, |l| {
-            l == MavLandedState::MAV_LANDED_STATE_ON_GROUND
-        });
-        (s.armed(), landed, s.mode())
-    };
+    let (armed, landed, mode) = link.read(|s| (s.armed(), s.on_ground(), s.mode()));
     if mode != Some(MODE_GUIDED) {
         eprintln!("ma-agent: switching to GUIDED");
         let r = link
@@ -297,19 +278,16 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
             break;
         }
         if tokio::time::Instant::now() > deadline {
-            let s = link.state.lock().expect("state lock");
-            let why = s.last_text(&["Takeoff", "RSC", "Auto disarm", "Arm", "PreArm"]);
-            bail!(
-                "take-off refused for 90 s ({r:?}): {}",
-                why.unwrap_or("no reason given")
-            );
+            let why = link.read(|s| {
+                s.last_text(&["Takeoff", "RSC", "Auto disarm", "Arm", "PreArm"])
+                    .unwrap_or("no reason given")
+                    .to_owned()
+            });
+            bail!("take-off refused for 90 s ({r:?}): {why}");
         }
-        armed = {
-            let s = link.state.lock().expect("state lock");
-            // Disarmed only on a HEARTBEAT that came after the sequence: re-running it on a
-            // stale one would take the interlock low and restart the rotor run-up.
-            s.armed() || s.heartbeat_at.is_none_or(|t| t < sequenced_at)
-        };
+        // Disarmed only on a HEARTBEAT that came after the sequence: re-running it on a
+        // stale one would take the interlock low and restart the rotor run-up.
+        armed = link.read(|s| s.armed() || !s.heartbeat_since(sequenced_at));
         sequence = !armed;
         if !armed {
             eprintln!("ma-agent: the vehicle disarmed before take-off: arming again");
@@ -317,26 +295,14 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
     }
     let climbed = link
         .wait_until(deadline - tokio::time::Instant::now(), |s| {
-            let alt = s.local.as_ref().map_or(0.0, |l| -l.z as f64);
+            let alt = s.local_alt_m().unwrap_or(0.0);
             (alt >= takeoff_alt - 0.5).then_some(())
         })
         .await;
     climbed.context("did not reach the take-off altitude")
 }
 
-/// The vehicle has begun its take-off: EXTENDED_SYS_STATE says taking off or in the air,
-/// or (without it) the relative altitude is above half a metre.
+/// The vehicle has begun its take-off (see [`crate::link::VehicleState::leaving_ground`]).
 fn leaving_ground(link: &Link) -> bool {
-    let s = link.state.lock().expect("state lock");
-    let alt_m = s
-        .global
-        .as_ref()
-        .map_or(0.0, |g| g.relative_alt as f64 / 1000.0);
-    s.armed()
-        && (matches!(
-            s.landed,
-            Some(
-                MavLandedState::MAV_LANDED_STATE_TAKEOFF | MavLandedState::MAV_LANDED_STATE_IN_AIR
-            )
-        ) || alt_m > 0.5)
+    link.read(|s| s.leaving_ground())
 }

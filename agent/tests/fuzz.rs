@@ -343,7 +343,7 @@ fn hostile_frames_leave_vehicle_and_agent_alive_and_finite() {
                 }
                 absorb(&state, &signals, h, m.clone());
                 let s = state.lock().expect("state lock");
-                if let Some(e) = agent::fly::estimate_of(&s) {
+                if let Some(e) = s.estimate() {
                     // A set-point made from whatever the link said, as the guidance would:
                     // the last gate must make it finite and inside the envelope.
                     let (sp, _) = limits.bound(e.u_m_s, e.v_m_s, -e.alt_m, e.r_rad_s);
@@ -388,7 +388,7 @@ fn hostile_frames_leave_vehicle_and_agent_alive_and_finite() {
     println!(
         "fuzz frames: {frames} inputs, {messages} parsed messages, {crashes} panics, {non_finite} non-finite set-points, \
          {} samples rejected by the agent, {:.1} s (seed {})",
-        s.rejected.total(),
+        s.rejected().total(),
         t0.elapsed().as_secs_f64(),
         seed()
     );

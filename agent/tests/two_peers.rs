@@ -114,7 +114,7 @@ fn options(port: u16) -> FlyOptions {
     FlyOptions {
         mission: Some(root.join("missions/paper-example.waypoints")),
         connect: Some(format!("tcp:127.0.0.1:{port}")),
-        policy: "robust".into(),
+        policy: agent::fly::FlyPolicy::Robust,
         table: None,
         library: None,
         radius_m: 0.5,

@@ -11,7 +11,6 @@ use automaton::catalog::CatalogTrim;
 use automaton::frame::wrap_pi;
 use automaton::steady::{Band, BlockMeans, Rules, Settle};
 use mavlink::dialects::ardupilotmega::{MavFrame, MavMessage, SET_POSITION_TARGET_LOCAL_NED_DATA};
-use std::time::Duration;
 
 /// The flight-side state of a campaign.
 pub(super) struct Flyer<'a> {
@@ -76,8 +75,7 @@ impl<'a> Flyer<'a> {
                     return Err(Halt::Interrupted);
                 }
                 r = tokio::time::timeout(crate::fly::STALE_STATE, self.ticks.changed()) => {
-                    let hb_age = self.link.state.lock().expect("state lock").heartbeat_at
-                        .map_or(Duration::MAX, |t| t.elapsed());
+                    let hb_age = self.link.heartbeat_age();
                     if hb_age > GIVE_UP_LINK {
                         return Err(Halt::LinkLost);
                     }
@@ -88,7 +86,7 @@ impl<'a> Flyer<'a> {
                     }
                 }
             }
-            let mode = self.link.state.lock().expect("state lock").mode();
+            let mode = self.link.mode();
             if mode != Some(MODE_GUIDED) {
                 return Err(Halt::ModeChanged(mode));
             }

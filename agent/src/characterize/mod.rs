@@ -24,8 +24,7 @@ mod safety;
 
 pub use safety::SafetyBox;
 
-use crate::fly::{estimate, shutdown_signal, start_bundled_sim, SimSidecar};
-use crate::link::Link;
+use crate::fly::{estimate, shutdown_signal, SimSidecar};
 use crate::ready::{prepare, wait_ready, COMMAND_TIMEOUT};
 use anyhow::{bail, Context, Result};
 use automaton::catalog::{Catalog, CatalogManeuver, CatalogTrim};
@@ -238,27 +237,18 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
     };
 
     // Connect, take off to the box's middle altitude.
-    let (_sim, url) = match &opts.connect {
-        Some(u) => (None, u.clone()),
-        None => {
-            let side = SimSidecar {
-                seed: opts.seed,
-                signing: opts.signing.clone(),
-                ..SimSidecar::default()
-            };
-            let speedup = opts.speedup.unwrap_or(10.0);
-            let (sim, url) = start_bundled_sim(&side, speedup).await?;
-            eprintln!("ma-agent: started the bundled simulator on {url} (speed-up {speedup})");
-            (Some(sim), url)
-        }
+    let side = SimSidecar {
+        seed: opts.seed,
+        signing: opts.signing.clone(),
+        ..SimSidecar::default()
     };
     let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
-    let mut link = Link::connect_signed(
-        &url,
-        opts.system_id,
-        opts.component_id,
+    let (_sim, mut link, url) = crate::fly::open_vehicle(
+        opts.connect.as_deref(),
+        &side,
+        opts.speedup.unwrap_or(10.0),
+        (opts.system_id, opts.component_id),
         opts.ready_timeout,
-        opts.signing.as_ref(),
     )
     .await?;
     link.set_limits(crate::telemetry::SetpointLimits::of_commands(

@@ -15,6 +15,16 @@ pub struct CurrentWatch {
 }
 
 impl CurrentWatch {
+    /// A watch for a flight starting at mission item `seq` (None: not the vehicle's own
+    /// mission), which the agent sets current.
+    pub fn starting_at(seq: Option<u16>) -> CurrentWatch {
+        let mut w = CurrentWatch::default();
+        if let Some(s) = seq {
+            w.agent_set(s);
+        }
+        w
+    }
+
     /// The agent set `seq` current on the vehicle.
     pub fn agent_set(&mut self, seq: u16) {
         self.set_by_agent = [Some(seq), self.set_by_agent[0]];

@@ -1,477 +1,402 @@
-//! The flight's set-up: the mission as legs, the library for the vehicle met and its
-//! tables (built in the background while the vehicle boots).
+//! The flight's set-up, in the order a ground station would do it: the vehicle (bundled
+//! simulator or a real one) and the library for it, its tables built while the vehicle
+//! boots, the mission (the file's or the vehicle's own) as legs in the vehicle's local
+//! frame, where an earlier run got to, the take-off, and the pass-through tables. The
+//! result is a [`Flight`], ready for the control loop (`control`).
 
 use super::actions::Pending;
-use super::FlyOptions;
+use super::mission_legs::{legs_of, MissionLegs};
+use super::sim::{open_vehicle, BundledSim, SimSidecar};
+use super::tables::{build_tables, choose_library, spawn_pass_tables, PassLater};
+use super::{since, warn_skipped, FlyOptions, SetupTimings};
 use crate::guidance::{HeadingGoal, Leg};
+use crate::journal::Journal;
 use crate::link::Link;
-use anyhow::{bail, Context, Result};
-use automaton::{Library, Policy, PolicySpec, SolverSettings};
-use missions::{Command, Mission, Position};
-use std::path::PathBuf;
-use std::time::Duration;
+use crate::pass_tables::PassTables;
+use crate::ready::{prepare, wait_ready};
+use anyhow::{Context, Result};
+use automaton::{Library, Policy};
+use missions::Mission;
+use std::time::{Duration, Instant};
 
-/// A mission as legs in metres from home, in the order flown (`missions::sequence`:
-/// DO_JUMPs unrolled): the take-off altitude (if it has a take-off), whether it ends
-/// landing, and per leg its mission item, lap, DO commands and hold heading.
-pub(super) struct MissionLegs {
-    pub(super) legs: Vec<Leg>,
-    pub(super) takeoff_alt: Option<f64>,
-    pub(super) land_at_end: bool,
-    /// Per leg: the mission number of its navigation item (for MISSION_CURRENT).
-    pub(super) seqs: Vec<u32>,
-    /// Per leg: the DO commands and conditions run while it is flown, and its lap.
-    pub(super) actions: Vec<(Vec<Pending>, u32)>,
-    /// The DO command started when the last leg is reached.
-    pub(super) after: Option<Pending>,
-    /// Per leg: the heading to turn to in hover at its waypoint (CONDITION_YAW).
-    pub(super) headings: Vec<Option<HeadingGoal>>,
-    /// Some(n): a DO_JUMP repeats for ever and the flight stops at lap n (--max-laps).
-    pub(super) capped_at_lap: Option<u32>,
-    /// Items left out with --skip-unsupported, for a warning each.
-    pub(super) left_out: Vec<String>,
-    /// Per leg: the speed limit a DO_CHANGE_SPEED put in force on it, m/s (None: the
-    /// library's own speeds).
-    pub(super) speed_caps: Vec<Option<f64>>,
-    /// Each speed limit a DO_CHANGE_SPEED sets, with the file and line of the first.
-    pub(super) cap_lines: Vec<(f64, String)>,
-    /// The speed limit in force for the next leg pushed.
-    cap: Option<f64>,
+/// Everything the control loop needs, set up.
+pub(super) struct Flight {
+    pub lib: Library,
+    /// The hover table's policy (None: a baseline flies).
+    pub policy: Option<Policy>,
+    /// The pass-through tables ready at take-off, and those still building.
+    pub pass: PassTables,
+    pub pass_later: Option<PassLater>,
+    /// The bundled simulator this flight started (stopped when dropped).
+    pub _sim: Option<BundledSim>,
+    pub link: Link,
+    /// The legs in the vehicle's local frame; the first `journal.reached()` were reached
+    /// by an earlier run.
+    pub legs: Vec<Leg>,
+    pub land_at_end: bool,
+    pub period: Duration,
+    pub journal: Journal,
+    /// Per leg, its mission item on the vehicle (a `--from-vehicle` mission).
+    pub leg_seqs: Option<Vec<u16>>,
+    /// Per leg: its DO commands and lap; the command after the last leg; its hold heading.
+    pub leg_actions: Vec<(Vec<Pending>, u32)>,
+    pub after: Option<Pending>,
+    pub headings: Vec<Option<HeadingGoal>>,
+    /// Per leg: the DO_CHANGE_SPEED limit in force (below the library's top speed), m/s,
+    /// and each limit's reduced library and policy.
+    pub speed_caps: Vec<Option<f64>>,
+    pub classes: Vec<(f64, Library, Option<Policy>)>,
 }
 
-impl MissionLegs {
-    fn push(&mut self, leg: Leg, seq: u32, lap: u32, during: Vec<Pending>) {
-        self.legs.push(leg);
-        self.seqs.push(seq);
-        self.actions.push((during, lap));
-        self.headings.push(None);
-        self.speed_caps.push(self.cap);
-    }
-
-    /// The distinct speed limits the legs fly under (DO_CHANGE_SPEED), each with the
-    /// line that first sets it.
-    pub(super) fn distinct_caps(&self) -> Vec<(f64, String)> {
-        self.cap_lines
-            .iter()
-            .filter(|(v, _)| self.speed_caps.contains(&Some(*v)))
-            .cloned()
-            .collect()
-    }
-}
-
-/// Points flown around a NAV_LOITER_TURNS circle per turn (pass-through waypoints 45
-/// degrees apart).
-pub const LOITER_POINTS_PER_TURN: usize = 8;
-
-/// A position in metres from home (north, east, altitude up); None for "here".
-fn ned_of(p: Position, home: (f64, f64, f64)) -> (Option<(f64, f64)>, f64) {
-    match p {
-        Position::Global {
-            lat_deg,
-            lon_deg,
-            alt_m,
-            amsl,
-        } => (
-            Some(automaton::frame::ned_from_geo(
-                (home.0, home.1),
-                lat_deg,
-                lon_deg,
-            )),
-            if amsl { alt_m - home.2 } else { alt_m },
-        ),
-        Position::Local {
-            north_m,
-            east_m,
-            alt_m,
-        } => (Some((north_m, east_m)), alt_m),
-        Position::None { alt_m } => (None, alt_m),
-    }
-}
-
-pub(super) fn legs_of(
-    mission: &Mission,
-    home: (f64, f64, f64),
+/// Sets the flight up (see the module's doc), noting in `timings` when each stage was done.
+pub(super) async fn set_up(
     opts: &FlyOptions,
-) -> Result<MissionLegs> {
-    let file = mission.file.display();
-    let seq = missions::sequence(mission, opts.max_laps)?;
-    let mut out = MissionLegs {
-        legs: Vec::new(),
-        takeoff_alt: None,
-        land_at_end: false,
-        seqs: Vec::new(),
-        actions: Vec::new(),
-        after: None,
-        headings: Vec::new(),
-        capped_at_lap: seq.capped_at_lap,
-        left_out: Vec::new(),
-        speed_caps: Vec::new(),
-        cap_lines: Vec::new(),
-        cap: None,
+    file_mission: Option<Mission>,
+    side: SimSidecar,
+    timings: &mut SetupTimings,
+    started: Instant,
+) -> Result<Flight> {
+    let met = meet_vehicle(opts, file_mission.as_ref(), side, timings, started).await?;
+    let (mission_legs, leg_seqs) = flight_mission(&met, file_mission, opts).await?;
+    let (speed_caps, classes) = speed_limits(&met.lib, &mission_legs, opts).await?;
+    let Met {
+        sim,
+        link,
+        lib,
+        policy,
+        period,
+        mut ready_by,
+        tables_from,
+        ..
+    } = met;
+    let MissionLegs {
+        legs,
+        takeoff_alt,
+        land_at_end,
+        actions: leg_actions,
+        after,
+        headings,
+        ..
+    } = mission_legs;
+    // Pass-through tables build on a thread of their own while the vehicle arms and
+    // takes off; the flight waits for them at most --pass-wait after that.
+    let mut pass_later = match (&policy, opts.pass_tables) {
+        (Some(p), true) => Some(spawn_pass_tables(
+            lib.clone(),
+            p.clone(),
+            legs.clone(),
+            opts.pass_family,
+        )),
+        _ => None,
     };
-    let pending = |k: usize| {
-        let it = &mission.items[k];
-        Pending {
-            seq: it.seq,
-            command: it.command,
-            origin: it.origin.clone(),
-        }
-    };
-    // Where RTL returns to (DO_SET_HOME moves it), and DO commands of steps without a leg
-    // of their own (a take-off's), carried to the next leg.
-    let mut rtl_to = (0.0, 0.0);
-    let mut carried: Vec<Pending> = Vec::new();
-    let mut ended = false;
-    let mut ended_at_last = false;
-    for (si, step) in seq.steps.iter().enumerate() {
-        let it = &mission.items[step.nav];
-        let (ne, alt) = ned_of(it.position, home);
-        if let Some((n, e)) = ne {
-            if n.hypot(e) > opts.max_range_m {
-                bail!(
-                    "{file}: {}: the waypoint is {:.0} m from home, beyond --max-range {:.0} m",
-                    it.origin,
-                    n.hypot(e),
-                    opts.max_range_m
-                );
-            }
-        }
-        let mut during = std::mem::take(&mut carried);
-        let mut heading = None;
-        for &k in &step.during {
-            let d = &mission.items[k];
-            match d.command {
-                // In force from the leg it runs on (AP_Mission runs it at the start of
-                // the leg to the next waypoint), until the next one.
-                Command::ChangeSpeed { speed_m_s: Some(v) } => {
-                    out.cap = v.is_finite().then_some(v);
-                    if v.is_finite() && !out.cap_lines.iter().any(|(c, _)| *c == v) {
-                        out.cap_lines.push((v, format!("{file}: {}", d.origin)));
-                    }
-                }
-                Command::ConditionYaw {
-                    angle_deg,
-                    rate_deg_s,
-                    direction,
-                    relative,
-                } => {
-                    let sign = if relative && direction < 0 { -1.0 } else { 1.0 };
-                    heading = Some(HeadingGoal {
-                        angle_rad: sign * angle_deg.to_radians(),
-                        relative,
-                        rate_rad_s: (rate_deg_s > 0.0).then(|| rate_deg_s.to_radians()),
-                    });
-                }
-                Command::SetHome { .. } => {
-                    rtl_to = match missions::command::set_home_point(d, mission.home) {
-                        Some(p) => {
-                            automaton::frame::ned_from_geo((home.0, home.1), p.lat_deg, p.lon_deg)
-                        }
-                        // "Here": where the vehicle is when it runs, on the way to this leg.
-                        None => out
-                            .legs
-                            .last()
-                            .map_or((0.0, 0.0), |l: &Leg| (l.north_m, l.east_m)),
-                    };
-                }
-                _ => {}
-            }
-            during.push(pending(k));
-        }
-        let last = out.legs.last().copied();
-        let here = last.map_or((rtl_to.0, rtl_to.1), |l| (l.north_m, l.east_m));
-        let prev_alt = last.map_or(opts_default_alt(out.takeoff_alt), |l| l.alt_m);
-        let leg = |(n, e): (f64, f64), alt_m: f64, hold_s: f64, pass_through: bool| Leg {
-            north_m: n,
-            east_m: e,
-            alt_m,
-            radius_m: opts.radius_m,
-            hold_s,
-            pass_through,
-        };
-        let before = out.legs.len();
-        let position = || ne.ok_or_else(|| anyhow::anyhow!("{file}: {}: no position", it.origin));
-        match it.command {
-            Command::Takeoff if out.legs.is_empty() => {
-                out.takeoff_alt = Some(alt);
-                carried = during;
-                continue;
-            }
-            // A take-off in the air climbs where the vehicle is.
-            Command::Takeoff => out.push(leg(here, alt, 0.0, false), it.seq, step.lap, during),
-            Command::Waypoint { hold_s, radius_m } => {
-                let mut l = leg(position()?, alt, hold_s, !opts.stop_at_waypoints);
-                l.radius_m = radius_m.unwrap_or(opts.radius_m).max(opts.radius_m);
-                out.push(l, it.seq, step.lap, during);
-            }
-            Command::LoiterTime { time_s } => out.push(
-                leg(position()?, alt, time_s, false),
-                it.seq,
-                step.lap,
-                during,
-            ),
-            Command::LoiterToAlt => {
-                out.push(leg(position()?, alt, 0.0, false), it.seq, step.lap, during)
-            }
-            // Until the mission is interrupted (Ctrl-C, --timeout) or the pilot takes over.
-            Command::LoiterUnlimited => out.push(
-                leg(position()?, alt, f64::INFINITY, false),
-                it.seq,
-                step.lap,
-                during,
-            ),
-            Command::LoiterTurns {
-                turns,
-                radius_m,
-                ccw,
-            } => {
-                let c = position()?;
-                for (k, p) in loiter_points(c, here, radius_m, turns, ccw)
-                    .into_iter()
-                    .enumerate()
-                {
-                    let d = if k == 0 {
-                        std::mem::take(&mut during)
-                    } else {
-                        Vec::new()
-                    };
-                    out.push(
-                        leg(p, alt, 0.0, !opts.stop_at_waypoints),
-                        it.seq,
-                        step.lap,
-                        d,
-                    );
-                }
-            }
-            // NAV_DELAY: hover where the vehicle is.
-            Command::Delay { time_s } => {
-                out.push(leg(here, prev_alt, time_s, false), it.seq, step.lap, during)
-            }
-            // NAV_LAND at lat/lon 0 lands where the vehicle is: no leg of its own, unless
-            // DO commands run on it (or nothing was flown before it).
-            Command::Land => {
-                if ne.is_some() || !during.is_empty() || out.legs.is_empty() {
-                    let p = ne.unwrap_or(here);
-                    out.push(leg(p, prev_alt, 0.0, false), it.seq, step.lap, during);
-                }
-                out.land_at_end = true;
-                ended = true;
-            }
-            Command::ReturnToLaunch => {
-                out.push(leg(rtl_to, prev_alt, 0.0, false), it.seq, step.lap, during);
-                out.land_at_end = true;
-                ended = true;
-            }
-            other => bail!(
-                "{file}: {}: {other:?} is not a navigation command",
-                it.origin
-            ),
-        }
-        // A leg whose hold is where the vehicle is (NAV_DELAY) ends the one before in
-        // hover; a CONDITION_YAW turns the nose in hover at the step's last leg.
-        if matches!(it.command, Command::Delay { .. }) && before > 0 {
-            out.legs[before - 1].pass_through = false;
-        }
-        if let (Some(h), Some(slot)) = (heading, out.headings.last_mut()) {
-            *slot = Some(h);
-            out.legs.last_mut().expect("a leg").pass_through = false;
-        }
-        if ended {
-            ended_at_last = si + 1 == seq.steps.len();
-            break;
-        }
-    }
-    if out.legs.is_empty() {
-        bail!("{file}: no waypoint to fly");
-    }
-    // The DO command after the last navigation item, unless a landing ended the flight
-    // before it.
-    if !ended || ended_at_last {
-        out.after = seq.after.map(pending);
-    }
-    Ok(out)
-}
-
-/// The altitude of a leg with no position before any other: the take-off's, else 10 m.
-fn opts_default_alt(takeoff_alt: Option<f64>) -> f64 {
-    takeoff_alt.unwrap_or(10.0)
-}
-
-/// Pass-through points around a circle of `radius_m` about `center` for `turns` turns,
-/// starting at the edge nearest `from` (ArduCopter flies to the circle's edge first),
-/// clockwise seen from above unless `ccw`; at least one point.
-pub fn loiter_points(
-    center: (f64, f64),
-    from: (f64, f64),
-    radius_m: f64,
-    turns: f64,
-    ccw: bool,
-) -> Vec<(f64, f64)> {
-    let start = (from.1 - center.1).atan2(from.0 - center.0);
-    let start = if start.is_finite() { start } else { 0.0 };
-    let steps = (turns * LOITER_POINTS_PER_TURN as f64).round().max(0.0) as usize;
-    let dir = if ccw { -1.0 } else { 1.0 };
-    (0..=steps)
-        .map(|k| {
-            let a = start + dir * k as f64 * std::f64::consts::TAU / LOITER_POINTS_PER_TURN as f64;
-            (center.0 + radius_m * a.cos(), center.1 + radius_m * a.sin())
-        })
-        .collect()
-}
-
-fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
-    let lib = cost_tables::defaults::load_library(
-        opts.library.as_deref(),
-        cost_tables::defaults::Builtin::Envelope,
-    )?;
-    let lib = match opts.max_speed_m_s {
-        Some(v) => lib
-            .with_max_speed(v)
-            .with_context(|| format!("--max-speed {v}"))?,
-        None => lib,
-    };
-    let spec = match opts.policy.as_str() {
-        "robust" => PolicySpec::robust(),
-        "nominal" => PolicySpec::nominal(),
-        "pursuit" | "wpnav" => return Ok((lib, None)),
-        other => bail!("--policy {other:?}: expected robust, nominal, wpnav or pursuit"),
-    };
-    let table = match &opts.table {
-        Some(p) => automaton::CostTable::load_for(p, &lib)?,
-        None => {
-            let grid = cost_tables::defaults::default_grid(&lib, opts.radius_m.min(0.5));
-            let settings = SolverSettings::default();
-            let (t, path, built) =
-                cost_tables::cache::load_or_build(&lib, grid, spec, settings, || {
-                    eprintln!(
-                        "ma-agent: building the {} table (first use; cached afterwards)...",
-                        opts.policy
-                    );
-                    let (t, s) =
-                        cost_tables::bellman::solve(&lib, grid, spec, settings, &mut |_, _| {})?;
-                    eprintln!("ma-agent: built in {:.1} s", s.wall_s);
-                    Ok(t)
-                })?;
-            if built {
-                eprintln!("ma-agent: cached {}", path.display());
-            }
-            t
-        }
-    };
-    let policy = Policy::new(table, &lib, 0.05)?;
-    Ok((lib, Some(policy)))
-}
-
-/// The library and policy of each speed limit a mission's DO_CHANGE_SPEED puts in force
-/// (`caps`, m/s): the library without its faster trims and its own tables, as
-/// `--max-speed` makes them (built on first use, cached).
-pub(super) fn speed_classes(
-    opts: &FlyOptions,
-    caps: &[(f64, String)],
-) -> Result<Vec<(f64, Library, Option<Policy>)>> {
-    caps.iter()
-        .map(|(v, line)| {
-            let mut o = opts.clone();
-            o.max_speed_m_s = Some(opts.max_speed_m_s.map_or(*v, |m| m.min(*v)));
-            let (lib, policy) =
-                load_policy(&o).with_context(|| format!("{line}: DO_CHANGE_SPEED to {v} m/s"))?;
-            Ok((*v, lib, policy))
-        })
-        .collect()
-}
-
-/// Where a file mission's legs are measured from before the vehicle's home is known: the
-/// mission's home, else its first global position.
-pub(super) fn file_home(m: &Mission) -> (f64, f64, f64) {
-    m.home
-        .map(|h| (h.lat_deg, h.lon_deg, h.alt_amsl_m))
-        .or_else(|| {
-            m.items.iter().find_map(|it| match it.position {
-                Position::Global {
-                    lat_deg, lon_deg, ..
-                } => Some((lat_deg, lon_deg, 0.0)),
-                _ => None,
-            })
-        })
-        .unwrap_or((0.0, 0.0, 0.0))
-}
-
-/// Builds (or loads from the cache) the tables of `o`'s library in the background: the
-/// hover table, then, for a file mission, the pass-through family members it needs, from
-/// the mission's own home (or first waypoint). With `members_first` (the bundled
-/// simulator, built before it starts) the handle returns once the members are built too;
-/// otherwise it returns with the hover table and the members go on building on a thread of
-/// their own, into the cache, while the vehicle boots (the flight's own request for them,
-/// `spawn_pass_tables`, loads them or waits on the cache's lock for the one in progress).
-/// The legs from the vehicle's home are the same up to the first approach.
-pub(super) fn build_tables(
-    o: FlyOptions,
-    file_mission: Option<&Mission>,
-    members_first: bool,
-) -> tokio::task::JoinHandle<Result<(Library, Option<Policy>)>> {
-    let prelim = file_mission.and_then(|m| legs_of(m, file_home(m), &o).ok());
-    let caps = prelim.as_ref().map_or(Vec::new(), |ml| ml.distinct_caps());
-    let prelim_legs = prelim.map(|ml| ml.legs);
-    tokio::task::spawn_blocking(move || {
-        let (lib, policy) = load_policy(&o)?;
-        // The DO_CHANGE_SPEED libraries' tables, into the cache for the flight.
-        speed_classes(&o, &caps)?;
-        if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
-        {
-            let (lib, p) = (lib.clone(), p.clone());
-            let members =
-                move || crate::pass_tables::Family::for_mission_reporting(&lib, &p, &legs);
-            if members_first {
-                members()?;
-            } else {
-                // Errors show again when the flight asks for the members.
-                std::thread::spawn(move || drop(members()));
-            }
-        }
-        Ok::<_, anyhow::Error>((lib, policy))
+    ready_by += tables_from.elapsed();
+    let mut journal = Journal::open(&legs, opts.restart)?;
+    resume(
+        &link,
+        &mut journal,
+        leg_seqs.as_deref(),
+        opts.restart,
+        legs.len(),
+    )
+    .await;
+    prepare(&link, takeoff_alt.unwrap_or(legs[0].alt_m), ready_by).await?;
+    timings.airborne_s = since(started);
+    let pass = wait_pass_tables(opts, &mut pass_later, timings, started).await?;
+    link.statustext(&format!(
+        "ma-agent: flying {} waypoints ({})",
+        legs.len(),
+        opts.policy
+    ))
+    .await?;
+    Ok(Flight {
+        lib,
+        policy,
+        pass,
+        pass_later,
+        _sim: sim,
+        link,
+        legs,
+        land_at_end,
+        period,
+        journal,
+        leg_seqs,
+        leg_actions,
+        after,
+        headings,
+        speed_caps,
+        classes,
     })
 }
 
-/// The options with the library to fly (see [`crate::identity`]): `--library` as given,
-/// with a warning when it records another vehicle; else the built-in library whose
-/// recorded vehicle is this one; else the envelope library, with a warning saying how to
-/// characterize this vehicle.
-pub(super) async fn choose_library(link: &Link, opts: &FlyOptions, url: &str) -> FlyOptions {
-    let seen = crate::identity::read(link, Duration::from_secs(3)).await;
-    let mut o = opts.clone();
-    let how = format!(
-        "characterize this one: ma-agent characterize --connect {url} --catalog envelope --out my-heli.toml, then --library my-heli.toml"
+/// The vehicle met and ready, with its library and hover table.
+struct Met {
+    sim: Option<BundledSim>,
+    link: Link,
+    url: String,
+    lib: Library,
+    policy: Option<Policy>,
+    /// Home (lat, lon deg, alt AMSL m).
+    home: (f64, f64, f64),
+    period: Duration,
+    /// The ready deadline, and when the wait for the tables began (the time spent on
+    /// tables after the vehicle was ready is added to the deadline).
+    ready_by: tokio::time::Instant,
+    tables_from: tokio::time::Instant,
+}
+
+/// The vehicle (started or connected), the library for it, and its tables, built while
+/// it boots; returns once the vehicle is ready and the hover table built.
+async fn meet_vehicle(
+    opts: &FlyOptions,
+    file_mission: Option<&Mission>,
+    side: SimSidecar,
+    timings: &mut SetupTimings,
+    started: Instant,
+) -> Result<Met> {
+    // The bundled simulator starts in the sidecar's state (e.g. flying north at 3 m/s):
+    // its tables are built first, so that the agent takes over in that state.
+    let mut bundled_tables = match &opts.connect {
+        None => Some(
+            build_tables(opts.clone(), file_mission, true)
+                .await
+                .context("building the tables")??,
+        ),
+        Some(_) => None,
+    };
+    // The bundled vehicle starts where the mission was planned, unless the sidecar says
+    // otherwise.
+    let home = side.home.clone().or_else(|| {
+        let h = file_mission?.home?;
+        Some(format!("{},{},{}", h.lat_deg, h.lon_deg, h.alt_amsl_m))
+    });
+    let side = SimSidecar {
+        signing: opts.signing.clone(),
+        home,
+        ..side
+    };
+    let speedup = opts.speedup.or(side.speedup).unwrap_or(10.0);
+    let (sim, mut link, url) = open_vehicle(
+        opts.connect.as_deref(),
+        &side,
+        speedup,
+        (opts.system_id, opts.component_id),
+        opts.ready_timeout,
+    )
+    .await?;
+    eprintln!("ma-agent: connected to system {} on {url}", link.target());
+    // The library for the vehicle met (`identity`): --library, else the built-in one
+    // characterized on it, else the envelope library with a warning.
+    let o = choose_library(&link, opts, &url).await;
+    // The tables build while the vehicle boots and its EKF converges (the bundled
+    // simulator's were built before it started, above).
+    let tables = match bundled_tables.take() {
+        Some(built) => tokio::task::spawn_blocking(move || Ok(built)),
+        None => build_tables(o, file_mission, false),
+    };
+    let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
+    // The ready deadline runs from here, when the agent starts waiting for the vehicle;
+    // time spent on tables after the vehicle is ready is added to it.
+    let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
+    let home = wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
+    timings.vehicle_ready_s = since(started);
+    let tables_from = tokio::time::Instant::now();
+    let (lib, policy) = tables.await.context("building the tables")??;
+    timings.tables_ready_s = since(started);
+    link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s));
+    Ok(Met {
+        sim,
+        link,
+        url,
+        lib,
+        policy,
+        home,
+        period,
+        ready_by,
+        tables_from,
+    })
+}
+
+/// The mission to fly (the file's, or the vehicle's own downloaded) as legs in the
+/// vehicle's local frame, and for the vehicle's own, each leg's mission item.
+async fn flight_mission(
+    met: &Met,
+    file_mission: Option<Mission>,
+    opts: &FlyOptions,
+) -> Result<(MissionLegs, Option<Vec<u16>>)> {
+    // The vehicle's own mission: its item numbers are the vehicle's (MISSION_CURRENT).
+    let from_vehicle = file_mission.is_none();
+    let mission = match file_mission {
+        Some(m) => m,
+        None => vehicle_mission(&met.link, met.home, &met.url, opts).await?,
+    };
+    let mut mission_legs = legs_of(&mission, met.home, opts)?;
+    if from_vehicle {
+        for line in &mission_legs.left_out {
+            eprintln!("ma-agent: warning: {line}");
+        }
+    }
+    if let Some(lap) = mission_legs.capped_at_lap {
+        eprintln!(
+            "ma-agent: {}: a DO_JUMP repeats for ever: flying until interrupted or lap {lap} (--max-laps)",
+            mission.file.display()
+        );
+    }
+    mission_legs.legs = in_local_frame(&met.link, std::mem::take(&mut mission_legs.legs));
+    let leg_seqs = from_vehicle.then(|| {
+        let seqs = &mission_legs.seqs;
+        seqs.iter()
+            .map(|&s| s.min(u16::MAX as u32) as u16)
+            .collect()
+    });
+    Ok((mission_legs, leg_seqs))
+}
+
+/// The vehicle's own mission (`--from-vehicle`), downloaded: ArduPilot's item 0 is home
+/// (PX4 has no home slot), so the flight's items start at 1 there.
+async fn vehicle_mission(
+    link: &Link,
+    home: (f64, f64, f64),
+    url: &str,
+    opts: &FlyOptions,
+) -> Result<Mission> {
+    let items = link.download_mission().await?;
+    let (items, first_seq) = if link.read(|s| s.is_ardupilot()) && !items.is_empty() {
+        (&items[1..], 1)
+    } else {
+        (&items[..], 0)
+    };
+    eprintln!(
+        "ma-agent: downloaded {} mission items from the vehicle",
+        items.len()
     );
-    match &opts.library {
-        Some(given) => {
-            let recorded = cost_tables::defaults::load_library(Some(given), cost_tables::defaults::Builtin::Envelope)
-                .ok()
-                .and_then(|l| crate::identity::Identity::of_library(&l));
-            match recorded.map(|r| r.differences(&seen)) {
-                Some(d) if d.is_empty() => {}
-                Some(d) => eprintln!(
-                    "ma-agent: warning: library {} was characterized on another vehicle ({}); {how}",
-                    given.display(),
-                    d.join(", ")
-                ),
+    let home_geo = missions::GeoPoint {
+        lat_deg: home.0,
+        lon_deg: home.1,
+        alt_amsl_m: home.2,
+    };
+    let source = format!("vehicle {url}");
+    Ok(if opts.skip_unsupported {
+        warn_skipped(missions::from_items_skipping(
+            items,
+            first_seq,
+            Some(home_geo),
+            &source,
+        )?)
+    } else {
+        missions::from_items(items, first_seq, Some(home_geo), &source)?
+    })
+}
+
+/// DO_CHANGE_SPEED: per leg the limit in force below the library's own top speed, and
+/// a reduced library with its tables per limit (cached by the table build for a file
+/// mission).
+async fn speed_limits(
+    lib: &Library,
+    mission_legs: &MissionLegs,
+    opts: &FlyOptions,
+) -> Result<(Vec<Option<f64>>, Vec<(f64, Library, Option<Policy>)>)> {
+    let top = lib.max_speed_m_s();
+    let speed_caps: Vec<Option<f64>> = mission_legs
+        .speed_caps
+        .iter()
+        .map(|c| c.filter(|&v| v < top - 1e-9))
+        .collect();
+    let caps: Vec<(f64, String)> = mission_legs
+        .distinct_caps()
+        .into_iter()
+        .filter(|(v, _)| *v < top - 1e-9)
+        .collect();
+    if caps.is_empty() {
+        return Ok((speed_caps, Vec::new()));
+    }
+    let o = opts.clone();
+    let classes = tokio::task::spawn_blocking(move || super::tables::speed_classes(&o, &caps))
+        .await
+        .context("building the DO_CHANGE_SPEED tables")??;
+    Ok((speed_caps, classes))
+}
+
+/// The legs moved into the estimate's local frame, whose origin is the EKF's, not home
+/// (ArduPilot sets home again at arming): by home's local position.
+fn in_local_frame(link: &Link, legs: Vec<Leg>) -> Vec<Leg> {
+    let (hx, hy, hz) = link.read(|s| s.home_local_ned_m());
+    legs.into_iter()
+        .map(|l| Leg {
+            north_m: l.north_m + hx,
+            east_m: l.east_m + hy,
+            alt_m: l.alt_m - hz,
+            ..l
+        })
+        .collect()
+}
+
+/// Where an earlier run got to: the journal's reached waypoints, or for the vehicle's own
+/// mission its current item (the waypoints before it count as reached); `--restart` flies
+/// them all and sets the vehicle's current item back to the first.
+async fn resume(
+    link: &Link,
+    journal: &mut Journal,
+    leg_seqs: Option<&[u16]>,
+    restart: bool,
+    n_legs: usize,
+) {
+    if let Some(seqs) = leg_seqs {
+        if restart {
+            crate::journal::set_mission_current(link, seqs[0]).await;
+        } else if let Some(cur) = crate::journal::vehicle_current(link).await {
+            match crate::journal::legs_before(seqs, cur) {
+                Some(k) if k > journal.reached() => {
+                    eprintln!(
+                        "ma-agent: the vehicle's current mission item is {cur}: waypoints before it count as reached (--restart flies them)"
+                    );
+                    journal.reached_at_least(k);
+                }
                 None => eprintln!(
-                    "ma-agent: library {} records no vehicle identity: it cannot be checked against this one",
-                    given.display()
+                    "ma-agent: the vehicle's current mission item {cur} is past the last waypoint: flying the whole mission"
                 ),
+                _ => {}
             }
         }
-        None => match crate::identity::matching_builtin(&seen) {
-            Some(b) => {
-                if b != cost_tables::defaults::Builtin::Envelope {
-                    eprintln!("ma-agent: flying the built-in library `{}`, characterized on this vehicle", b.name());
-                }
-                o.library = Some(PathBuf::from(b.name()));
-            }
-            None => eprintln!(
-                "ma-agent: warning: no built-in library was characterized on this vehicle ({} {}, firmware {}): flying the bundled simulator's envelope library, whose predictions will be off; {how}",
-                seen.autopilot, seen.mav_type, seen.firmware
-            ),
-        },
     }
-    o
+    if journal.reached() > 0 {
+        eprintln!(
+            "ma-agent: resuming at waypoint {}/{n_legs}: an earlier run reached {} (journal {}; --restart flies them again)",
+            journal.reached() + 1,
+            journal.reached(),
+            journal.path().display()
+        );
+    }
+}
+
+/// The pass-through tables at take-off: those built by then, else (after `--pass-wait`
+/// past the take-off) none yet, and the flight starts with the hover table, taking them
+/// when they come. The bundled simulator that `fly` started is ours: its flight waits for
+/// them, as the tests that compare pass-through flights expect.
+async fn wait_pass_tables(
+    opts: &FlyOptions,
+    pass_later: &mut Option<PassLater>,
+    timings: &mut SetupTimings,
+    started: Instant,
+) -> Result<PassTables> {
+    let pass_wait = match opts.connect {
+        Some(_) => opts.pass_wait,
+        None => Duration::from_secs(24 * 3600),
+    };
+    let Some(rx) = pass_later.as_mut() else {
+        return Ok(PassTables::Exact(Vec::new()));
+    };
+    match tokio::time::timeout(pass_wait, rx).await {
+        Ok(built) => {
+            *pass_later = None;
+            timings.pass_tables_ready_s = since(started);
+            built.context("building the pass-through tables")?
+        }
+        Err(_) => {
+            eprintln!(
+                "ma-agent: the pass-through tables are still building {:.0} s after the take-off (--pass-wait): flying with the hover table and a look-ahead until they are ready",
+                opts.pass_wait.as_secs_f64()
+            );
+            Ok(PassTables::Exact(Vec::new()))
+        }
+    }
 }

@@ -126,3 +126,33 @@ pub(crate) async fn start_bundled_sim(
     tokio::spawn(async move { while let Ok(Some(_)) = lines.next_line().await {} });
     Ok((BundledSim { child }, format!("tcp:127.0.0.1:{port}")))
 }
+
+/// The vehicle to fly: `connect` (a real vehicle or a SITL), else the bundled simulator
+/// started in the sidecar's state at `speedup`; then the link, signed with
+/// `side.signing`, once its HEARTBEAT is heard within `heartbeat_timeout`. Shared by `fly`
+/// and `characterize`. Returns the simulator (stopped when dropped), the link and its URL.
+pub(crate) async fn open_vehicle(
+    connect: Option<&str>,
+    side: &SimSidecar,
+    speedup: f64,
+    (system_id, component_id): (u8, u8),
+    heartbeat_timeout: Duration,
+) -> Result<(Option<BundledSim>, crate::link::Link, String)> {
+    let (sim, url) = match connect {
+        Some(u) => (None, u.to_owned()),
+        None => {
+            let (sim, url) = start_bundled_sim(side, speedup).await?;
+            eprintln!("ma-agent: started the bundled simulator on {url} (speed-up {speedup})");
+            (Some(sim), url)
+        }
+    };
+    let link = crate::link::Link::connect_signed(
+        &url,
+        system_id,
+        component_id,
+        heartbeat_timeout,
+        side.signing.as_ref(),
+    )
+    .await?;
+    Ok((sim, link, url))
+}

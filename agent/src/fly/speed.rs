@@ -21,7 +21,7 @@ pub(super) struct Cores<'a, 'b> {
     pub skip: usize,
     pub headings: &'b [Option<HeadingGoal>],
     /// `--policy`, for the baselines, and `--max-speed`.
-    pub policy_name: &'b str,
+    pub policy_name: super::summary::FlyPolicy,
     pub max_speed_m_s: Option<f64>,
     pub dt_s: f64,
 }
@@ -52,7 +52,7 @@ impl<'a> Cores<'a, '_> {
                     None => g,
                 }
             }
-            None if self.policy_name == "wpnav" => Guidance::wpnav(
+            None if self.policy_name == super::summary::FlyPolicy::Wpnav => Guidance::wpnav(
                 lib,
                 legs,
                 self.dt_s,

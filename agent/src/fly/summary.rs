@@ -8,13 +8,54 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Duration;
 
+/// What decides the set-points (`--policy`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FlyPolicy {
+    /// The robust table (Eq. 15).
+    Robust,
+    /// The nominal table (Eq. 7).
+    Nominal,
+    /// ArduPilot-like waypoint navigation (WPNAV_SPEED 10 m/s, WPNAV_ACCEL 2.5 m/s^2,
+    /// corners at WPNAV_RADIUS 2 m).
+    Wpnav,
+    /// The conventional baseline: turn to the goal, fly at it, stop.
+    Pursuit,
+}
+
+impl FlyPolicy {
+    /// The table's policy (None: a baseline, no table).
+    pub fn table(self) -> Option<automaton::PolicySpec> {
+        match self {
+            FlyPolicy::Robust => Some(automaton::PolicySpec::robust()),
+            FlyPolicy::Nominal => Some(automaton::PolicySpec::nominal()),
+            FlyPolicy::Wpnav | FlyPolicy::Pursuit => None,
+        }
+    }
+
+    /// The name on the command line and in the summary (`policy`).
+    pub fn name(self) -> &'static str {
+        match self {
+            FlyPolicy::Robust => "robust",
+            FlyPolicy::Nominal => "nominal",
+            FlyPolicy::Wpnav => "wpnav",
+            FlyPolicy::Pursuit => "pursuit",
+        }
+    }
+}
+
+impl std::fmt::Display for FlyPolicy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// How to fly.
 #[derive(Clone, Debug)]
 pub struct FlyOptions {
     /// The mission file; None: download the mission from the vehicle.
     pub mission: Option<PathBuf>,
     pub connect: Option<String>,
-    pub policy: String,
+    pub policy: FlyPolicy,
     pub table: Option<PathBuf>,
     /// The primitive library (`paper`, `envelope` or a file); None: the built-in envelope.
     pub library: Option<PathBuf>,
@@ -110,24 +151,24 @@ pub struct SetupTimings {
 }
 
 pub fn estimate(link: &Link) -> Option<Estimate> {
-    estimate_of(&link.state.lock().expect("state lock"))
+    link.estimate()
 }
 
-/// The estimate from the last checked LOCAL_POSITION_NED and ATTITUDE.
-pub fn estimate_of(s: &crate::link::VehicleState) -> Option<Estimate> {
-    let (l, a) = (s.local.as_ref()?, s.attitude.as_ref()?);
-    let yaw = a.yaw as f64;
-    let (u_m_s, v_m_s) = automaton::frame::heading_frame_from_ned(yaw, l.vx as f64, l.vy as f64);
-    let (roll, pitch) = (a.roll as f64, a.pitch as f64);
-    let r = (a.pitchspeed as f64 * roll.sin() + a.yawspeed as f64 * roll.cos()) / pitch.cos();
-    Some(Estimate {
-        t_s: l.time_boot_ms as f64 / 1000.0,
-        north_m: l.x as f64,
-        east_m: l.y as f64,
-        alt_m: -l.z as f64,
-        heading_rad: yaw,
-        u_m_s,
-        v_m_s,
-        r_rad_s: r,
-    })
+impl FlightSummary {
+    /// Interrupted (SIGINT or SIGTERM) before the flight began.
+    pub fn interrupted(opts: &FlyOptions, timings: SetupTimings) -> FlightSummary {
+        FlightSummary {
+            reached: false,
+            flight_time_s: 0.0,
+            final_error_m: None,
+            policy: opts.policy.to_string(),
+            waypoints: Vec::new(),
+            captures: 0,
+            message: "interrupted during set-up".into(),
+            rejected_samples: Default::default(),
+            timings,
+            actions: Vec::new(),
+            laps: 0,
+        }
+    }
 }

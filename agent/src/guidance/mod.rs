@@ -22,23 +22,15 @@ use automaton::{Library, Policy};
 mod baselines;
 pub mod capture;
 mod hold;
+mod output;
+mod pass;
+mod round_trip;
+pub use crate::legs::Leg;
 pub use baselines::{PURSUIT_ALIGN_RAD, PURSUIT_DECEL_M_S2, PURSUIT_RATE_RAD_S, PURSUIT_YAW_GAIN};
 pub use hold::{heading_hold, HeadingGoal, HEADING_REACHED_RAD, HOLD_TURN_RATE_MAX};
-
-/// One waypoint to reach in hover, in metres from home (NED), altitude up.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Leg {
-    pub north_m: f64,
-    pub east_m: f64,
-    pub alt_m: f64,
-    pub radius_m: f64,
-    pub hold_s: f64,
-    /// Pass-through rule: an intermediate waypoint (not the last leg) flagged so is reached
-    /// on entering its radius in any trim, and the flight goes on to the next leg without
-    /// stopping (a running maneuver finishes first). ArduCopter likewise does not stop at a
-    /// waypoint without a delay. The last leg, and legs with a hold time, end in hover.
-    pub pass_through: bool,
-}
+pub use output::{Activity, LegResult, Output, PositionTarget, Setpoint};
+pub use pass::{APPROACH_FREEZE_M, PASS_HORIZON_S, PASS_KEEP, PASS_SWITCH};
+use round_trip::RoundTripGuard;
 
 /// A state estimate in vehicle time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,113 +45,6 @@ pub struct Estimate {
     pub u_m_s: f64,
     pub v_m_s: f64,
     pub r_rad_s: f64,
-}
-
-/// The command to the velocity control system.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Setpoint {
-    pub u_m_s: f64,
-    pub v_m_s: f64,
-    pub alt_m: f64,
-    pub r_rad_s: f64,
-}
-
-/// What the core is doing.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Activity {
-    Coast {
-        trim_id: u32,
-    },
-    Maneuver {
-        maneuver_id: u32,
-        until_s: f64,
-    },
-    Holding {
-        until_s: f64,
-    },
-    /// The pursuit baseline is flying.
-    Pursuit,
-    /// The ArduPilot-like waypoint-navigation baseline is flying.
-    Wpnav,
-    /// The autopilot's position controller captures the waypoint ([`capture`]).
-    Capture,
-    Done,
-}
-
-impl Activity {
-    /// In words, for progress lines: times relative to `now_s` (the estimate's clock).
-    pub fn describe(&self, lib: &Library, now_s: f64) -> String {
-        match *self {
-            Activity::Coast { trim_id } => {
-                let what = lib
-                    .trim_index(trim_id)
-                    .map_or("?", |q| lib.trims[q].description.as_str());
-                format!("coasting in trim {trim_id} ({what})")
-            }
-            Activity::Maneuver {
-                maneuver_id,
-                until_s,
-            } => {
-                let what = lib
-                    .maneuver_index(maneuver_id)
-                    .map_or("?", |p| lib.maneuvers[p].description.as_str());
-                format!(
-                    "maneuver {maneuver_id} ({what}), {:.1} s left",
-                    (until_s - now_s).max(0.0)
-                )
-            }
-            Activity::Holding { until_s } => {
-                format!("holding, {:.1} s left", (until_s - now_s).max(0.0))
-            }
-            Activity::Pursuit => "pursuit".into(),
-            Activity::Wpnav => "waypoint navigation (ArduPilot-like)".into(),
-            Activity::Capture => "capture by the autopilot's position controller".into(),
-            Activity::Done => "done".into(),
-        }
-    }
-}
-
-/// A finished leg.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LegResult {
-    pub index: usize,
-    pub flown_time_s: f64,
-    /// The table's prediction for this leg: its time-to-go when the leg started (for a
-    /// pass-through leg, less its terminal value at the entry into the radius).
-    pub predicted_time_s: f64,
-    /// The table's time-to-go when the leg started (a pass-through table's includes its
-    /// terminal value: the time on from the entry into the radius to the next waypoint).
-    pub time_to_go_at_start_s: f64,
-    pub error_m: f64,
-    /// Reached under the capture fallback ([`capture`]), not by the table.
-    pub captured: bool,
-}
-
-/// A GUIDED position set-point: where the autopilot's own position controller should
-/// hold the vehicle (local NED from home, altitude up, heading held).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PositionTarget {
-    pub north_m: f64,
-    pub east_m: f64,
-    pub alt_m: f64,
-    pub heading_rad: f64,
-}
-
-/// One step's result.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Output {
-    pub setpoint: Setpoint,
-    pub activity: Activity,
-    /// Active leg (index), distance to it and the table's expected time-to-go.
-    pub leg: usize,
-    pub distance_m: f64,
-    pub time_to_go_s: f64,
-    /// Set on the step a leg was reached.
-    pub reached: Option<LegResult>,
-    /// Under the capture fallback: the position set-point to send instead of `setpoint`
-    /// (which then holds the in-process stand-in's velocity, for vehicles that take
-    /// velocity only).
-    pub position_target: Option<PositionTarget>,
 }
 
 enum Phase {
@@ -223,80 +108,6 @@ pub struct Guidance<'a> {
 /// telemetry is 0.05 s apart; a longer gap, a dropped link, is not interpolated).
 const PASS_SEGMENT_MAX_S: f64 = 0.25;
 
-/// Distance to a pass-through waypoint inside which its table chosen by the approach is
-/// kept, m (nearer, the bearing from the vehicle swings with every metre it is off the
-/// line). Not sensitive: over 400 seeds of the missions scenario robust-family minus wpnav
-/// is -0.52 s at 2 m, -0.50 s at 4 m, -0.45 s at 8 m (stop 25).
-pub const APPROACH_FREEZE_M: f64 = 4.0;
-
-/// Flying through a pass-through waypoint on the way to the next: the policy decides for
-/// the next waypoint as soon as its open-loop plan from the current state passes within
-/// this fraction of the active waypoint's radius (the rest is margin for the flown path's
-/// deviation from the plan), and keeps doing so while the plan passes within
-/// [`PASS_KEEP`] of it. Otherwise it decides for the active waypoint, in hover, as before.
-pub const PASS_SWITCH: f64 = 0.5;
-/// See [`PASS_SWITCH`].
-pub const PASS_KEEP: f64 = 0.9;
-/// Planned time the pass-through test looks ahead, s.
-pub const PASS_HORIZON_S: f64 = 60.0;
-
-/// Guard against no-progress round trips, the closed-loop form of the open-loop planner's
-/// rule (`automaton::plan`). Maneuvers between hover and the turns on the spot last under
-/// 0.1 s; near a heading or a position where the interpolated table values two such short
-/// maneuvers below their cost, the policy can run "hover -> turn -> hover" back to back
-/// for ever and never move. When a maneuver returns to the trim the previous one left,
-/// without coasting in between, and the vehicle moved less than one distance step, the
-/// first maneuver is banned (`Policy::decide_avoiding`) until the vehicle has moved one
-/// distance step or turned one bearing step from where the ban was set, or the leg changes.
-///
-/// Committing to the banned decision's whole coast instead (as the planner does) was
-/// tried and is worse: the coasting steps of the turns on the spot are two bearing cells,
-/// and the vehicle then swings across the goal's bearing for ever (measured with
-/// `ma-agent eval --scenario random`: 172/200 robust flights reached, against 200/200).
-#[derive(Default)]
-struct RoundTripGuard {
-    /// The last maneuver started, and the pose (north, east, heading) at its start.
-    last: Option<(usize, [f64; 3])>,
-    /// Whether the vehicle coasted since that maneuver ended.
-    coasted: bool,
-    banned: Vec<usize>,
-    anchor: [f64; 3],
-}
-
-impl RoundTripGuard {
-    fn clear(&mut self) {
-        *self = Self::default();
-    }
-
-    /// Lifts the ban once the vehicle made progress.
-    fn release(&mut self, pose: [f64; 3], dd_m: f64, bearing_step_rad: f64) {
-        if self.banned.is_empty() {
-            return;
-        }
-        let moved = (pose[0] - self.anchor[0]).hypot(pose[1] - self.anchor[1]);
-        let turned = automaton::frame::wrap_pi(pose[2] - self.anchor[2]).abs();
-        if moved >= dd_m || turned >= bearing_step_rad {
-            self.banned.clear();
-        }
-    }
-
-    /// Records the start of maneuver `p`; bans the previous one if this closes a
-    /// no-progress round trip.
-    fn started(&mut self, lib: &Library, p: usize, pose: [f64; 3], dd_m: f64) {
-        if let Some((first, at)) = self.last {
-            let moved = (pose[0] - at[0]).hypot(pose[1] - at[1]);
-            if !self.coasted && lib.to_of(p) == lib.from_of(first) && moved < dd_m {
-                if !self.banned.contains(&first) {
-                    self.banned.push(first);
-                }
-                self.anchor = at;
-            }
-        }
-        self.last = Some((p, pose));
-        self.coasted = false;
-    }
-}
-
 impl<'a> Guidance<'a> {
     /// `dt_s` is the control period: coasting shorter than that starts the maneuver now.
     pub fn new(policy: &'a Policy, lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
@@ -344,67 +155,6 @@ impl<'a> Guidance<'a> {
     /// How many waypoints the capture fallback ([`capture`]) has taken so far.
     pub fn captures(&self) -> usize {
         self.captures
-    }
-
-    /// Pass-through tables, one per leg (None: the leg uses the hover table): a leg with
-    /// one decides with it (goal: enter the circle, valued by the rest of the mission,
-    /// `cost_tables::passthrough`) instead of looking ahead with the hover table.
-    pub fn with_pass_tables(mut self, tables: Vec<Option<&'a Policy>>) -> Self {
-        self.pass_tables = tables;
-        self
-    }
-
-    /// Pass-through tables to choose from, per leg, each with the turn at its waypoint it
-    /// was built for (rad, clockwise; `agent::pass_tables::Family::choices_for`). The
-    /// tables value the rest of the mission as if the vehicle entered the circle heading
-    /// along its line of approach. With choices, that line is taken from where the vehicle
-    /// is, not from the previous waypoint: after a corner flown wide, or a start facing
-    /// away, the turn it will have to fly at this waypoint is not the mission's. The table
-    /// of the nearest turn is taken at every step until [`APPROACH_FREEZE_M`] from the
-    /// waypoint, then kept.
-    pub fn with_pass_choices(mut self, choices: Vec<Vec<(f64, &'a Policy)>>) -> Self {
-        self.pass_choices = choices;
-        self
-    }
-
-    /// Pass-through tables that arrive during the flight ([`Guidance::with_pass_tables`]
-    /// and [`Guidance::with_pass_choices`]): the next decision uses them.
-    pub fn set_pass_tables(
-        &mut self,
-        tables: Vec<Option<&'a Policy>>,
-        choices: Vec<Vec<(f64, &'a Policy)>>,
-    ) {
-        self.pass_tables = tables;
-        self.pass_choices = choices;
-    }
-
-    /// The pass-through table for the approach from (north, east), see
-    /// [`Guidance::with_pass_choices`].
-    fn choose_pass_table(&mut self, north_m: f64, east_m: f64) {
-        let (k, legs) = (self.leg, &self.legs);
-        let Some(choices) = self.pass_choices.get(k).filter(|c| !c.is_empty()) else {
-            return;
-        };
-        let (Some(leg), Some(next)) = (legs.get(k), legs.get(k + 1)) else {
-            return;
-        };
-        if (leg.north_m - north_m).hypot(leg.east_m - east_m) <= APPROACH_FREEZE_M {
-            return;
-        }
-        let turn = crate::pass_tables::turn_rad((north_m, east_m), leg, next);
-        let off = |t: f64| automaton::frame::wrap_pi(t - turn).abs();
-        let best = choices
-            .iter()
-            .min_by(|a, b| off(a.0).total_cmp(&off(b.0)))
-            .map(|&(_, p)| p);
-        if self.pass_tables.len() < legs.len() {
-            self.pass_tables.resize(legs.len(), None);
-        }
-        self.pass_tables[k] = best;
-    }
-
-    fn pass_table(&self) -> Option<&'a Policy> {
-        self.pass_tables.get(self.leg).copied().flatten()
     }
 
     /// The leg is reached: record it, then hold or go on to the next leg.
@@ -457,53 +207,6 @@ impl<'a> Guidance<'a> {
         (0..lib.trims.len())
             .min_by(|&a, &b| cost(&lib.trims[a]).total_cmp(&cost(&lib.trims[b])))
             .expect("a library has trims")
-    }
-
-    /// Whether to decide for the next waypoint now: the active one is passed through and
-    /// the policy's plan for the next, from here, flies through its radius (see
-    /// [`PASS_SWITCH`]).
-    fn aim_through(&self, policy: &Policy, pose: Pose, q: usize) -> bool {
-        if !self.passes() {
-            return false;
-        }
-        let (leg, next) = (self.legs[self.leg], self.legs[self.leg + 1]);
-        let goal = automaton::plan::Goal {
-            north_m: next.north_m,
-            east_m: next.east_m,
-            radius_m: next.radius_m,
-        };
-        let share = if self.aiming_next {
-            PASS_KEEP
-        } else {
-            PASS_SWITCH
-        };
-        automaton::plan::passes_via(
-            policy,
-            self.lib,
-            pose,
-            q,
-            goal,
-            automaton::plan::Goal {
-                north_m: leg.north_m,
-                east_m: leg.east_m,
-                radius_m: share * leg.radius_m,
-            },
-            PASS_HORIZON_S,
-        )
-    }
-
-    /// Whether the active leg is passed through (see [`Leg::pass_through`]).
-    fn passes(&self) -> bool {
-        self.leg_passes(self.leg)
-    }
-
-    /// Whether leg `k` is passed through: flagged so, no hold, not the last.
-    fn leg_passes(&self, k: usize) -> bool {
-        let leg = &self.legs[k];
-        leg.pass_through
-            && leg.hold_s <= 0.0
-            && self.hold_headings.get(k).is_none_or(Option::is_none)
-            && k + 1 < self.legs.len()
     }
 
     fn trim_setpoint(&self, q: usize, alt_m: f64) -> Setpoint {

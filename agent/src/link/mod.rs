@@ -8,130 +8,26 @@
 use anyhow::{bail, Context, Result};
 use mavlink::dialects::ardupilotmega::*;
 use mavlink::{AsyncMavConnection, MavHeader};
-use std::path::PathBuf;
+
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tokio::sync::watch;
 
-use crate::telemetry::{self, Clock, Rejected, SetpointLimits};
+use crate::telemetry::SetpointLimits;
 
 mod setpoint;
 mod signature;
+mod state;
 
 pub use setpoint::{position_yaw_mask, MAX_POSITION_TARGET_M};
-pub use signature::signing_hint;
 use signature::{note_signature, parse_raw};
+pub use signature::{signing_hint, SigningArg};
+pub use state::{absorb, Signals};
+pub use state::{Streams, VehicleState, MAX_PARAMS, MAX_PENDING_ACKS, MODE_GUIDED};
 
 /// pymavlink-style connection strings (`ma_link::address`) to the rust mavlink crate's.
 pub fn to_crate_address(url: &str) -> Result<String> {
     Ok(ma_link::address::Address::for_client(url)?.to_crate())
-}
-
-/// Where the MAVLink 2 signing key comes from (`--signing-key FILE`, `--passphrase P`).
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum SigningArg {
-    KeyFile(PathBuf),
-    Passphrase(String),
-}
-
-impl SigningArg {
-    /// From the two command-line options (clap makes them exclusive).
-    pub fn from_options(file: Option<PathBuf>, passphrase: Option<String>) -> Option<SigningArg> {
-        file.map(SigningArg::KeyFile)
-            .or(passphrase.map(SigningArg::Passphrase))
-    }
-
-    pub fn key(&self) -> Result<[u8; 32]> {
-        Ok(match self {
-            SigningArg::KeyFile(f) => ma_link::signing::key_from_file(f)?,
-            SigningArg::Passphrase(p) => ma_link::signing::key_from_passphrase(p)?,
-        })
-    }
-
-    /// The same option for the bundled simulator.
-    pub fn sim_args(&self) -> [std::ffi::OsString; 2] {
-        match self {
-            SigningArg::KeyFile(f) => ["--signing-key".into(), f.into()],
-            SigningArg::Passphrase(p) => ["--passphrase".into(), p.into()],
-        }
-    }
-}
-
-/// What we know of the vehicle, updated by the reader task.
-#[derive(Clone, Debug, Default)]
-pub struct VehicleState {
-    pub system: u8,
-    pub heartbeat: Option<HEARTBEAT_DATA>,
-    pub heartbeat_at: Option<std::time::Instant>,
-    pub attitude: Option<ATTITUDE_DATA>,
-    pub local: Option<LOCAL_POSITION_NED_DATA>,
-    pub global: Option<GLOBAL_POSITION_INT_DATA>,
-    pub home: Option<HOME_POSITION_DATA>,
-    pub landed: Option<MavLandedState>,
-    pub sys_status: Option<SYS_STATUS_DATA>,
-    /// The last MISSION_CURRENT's seq, with when it came.
-    pub mission_current: Option<(std::time::Instant, u16)>,
-    /// COMMAND_ACKs not yet read by a command in flight, oldest first (at most
-    /// [`MAX_PENDING_ACKS`]).
-    pub acks: Vec<COMMAND_ACK_DATA>,
-    pub texts: Vec<String>,
-    /// Mission-protocol messages addressed to us, oldest first.
-    pub mission: Vec<MavMessage>,
-    /// The state clock's check (`telemetry::Clock`) and the samples dropped as bad.
-    pub clock: Clock,
-    pub rejected: Rejected,
-    /// The vehicle's AUTOPILOT_VERSION, once asked for (`identity`).
-    pub autopilot_version: Option<AUTOPILOT_VERSION_DATA>,
-    /// PARAM_VALUEs heard, by name (bounded: the names `identity` asks for, and any the
-    /// vehicle broadcasts, at most [`MAX_PARAMS`]).
-    pub params: std::collections::BTreeMap<String, f32>,
-}
-
-/// Parameters kept in the state at most.
-pub const MAX_PARAMS: usize = 64;
-
-impl VehicleState {
-    /// The pre-arm checks as SYS_STATUS reports them (MAV_SYS_STATUS_PREARM_CHECK): None
-    /// when the vehicle does not report the bit (then only an arming attempt tells).
-    pub fn prearm_ok(&self) -> Option<bool> {
-        let st = self.sys_status.as_ref()?;
-        let bit = MavSysStatusSensor::from_bits_truncate(0x1000_0000);
-        st.onboard_control_sensors_present
-            .contains(bit)
-            .then(|| st.onboard_control_sensors_health.contains(bit))
-    }
-
-    /// The vehicle's last STATUSTEXT that starts with one of `prefixes` (e.g. ArduPilot's
-    /// "PreArm" and "Arm" reasons).
-    pub fn last_text(&self, prefixes: &[&str]) -> Option<&str> {
-        self.texts
-            .iter()
-            .rev()
-            .find(|t| prefixes.iter().any(|p| t.starts_with(p)))
-            .map(String::as_str)
-    }
-
-    /// [`VehicleState::last_text`] among the texts that came after the first `mark` ones
-    /// (`texts.len()` when the caller acted): a reason given since, not a stale one.
-    pub fn last_text_since(&self, mark: usize, prefixes: &[&str]) -> Option<&str> {
-        self.texts
-            .get(mark..)
-            .unwrap_or_default()
-            .iter()
-            .rev()
-            .find(|t| prefixes.iter().any(|p| t.starts_with(p)))
-            .map(String::as_str)
-    }
-
-    pub fn armed(&self) -> bool {
-        self.heartbeat.as_ref().is_some_and(|h| {
-            h.base_mode
-                .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED)
-        })
-    }
-    pub fn mode(&self) -> Option<u32> {
-        self.heartbeat.as_ref().map(|h| h.custom_mode)
-    }
 }
 
 /// The transport under a link. TCP is ours (tokio stream with TCP_NODELAY, the `mavlink`
@@ -156,131 +52,11 @@ pub struct Link {
     me: MavHeader,
     /// The envelope every velocity set-point is bounded to before it is sent.
     limits: SetpointLimits,
-    pub state: Arc<Mutex<VehicleState>>,
+    state: Arc<Mutex<VehicleState>>,
     /// Bumped on every LOCAL_POSITION_NED (the control step's clock).
     pub ticks: watch::Receiver<u64>,
     /// Bumped on every message received (see [`Link::wait_until`]).
     events: watch::Receiver<u64>,
-}
-
-/// Mission-protocol messages kept for a download at most (a ground station's traffic on a
-/// long flight must not grow the state without bound).
-const MISSION_BACKLOG: usize = 64;
-
-/// ArduCopter mode numbers used here.
-pub const MODE_GUIDED: u32 = 4;
-
-/// What the reader task tells the rest of the agent, besides the state itself.
-pub struct Signals {
-    /// Bumped on every accepted LOCAL_POSITION_NED (the control step's clock).
-    pub ticks: watch::Sender<u64>,
-    /// Bumped on every message folded into the state: what [`Link::wait_until`] waits on.
-    pub events: watch::Sender<u64>,
-}
-
-impl Signals {
-    pub fn new() -> (Signals, watch::Receiver<u64>, watch::Receiver<u64>) {
-        let (ticks, tick_rx) = watch::channel(0);
-        let (events, event_rx) = watch::channel(0);
-        (Signals { ticks, events }, tick_rx, event_rx)
-    }
-}
-
-/// Fold one received message into the vehicle state.
-/// COMMAND_ACKs kept for a command in flight, at most.
-pub const MAX_PENDING_ACKS: usize = 32;
-
-pub fn absorb(state: &Mutex<VehicleState>, signals: &Signals, h: MavHeader, msg: MavMessage) {
-    {
-        let mut s = state.lock().expect("state lock");
-        if s.system != 0 && h.system_id as u8 != s.system {
-            return;
-        }
-        fold(&mut s, &signals.ticks, h, msg);
-    }
-    signals.events.send_modify(|n| *n = n.wrapping_add(1));
-}
-
-fn fold(s: &mut VehicleState, tick_tx: &watch::Sender<u64>, h: MavHeader, msg: MavMessage) {
-    match msg {
-        MavMessage::HEARTBEAT(hb) if h.component_id == 1 => {
-            s.system = h.system_id as u8;
-            s.heartbeat = Some(hb);
-            s.heartbeat_at = Some(std::time::Instant::now());
-        }
-        MavMessage::ATTITUDE(a) => match telemetry::check_attitude(&a) {
-            Ok(()) => s.attitude = Some(a),
-            Err(why) => s.rejected.count(why),
-        },
-        MavMessage::LOCAL_POSITION_NED(l) => {
-            let checked = telemetry::check_local(&l)
-                .and_then(|()| s.clock.accept(l.time_boot_ms, std::time::Instant::now()));
-            match checked {
-                Ok(()) => {
-                    s.local = Some(l);
-                    tick_tx.send_modify(|n| *n += 1);
-                }
-                Err(why) => {
-                    s.rejected.count(why);
-                    tracing::debug!("dropped LOCAL_POSITION_NED ({why:?}): {l:?}");
-                }
-            }
-        }
-        MavMessage::GLOBAL_POSITION_INT(g) => match telemetry::check_global(&g) {
-            Ok(()) => s.global = Some(g),
-            Err(why) => s.rejected.count(why),
-        },
-        MavMessage::HOME_POSITION(hp) => match telemetry::check_home(&hp) {
-            Ok(()) => s.home = Some(hp),
-            Err(why) => s.rejected.count(why),
-        },
-        MavMessage::EXTENDED_SYS_STATE(e) => s.landed = Some(e.landed_state),
-        MavMessage::SYS_STATUS(st) => s.sys_status = Some(st),
-        MavMessage::MISSION_CURRENT(mc) => {
-            s.mission_current = Some((std::time::Instant::now(), mc.seq));
-        }
-        MavMessage::COMMAND_ACK(a) => {
-            // Bounded: a vehicle that ACKs what nobody waits for cannot grow it.
-            if s.acks.len() >= MAX_PENDING_ACKS {
-                s.acks.remove(0);
-            }
-            s.acks.push(a)
-        }
-        m @ (MavMessage::MISSION_COUNT(_)
-        | MavMessage::MISSION_ITEM_INT(_)
-        | MavMessage::MISSION_ITEM(_)
-        | MavMessage::MISSION_ACK(_)) => {
-            if s.mission.len() >= MISSION_BACKLOG {
-                s.mission.remove(0);
-            }
-            s.mission.push(m);
-        }
-        MavMessage::AUTOPILOT_VERSION(v) => s.autopilot_version = Some(v),
-        MavMessage::PARAM_VALUE(p) => {
-            let name = p
-                .param_id
-                .to_str()
-                .unwrap_or("")
-                .trim_end_matches('\0')
-                .to_owned();
-            if p.param_value.is_finite()
-                && (s.params.len() < MAX_PARAMS || s.params.contains_key(&name))
-            {
-                s.params.insert(name, p.param_value);
-            }
-        }
-        MavMessage::STATUSTEXT(t) => {
-            let text = t
-                .text
-                .to_str()
-                .unwrap_or("")
-                .trim_end_matches('\0')
-                .to_owned();
-            tracing::info!("vehicle: {text}");
-            s.texts.push(text);
-        }
-        _ => {}
-    }
 }
 
 impl Link {
@@ -444,7 +220,7 @@ impl Link {
             });
         }
         let heard = link
-            .wait_until(heartbeat_timeout, |s| s.heartbeat.is_some().then_some(()))
+            .wait_until(heartbeat_timeout, |s| s.heartbeat().is_some().then_some(()))
             .await;
         if heard.is_none() {
             bail!(
@@ -465,6 +241,15 @@ impl Link {
     /// Waits until `f` finds what it wants in the vehicle state, checking now and after
     /// every message the reader folds in (no polling), for at most `timeout`.
     pub async fn wait_until<T>(
+        &self,
+        timeout: Duration,
+        mut f: impl FnMut(&VehicleState) -> Option<T>,
+    ) -> Option<T> {
+        self.wait_until_mut(timeout, |s| f(s)).await
+    }
+
+    /// [`Link::wait_until`] that may take messages out of the state (ACKs, mission items).
+    async fn wait_until_mut<T>(
         &self,
         timeout: Duration,
         mut f: impl FnMut(&mut VehicleState) -> Option<T>,
@@ -506,7 +291,29 @@ impl Link {
     }
 
     pub fn target(&self) -> u8 {
-        self.state.lock().expect("state lock").system
+        self.read(|s| s.system)
+    }
+
+    /// A reading of the vehicle state, through its typed accessors.
+    pub fn read<T>(&self, f: impl FnOnce(&VehicleState) -> T) -> T {
+        f(&self.state.lock().expect("state lock"))
+    }
+
+    /// The vehicle's estimate (see [`VehicleState::estimate`]).
+    pub fn estimate(&self) -> Option<crate::guidance::Estimate> {
+        self.read(VehicleState::estimate)
+    }
+
+    pub fn mode(&self) -> Option<u32> {
+        self.read(VehicleState::mode)
+    }
+
+    pub fn armed(&self) -> bool {
+        self.read(VehicleState::armed)
+    }
+
+    pub fn heartbeat_age(&self) -> Duration {
+        self.read(VehicleState::heartbeat_age)
     }
 
     pub async fn send(&self, msg: &MavMessage) -> Result<()> {
@@ -538,7 +345,7 @@ impl Link {
             }
             let wait = (deadline - tokio::time::Instant::now()).min(wait);
             let got = self
-                .wait_until(wait, |s| {
+                .wait_until_mut(wait, |s| {
                     let mut done = false;
                     for a in s.acks.drain(..) {
                         done |= cmd.accept(&a);
@@ -597,7 +404,7 @@ impl Link {
         while !dl.done() {
             let (request, wait) = dl.request()?;
             self.send(&request).await?;
-            self.wait_until(wait, |s| {
+            self.wait_until_mut(wait, |s| {
                 let mut moved = false;
                 for m in s.mission.drain(..) {
                     moved |= dl.accept(&m);

@@ -105,13 +105,7 @@ impl Link {
         yaw_rad: Option<f64>,
         yaw_rate: f64,
     ) -> Result<()> {
-        let time_boot_ms = self
-            .state
-            .lock()
-            .expect("state lock")
-            .local
-            .as_ref()
-            .map_or(0, |l| l.time_boot_ms);
+        let time_boot_ms = self.read(|s| s.time_boot_ms()).unwrap_or(0);
         let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
             time_boot_ms,
             target_system: self.target(),
@@ -133,12 +127,10 @@ impl Link {
     /// position controller flies there. A target that is not finite, or farther than
     /// [`MAX_POSITION_TARGET_M`] from the vehicle, is not sent (a hover is, instead).
     pub async fn position_target(&self, t: crate::guidance::PositionTarget) -> Result<()> {
-        let here = {
-            let s = self.state.lock().expect("state lock");
-            s.local
-                .as_ref()
-                .map(|l| (l.x as f64, l.y as f64, l.time_boot_ms))
-        };
+        let here = self.read(|s| {
+            let (_, north_m, east_m, _) = s.position()?;
+            Some((north_m, east_m, s.time_boot_ms()?))
+        });
         let finite = [t.north_m, t.east_m, t.alt_m, t.heading_rad]
             .iter()
             .all(|v| v.is_finite());

@@ -1,8 +1,10 @@
 //! What the reader learns from a frame's signature: a signed frame on a link without a
-//! key means the vehicle ignores everything we send (ArduPilot with signing on).
+//! key means the vehicle ignores everything we send (ArduPilot with signing on); and where
+//! our own key comes from (`SigningArg`).
 
 use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::MavHeader;
+use std::path::PathBuf;
 
 /// Set once a signed frame arrives on a link that has no key: the vehicle then drops
 /// every unsigned frame we send (ArduPilot with signing on), so nothing we ask is done.
@@ -42,4 +44,34 @@ pub(super) fn parse_raw(raw: &mavlink::MAVLinkMessageRaw) -> Option<(MavHeader, 
         sequence: raw.sequence(),
     };
     Some((h, msg))
+}
+
+/// Where the MAVLink 2 signing key comes from (`--signing-key FILE`, `--passphrase P`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SigningArg {
+    KeyFile(PathBuf),
+    Passphrase(String),
+}
+
+impl SigningArg {
+    /// From the two command-line options (clap makes them exclusive).
+    pub fn from_options(file: Option<PathBuf>, passphrase: Option<String>) -> Option<SigningArg> {
+        file.map(SigningArg::KeyFile)
+            .or(passphrase.map(SigningArg::Passphrase))
+    }
+
+    pub fn key(&self) -> anyhow::Result<[u8; 32]> {
+        Ok(match self {
+            SigningArg::KeyFile(f) => ma_link::signing::key_from_file(f)?,
+            SigningArg::Passphrase(p) => ma_link::signing::key_from_passphrase(p)?,
+        })
+    }
+
+    /// The same option for the bundled simulator.
+    pub fn sim_args(&self) -> [std::ffi::OsString; 2] {
+        match self {
+            SigningArg::KeyFile(f) => ["--signing-key".into(), f.into()],
+            SigningArg::Passphrase(p) => ["--passphrase".into(), p.into()],
+        }
+    }
 }

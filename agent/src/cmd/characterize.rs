@@ -1,0 +1,145 @@
+//! `ma-agent characterize`.
+
+use anyhow::{bail, Result};
+use std::path::PathBuf;
+
+/// `ma-agent characterize`'s arguments.
+#[derive(clap::Args, Debug)]
+pub struct CharacterizeArgs {
+    /// Vehicle connection (as `fly --connect`). Without it, the bundled simulator.
+    #[arg(long)]
+    pub connect: Option<String>,
+    /// The library to write (TOML); the report goes beside it as .md.
+    #[arg(long, value_name = "LIB.toml")]
+    pub out: PathBuf,
+    /// Which primitives: `paper`, `envelope`, `course` (for a course-frame vehicle such
+    /// as ArduPilot's GUIDED) or a library file (its trims' commands and its maneuvers'
+    /// links).
+    #[arg(long, default_value = "paper")]
+    pub catalog: String,
+    /// The command frame the primitives are flown and measured in: `body` (body
+    /// velocity and yaw rate) or `course` (NED velocity about a course heading the
+    /// agent turns at r; the yaw follows). Default: `course` for the `course`
+    /// catalogue, a library file's own, else `body`.
+    #[arg(long)]
+    pub frame: Option<automaton::frame::CommandFrame>,
+    /// Only these trim ids (comma-separated) and the maneuvers between them.
+    #[arg(long, value_delimiter = ',', value_name = "IDS")]
+    pub only: Vec<u32>,
+    /// Executions of each primitive.
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// Safety box around home: +/- N_M north, +/- E_M east, altitudes ALT_MIN_M to
+    /// ALT_MAX_M above home (the campaign flies at the middle one). Leaving it commands
+    /// a hover, then RTL.
+    #[arg(
+        long = "box",
+        value_name = "N_M,E_M,ALT_MIN_M,ALT_MAX_M",
+        default_value = "60,60,5,30"
+    )]
+    pub safety_box: agent::characterize::SafetyBox,
+    /// Continue the journal of an interrupted campaign: finished runs are not flown again.
+    #[arg(long)]
+    pub resume: bool,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Speed-up of the bundled simulator.
+    #[arg(long)]
+    pub speedup: Option<f64>,
+    /// Seed of the bundled simulator.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// State rate asked of the vehicle, Hz (vehicle time).
+    #[arg(long, default_value_t = 50.0)]
+    pub rate: f64,
+    /// Flight in the start trim before measuring or stepping, s.
+    #[arg(long, default_value_t = 8.0)]
+    pub settle: f64,
+    /// Trim measurement window, s.
+    #[arg(long, default_value_t = 10.0)]
+    pub window: f64,
+    /// Longest maneuver before a run counts as not settling, s.
+    #[arg(long, default_value_t = 25.0)]
+    pub max_maneuver: f64,
+    #[arg(long, default_value_t = 1)]
+    pub sysid: u8,
+    #[arg(long, default_value_t = 191)]
+    pub compid: u8,
+    /// How long to wait for the vehicle to be flyable, s.
+    #[arg(long, default_value_t = 120.0)]
+    pub ready_timeout: f64,
+    /// MAVLink 2 signing with the key in this file (32 bytes, or 64 hex digits): every
+    /// frame sent is signed and only validly signed frames are heard (the vehicle must
+    /// have the key: `xcell-sim --signing-key`, MAVProxy's `signing setup`).
+    #[arg(long, value_name = "FILE", conflicts_with = "passphrase")]
+    pub signing_key: Option<PathBuf>,
+    /// MAVLink 2 signing with the SHA-256 of this passphrase as the key (as MAVProxy's
+    /// `signing setup PASSPHRASE`).
+    #[arg(long)]
+    pub passphrase: Option<String>,
+}
+
+impl CharacterizeArgs {
+    /// The options of the characterization, checked.
+    fn options(self) -> Result<agent::characterize::CharacterizeOptions> {
+        if self.runs == 0 {
+            bail!("--runs must be at least 1");
+        }
+        if !(1.0..=100.0).contains(&self.rate) {
+            bail!("--rate must be within 1..100 Hz");
+        }
+        for (name, v) in [
+            ("--settle", self.settle),
+            ("--window", self.window),
+            ("--max-maneuver", self.max_maneuver),
+        ] {
+            if !(v.is_finite() && v >= 1.0) {
+                bail!("{name} must be at least 1 s");
+            }
+        }
+        Ok(agent::characterize::CharacterizeOptions {
+            connect: self.connect,
+            out: self.out,
+            catalog: self.catalog,
+            frame: self.frame,
+            only: self.only,
+            runs: self.runs,
+            safety_box: self.safety_box,
+            resume: self.resume,
+            speedup: self.speedup,
+            seed: self.seed,
+            rate_hz: self.rate,
+            settle_s: self.settle,
+            window_s: self.window,
+            max_maneuver_s: self.max_maneuver,
+            system_id: self.sysid,
+            component_id: self.compid,
+            ready_timeout: super::ready_timeout(self.ready_timeout)?,
+            signing: agent::link::SigningArg::from_options(self.signing_key, self.passphrase),
+        })
+    }
+}
+
+/// Characterizes, prints what was written (or `--json`); exit status 2 when stopped
+/// before the catalogue was complete.
+pub fn run(args: CharacterizeArgs) -> Result<()> {
+    let json = args.json;
+    let summary = super::runtime()?.block_on(agent::characterize::characterize(args.options()?))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "{}: {}",
+            if summary.complete { "DONE" } else { "STOPPED" },
+            summary.message
+        );
+        if let (Some(l), Some(r)) = (&summary.library, &summary.report) {
+            println!("  wrote {} and {}", l.display(), r.display());
+        }
+    }
+    if !summary.complete {
+        std::process::exit(2);
+    }
+    Ok(())
+}

@@ -1,0 +1,203 @@
+//! `ma-agent fly`.
+
+use anyhow::{bail, Result};
+use std::path::PathBuf;
+
+/// `ma-agent fly`'s arguments.
+#[derive(clap::Args, Debug)]
+pub struct FlyArgs {
+    /// The mission file (omit with --from-vehicle).
+    #[arg(
+        required_unless_present = "from_vehicle",
+        conflicts_with = "from_vehicle"
+    )]
+    pub mission: Option<PathBuf>,
+    /// Download the mission from the vehicle (mission protocol) instead of a file.
+    #[arg(long)]
+    pub from_vehicle: bool,
+    /// Vehicle connection (pymavlink style: tcp:HOST:PORT, udpin:HOST:PORT,
+    /// udpout:HOST:PORT, serial:DEVICE:BAUD). Without it, the bundled simulator is
+    /// started on a free loopback port, configured by MISSION's NAME.sim.toml sidecar.
+    #[arg(long)]
+    pub connect: Option<String>,
+    /// Cost table file (default: the cached table of --library for --policy, built on
+    /// first use).
+    #[arg(long)]
+    pub table: Option<PathBuf>,
+    /// Primitive library: `envelope` (default: the built-in full-envelope library up to
+    /// 10 m/s, cost-tables/library/xcell-envelope.toml), `paper` (the paper's 3 m/s
+    /// library, cost-tables/library/xcell.toml) or a library file.
+    #[arg(long)]
+    pub library: Option<PathBuf>,
+    /// robust (Eq. 15), nominal (Eq. 7), wpnav (ArduPilot-like waypoint navigation:
+    /// WPNAV_SPEED 10 m/s, WPNAV_ACCEL 2.5 m/s^2, corners at WPNAV_RADIUS 2 m) or pursuit
+    /// (the conventional baseline: turn to the goal, fly at it, stop).
+    #[arg(long, value_enum, default_value_t = agent::fly::FlyPolicy::Robust)]
+    pub policy: agent::fly::FlyPolicy,
+    /// Acceptance radius when the mission gives none, m.
+    #[arg(long, default_value_t = 0.5)]
+    pub radius: f64,
+    /// Speed-up of the bundled simulator (default: the sidecar's, else 10).
+    #[arg(long)]
+    pub speedup: Option<f64>,
+    /// Refuse waypoints farther than this from home, m.
+    #[arg(long, default_value_t = 1000.0)]
+    pub max_range: f64,
+    /// Give up after this much flight time, s (vehicle time).
+    #[arg(long, default_value_t = 600.0)]
+    pub timeout: f64,
+    /// Our MAVLink system and component ids.
+    #[arg(long, default_value_t = 1)]
+    pub sysid: u8,
+    #[arg(long, default_value_t = 191)]
+    pub compid: u8,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Write flight.csv (state, commands, decisions) and flight.svg (flown over planned) here.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
+    /// Control rate, Hz (vehicle time): state is requested at this rate and every state
+    /// message is answered with a set-point.
+    #[arg(long, default_value_t = 20.0)]
+    pub rate: f64,
+    /// Reach every waypoint in hover. By default an intermediate waypoint without a hold
+    /// time is passed through: reached on entering its acceptance radius at any speed.
+    #[arg(long)]
+    pub stop_at_waypoints: bool,
+    /// How long to wait for the vehicle to be flyable, s: heartbeat, home position,
+    /// position estimate (ArduPilot has none for its first 20-40 s), pre-arm checks;
+    /// arming is retried on pre-arm failures until then.
+    #[arg(long, default_value_t = 120.0)]
+    pub ready_timeout: f64,
+    /// Fly the whole mission even if the journal ($MA_JOURNAL_DIR, default
+    /// ~/.cache/ma-guidance/journal) says an earlier, interrupted run reached some of it.
+    #[arg(long)]
+    pub restart: bool,
+    /// Fly intermediate waypoints with the hover table and a look-ahead instead of
+    /// pass-through tables. By default every intermediate waypoint without a hold is
+    /// flown with a pass-through table (its goal: entering the waypoint's circle at
+    /// any speed, valued by what follows) from the precomputed family shared by every
+    /// mission (4 next distances x 12 turns; each member built on first use and
+    /// cached, so missions whose waypoints round to members already built start at
+    /// once).
+    #[arg(long)]
+    pub no_pass_tables: bool,
+    /// The default: pass-through tables from the precomputed family.
+    #[arg(long, conflicts_with_all = ["no_pass_tables", "exact_pass_tables"])]
+    pub pass_family: bool,
+    /// Solve this mission's own pass-through tables (exact turns and distances, each
+    /// valued by the rest of the mission; cached by content) instead of taking the
+    /// family's.
+    #[arg(long, conflicts_with = "no_pass_tables")]
+    pub exact_pass_tables: bool,
+    /// With --connect, pass-through tables that are not cached build in the background,
+    /// from when the mission is known, while the vehicle arms and takes off. If they
+    /// are still building this long after the take-off, s, the mission starts with the
+    /// hover table and a look-ahead and switches to them when they are ready (the
+    /// vehicle is never kept waiting longer); at the end the agent finishes them, for
+    /// the next flight, unless interrupted. The bundled simulator started by `fly`
+    /// waits for them.
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    pub pass_wait: f64,
+    /// Fly a mission that has items the agent does not fly (the error lists them by
+    /// line; DO_CHANGE_SPEED among them), leaving them out with a warning each.
+    #[arg(long)]
+    pub skip_unsupported: bool,
+    /// A DO_JUMP that repeats for ever (repeat -1) is followed until this lap; the
+    /// mission then goes on after it (Ctrl-C ends it earlier, in hover).
+    #[arg(long, value_name = "N", default_value_t = 100)]
+    pub max_laps: u32,
+    /// The vehicle's speed limit, m/s: trims of the library faster than this are not
+    /// flown (the tables of the reduced library are built on first use and cached),
+    /// set-points are clamped to it, and wpnav's WPNAV_SPEED is at most this. Default:
+    /// the library's envelope (10 m/s for `envelope`, 3 m/s for `paper`).
+    #[arg(long, value_name = "M_S")]
+    pub max_speed: Option<f64>,
+    /// MAVLink 2 signing with the key in this file (32 bytes, or 64 hex digits): every
+    /// frame sent is signed and only validly signed frames are heard (the vehicle must
+    /// have the key: `xcell-sim --signing-key`, MAVProxy's `signing setup`).
+    #[arg(long, value_name = "FILE", conflicts_with = "passphrase")]
+    pub signing_key: Option<PathBuf>,
+    /// MAVLink 2 signing with the SHA-256 of this passphrase as the key (as MAVProxy's
+    /// `signing setup PASSPHRASE`).
+    #[arg(long)]
+    pub passphrase: Option<String>,
+}
+
+impl FlyArgs {
+    /// The options of the flight, checked.
+    fn options(self) -> Result<agent::fly::FlyOptions> {
+        if !(self.radius > 0.0 && self.radius.is_finite()) {
+            bail!("--radius must be a positive number of metres");
+        }
+        if !(1.0..=100.0).contains(&self.rate) {
+            bail!("--rate must be within 1..100 Hz (ArduPilot asks for at least 1 Hz set-points)");
+        }
+        Ok(agent::fly::FlyOptions {
+            mission: self.mission,
+            connect: self.connect,
+            policy: self.policy,
+            table: self.table,
+            library: self.library,
+            radius_m: self.radius,
+            speedup: self.speedup,
+            max_range_m: self.max_range,
+            timeout_s: self.timeout,
+            system_id: self.sysid,
+            component_id: self.compid,
+            record: self.record,
+            rate_hz: self.rate,
+            stop_at_waypoints: self.stop_at_waypoints,
+            ready_timeout: super::ready_timeout(self.ready_timeout)?,
+            restart: self.restart,
+            pass_tables: !self.no_pass_tables && !self.stop_at_waypoints,
+            pass_family: !self.exact_pass_tables,
+            pass_wait: std::time::Duration::try_from_secs_f64(self.pass_wait)
+                .map_err(|_| anyhow::anyhow!("--pass-wait must be a number of seconds >= 0"))?,
+            skip_unsupported: self.skip_unsupported,
+            max_laps: self.max_laps,
+            max_speed_m_s: self.max_speed,
+            signing: agent::link::SigningArg::from_options(self.signing_key, self.passphrase),
+        })
+    }
+}
+
+/// Flies, prints the summary (a line per waypoint, or `--json`); exit status 2 when not
+/// every waypoint was reached.
+pub fn run(args: FlyArgs) -> Result<()> {
+    let json = args.json;
+    let summary = super::runtime()?.block_on(agent::fly::fly(args.options()?))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "{}: {} in {:.2} s, final error {}",
+            if summary.reached {
+                "REACHED"
+            } else {
+                "NOT REACHED"
+            },
+            summary.message,
+            summary.flight_time_s,
+            summary
+                .final_error_m
+                .map_or("-".into(), |e| format!("{e:.2} m"))
+        );
+        for w in &summary.waypoints {
+            println!(
+                "  waypoint {}: {}  flown {}  table predicted {}  error {}",
+                w.index + 1,
+                if w.reached { "reached" } else { "missed" },
+                w.flown_time_s.map_or("-".into(), |t| format!("{t:.2} s")),
+                w.predicted_time_s
+                    .map_or("-".into(), |t| format!("{t:.2} s")),
+                w.error_m.map_or("-".into(), |e| format!("{e:.2} m")),
+            );
+        }
+    }
+    if !summary.reached {
+        std::process::exit(2);
+    }
+    Ok(())
+}

@@ -1,0 +1,498 @@
+//! The control loop: the link's state becomes supervisor events, and the supervisor's
+//! actions go out (set-points, reached waypoints, DO commands, progress, the record). The
+//! rules are the supervisor's; this is the async edge around them.
+
+use super::actions::{self, Actions};
+use super::current::{self, CurrentWatch};
+use super::setup::Flight;
+use super::speed::Cores;
+use super::summary::{FlightSummary, FlyOptions, SetupTimings, WaypointSummary};
+use super::tables::PassLater;
+use super::{estimate, since};
+use crate::frame::Commander;
+use crate::guidance::{Guidance, LegResult, Output};
+use crate::link::Link;
+use crate::pass_tables::PassTables;
+use crate::ready::{StateRate, COMMAND_TIMEOUT};
+use crate::record::Record;
+use crate::supervisor::{Action, Event, Supervisor, STALE_STATE};
+use anyhow::Result;
+use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
+use std::time::{Duration, Instant};
+use tokio::sync::watch;
+
+/// What the loop keeps between steps, besides the supervisor.
+struct Control<'f> {
+    link: &'f Link,
+    opts: &'f FlyOptions,
+    cores: Cores<'f, 'f>,
+    commander: Commander,
+    runner: Actions,
+    journal: crate::journal::Journal,
+    record: Option<Record>,
+    timings: SetupTimings,
+    started: Instant,
+    /// Legs an earlier run reached (not flown again); legs of the flight and laps.
+    skip: usize,
+    n_legs: usize,
+    laps: Vec<u32>,
+    leg_seqs: Option<&'f [u16]>,
+    speed_caps: &'f [Option<f64>],
+    /// The DO_CHANGE_SPEED limit whose core flies now.
+    active_cap: Option<f64>,
+    /// The pass-through tables of the library's own core (they may arrive in flight).
+    main_pass: &'f PassTables,
+    /// A ground station's change of the vehicle's current item (`current`).
+    watch: CurrentWatch,
+    watched_at: Option<Instant>,
+    current_leg: Option<usize>,
+    message: String,
+}
+
+/// Flies the set-up flight until the supervisor ends it; returns the summary.
+pub(super) async fn run(
+    flight: Flight,
+    opts: &FlyOptions,
+    stop: &mut watch::Receiver<bool>,
+    record: Option<Record>,
+    timings: SetupTimings,
+    started: Instant,
+) -> Result<FlightSummary> {
+    let (lib, legs, link, pass) = (&flight.lib, &flight.legs, &flight.link, &flight.pass);
+    let laps: Vec<u32> = flight.leg_actions.iter().map(|(_, lap)| *lap).collect();
+    // Waypoints an earlier run reached (journal): not flown again.
+    let skip = flight.journal.reached();
+    let n_legs = legs.len();
+    let mut commander = Commander::new(lib.meta.command_frame);
+    let first_plan = first_plan(&flight, skip, &mut commander);
+    let cores = Cores {
+        lib,
+        policy: flight.policy.as_ref(),
+        classes: &flight.classes,
+        legs,
+        skip,
+        headings: &flight.headings,
+        policy_name: opts.policy,
+        max_speed_m_s: opts.max_speed_m_s,
+        dt_s: flight.period.as_secs_f64(),
+    };
+    let active_cap = flight.speed_caps.get(skip).copied().flatten();
+    let (guidance, core_lib) = cores.core(active_cap, pass);
+    let mut supervisor =
+        Supervisor::new(guidance, core_lib, skip, n_legs, opts.timeout_s).with_laps(laps.clone());
+    // Moved out: the journal, the tables still building and the DO commands; the rest is
+    // borrowed by the loop.
+    let (journal, mut pass_later) = (flight.journal, flight.pass_later);
+    // The DO commands of the legs still to fly, run at their place (`actions`).
+    let runner = Actions::new(
+        flight.leg_actions.into_iter().skip(skip).collect(),
+        flight.after,
+        (link.target(), 1),
+        (opts.system_id, opts.component_id),
+    );
+    let mut c = Control {
+        link,
+        opts,
+        cores,
+        commander,
+        runner,
+        journal,
+        record,
+        timings,
+        started,
+        skip,
+        n_legs,
+        laps,
+        leg_seqs: flight.leg_seqs.as_deref(),
+        speed_caps: &flight.speed_caps,
+        active_cap,
+        main_pass: pass,
+        watch: CurrentWatch::starting_at(
+            flight.leg_seqs.as_ref().and_then(|s| s.get(skip).copied()),
+        ),
+        watched_at: None,
+        current_leg: None,
+        message: String::new(),
+    };
+    let t_start = estimate(link).map_or(0.0, |e| e.t_s);
+    supervisor.start_at(t_start);
+    c.fly_until_done(&mut supervisor, &mut pass_later, stop, flight.period)
+        .await?;
+    let results = std::mem::take(&mut supervisor.results);
+    let t_end = estimate(link).map_or(t_start, |e| e.t_s);
+    let reached = skip + results.len() == n_legs;
+    c.end(reached, t_end, flight.land_at_end, first_plan.as_ref())
+        .await?;
+    // After the flight (its time is taken above): tables still building finish, for the
+    // next flight.
+    finish_building(pass_later, stop).await;
+    link.shutdown();
+    Ok(c.summary(results, t_end - t_start))
+}
+
+/// The open-loop plan to the first waypoint from where the vehicle is, for the record's
+/// figure.
+fn first_plan(
+    flight: &Flight,
+    skip: usize,
+    commander: &mut Commander,
+) -> Option<automaton::plan::Plan> {
+    let (p, leg) = (flight.policy.as_ref()?, flight.legs.get(skip)?);
+    let e = commander.estimate_opt(estimate(&flight.link))?;
+    let lib = &flight.lib;
+    let q = Guidance::nearest_trim(lib, e.u_m_s, e.v_m_s, e.r_rad_s);
+    let goal = automaton::plan::Goal {
+        north_m: leg.north_m,
+        east_m: leg.east_m,
+        radius_m: leg.radius_m,
+    };
+    let pose = automaton::Pose::new(e.north_m, e.east_m, e.heading_rad);
+    Some(automaton::plan::plan(p, lib, pose, q, goal, 120.0))
+}
+
+/// Pass-through tables still building when the flight ended finish for the next flight
+/// (Ctrl-C skips).
+async fn finish_building(pass_later: Option<PassLater>, stop: &mut watch::Receiver<bool>) {
+    if let Some(rx) = pass_later {
+        eprintln!(
+            "ma-agent: finishing the pass-through tables for the next flight (Ctrl-C skips)..."
+        );
+        tokio::select! {
+            _ = rx => {}
+            _ = stop.wait_for(|&s| s) => {}
+        }
+    }
+}
+
+impl<'f> Control<'f> {
+    /// The loop: the link's state becomes events, the supervisor's actions go out, until
+    /// it ends the flight.
+    async fn fly_until_done(
+        &mut self,
+        supervisor: &mut Supervisor<'f>,
+        pass_later: &mut Option<PassLater>,
+        stop: &mut watch::Receiver<bool>,
+        period: Duration,
+    ) -> Result<()> {
+        let link = self.link;
+        let mut ticks = link.ticks.clone();
+        let mut state_rate = StateRate::new(link, period);
+        while !supervisor.finished() {
+            let event = tokio::select! {
+                _ = stop.wait_for(|&s| s) => Event::Interrupt,
+                built = async { pass_later.as_mut().expect("guarded").await }, if pass_later.is_some() => {
+                    *pass_later = None;
+                    self.take_pass_tables(supervisor, built);
+                    continue;
+                }
+                r = tokio::time::timeout(STALE_STATE, ticks.changed()) => {
+                    let heartbeat_age = link.heartbeat_age();
+                    match r {
+                        Err(_) => Event::Stale { heartbeat_age },
+                        Ok(_) => Event::State {
+                            estimate: self.commander.estimate_opt(estimate(link)),
+                            mode: link.mode(),
+                            heartbeat_age,
+                        },
+                    }
+                }
+            };
+            self.follow_ground_station(supervisor);
+            let mut streamed = false;
+            for action in supervisor.on(event) {
+                let in_loop = matches!(event, Event::State { .. }) && !supervisor.finished();
+                streamed |= self.carry_out(action, in_loop, supervisor).await?;
+            }
+            if streamed {
+                state_rate.check(link).await?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Pass-through tables built during the flight: from now on the library's own core
+    /// flies with them.
+    fn take_pass_tables(
+        &mut self,
+        supervisor: &mut Supervisor<'f>,
+        built: Result<Result<PassTables>, tokio::sync::oneshot::error::RecvError>,
+    ) {
+        match built {
+            Ok(Ok(tables)) => {
+                // Built during the flight: they live until the process ends.
+                let tables: &'static PassTables = Box::leak(Box::new(tables));
+                self.main_pass = tables;
+                if self.active_cap.is_none() {
+                    let legs = self.cores.legs;
+                    supervisor.guidance_mut().set_pass_tables(
+                        tables.tables(legs).into_iter().skip(self.skip).collect(),
+                        tables.choices(legs).into_iter().skip(self.skip).collect(),
+                    );
+                }
+                self.timings.pass_tables_ready_s = since(self.started);
+                eprintln!(
+                    "ma-agent: the pass-through tables are ready: flying with them from now on"
+                );
+            }
+            Ok(Err(e)) => eprintln!(
+                "ma-agent: warning: building the pass-through tables failed ({e:#}): flying on with the hover table"
+            ),
+            Err(_) => eprintln!(
+                "ma-agent: warning: the pass-through table builder stopped: flying on with the hover table"
+            ),
+        }
+    }
+
+    /// A ground station set the vehicle's current item (MISSION_CURRENT): see `current`.
+    fn follow_ground_station(&mut self, supervisor: &mut Supervisor<'f>) {
+        let Some(seqs) = self.leg_seqs else {
+            return;
+        };
+        let reported = self.link.read(|s| s.mission_current());
+        if let Some((at, seq)) = reported.filter(|&(at, _)| Some(at) != self.watched_at) {
+            self.watched_at = Some(at);
+            if let Some(seq) = self.watch.reported(seq) {
+                current::on_ground_station_current(supervisor, seqs, self.skip, seq);
+            }
+        }
+    }
+
+    /// Carries out one supervisor action; `in_loop`: a set-point of the control loop,
+    /// whose failure to send is an error. Returns whether a set-point was streamed.
+    async fn carry_out(
+        &mut self,
+        action: Action,
+        in_loop: bool,
+        supervisor: &mut Supervisor<'f>,
+    ) -> Result<bool> {
+        let link = self.link;
+        match action {
+            Action::Velocity {
+                u_m_s,
+                v_m_s,
+                vz_m_s,
+                r_rad_s,
+            } => {
+                let sent = self
+                    .commander
+                    .velocity(link, u_m_s, v_m_s, vz_m_s, r_rad_s)
+                    .await;
+                if self.timings.first_setpoint_s.is_none() {
+                    self.timings.first_setpoint_s = since(self.started);
+                }
+                if in_loop {
+                    sent?;
+                    return Ok(true);
+                }
+            }
+            Action::Position(target) => {
+                self.commander.hold_course();
+                let sent = link.position_target(target).await;
+                if in_loop {
+                    sent?;
+                    return Ok(true);
+                }
+            }
+            Action::Say(line) => eprintln!("ma-agent: {line}"),
+            Action::Reached(r) => {
+                self.journal.record(r.index + 1)?;
+                let lap = self.lap_of(r.index);
+                let text = if self.laps.last().is_some_and(|&l| l > 1) {
+                    format!("ma-agent: waypoint {} reached (lap {lap})", r.index + 1)
+                } else {
+                    format!("ma-agent: waypoint {} reached", r.index + 1)
+                };
+                link.statustext(&text).await?;
+            }
+            Action::Record {
+                estimate: est,
+                output: out,
+            } => self.step_taken(&est, &out, supervisor).await?,
+            Action::Progress {
+                time_to_go_s,
+                distance_m,
+                waypoint,
+                time_boot_ms,
+            } => {
+                if let Some(rec) = self.record.as_mut() {
+                    rec.flush()?;
+                }
+                let _ = link.named_value("MA_TTG", time_to_go_s, time_boot_ms).await;
+                let _ = link.named_value("MA_DIST", distance_m, time_boot_ms).await;
+                let _ = link
+                    .named_value("MA_WP", waypoint as f64, time_boot_ms)
+                    .await;
+            }
+            Action::Finish(m) => self.message = m,
+        }
+        Ok(false)
+    }
+
+    /// After a control step: the leg's speed limit, the vehicle's current item, the DO
+    /// commands due, and the record's row.
+    async fn step_taken(
+        &mut self,
+        est: &crate::guidance::Estimate,
+        out: &Output,
+        supervisor: &mut Supervisor<'f>,
+    ) -> Result<()> {
+        let link = self.link;
+        let acks = link.take_acks();
+        let leg = self.skip + out.leg;
+        // DO_CHANGE_SPEED: the leg's speed limit flies with its own core.
+        let cap = self.speed_caps.get(leg).copied().flatten();
+        if cap != self.active_cap && leg < self.n_legs {
+            self.active_cap = cap;
+            let (g, l) = self.cores.core(cap, self.main_pass);
+            supervisor.replace_guidance(g.starting_at_leg(out.leg), l);
+            let speed = cap.map_or("the library's own speeds".to_string(), |v| {
+                format!("at most {v} m/s")
+            });
+            eprintln!(
+                "ma-agent: DO_CHANGE_SPEED: waypoint {} on flies {speed}",
+                leg + 1
+            );
+        }
+        // The vehicle's current item follows the leg being flown: a waypoint with a hold
+        // stays current through the hold, as in AUTO.
+        if let Some(&seq) = self.leg_seqs.and_then(|s| s.get(leg)) {
+            if self.current_leg != Some(out.leg) {
+                self.current_leg = Some(out.leg);
+                self.watch.agent_set(seq);
+                crate::journal::set_mission_current(link, seq).await;
+            }
+        }
+        let at = actions::Where {
+            leg: out.leg,
+            t_s: est.t_s,
+            distance_m: out.distance_m,
+        };
+        if let Some(m) = self.runner.step(at, &acks, Instant::now()) {
+            link.send(&m).await?;
+        }
+        if let Some(rec) = self.record.as_mut() {
+            let sp = out.setpoint;
+            rec.row(est.north_m, est.east_m, &format!(
+                "{:.3},{:.3},{:.3},{:.3},{:.2},{:.3},{:.3},{:.4},{:.3},{:.3},{:.3},{:.4},{},{:.3},{:.3},{:?}",
+                est.t_s, est.north_m, est.east_m, est.alt_m, est.heading_rad.to_degrees(), est.u_m_s, est.v_m_s,
+                est.r_rad_s, sp.u_m_s, sp.v_m_s, sp.alt_m, sp.r_rad_s, out.leg + 1, out.distance_m,
+                out.time_to_go_s, format!("{:?}", out.activity).replace(',', ";")
+            ))?;
+        }
+        Ok(())
+    }
+
+    fn lap_of(&self, leg: usize) -> u32 {
+        self.laps.get(leg).copied().unwrap_or(1)
+    }
+
+    /// The mission's end: the record's figure; and when every waypoint was reached, the
+    /// last DO command and the answers awaited, the vehicle's current item back to the
+    /// start, and the landing if the mission ends with one.
+    async fn end(
+        &mut self,
+        reached: bool,
+        t_end: f64,
+        land_at_end: bool,
+        first_plan: Option<&automaton::plan::Plan>,
+    ) -> Result<()> {
+        let link = self.link;
+        if let Some(rec) = self.record.take() {
+            let legs = self.cores.legs;
+            let goals: Vec<_> = legs
+                .iter()
+                .map(|l| (l.north_m, l.east_m, l.radius_m))
+                .collect();
+            rec.finish(first_plan, &goals, self.opts.policy.name())?;
+        }
+        if !reached {
+            return Ok(());
+        }
+        finish_actions(link, &mut self.runner, self.n_legs - self.skip, t_end).await?;
+        if let Some(seqs) = self.leg_seqs {
+            // Done: the vehicle's record goes back to the start, as the journal is removed.
+            crate::journal::set_mission_current(link, seqs[0]).await;
+        }
+        if land_at_end {
+            let r = link
+                .command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7], COMMAND_TIMEOUT)
+                .await
+                .unwrap_or(MavResult::MAV_RESULT_FAILED);
+            eprintln!("ma-agent: landing ({r:?})");
+        }
+        Ok(())
+    }
+
+    /// The summary of the flight: per waypoint its result, and the DO commands' reports.
+    fn summary(mut self, results: Vec<LegResult>, flight_time_s: f64) -> FlightSummary {
+        let (skip, n_legs) = (self.skip, self.n_legs);
+        let rejected_samples = self.link.read(|s| s.rejected());
+        if rejected_samples.total() > 0 {
+            eprintln!(
+                "ma-agent: dropped {} bad samples from the vehicle ({rejected_samples:?})",
+                rejected_samples.total()
+            );
+        }
+        let mut action_reports = std::mem::take(&mut self.runner.reports);
+        for r in &mut action_reports {
+            if r.leg > 0 {
+                r.leg += skip;
+            }
+        }
+        let reached = skip + results.len() == n_legs;
+        let message = match std::mem::take(&mut self.message) {
+            m if !m.is_empty() => m,
+            _ if reached => "all waypoints reached".into(),
+            _ => "not every waypoint was reached".into(),
+        };
+        let waypoints = (0..n_legs)
+            .map(|i| {
+                let r = results.iter().find(|r| r.index == i);
+                WaypointSummary {
+                    index: i,
+                    reached: r.is_some() || i < skip,
+                    earlier_run: i < skip,
+                    flown_time_s: r.map(|r| r.flown_time_s),
+                    predicted_time_s: r.map(|r| r.predicted_time_s),
+                    time_to_go_at_start_s: r.map(|r| r.time_to_go_at_start_s),
+                    error_m: r.map(|r| r.error_m),
+                    captured: r.is_some_and(|r| r.captured),
+                }
+            })
+            .collect();
+        FlightSummary {
+            reached,
+            flight_time_s,
+            final_error_m: results.last().map(|r| r.error_m),
+            policy: self.opts.policy.to_string(),
+            waypoints,
+            captures: results.iter().filter(|r| r.captured).count(),
+            message,
+            rejected_samples,
+            timings: self.timings,
+            actions: action_reports,
+            laps: results.last().map_or(0, |r| self.lap_of(r.index)),
+        }
+    }
+}
+
+/// The mission's end: the DO command after the last waypoint goes out, and the answers
+/// still awaited come in (at most [`actions::ACK_TIMEOUT`]), the vehicle holding its hover.
+async fn finish_actions(link: &Link, runner: &mut Actions, legs: usize, t_s: f64) -> Result<()> {
+    runner.finish(t_s);
+    let until = Instant::now() + actions::ACK_TIMEOUT + Duration::from_secs(1);
+    while !runner.idle() && Instant::now() < until {
+        let acks = link.take_acks();
+        let t = estimate(link).map_or(t_s, |e| e.t_s);
+        let at = actions::Where {
+            leg: legs,
+            t_s: t,
+            distance_m: 0.0,
+        };
+        if let Some(m) = runner.step(at, &acks, Instant::now()) {
+            link.send(&m).await?;
+        }
+        link.next_message(Duration::from_millis(100)).await;
+    }
+    Ok(())
+}

@@ -1,0 +1,176 @@
+//! The library for the vehicle met and its tables: the hover table, the DO_CHANGE_SPEED
+//! libraries' and the pass-through family members, built in the background while the
+//! vehicle boots.
+
+use super::mission_legs::{file_home, legs_of};
+use super::FlyOptions;
+use crate::guidance::Leg;
+use crate::link::Link;
+use crate::pass_tables::PassTables;
+use anyhow::{Context, Result};
+use automaton::{Library, Policy, SolverSettings};
+use missions::Mission;
+use std::path::PathBuf;
+use std::time::Duration;
+
+fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
+    let lib = cost_tables::defaults::load_library(
+        opts.library.as_deref(),
+        cost_tables::defaults::Builtin::Envelope,
+    )?;
+    let lib = match opts.max_speed_m_s {
+        Some(v) => lib
+            .with_max_speed(v)
+            .with_context(|| format!("--max-speed {v}"))?,
+        None => lib,
+    };
+    let Some(spec) = opts.policy.table() else {
+        return Ok((lib, None)); // a baseline: no table
+    };
+    let table = match &opts.table {
+        Some(p) => automaton::CostTable::load_for(p, &lib)?,
+        None => {
+            let grid = cost_tables::defaults::default_grid(&lib, opts.radius_m.min(0.5));
+            let settings = SolverSettings::default();
+            let (t, path, built) =
+                cost_tables::cache::load_or_build(&lib, grid, spec, settings, || {
+                    eprintln!(
+                        "ma-agent: building the {} table (first use; cached afterwards)...",
+                        opts.policy
+                    );
+                    let (t, s) =
+                        cost_tables::bellman::solve(&lib, grid, spec, settings, &mut |_, _| {})?;
+                    eprintln!("ma-agent: built in {:.1} s", s.wall_s);
+                    Ok(t)
+                })?;
+            if built {
+                eprintln!("ma-agent: cached {}", path.display());
+            }
+            t
+        }
+    };
+    let policy = Policy::new(table, &lib, 1.0 / opts.rate_hz)?;
+    Ok((lib, Some(policy)))
+}
+
+/// The library and policy of each speed limit a mission's DO_CHANGE_SPEED puts in force
+/// (`caps`, m/s): the library without its faster trims and its own tables, as
+/// `--max-speed` makes them (built on first use, cached).
+pub(super) fn speed_classes(
+    opts: &FlyOptions,
+    caps: &[(f64, String)],
+) -> Result<Vec<(f64, Library, Option<Policy>)>> {
+    caps.iter()
+        .map(|(v, line)| {
+            let mut o = opts.clone();
+            o.max_speed_m_s = Some(opts.max_speed_m_s.map_or(*v, |m| m.min(*v)));
+            let (lib, policy) =
+                load_policy(&o).with_context(|| format!("{line}: DO_CHANGE_SPEED to {v} m/s"))?;
+            Ok((*v, lib, policy))
+        })
+        .collect()
+}
+
+/// Builds (or loads from the cache) the tables of `o`'s library in the background: the
+/// hover table, then, for a file mission, the pass-through family members it needs, from
+/// the mission's own home (or first waypoint). With `members_first` (the bundled
+/// simulator, built before it starts) the handle returns once the members are built too;
+/// otherwise it returns with the hover table and the members go on building on a thread of
+/// their own, into the cache, while the vehicle boots (the flight's own request for them,
+/// `spawn_pass_tables`, loads them or waits on the cache's lock for the one in progress).
+/// The legs from the vehicle's home are the same up to the first approach.
+pub(super) fn build_tables(
+    o: FlyOptions,
+    file_mission: Option<&Mission>,
+    members_first: bool,
+) -> tokio::task::JoinHandle<Result<(Library, Option<Policy>)>> {
+    let prelim = file_mission.and_then(|m| legs_of(m, file_home(m), &o).ok());
+    let caps = prelim.as_ref().map_or(Vec::new(), |ml| ml.distinct_caps());
+    let prelim_legs = prelim.map(|ml| ml.legs);
+    tokio::task::spawn_blocking(move || {
+        let (lib, policy) = load_policy(&o)?;
+        // The DO_CHANGE_SPEED libraries' tables, into the cache for the flight.
+        speed_classes(&o, &caps)?;
+        if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
+        {
+            let (lib, p) = (lib.clone(), p.clone());
+            let members =
+                move || crate::pass_tables::Family::for_mission_reporting(&lib, &p, &legs);
+            if members_first {
+                members()?;
+            } else {
+                // Errors show again when the flight asks for the members.
+                std::thread::spawn(move || drop(members()));
+            }
+        }
+        Ok::<_, anyhow::Error>((lib, policy))
+    })
+}
+
+/// The options with the library to fly (see [`crate::identity`]): `--library` as given,
+/// with a warning when it records another vehicle; else the built-in library whose
+/// recorded vehicle is this one; else the envelope library, with a warning saying how to
+/// characterize this vehicle.
+pub(super) async fn choose_library(link: &Link, opts: &FlyOptions, url: &str) -> FlyOptions {
+    let seen = crate::identity::read(link, Duration::from_secs(3)).await;
+    let mut o = opts.clone();
+    let how = format!(
+        "characterize this one: ma-agent characterize --connect {url} --catalog envelope --out my-heli.toml, then --library my-heli.toml"
+    );
+    match &opts.library {
+        Some(given) => {
+            let recorded = cost_tables::defaults::load_library(Some(given), cost_tables::defaults::Builtin::Envelope)
+                .ok()
+                .and_then(|l| crate::identity::Identity::of_library(&l));
+            match recorded.map(|r| r.differences(&seen)) {
+                Some(d) if d.is_empty() => {}
+                Some(d) => eprintln!(
+                    "ma-agent: warning: library {} was characterized on another vehicle ({}); {how}",
+                    given.display(),
+                    d.join(", ")
+                ),
+                None => eprintln!(
+                    "ma-agent: library {} records no vehicle identity: it cannot be checked against this one",
+                    given.display()
+                ),
+            }
+        }
+        None => match crate::identity::matching_builtin(&seen) {
+            Some(b) => {
+                if b != cost_tables::defaults::Builtin::Envelope {
+                    eprintln!("ma-agent: flying the built-in library `{}`, characterized on this vehicle", b.name());
+                }
+                o.library = Some(PathBuf::from(b.name()));
+            }
+            None => eprintln!(
+                "ma-agent: warning: no built-in library was characterized on this vehicle ({} {}, firmware {}): flying the bundled simulator's envelope library, whose predictions will be off; {how}",
+                seen.autopilot, seen.mav_type, seen.firmware
+            ),
+        },
+    }
+    o
+}
+
+/// Pass-through tables still building: they arrive on this channel.
+pub(super) type PassLater = tokio::sync::oneshot::Receiver<Result<PassTables>>;
+
+/// Builds (or loads from the cache) the pass-through tables of `legs` on a thread of its
+/// own: the precomputed family's members, or with `family` false the mission's own.
+pub(super) fn spawn_pass_tables(
+    lib: automaton::Library,
+    base: automaton::Policy,
+    legs: Vec<Leg>,
+    family: bool,
+) -> PassLater {
+    let (tx, rx) = tokio::sync::oneshot::channel();
+    std::thread::spawn(move || {
+        let built = if family {
+            crate::pass_tables::Family::for_mission_reporting(&lib, &base, &legs)
+                .map(PassTables::Family)
+        } else {
+            crate::pass_tables::build(&lib, &base, &legs, true).map(PassTables::Exact)
+        };
+        let _ = tx.send(built);
+    });
+    rx
+}

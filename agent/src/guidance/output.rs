@@ -1,0 +1,111 @@
+//! What a step of the guidance core returns: the set-point, what the core is doing, and the
+//! leg it finished.
+
+use automaton::Library;
+
+/// The command to the velocity control system.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Setpoint {
+    pub u_m_s: f64,
+    pub v_m_s: f64,
+    pub alt_m: f64,
+    pub r_rad_s: f64,
+}
+
+/// What the core is doing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Activity {
+    Coast {
+        trim_id: u32,
+    },
+    Maneuver {
+        maneuver_id: u32,
+        until_s: f64,
+    },
+    Holding {
+        until_s: f64,
+    },
+    /// The pursuit baseline is flying.
+    Pursuit,
+    /// The ArduPilot-like waypoint-navigation baseline is flying.
+    Wpnav,
+    /// The autopilot's position controller captures the waypoint ([`capture`]).
+    Capture,
+    Done,
+}
+
+impl Activity {
+    /// In words, for progress lines: times relative to `now_s` (the estimate's clock).
+    pub fn describe(&self, lib: &Library, now_s: f64) -> String {
+        match *self {
+            Activity::Coast { trim_id } => {
+                let what = lib
+                    .trim_index(trim_id)
+                    .map_or("?", |q| lib.trims[q].description.as_str());
+                format!("coasting in trim {trim_id} ({what})")
+            }
+            Activity::Maneuver {
+                maneuver_id,
+                until_s,
+            } => {
+                let what = lib
+                    .maneuver_index(maneuver_id)
+                    .map_or("?", |p| lib.maneuvers[p].description.as_str());
+                format!(
+                    "maneuver {maneuver_id} ({what}), {:.1} s left",
+                    (until_s - now_s).max(0.0)
+                )
+            }
+            Activity::Holding { until_s } => {
+                format!("holding, {:.1} s left", (until_s - now_s).max(0.0))
+            }
+            Activity::Pursuit => "pursuit".into(),
+            Activity::Wpnav => "waypoint navigation (ArduPilot-like)".into(),
+            Activity::Capture => "capture by the autopilot's position controller".into(),
+            Activity::Done => "done".into(),
+        }
+    }
+}
+
+/// A finished leg.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LegResult {
+    pub index: usize,
+    pub flown_time_s: f64,
+    /// The table's prediction for this leg: its time-to-go when the leg started (for a
+    /// pass-through leg, less its terminal value at the entry into the radius).
+    pub predicted_time_s: f64,
+    /// The table's time-to-go when the leg started (a pass-through table's includes its
+    /// terminal value: the time on from the entry into the radius to the next waypoint).
+    pub time_to_go_at_start_s: f64,
+    pub error_m: f64,
+    /// Reached under the capture fallback ([`capture`]), not by the table.
+    pub captured: bool,
+}
+
+/// A GUIDED position set-point: where the autopilot's own position controller should
+/// hold the vehicle (local NED from home, altitude up, heading held).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionTarget {
+    pub north_m: f64,
+    pub east_m: f64,
+    pub alt_m: f64,
+    pub heading_rad: f64,
+}
+
+/// One step's result.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Output {
+    pub setpoint: Setpoint,
+    pub activity: Activity,
+    /// Active leg (index), distance to it and the table's expected time-to-go.
+    pub leg: usize,
+    pub distance_m: f64,
+    pub time_to_go_s: f64,
+    /// Set on the step a leg was reached.
+    pub reached: Option<LegResult>,
+    /// Under the capture fallback: the position set-point to send instead of `setpoint`
+    /// (which then holds the in-process stand-in's velocity, for vehicles that take
+    /// velocity only).
+    pub position_target: Option<PositionTarget>,
+}
