@@ -27,6 +27,17 @@ pub struct Pending {
     pub origin: String,
 }
 
+impl Pending {
+    /// The DO command or condition of mission item `it`, to run.
+    pub fn of(it: &missions::Item) -> Pending {
+        Pending {
+            seq: it.seq,
+            command: it.command,
+            origin: it.origin.clone(),
+        }
+    }
+}
+
 /// What became of one DO command (`--json` `actions`).
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct ActionReport {

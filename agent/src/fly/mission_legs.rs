@@ -11,6 +11,7 @@ use missions::{Command, Mission, Position};
 /// A mission as legs in metres from home, in the order flown (`missions::sequence`:
 /// DO_JUMPs unrolled): the take-off altitude (if it has a take-off), whether it ends
 /// landing, and per leg its mission item, lap, DO commands and hold heading.
+#[derive(Default)]
 pub(super) struct MissionLegs {
     pub(super) legs: Vec<Leg>,
     pub(super) takeoff_alt: Option<f64>,
@@ -45,6 +46,160 @@ impl MissionLegs {
         self.speed_caps.push(self.cap);
     }
 
+    /// The DO commands and conditions run on a step's leg that shape the flight: a
+    /// DO_CHANGE_SPEED puts its limit in force from this leg (AP_Mission runs it at the
+    /// start of the leg to the next waypoint) until the next one; a DO_SET_HOME moves
+    /// `rtl_to`; a CONDITION_YAW is returned, the heading to hold at the leg's waypoint.
+    fn conditions(
+        &mut self,
+        mission: &Mission,
+        during: &[usize],
+        home: (f64, f64, f64),
+        rtl_to: &mut (f64, f64),
+    ) -> Option<HeadingGoal> {
+        let file = mission.file.display();
+        let mut heading = None;
+        for &k in during {
+            let d = &mission.items[k];
+            match d.command {
+                Command::ChangeSpeed { speed_m_s: Some(v) } => {
+                    self.cap = v.is_finite().then_some(v);
+                    if v.is_finite() && !self.cap_lines.iter().any(|(c, _)| *c == v) {
+                        self.cap_lines.push((v, format!("{file}: {}", d.origin)));
+                    }
+                }
+                Command::ConditionYaw {
+                    angle_deg,
+                    rate_deg_s,
+                    direction,
+                    relative,
+                } => {
+                    let sign = if relative && direction < 0 { -1.0 } else { 1.0 };
+                    heading = Some(HeadingGoal {
+                        angle_rad: sign * angle_deg.to_radians(),
+                        relative,
+                        rate_rad_s: (rate_deg_s > 0.0).then(|| rate_deg_s.to_radians()),
+                    });
+                }
+                Command::SetHome { .. } => {
+                    *rtl_to = match missions::command::set_home_point(d, mission.home) {
+                        Some(p) => {
+                            automaton::frame::ned_from_geo((home.0, home.1), p.lat_deg, p.lon_deg)
+                        }
+                        // "Here": where the vehicle is when it runs, on the way to this leg.
+                        None => self
+                            .legs
+                            .last()
+                            .map_or((0.0, 0.0), |l: &Leg| (l.north_m, l.east_m)),
+                    };
+                }
+                _ => {}
+            }
+        }
+        heading
+    }
+
+    /// Pushes the legs of navigation item `nav` (its DO commands `during` on the first),
+    /// flown from `at`; says whether the item ends the flight, or is the take-off from the
+    /// ground (no leg: its DO commands go to the next). Long: one arm per navigation
+    /// command of ArduCopter's AUTO set, each a few lines, read best side by side.
+    fn push_nav(
+        &mut self,
+        mission: &Mission,
+        nav: usize,
+        lap: u32,
+        mut during: Vec<Pending>,
+        at: Place,
+        opts: &FlyOptions,
+    ) -> Result<Nav> {
+        let file = mission.file.display();
+        let it = &mission.items[nav];
+        let Place {
+            ne,
+            alt,
+            here,
+            prev_alt,
+            rtl_to,
+        } = at;
+        let leg = |(n, e): (f64, f64), alt_m: f64, hold_s: f64, pass_through: bool| Leg {
+            north_m: n,
+            east_m: e,
+            alt_m,
+            radius_m: opts.radius_m,
+            hold_s,
+            pass_through,
+        };
+        let position = || ne.ok_or_else(|| anyhow::anyhow!("{file}: {}: no position", it.origin));
+        match it.command {
+            Command::Takeoff if self.legs.is_empty() => {
+                self.takeoff_alt = Some(alt);
+                return Ok(Nav::TakeoffFirst(during));
+            }
+            // A take-off in the air climbs where the vehicle is.
+            Command::Takeoff => self.push(leg(here, alt, 0.0, false), it.seq, lap, during),
+            Command::Waypoint { hold_s, radius_m } => {
+                let mut l = leg(position()?, alt, hold_s, !opts.stop_at_waypoints);
+                l.radius_m = radius_m.unwrap_or(opts.radius_m).max(opts.radius_m);
+                self.push(l, it.seq, lap, during);
+            }
+            Command::LoiterTime { time_s } => {
+                self.push(leg(position()?, alt, time_s, false), it.seq, lap, during)
+            }
+            Command::LoiterToAlt => {
+                self.push(leg(position()?, alt, 0.0, false), it.seq, lap, during)
+            }
+            // Until the mission is interrupted (Ctrl-C, --timeout) or the pilot takes over.
+            Command::LoiterUnlimited => self.push(
+                leg(position()?, alt, f64::INFINITY, false),
+                it.seq,
+                lap,
+                during,
+            ),
+            Command::LoiterTurns {
+                turns,
+                radius_m,
+                ccw,
+            } => {
+                let c = position()?;
+                for (k, p) in loiter_points(c, here, radius_m, turns, ccw)
+                    .into_iter()
+                    .enumerate()
+                {
+                    let d = if k == 0 {
+                        std::mem::take(&mut during)
+                    } else {
+                        Vec::new()
+                    };
+                    self.push(leg(p, alt, 0.0, !opts.stop_at_waypoints), it.seq, lap, d);
+                }
+            }
+            // NAV_DELAY: hover where the vehicle is.
+            Command::Delay { time_s } => {
+                self.push(leg(here, prev_alt, time_s, false), it.seq, lap, during)
+            }
+            // NAV_LAND at lat/lon 0 lands where the vehicle is: no leg of its own, unless
+            // DO commands run on it (or nothing was flown before it).
+            Command::Land => {
+                if ne.is_some() || !during.is_empty() || self.legs.is_empty() {
+                    let p = ne.unwrap_or(here);
+                    self.push(leg(p, prev_alt, 0.0, false), it.seq, lap, during);
+                }
+                self.land_at_end = true;
+                return Ok(Nav::Ends);
+            }
+            Command::ReturnToLaunch => {
+                self.push(leg(rtl_to, prev_alt, 0.0, false), it.seq, lap, during);
+                self.land_at_end = true;
+                return Ok(Nav::Ends);
+            }
+            other => bail!(
+                "{file}: {}: {other:?} is not a navigation command",
+                it.origin
+            ),
+        }
+        Ok(Nav::Legs)
+    }
+
     /// The distinct speed limits the legs fly under (DO_CHANGE_SPEED), each with the
     /// line that first sets it.
     pub(super) fn distinct_caps(&self) -> Vec<(f64, String)> {
@@ -54,6 +209,27 @@ impl MissionLegs {
             .cloned()
             .collect()
     }
+}
+
+/// Where a navigation item is flown from: its own position (None: "here") and altitude
+/// from home, where the vehicle is (the last leg's waypoint), that leg's altitude, and
+/// where RTL returns to.
+#[derive(Clone, Copy)]
+struct Place {
+    ne: Option<(f64, f64)>,
+    alt: f64,
+    here: (f64, f64),
+    prev_alt: f64,
+    rtl_to: (f64, f64),
+}
+
+/// What a navigation item does to the flight besides its legs.
+enum Nav {
+    Legs,
+    /// The take-off from the ground: no leg; its DO commands run on the next.
+    TakeoffFirst(Vec<Pending>),
+    /// A landing or RTL: the flight ends.
+    Ends,
 }
 
 /// Points flown around a NAV_LOITER_TURNS circle per turn (pass-through waypoints 45
@@ -93,27 +269,10 @@ pub(super) fn legs_of(
     let file = mission.file.display();
     let seq = missions::sequence(mission, opts.max_laps)?;
     let mut out = MissionLegs {
-        legs: Vec::new(),
-        takeoff_alt: None,
-        land_at_end: false,
-        seqs: Vec::new(),
-        actions: Vec::new(),
-        after: None,
-        headings: Vec::new(),
         capped_at_lap: seq.capped_at_lap,
-        left_out: Vec::new(),
-        speed_caps: Vec::new(),
-        cap_lines: Vec::new(),
-        cap: None,
+        ..MissionLegs::default()
     };
-    let pending = |k: usize| {
-        let it = &mission.items[k];
-        Pending {
-            seq: it.seq,
-            command: it.command,
-            origin: it.origin.clone(),
-        }
-    };
+    let pending = |k: usize| Pending::of(&mission.items[k]);
     // Where RTL returns to (DO_SET_HOME moves it), and DO commands of steps without a leg
     // of their own (a take-off's), carried to the next leg.
     let mut rtl_to = (0.0, 0.0);
@@ -123,146 +282,35 @@ pub(super) fn legs_of(
     for (si, step) in seq.steps.iter().enumerate() {
         let it = &mission.items[step.nav];
         let (ne, alt) = ned_of(it.position, home);
-        if let Some((n, e)) = ne {
-            if n.hypot(e) > opts.max_range_m {
-                bail!(
-                    "{file}: {}: the waypoint is {:.0} m from home, beyond --max-range {:.0} m",
-                    it.origin,
-                    n.hypot(e),
-                    opts.max_range_m
-                );
-            }
+        if let Some(d) = ne
+            .map(|(n, e)| n.hypot(e))
+            .filter(|&d| d > opts.max_range_m)
+        {
+            let max = opts.max_range_m;
+            bail!(
+                "{file}: {}: the waypoint is {d:.0} m from home, beyond --max-range {max:.0} m",
+                it.origin
+            );
         }
         let mut during = std::mem::take(&mut carried);
-        let mut heading = None;
-        for &k in &step.during {
-            let d = &mission.items[k];
-            match d.command {
-                // In force from the leg it runs on (AP_Mission runs it at the start of
-                // the leg to the next waypoint), until the next one.
-                Command::ChangeSpeed { speed_m_s: Some(v) } => {
-                    out.cap = v.is_finite().then_some(v);
-                    if v.is_finite() && !out.cap_lines.iter().any(|(c, _)| *c == v) {
-                        out.cap_lines.push((v, format!("{file}: {}", d.origin)));
-                    }
-                }
-                Command::ConditionYaw {
-                    angle_deg,
-                    rate_deg_s,
-                    direction,
-                    relative,
-                } => {
-                    let sign = if relative && direction < 0 { -1.0 } else { 1.0 };
-                    heading = Some(HeadingGoal {
-                        angle_rad: sign * angle_deg.to_radians(),
-                        relative,
-                        rate_rad_s: (rate_deg_s > 0.0).then(|| rate_deg_s.to_radians()),
-                    });
-                }
-                Command::SetHome { .. } => {
-                    rtl_to = match missions::command::set_home_point(d, mission.home) {
-                        Some(p) => {
-                            automaton::frame::ned_from_geo((home.0, home.1), p.lat_deg, p.lon_deg)
-                        }
-                        // "Here": where the vehicle is when it runs, on the way to this leg.
-                        None => out
-                            .legs
-                            .last()
-                            .map_or((0.0, 0.0), |l: &Leg| (l.north_m, l.east_m)),
-                    };
-                }
-                _ => {}
-            }
-            during.push(pending(k));
-        }
+        let heading = out.conditions(mission, &step.during, home, &mut rtl_to);
+        during.extend(step.during.iter().map(|&k| pending(k)));
         let last = out.legs.last().copied();
-        let here = last.map_or((rtl_to.0, rtl_to.1), |l| (l.north_m, l.east_m));
-        let prev_alt = last.map_or(opts_default_alt(out.takeoff_alt), |l| l.alt_m);
-        let leg = |(n, e): (f64, f64), alt_m: f64, hold_s: f64, pass_through: bool| Leg {
-            north_m: n,
-            east_m: e,
-            alt_m,
-            radius_m: opts.radius_m,
-            hold_s,
-            pass_through,
+        let at = Place {
+            ne,
+            alt,
+            here: last.map_or(rtl_to, |l| (l.north_m, l.east_m)),
+            prev_alt: last.map_or(opts_default_alt(out.takeoff_alt), |l| l.alt_m),
+            rtl_to,
         };
         let before = out.legs.len();
-        let position = || ne.ok_or_else(|| anyhow::anyhow!("{file}: {}: no position", it.origin));
-        match it.command {
-            Command::Takeoff if out.legs.is_empty() => {
-                out.takeoff_alt = Some(alt);
-                carried = during;
+        match out.push_nav(mission, step.nav, step.lap, during, at, opts)? {
+            Nav::Legs => {}
+            Nav::TakeoffFirst(d) => {
+                carried = d;
                 continue;
             }
-            // A take-off in the air climbs where the vehicle is.
-            Command::Takeoff => out.push(leg(here, alt, 0.0, false), it.seq, step.lap, during),
-            Command::Waypoint { hold_s, radius_m } => {
-                let mut l = leg(position()?, alt, hold_s, !opts.stop_at_waypoints);
-                l.radius_m = radius_m.unwrap_or(opts.radius_m).max(opts.radius_m);
-                out.push(l, it.seq, step.lap, during);
-            }
-            Command::LoiterTime { time_s } => out.push(
-                leg(position()?, alt, time_s, false),
-                it.seq,
-                step.lap,
-                during,
-            ),
-            Command::LoiterToAlt => {
-                out.push(leg(position()?, alt, 0.0, false), it.seq, step.lap, during)
-            }
-            // Until the mission is interrupted (Ctrl-C, --timeout) or the pilot takes over.
-            Command::LoiterUnlimited => out.push(
-                leg(position()?, alt, f64::INFINITY, false),
-                it.seq,
-                step.lap,
-                during,
-            ),
-            Command::LoiterTurns {
-                turns,
-                radius_m,
-                ccw,
-            } => {
-                let c = position()?;
-                for (k, p) in loiter_points(c, here, radius_m, turns, ccw)
-                    .into_iter()
-                    .enumerate()
-                {
-                    let d = if k == 0 {
-                        std::mem::take(&mut during)
-                    } else {
-                        Vec::new()
-                    };
-                    out.push(
-                        leg(p, alt, 0.0, !opts.stop_at_waypoints),
-                        it.seq,
-                        step.lap,
-                        d,
-                    );
-                }
-            }
-            // NAV_DELAY: hover where the vehicle is.
-            Command::Delay { time_s } => {
-                out.push(leg(here, prev_alt, time_s, false), it.seq, step.lap, during)
-            }
-            // NAV_LAND at lat/lon 0 lands where the vehicle is: no leg of its own, unless
-            // DO commands run on it (or nothing was flown before it).
-            Command::Land => {
-                if ne.is_some() || !during.is_empty() || out.legs.is_empty() {
-                    let p = ne.unwrap_or(here);
-                    out.push(leg(p, prev_alt, 0.0, false), it.seq, step.lap, during);
-                }
-                out.land_at_end = true;
-                ended = true;
-            }
-            Command::ReturnToLaunch => {
-                out.push(leg(rtl_to, prev_alt, 0.0, false), it.seq, step.lap, during);
-                out.land_at_end = true;
-                ended = true;
-            }
-            other => bail!(
-                "{file}: {}: {other:?} is not a navigation command",
-                it.origin
-            ),
+            Nav::Ends => ended = true,
         }
         // A leg whose hold is where the vehicle is (NAV_DELAY) ends the one before in
         // hover; a CONDITION_YAW turns the nose in hover at the step's last leg.
