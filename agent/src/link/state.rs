@@ -280,6 +280,8 @@ pub fn absorb(state: &Mutex<VehicleState>, signals: &Signals, h: MavHeader, msg:
     signals.events.send_modify(|n| *n = n.wrapping_add(1));
 }
 
+/// One message into the state. Long: one arm per message kind the agent reads, each a few
+/// lines (its check, where it goes, how it is bounded).
 fn fold(s: &mut VehicleState, tick_tx: &watch::Sender<u64>, h: MavHeader, msg: MavMessage) {
     match msg {
         MavMessage::HEARTBEAT(hb) if h.component_id == 1 => {
