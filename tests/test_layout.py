@@ -17,7 +17,6 @@ NOT_YET_SPLIT = {
     ("link/mod.rs", "connect_signed"): 156,
     ("guidance/mod.rs", "step_inner"): 150,
     ("supervisor.rs", "on"): 135,
-    ("ready.rs", "prepare"): 85,
     ("ready.rs", "wait_ready"): 84,
 }
 
@@ -73,8 +72,7 @@ def test_the_parser_finds_a_long_function():
 def test_velocity_and_position_set_points_are_built_only_where_the_link_bounds_them():
     builders = [str(p.relative_to(AGENT_SRC)) for p in sources()
                 if "MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA" in p.read_text()]
-    # The characterization's repositioning still sends its own far position target.
-    assert sorted(builders) == ["characterize/flyer.rs", "link/setpoint.rs"], builders
+    assert builders == ["link/setpoint.rs"], builders
 
 
 def test_only_the_link_touches_the_vehicle_state():

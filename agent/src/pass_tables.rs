@@ -9,6 +9,7 @@ use anyhow::Result;
 use automaton::{Library, Policy};
 use cost_tables::passthrough::FamilyBin;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// The circle of a pass-through table, as a fraction of the waypoint's acceptance radius
 /// (a margin for the flown path).
@@ -108,10 +109,15 @@ pub fn build(
 
 /// Members of the precomputed pass-through family (`cost_tables::passthrough::FamilyBin`),
 /// loaded from the table cache or built (and cached) on first use, shared by every mission
-/// whose waypoints round to them. Keyed by bin and circle radius (mm).
+/// whose waypoints round to them. Keyed by bin and circle radius (mm). Cheap to clone (the
+/// members are shared): a flight's family grows member by member as they are built.
+#[derive(Clone, Default)]
 pub struct Family {
-    members: BTreeMap<(FamilyBin, u32), Policy>,
+    members: BTreeMap<FamilyKey, Arc<Policy>>,
 }
+
+/// A family member's key: its bin and circle radius, mm.
+pub type FamilyKey = (FamilyBin, u32);
 
 impl Family {
     /// The members that `missions` need, from the hover table `base`, each waypoint's own
@@ -124,20 +130,48 @@ impl Family {
         missions: impl IntoIterator<Item = &'l [Leg]>,
         on_build: &mut dyn FnMut(usize, usize, FamilyBin),
     ) -> Result<Family> {
-        let mut keys: Vec<(FamilyBin, u32)> = missions
-            .into_iter()
-            .flat_map(|legs| (0..legs.len()).filter_map(move |i| Self::key(legs, i)))
-            .flat_map(|(bin, circle)| {
-                (-APPROACH_TURN_BINS..=APPROACH_TURN_BINS).map(move |k| (bin.turned(k), circle))
-            })
-            .collect();
+        let mut keys: Vec<FamilyKey> = missions.into_iter().flat_map(Self::keys_for).collect();
         keys.sort();
         keys.dedup();
+        let mut family = Family::default();
+        Self::build_each(lib, base, &keys, on_build, &mut |key, p| {
+            family.insert(key, p);
+            true
+        })?;
+        Ok(family)
+    }
+
+    /// The keys of the members `legs` need, in the order the flight needs them: each
+    /// waypoint's own member, first waypoint first, then the approach turns beside them.
+    pub fn keys_for(legs: &[Leg]) -> Vec<FamilyKey> {
+        let own: Vec<FamilyKey> = (0..legs.len()).filter_map(|i| Self::key(legs, i)).collect();
+        let beside = own.iter().flat_map(|&(bin, circle)| {
+            (1..=APPROACH_TURN_BINS)
+                .flat_map(move |k| [(bin.turned(-k), circle), (bin.turned(k), circle)])
+        });
+        let mut keys: Vec<FamilyKey> = Vec::new();
+        for key in own.iter().copied().chain(beside) {
+            if !keys.contains(&key) {
+                keys.push(key);
+            }
+        }
+        keys
+    }
+
+    /// Loads or builds (into the cache) each member of `keys` in order, handing each to
+    /// `got` as it comes (`got` returns false to stop); `on_build(k, n, bin)` before
+    /// building the k-th missing one of n.
+    pub fn build_each(
+        lib: &Library,
+        base: &Policy,
+        keys: &[FamilyKey],
+        on_build: &mut dyn FnMut(usize, usize, FamilyBin),
+        got: &mut dyn FnMut(FamilyKey, Policy) -> bool,
+    ) -> Result<()> {
         let h = &base.table.header;
-        let mut members = BTreeMap::new();
         let n = keys.len();
         let mut built = 0;
-        for key @ (bin, circle_mm) in keys {
+        for &key @ (bin, circle_mm) in keys {
             let grid = cost_tables::passthrough::family_grid(&h.grid, f64::from(circle_mm) / 1e3);
             let terminal =
                 cost_tables::passthrough::terminal_from(base, &grid, bin.next_m(), bin.turn_rad());
@@ -161,24 +195,48 @@ impl Family {
                     Ok(t)
                 },
             )?;
-            members.insert(key, Policy::new(table, lib, base.dt_s)?);
+            if !got(key, Policy::new(table, lib, base.dt_s)?) {
+                break;
+            }
         }
-        Ok(Family { members })
+        Ok(())
     }
 
-    /// [`Family::for_missions`] for one mission, saying on stderr which member it builds
-    /// (`fly`'s background builds).
-    pub fn for_mission_reporting(lib: &Library, base: &Policy, legs: &[Leg]) -> Result<Family> {
-        Self::for_missions(lib, base, [legs], &mut |k, n, bin| {
+    /// A member more.
+    pub fn insert(&mut self, key: FamilyKey, policy: Policy) {
+        self.members.insert(key, Arc::new(policy));
+    }
+
+    /// How many members it holds.
+    pub fn len(&self) -> usize {
+        self.members.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.members.is_empty()
+    }
+
+    /// The members one mission needs, in the order it needs them ([`Family::keys_for`]),
+    /// each handed to `got` as it is loaded or built (`fly`'s background builds), saying on
+    /// stderr which member it builds.
+    pub fn build_for_mission(
+        lib: &Library,
+        base: &Policy,
+        legs: &[Leg],
+        got: &mut dyn FnMut(FamilyKey, Policy) -> bool,
+    ) -> Result<()> {
+        let keys = Self::keys_for(legs);
+        let mut on_build = |k: usize, n: usize, bin: FamilyBin| {
             eprintln!(
                 "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
                 bin.next_m(),
                 bin.turn_rad().to_degrees()
             )
-        })
+        };
+        Self::build_each(lib, base, &keys, &mut on_build, got)
     }
 
-    fn key(legs: &[Leg], i: usize) -> Option<(FamilyBin, u32)> {
+    fn key(legs: &[Leg], i: usize) -> Option<FamilyKey> {
         passes(legs, i).then(|| {
             let g = geometry(legs, i);
             let circle_mm = (CIRCLE_OF_RADIUS * legs[i].radius_m * 1e3).round() as u32;
@@ -189,7 +247,11 @@ impl Family {
     /// Per leg, its member (None: a hover goal, or a member not loaded).
     pub fn for_legs(&self, legs: &[Leg]) -> Vec<Option<&Policy>> {
         (0..legs.len())
-            .map(|i| Self::key(legs, i).and_then(|k| self.members.get(&k)))
+            .map(|i| {
+                Self::key(legs, i)
+                    .and_then(|k| self.members.get(&k))
+                    .map(|p| &**p)
+            })
             .collect()
     }
 
@@ -205,7 +267,7 @@ impl Family {
                 self.members
                     .iter()
                     .filter(|((b, c), _)| b.next == bin.next && *c == circle)
-                    .map(|((b, _), p)| (b.turn_rad(), p))
+                    .map(|((b, _), p)| (b.turn_rad(), &**p))
                     .collect()
             })
             .collect()

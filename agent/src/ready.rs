@@ -185,7 +185,11 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
                 eprintln!("ma-agent: waiting for the pre-arm checks: {why}");
                 last_report = Some(why);
             }
-            tokio::time::sleep(Duration::from_millis(500)).await;
+            // Until the bit changes (or half a second, for the next report).
+            link.wait_until(Duration::from_millis(500), |s| {
+                (s.prearm_ok() != Some(false)).then_some(())
+            })
+            .await;
             continue;
         }
         try_anyway_at = now + Duration::from_secs(5);
@@ -200,19 +204,25 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
         if r == MavResult::MAV_RESULT_ACCEPTED {
             return Ok(());
         }
-        // The reason arrives as STATUSTEXT just before the ACK; give it a moment.
-        tokio::time::sleep(Duration::from_millis(200)).await;
-        let why = link.read(|s| {
-            s.last_text_since(attempt, &["PreArm", "Arm"])
-                .unwrap_or("no reason given")
-                .to_owned()
-        });
+        // The reason comes as STATUSTEXT about when the ACK does: wait a moment for it.
+        let why = link
+            .wait_until(Duration::from_millis(200), |s| {
+                s.last_text_since(attempt, &["PreArm", "Arm"])
+                    .map(str::to_owned)
+            })
+            .await
+            .unwrap_or_else(|| "no reason given".into());
         last_refusal = Some(why.clone());
         if tokio::time::Instant::now() >= deadline {
             bail!("arming refused ({r:?}) until --ready-timeout: {why}");
         }
         eprintln!("ma-agent: arming refused ({r:?}): {why}; retrying in 2 s");
-        tokio::time::sleep(Duration::from_secs(2)).await;
+        // Sooner if the pre-arm bit changes.
+        let bit = link.read(|s| s.prearm_ok());
+        link.wait_until(Duration::from_secs(2), |s| {
+            (s.prearm_ok() != bit).then_some(())
+        })
+        .await;
     }
 }
 
@@ -234,8 +244,17 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
     if !landed {
         return Ok(());
     }
-    // Trad-heli sequence (mavlink.md 2.5): interlock low, arm, interlock high, wait for the
-    // rotor run-up (take-off is refused until then), take off.
+    take_off(link, takeoff_alt, armed, ready_by).await
+}
+
+/// The trad-heli sequence (mavlink.md 2.5): interlock low, arm, interlock high, wait for the
+/// rotor run-up (take-off is refused until then), take off, climb to `takeoff_alt`.
+async fn take_off(
+    link: &Link,
+    takeoff_alt: f64,
+    armed: bool,
+    ready_by: tokio::time::Instant,
+) -> Result<()> {
     eprintln!("ma-agent: on the ground: arming and taking off to {takeoff_alt:.1} m");
     let aux = |pos: f32| [32.0, pos, 0.0, 0.0, 0.0, 0.0, 0.0];
     let deadline = tokio::time::Instant::now() + Duration::from_secs(90);
@@ -270,7 +289,11 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
         if r == MavResult::MAV_RESULT_ACCEPTED {
             break;
         }
-        tokio::time::sleep(Duration::from_millis(500)).await;
+        // The next try in half a second, unless the vehicle is seen leaving the ground.
+        link.wait_until(Duration::from_millis(500), |s| {
+            s.leaving_ground().then_some(())
+        })
+        .await;
         if leaving_ground(link) {
             // ArduCopter refuses a second NAV_TAKEOFF once off the ground ("Takeoff:
             // already flying"): the first was accepted and its ACK lost on the link.

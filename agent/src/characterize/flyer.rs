@@ -10,7 +10,6 @@ use anyhow::{bail, Result};
 use automaton::catalog::CatalogTrim;
 use automaton::frame::wrap_pi;
 use automaton::steady::{Band, BlockMeans, Rules, Settle};
-use mavlink::dialects::ardupilotmega::{MavFrame, MavMessage, SET_POSITION_TARGET_LOCAL_NED_DATA};
 
 /// The flight-side state of a campaign.
 pub(super) struct Flyer<'a> {
@@ -133,19 +132,12 @@ impl<'a> Flyer<'a> {
         north_m: f64,
         east_m: f64,
     ) -> Result<Result<(), Halt>> {
-        let mask = crate::link::position_yaw_mask();
-        let target =
-            MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
-                target_system: self.link.target(),
-                target_component: 1,
-                coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
-                type_mask: mask,
-                x: north_m as f32,
-                y: east_m as f32,
-                z: -self.alt_m as f32,
-                yaw: 0.0,
-                ..Default::default()
-            });
+        let target = crate::guidance::PositionTarget {
+            north_m,
+            east_m,
+            alt_m: self.alt_m,
+            heading_rad: 0.0,
+        };
         let mut since: Option<f64> = None;
         let mut started: Option<f64> = None;
         let mut last_sent = f64::NEG_INFINITY;
@@ -156,7 +148,10 @@ impl<'a> Flyer<'a> {
             };
             let t0 = *started.get_or_insert(e.t_s);
             if e.t_s - last_sent >= 0.2 {
-                self.link.send(&target).await?;
+                // Bounded as every set-point is: finite, and inside the box's reach.
+                self.link
+                    .position_target_within(target, self.bx.diagonal_m())
+                    .await?;
                 last_sent = e.t_s;
             }
             let close = (e.north_m - north_m).hypot(e.east_m - east_m) < 1.0

@@ -54,6 +54,12 @@ impl std::str::FromStr for SafetyBox {
 }
 
 impl SafetyBox {
+    /// The farthest one point of the box is from another (its diagonal), m: how far a
+    /// repositioning target may be from the vehicle.
+    pub(super) fn diagonal_m(&self) -> f64 {
+        2.0 * self.north_m.hypot(self.east_m)
+    }
+
     pub(super) fn contains(&self, e: &Estimate) -> bool {
         e.north_m.abs() <= self.north_m
             && e.east_m.abs() <= self.east_m

@@ -287,6 +287,33 @@ fn mav_cmd(command: u32) -> Option<MavCmd> {
     num_traits::FromPrimitive::from_u32(command)
 }
 
+/// The mission's end: the DO command after the last waypoint goes out, and the answers
+/// still awaited come in (at most [`ACK_TIMEOUT`]), the vehicle holding its hover.
+pub(super) async fn finish(
+    link: &crate::link::Link,
+    runner: &mut Actions,
+    legs: usize,
+    t_s: f64,
+) -> anyhow::Result<()> {
+    runner.finish(t_s);
+    let until = std::time::Instant::now() + ACK_TIMEOUT + std::time::Duration::from_secs(1);
+    while !runner.idle() && std::time::Instant::now() < until {
+        let acks = link.take_acks();
+        let t = super::estimate(link).map_or(t_s, |e| e.t_s);
+        let at = Where {
+            leg: legs,
+            t_s: t,
+            distance_m: 0.0,
+        };
+        if let Some(m) = runner.step(at, &acks, std::time::Instant::now()) {
+            link.send(&m).await?;
+        }
+        link.next_message(std::time::Duration::from_millis(100))
+            .await;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

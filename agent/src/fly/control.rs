@@ -7,7 +7,7 @@ use super::current::{self, CurrentWatch};
 use super::setup::Flight;
 use super::speed::Cores;
 use super::summary::{FlightSummary, FlyOptions, SetupTimings, WaypointSummary};
-use super::tables::PassLater;
+use super::tables::{PassLater, PassUpdate};
 use super::{estimate, since};
 use crate::frame::Commander;
 use crate::guidance::{Guidance, LegResult, Output};
@@ -153,12 +153,12 @@ fn first_plan(
 /// Pass-through tables still building when the flight ended finish for the next flight
 /// (Ctrl-C skips).
 async fn finish_building(pass_later: Option<PassLater>, stop: &mut watch::Receiver<bool>) {
-    if let Some(rx) = pass_later {
+    if let Some(mut rx) = pass_later {
         eprintln!(
             "ma-agent: finishing the pass-through tables for the next flight (Ctrl-C skips)..."
         );
         tokio::select! {
-            _ = rx => {}
+            _ = async { while rx.recv().await.is_some() {} } => {}
             _ = stop.wait_for(|&s| s) => {}
         }
     }
@@ -180,9 +180,10 @@ impl<'f> Control<'f> {
         while !supervisor.finished() {
             let event = tokio::select! {
                 _ = stop.wait_for(|&s| s) => Event::Interrupt,
-                built = async { pass_later.as_mut().expect("guarded").await }, if pass_later.is_some() => {
-                    *pass_later = None;
-                    self.take_pass_tables(supervisor, built);
+                update = async { pass_later.as_mut().expect("guarded").recv().await }, if pass_later.is_some() => {
+                    if !self.take_pass_tables(supervisor, update) {
+                        *pass_later = None;
+                    }
                     continue;
                 }
                 r = tokio::time::timeout(STALE_STATE, ticks.changed()) => {
@@ -210,37 +211,54 @@ impl<'f> Control<'f> {
         Ok(())
     }
 
-    /// Pass-through tables built during the flight: from now on the library's own core
-    /// flies with them.
+    /// Pass-through tables built during the flight (a family member, or a mission's own
+    /// tables): from now on the library's own core flies with them. Returns false once
+    /// the builder is done (the channel closed, or it failed).
     fn take_pass_tables(
         &mut self,
         supervisor: &mut Supervisor<'f>,
-        built: Result<Result<PassTables>, tokio::sync::oneshot::error::RecvError>,
-    ) {
-        match built {
-            Ok(Ok(tables)) => {
-                // Built during the flight: they live until the process ends.
-                let tables: &'static PassTables = Box::leak(Box::new(tables));
-                self.main_pass = tables;
-                if self.active_cap.is_none() {
-                    let legs = self.cores.legs;
-                    supervisor.guidance_mut().set_pass_tables(
-                        tables.tables(legs).into_iter().skip(self.skip).collect(),
-                        tables.choices(legs).into_iter().skip(self.skip).collect(),
-                    );
-                }
-                self.timings.pass_tables_ready_s = since(self.started);
+        update: Option<Result<PassUpdate>>,
+    ) -> bool {
+        let tables = match update {
+            Some(Ok(PassUpdate::Member(key, policy))) => {
+                // The family so far and this member (the members are shared, not copied).
+                let mut family = match self.main_pass {
+                    PassTables::Family(f) => f.clone(),
+                    PassTables::Exact(_) => crate::pass_tables::Family::default(),
+                };
+                family.insert(key, *policy);
                 eprintln!(
-                    "ma-agent: the pass-through tables are ready: flying with them from now on"
+                    "ma-agent: pass-through family member ready (next {:.0} m, turn {:.0} deg): {} in use",
+                    key.0.next_m(),
+                    key.0.turn_rad().to_degrees(),
+                    family.len()
                 );
+                PassTables::Family(family)
             }
-            Ok(Err(e)) => eprintln!(
-                "ma-agent: warning: building the pass-through tables failed ({e:#}): flying on with the hover table"
-            ),
-            Err(_) => eprintln!(
-                "ma-agent: warning: the pass-through table builder stopped: flying on with the hover table"
-            ),
+            Some(Ok(PassUpdate::Exact(t))) => PassTables::Exact(t),
+            None => {
+                self.timings.pass_tables_ready_s = since(self.started);
+                eprintln!("ma-agent: every pass-through table is ready");
+                return false;
+            }
+            Some(Err(e)) => {
+                eprintln!(
+                    "ma-agent: warning: building the pass-through tables failed ({e:#}): flying on with those ready"
+                );
+                return false;
+            }
+        };
+        // Built during the flight: they live until the process ends.
+        let tables: &'static PassTables = Box::leak(Box::new(tables));
+        self.main_pass = tables;
+        if self.active_cap.is_none() {
+            let legs = self.cores.legs;
+            supervisor.guidance_mut().set_pass_tables(
+                tables.tables(legs).into_iter().skip(self.skip).collect(),
+                tables.choices(legs).into_iter().skip(self.skip).collect(),
+            );
         }
+        true
     }
 
     /// A ground station set the vehicle's current item (MISSION_CURRENT): see `current`.
@@ -408,7 +426,7 @@ impl<'f> Control<'f> {
         if !reached {
             return Ok(());
         }
-        finish_actions(link, &mut self.runner, self.n_legs - self.skip, t_end).await?;
+        actions::finish(link, &mut self.runner, self.n_legs - self.skip, t_end).await?;
         if let Some(seqs) = self.leg_seqs {
             // Done: the vehicle's record goes back to the start, as the journal is removed.
             crate::journal::set_mission_current(link, seqs[0]).await;
@@ -474,25 +492,4 @@ impl<'f> Control<'f> {
             laps: results.last().map_or(0, |r| self.lap_of(r.index)),
         }
     }
-}
-
-/// The mission's end: the DO command after the last waypoint goes out, and the answers
-/// still awaited come in (at most [`actions::ACK_TIMEOUT`]), the vehicle holding its hover.
-async fn finish_actions(link: &Link, runner: &mut Actions, legs: usize, t_s: f64) -> Result<()> {
-    runner.finish(t_s);
-    let until = Instant::now() + actions::ACK_TIMEOUT + Duration::from_secs(1);
-    while !runner.idle() && Instant::now() < until {
-        let acks = link.take_acks();
-        let t = estimate(link).map_or(t_s, |e| e.t_s);
-        let at = actions::Where {
-            leg: legs,
-            t_s: t,
-            distance_m: 0.0,
-        };
-        if let Some(m) = runner.step(at, &acks, Instant::now()) {
-            link.send(&m).await?;
-        }
-        link.next_message(Duration::from_millis(100)).await;
-    }
-    Ok(())
 }

@@ -7,7 +7,7 @@
 use super::actions::Pending;
 use super::mission_legs::{legs_of, MissionLegs};
 use super::sim::{open_vehicle, BundledSim, SimSidecar};
-use super::tables::{build_tables, choose_library, spawn_pass_tables, PassLater};
+use super::tables::{build_tables, choose_library, spawn_pass_tables, PassLater, PassUpdate};
 use super::{since, warn_skipped, FlyOptions, SetupTimings};
 use crate::guidance::{HeadingGoal, Leg};
 use crate::journal::Journal;
@@ -368,10 +368,11 @@ async fn resume(
     }
 }
 
-/// The pass-through tables at take-off: those built by then, else (after `--pass-wait`
-/// past the take-off) none yet, and the flight starts with the hover table, taking them
-/// when they come. The bundled simulator that `fly` started is ours: its flight waits for
-/// them, as the tests that compare pass-through flights expect.
+/// The pass-through tables at take-off: all of them if they are there within
+/// `--pass-wait` past the take-off, else the family members ready by then (the flight
+/// takes the others as they come, and uses the hover table's look-ahead where it has none
+/// yet). The bundled simulator that `fly` started is ours: its flight waits for them all,
+/// as the tests that compare pass-through flights expect.
 async fn wait_pass_tables(
     opts: &FlyOptions,
     pass_later: &mut Option<PassLater>,
@@ -385,18 +386,30 @@ async fn wait_pass_tables(
     let Some(rx) = pass_later.as_mut() else {
         return Ok(PassTables::Exact(Vec::new()));
     };
-    match tokio::time::timeout(pass_wait, rx).await {
-        Ok(built) => {
-            *pass_later = None;
-            timings.pass_tables_ready_s = since(started);
-            built.context("building the pass-through tables")?
-        }
-        Err(_) => {
-            eprintln!(
-                "ma-agent: the pass-through tables are still building {:.0} s after the take-off (--pass-wait): flying with the hover table and a look-ahead until they are ready",
-                opts.pass_wait.as_secs_f64()
-            );
-            Ok(PassTables::Exact(Vec::new()))
+    let until = tokio::time::Instant::now() + pass_wait;
+    let mut family = crate::pass_tables::Family::default();
+    loop {
+        match tokio::time::timeout_at(until, rx.recv()).await {
+            Ok(Some(Ok(PassUpdate::Member(key, policy)))) => family.insert(key, *policy),
+            Ok(Some(Ok(PassUpdate::Exact(tables)))) => {
+                *pass_later = None;
+                timings.pass_tables_ready_s = since(started);
+                return Ok(PassTables::Exact(tables));
+            }
+            Ok(Some(Err(e))) => return Err(e.context("building the pass-through tables")),
+            Ok(None) => {
+                *pass_later = None;
+                timings.pass_tables_ready_s = since(started);
+                return Ok(PassTables::Family(family));
+            }
+            Err(_) => {
+                eprintln!(
+                    "ma-agent: the pass-through tables are still building {:.0} s after the take-off (--pass-wait): flying with the {} members ready, the hover table's look-ahead elsewhere, and each member from when it is ready",
+                    opts.pass_wait.as_secs_f64(),
+                    family.len()
+                );
+                return Ok(PassTables::Family(family));
+            }
         }
     }
 }

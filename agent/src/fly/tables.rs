@@ -6,7 +6,6 @@ use super::mission_legs::{file_home, legs_of};
 use super::FlyOptions;
 use crate::guidance::Leg;
 use crate::link::Link;
-use crate::pass_tables::PassTables;
 use anyhow::{Context, Result};
 use automaton::{Library, Policy, SolverSettings};
 use missions::Mission;
@@ -94,8 +93,9 @@ pub(super) fn build_tables(
         if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
         {
             let (lib, p) = (lib.clone(), p.clone());
-            let members =
-                move || crate::pass_tables::Family::for_mission_reporting(&lib, &p, &legs);
+            let members = move || {
+                crate::pass_tables::Family::build_for_mission(&lib, &p, &legs, &mut |_, _| true)
+            };
             if members_first {
                 members()?;
             } else {
@@ -151,26 +151,39 @@ pub(super) async fn choose_library(link: &Link, opts: &FlyOptions, url: &str) ->
     o
 }
 
+/// Pass-through tables as they come from the builder's thread: family members one by one
+/// (in the order the flight needs them), or a mission's own tables all at once; the
+/// channel closes when every one is there.
+pub(super) enum PassUpdate {
+    Member(crate::pass_tables::FamilyKey, Box<automaton::Policy>),
+    Exact(Vec<Option<automaton::Policy>>),
+}
+
 /// Pass-through tables still building: they arrive on this channel.
-pub(super) type PassLater = tokio::sync::oneshot::Receiver<Result<PassTables>>;
+pub(super) type PassLater = tokio::sync::mpsc::UnboundedReceiver<Result<PassUpdate>>;
 
 /// Builds (or loads from the cache) the pass-through tables of `legs` on a thread of its
-/// own: the precomputed family's members, or with `family` false the mission's own.
+/// own: the precomputed family's members, each sent as soon as it is ready, or with
+/// `family` false the mission's own.
 pub(super) fn spawn_pass_tables(
     lib: automaton::Library,
     base: automaton::Policy,
     legs: Vec<Leg>,
     family: bool,
 ) -> PassLater {
-    let (tx, rx) = tokio::sync::oneshot::channel();
+    let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
     std::thread::spawn(move || {
-        let built = if family {
-            crate::pass_tables::Family::for_mission_reporting(&lib, &base, &legs)
-                .map(PassTables::Family)
+        let done = if family {
+            crate::pass_tables::Family::build_for_mission(&lib, &base, &legs, &mut |k, p| {
+                tx.send(Ok(PassUpdate::Member(k, Box::new(p)))).is_ok()
+            })
         } else {
-            crate::pass_tables::build(&lib, &base, &legs, true).map(PassTables::Exact)
+            crate::pass_tables::build(&lib, &base, &legs, true)
+                .map(|t| drop(tx.send(Ok(PassUpdate::Exact(t)))))
         };
-        let _ = tx.send(built);
+        if let Err(e) = done {
+            let _ = tx.send(Err(e));
+        }
     });
     rx
 }

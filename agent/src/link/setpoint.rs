@@ -127,6 +127,16 @@ impl Link {
     /// position controller flies there. A target that is not finite, or farther than
     /// [`MAX_POSITION_TARGET_M`] from the vehicle, is not sent (a hover is, instead).
     pub async fn position_target(&self, t: crate::guidance::PositionTarget) -> Result<()> {
+        self.position_target_within(t, MAX_POSITION_TARGET_M).await
+    }
+
+    /// [`Link::position_target`] for a target up to `max_m` from the vehicle: the
+    /// characterization's repositioning to the start of a run, inside its safety box.
+    pub async fn position_target_within(
+        &self,
+        t: crate::guidance::PositionTarget,
+        max_m: f64,
+    ) -> Result<()> {
         let here = self.read(|s| {
             let (_, north_m, east_m, _) = s.position()?;
             Some((north_m, east_m, s.time_boot_ms()?))
@@ -134,8 +144,7 @@ impl Link {
         let finite = [t.north_m, t.east_m, t.alt_m, t.heading_rad]
             .iter()
             .all(|v| v.is_finite());
-        let near = here
-            .is_some_and(|(n, e, _)| (t.north_m - n).hypot(t.east_m - e) <= MAX_POSITION_TARGET_M);
+        let near = here.is_some_and(|(n, e, _)| (t.north_m - n).hypot(t.east_m - e) <= max_m);
         if !(finite && near) {
             tracing::warn!("a position target {t:?} was replaced by a hover");
             return self.velocity_body(0.0, 0.0, 0.0, 0.0).await;
