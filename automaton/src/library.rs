@@ -466,6 +466,46 @@ fn check_maneuver(m: &Maneuver) -> Result<(), (&'static str, String)> {
     Ok(())
 }
 
+impl Library {
+    /// The library as two markdown tables, trims (commands; means; maximal deviations) and
+    /// maneuvers (T s; dx, dy m; dpsi deg; maximal deviations): the body of the report a
+    /// characterization writes beside its library (`xcell-sim characterize`,
+    /// `ma-agent characterize`).
+    pub fn markdown_tables(&self) -> String {
+        use std::fmt::Write;
+        let mut md = String::from(
+            "## Trims (commands; means; maximal deviations)\n\n| id | trim | u_cmd | v_cmd | r_cmd | u | v | r | eps_u | eps_v | eps_r |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for t in &self.trims {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} | {:.4} | {:.3} | {:.3} | {:.4} |",
+                t.id, t.description, t.u_cmd, t.v_cmd, t.r_cmd, t.u, t.v, t.r, t.eps_u, t.eps_v, t.eps_r
+            );
+        }
+        md.push_str("\n## Maneuvers (T s; dx, dy m; dpsi deg; and maximal deviations)\n\n| id | maneuver | from-to | T | dx | dy | dpsi | eps_T | eps_dx | eps_dy | eps_dpsi |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+        for m in &self.maneuvers {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {}-{} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.2} | {:.1} |",
+                m.id,
+                m.description,
+                m.from,
+                m.to,
+                m.duration,
+                m.dx,
+                m.dy,
+                m.dpsi_deg,
+                m.eps_duration,
+                m.eps_dx,
+                m.eps_dy,
+                m.eps_dpsi_deg
+            );
+        }
+        md
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -459,34 +459,7 @@ pub fn summary_markdown(lib: &Library, cfg: &CampaignConfig) -> String {
             .unwrap_or(""),
         cfg.hold_s
     );
-    md.push_str("## Trims (commands; means; maximal deviations)\n\n| id | trim | u_cmd | v_cmd | r_cmd | u | v | r | eps_u | eps_v | eps_r |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for t in &lib.trims {
-        let _ =
-            writeln!(
-            md,
-            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} | {:.4} | {:.3} | {:.3} | {:.4} |",
-            t.id, t.description, t.u_cmd, t.v_cmd, t.r_cmd, t.u, t.v, t.r, t.eps_u, t.eps_v, t.eps_r
-        );
-    }
-    md.push_str("\n## Maneuvers (T s; dx, dy m; dpsi deg; and maximal deviations)\n\n| id | maneuver | from-to | T | dx | dy | dpsi | eps_T | eps_dx | eps_dy | eps_dpsi |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for m in &lib.maneuvers {
-        let _ = writeln!(
-            md,
-            "| {} | {} | {}-{} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.2} | {:.1} |",
-            m.id,
-            m.description,
-            m.from,
-            m.to,
-            m.duration,
-            m.dx,
-            m.dy,
-            m.dpsi_deg,
-            m.eps_duration,
-            m.eps_dx,
-            m.eps_dy,
-            m.eps_dpsi_deg
-        );
-    }
+    md.push_str(&lib.markdown_tables());
     md
 }
 

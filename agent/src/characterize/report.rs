@@ -30,9 +30,7 @@ pub(super) fn report_markdown(lib: &Library, s: &CharacterizeSummary, runs: usiz
         "# Library `{}` characterized over MAVLink\n\nVehicle: {}. {runs} runs per primitive \
          ({} flown in this session, {} from the journal, {} maneuver runs that did not \
          settle left out), {:.0} s of vehicle time, {:.0} s wall, state every {:.3} s. \
-         Rules: `automaton::steady` (as `xcell-sim characterize`).\n\n## Trims (commands; \
-         means; maximal deviations)\n\n| id | trim | u_cmd | v_cmd | r_cmd | u | v | r | eps_u \
-         | eps_v | eps_r |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+         Rules: `automaton::steady` (as `xcell-sim characterize`).\n\n",
         lib.meta.name,
         lib.meta.vehicle,
         s.runs_flown,
@@ -42,44 +40,7 @@ pub(super) fn report_markdown(lib: &Library, s: &CharacterizeSummary, runs: usiz
         s.wall_time_s,
         s.sample_interval_s
     );
-    for t in &lib.trims {
-        md.push_str(&format!(
-            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} | {:.4} | {:.3} | {:.3} | {:.4} |\n",
-            t.id,
-            t.description,
-            t.u_cmd,
-            t.v_cmd,
-            t.r_cmd,
-            t.u,
-            t.v,
-            t.r,
-            t.eps_u,
-            t.eps_v,
-            t.eps_r
-        ));
-    }
-    md.push_str(
-        "\n## Maneuvers (T s; dx, dy m; dpsi deg; and maximal deviations)\n\n| id | maneuver | \
-         from-to | T | dx | dy | dpsi | eps_T | eps_dx | eps_dy | eps_dpsi |\n|---|---|---|---|\
-         ---|---|---|---|---|---|---|\n",
-    );
-    for m in &lib.maneuvers {
-        md.push_str(&format!(
-            "| {} | {} | {}-{} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} | {:.2} | {:.2} | {:.1} |\n",
-            m.id,
-            m.description,
-            m.from,
-            m.to,
-            m.duration,
-            m.dx,
-            m.dy,
-            m.dpsi_deg,
-            m.eps_duration,
-            m.eps_dx,
-            m.eps_dy,
-            m.eps_dpsi_deg
-        ));
-    }
+    md.push_str(&lib.markdown_tables());
     md
 }
 

@@ -373,24 +373,17 @@ impl Link {
     /// COMMAND_LONG without waiting for the ACK: for requests that are repeated until
     /// their effect shows (a stream starts, a HOME_POSITION arrives), as ground stations do.
     pub async fn command_nowait(&self, command: MavCmd, p: [f32; 7]) -> Result<()> {
-        self.send(&self.command_long(command, p)).await
-    }
-
-    /// A COMMAND_LONG to the vehicle's autopilot.
-    fn command_long(&self, command: MavCmd, p: [f32; 7]) -> MavMessage {
-        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
+        // `command_client`'s builder, as `Link::command` uses: its first request.
+        let mut cmd = ma_link::command_client::Command::new(
+            (self.target(), 1),
+            (self.me.system_id as u8, self.me.component_id),
             command,
-            target_system: self.target(),
-            target_component: 1,
-            confirmation: 0,
-        })
+            p,
+        );
+        match cmd.request().0 {
+            Some(m) => self.send(&m).await,
+            None => Ok(()),
+        }
     }
 
     /// Download the mission (`ma_link::mission_client`: the spec's timeouts, 1.5 s for
