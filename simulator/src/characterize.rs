@@ -24,12 +24,11 @@
 //! Deterministic for a seed: each run's seed is derived from (seed, primitive id, run), and
 //! results are reduced in a fixed order whatever the thread count.
 
-use crate::autopilot::{Gains, VelocityCommand, VelocityController};
-use crate::disturbance::{perturb_params, DisturbanceConfig};
+use crate::autopilot::{Gains, VelocityCommand};
+use crate::disturbance::DisturbanceConfig;
 use crate::model::{Model, State, DT_S};
-use crate::params::Params;
-use crate::sensors::{Estimate, SensorConfig, Sensors};
-use crate::sim::{ClosedLoop, Sim};
+use crate::sensors::{Estimate, SensorConfig};
+use crate::sim::ClosedLoop;
 use crate::trim::{trim, TrimSpec};
 use automaton::catalog::Catalog;
 use automaton::frame::wrap_pi;
@@ -158,7 +157,6 @@ impl Flight {
             gust_sigma_m_s: cfg.gust_sigma_m_s,
             param_spread: cfg.param_spread,
         };
-        let model = Model::new(perturb_params(&Params::XCELL_60, cfg.param_spread, seed));
         let mut s = *start;
         let heading = wrap_pi(std::f64::consts::TAU * rng.random::<f64>());
         let (roll, pitch, _) = s.euler();
@@ -167,13 +165,8 @@ impl Flight {
         let off = |rng: &mut Pcg64Mcg| cfg.offset_m_s * (2.0 * rng.random::<f64>() - 1.0);
         s.set_vel_body(vb + nalgebra::Vector3::new(off(&mut rng), off(&mut rng), 0.0));
         s.set_pos([0.0, 0.0, -cfg.altitude_m]);
-        let mut sim = Sim::new(model, s, &dist, seed);
-        sim.on_ground = false;
-        let lp = ClosedLoop::new(
-            sim,
-            Sensors::new(cfg.sensors, seed),
-            VelocityController::new(cfg.gains),
-        );
+        let lp =
+            ClosedLoop::xcell_in_flight(s, &dist, cfg.param_spread, cfg.sensors, cfg.gains, seed);
         Self {
             lp,
             heading,

@@ -117,6 +117,32 @@ pub struct ClosedLoop {
 }
 
 impl ClosedLoop {
+    /// The X-Cell 60 in flight from `state`: its parameters spread by `param_spread` (
+    /// `disturbance::perturb_params`), the disturbances, sensors and velocity-control gains
+    /// given, every random process seeded from `seed`. How the in-process experiment
+    /// (`eval`) and the characterization assemble the helicopter.
+    pub fn xcell_in_flight(
+        state: State,
+        disturbances: &DisturbanceConfig,
+        param_spread: f64,
+        sensors: crate::sensors::SensorConfig,
+        gains: crate::autopilot::Gains,
+        seed: u64,
+    ) -> Self {
+        let params = crate::disturbance::perturb_params(
+            &crate::params::Params::XCELL_60,
+            param_spread,
+            seed,
+        );
+        let mut sim = Sim::new(Model::new(params), state, disturbances, seed);
+        sim.on_ground = false;
+        Self::new(
+            sim,
+            Sensors::new(sensors, seed),
+            VelocityController::new(gains),
+        )
+    }
+
     pub fn new(sim: Sim, mut sensors: Sensors, ap: VelocityController) -> Self {
         let est = sensors.measure(&sim.state, &sim.aux, DT_S);
         Self {

@@ -5,7 +5,8 @@ use super::safety::SafetyBox;
 use super::CharacterizeOptions;
 use crate::fly::{estimate, GIVE_UP_LINK};
 use crate::guidance::Estimate;
-use crate::link::{Link, MODE_GUIDED};
+use crate::link::Link;
+use crate::supervisor::{Action, Event, LinkRules, Verdict};
 use anyhow::{bail, Result};
 use automaton::catalog::CatalogTrim;
 use automaton::frame::wrap_pi;
@@ -26,6 +27,8 @@ pub(super) struct Flyer<'a> {
     pub(super) last_t: Option<f64>,
     /// The frame the catalogue is flown and measured in.
     pub(super) commander: crate::frame::Commander,
+    /// The link's rules, as in `fly`.
+    pub(super) rules: LinkRules,
 }
 
 /// Why a campaign stopped early.
@@ -52,6 +55,30 @@ impl std::fmt::Display for Halt {
 }
 
 impl<'a> Flyer<'a> {
+    /// A campaign's flight on `link`, in `bx` at `alt_m`, stopped by `stop`, flown and
+    /// measured in `frame`.
+    pub(super) fn new(
+        link: &'a Link,
+        bx: SafetyBox,
+        alt_m: f64,
+        stop: tokio::sync::watch::Receiver<bool>,
+        frame: automaton::frame::CommandFrame,
+    ) -> Self {
+        Flyer {
+            link,
+            bx,
+            alt_m,
+            stop,
+            ticks: link.ticks.clone(),
+            heading: 0.0,
+            last_yaw: None,
+            intervals: (0.0, 0),
+            last_t: None,
+            commander: crate::frame::Commander::new(frame),
+            rules: LinkRules::default(),
+        }
+    }
+
     /// The next state sample in the command frame (the set-point answering it is the
     /// caller's), or why not.
     pub(super) async fn next(&mut self) -> Result<Estimate, Halt> {
@@ -65,32 +92,46 @@ impl<'a> Flyer<'a> {
         Ok(e)
     }
 
-    /// The next state sample as measured (heading: the nose), with the safety rules.
+    /// The next state sample as measured (heading: the nose), under the rules every flight
+    /// on a vehicle follows (`supervisor::LinkRules`) and the campaign's own: leaving
+    /// GUIDED ends it without another command, leaving the box hovers and ends it.
     async fn next_measured(&mut self) -> Result<Estimate, Halt> {
         loop {
-            tokio::select! {
-                _ = self.stop.wait_for(|&s| s) => {
+            let event = tokio::select! {
+                _ = self.stop.wait_for(|&s| s) => Event::Interrupt,
+                r = tokio::time::timeout(crate::fly::STALE_STATE, self.ticks.changed()) => {
+                    let heartbeat_age = self.link.heartbeat_age();
+                    match r {
+                        Err(_) => Event::Stale { heartbeat_age },
+                        Ok(_) => Event::State {
+                            estimate: estimate(self.link),
+                            mode: self.link.mode(),
+                            heartbeat_age,
+                        },
+                    }
+                }
+            };
+            let mut said = Vec::new();
+            let verdict = self.rules.assess(event, &mut said);
+            let e = match verdict {
+                Verdict::Interrupted => {
                     let _ = self.link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
                     return Err(Halt::Interrupted);
                 }
-                r = tokio::time::timeout(crate::fly::STALE_STATE, self.ticks.changed()) => {
-                    let hb_age = self.link.heartbeat_age();
-                    if hb_age > GIVE_UP_LINK {
-                        return Err(Halt::LinkLost);
+                Verdict::GiveUp => return Err(Halt::LinkLost),
+                Verdict::NotGuided(mode) => return Err(Halt::ModeChanged(mode)),
+                Verdict::Wait | Verdict::Hover | Verdict::Fly(None) => {
+                    for a in said {
+                        if let Action::Say(line) = a {
+                            eprintln!("ma-agent: {line}");
+                        }
                     }
-                    if r.is_err() {
-                        eprintln!("ma-agent: no state for 1 s: commanding hover");
+                    if verdict == Verdict::Hover {
                         let _ = self.link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
-                        continue;
                     }
+                    continue;
                 }
-            }
-            let mode = self.link.mode();
-            if mode != Some(MODE_GUIDED) {
-                return Err(Halt::ModeChanged(mode));
-            }
-            let Some(e) = estimate(self.link) else {
-                continue;
+                Verdict::Fly(Some(e)) => e,
             };
             if !self.bx.contains(&e) {
                 let _ = self.link.velocity_body(0.0, 0.0, 0.0, 0.0).await;

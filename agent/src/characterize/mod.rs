@@ -258,18 +258,7 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
     wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
     let alt_m = opts.safety_box.altitude_m();
     prepare(&link, alt_m, ready_by).await?;
-    let mut fl = Flyer {
-        link: &link,
-        bx: opts.safety_box,
-        alt_m,
-        stop: shutdown_signal(),
-        ticks: link.ticks.clone(),
-        heading: 0.0,
-        last_yaw: None,
-        intervals: (0.0, 0),
-        last_t: None,
-        commander: crate::frame::Commander::new(frame),
-    };
+    let mut fl = Flyer::new(&link, opts.safety_box, alt_m, shutdown_signal(), frame);
     let bar = indicatif::ProgressBar::new(total as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(

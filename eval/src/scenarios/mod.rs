@@ -26,12 +26,11 @@ use findings::findings;
 pub use mavlink::{mavlink_report, mavlink_sample, MavlinkFlight};
 use rayon::prelude::*;
 use serde::Serialize;
-use simulator::autopilot::{Gains, VelocityCommand, VelocityController};
-use simulator::disturbance::{perturb_params, DisturbanceConfig};
+use simulator::autopilot::{Gains, VelocityCommand};
+use simulator::disturbance::DisturbanceConfig;
 use simulator::model::{Model, DT_S};
-use simulator::params::Params;
-use simulator::sensors::{SensorConfig, Sensors};
-use simulator::sim::{ClosedLoop, Sim};
+use simulator::sensors::SensorConfig;
+use simulator::sim::ClosedLoop;
 use simulator::trim::{trim, TrimSpec};
 use std::fmt::Write;
 use std::path::Path;
@@ -92,17 +91,13 @@ pub(crate) fn start(case: &Case, lib: &Library) -> Result<ClosedLoop> {
     let (roll, pitch, _) = s.euler();
     s.set_attitude(roll, pitch, case.start_heading_rad);
     s.set_pos([0.0, 0.0, -ALT_M]);
-    let model = Model::new(perturb_params(
-        &Params::XCELL_60,
+    let mut lp = ClosedLoop::xcell_in_flight(
+        s,
+        &case.disturbances,
         case.disturbances.param_spread,
+        SensorConfig::default(),
+        Gains::default(),
         case.seed,
-    ));
-    let mut sim = Sim::new(model, s, &case.disturbances, case.seed);
-    sim.on_ground = false;
-    let mut lp = ClosedLoop::new(
-        sim,
-        Sensors::new(SensorConfig::default(), case.seed),
-        VelocityController::new(Gains::default()),
     );
     // Fly the start trim for a while, as the characterization did before each maneuver, so
     // the loops (integrators, turn lag) are settled; then move the vehicle back to the

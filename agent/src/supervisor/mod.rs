@@ -17,8 +17,10 @@
 //! - after `timeout_s` of flight, or when the last waypoint is reached: hover, end.
 
 use crate::guidance::{Activity, Estimate, Guidance, LegResult};
-use crate::link::MODE_GUIDED;
+
+mod link_rules;
 use automaton::Library;
+pub use link_rules::{LinkRules, Verdict};
 use std::time::Duration;
 
 /// No state for this long (wall time): command a hover.
@@ -101,8 +103,7 @@ pub struct Supervisor<'a> {
     timeout_s: f64,
     t_start: Option<f64>,
     last_print: f64,
-    paused: bool,
-    link_lost: bool,
+    rules: LinkRules,
     /// The previous step was under the capture fallback.
     capturing: bool,
     finished: bool,
@@ -129,8 +130,7 @@ impl<'a> Supervisor<'a> {
             timeout_s,
             t_start: None,
             last_print: f64::NEG_INFINITY,
-            paused: false,
-            link_lost: false,
+            rules: LinkRules::default(),
             capturing: false,
             finished: false,
             laps: Vec::new(),
@@ -195,56 +195,23 @@ impl<'a> Supervisor<'a> {
         if self.finished {
             return out;
         }
-        let heartbeat_age = match event {
-            Event::Interrupt => {
+        let estimate = match self.rules.assess(event, &mut out) {
+            Verdict::Interrupted => {
                 self.finish(&mut out, true, "interrupted: commanded hover".into());
                 return out;
             }
-            Event::State { heartbeat_age, .. } | Event::Stale { heartbeat_age } => heartbeat_age,
-        };
-        if heartbeat_age > HEARTBEAT_LOST {
-            if !self.link_lost {
-                out.push(Action::Say(format!(
-                    "no HEARTBEAT for {:.0} s: stopped streaming, waiting",
-                    HEARTBEAT_LOST.as_secs_f64()
-                )));
-                self.link_lost = true;
-            }
-            if heartbeat_age > GIVE_UP_LINK {
+            Verdict::GiveUp => {
                 let m = format!("link lost for {:.0} s", GIVE_UP_LINK.as_secs_f64());
                 self.finish(&mut out, false, m);
+                return out;
             }
-            return out;
-        }
-        if self.link_lost {
-            out.push(Action::Say("HEARTBEAT back: resuming".into()));
-            self.link_lost = false;
-        }
-        let (estimate, mode) = match event {
-            Event::Stale { .. } => {
-                out.push(Action::Say(format!(
-                    "no state for {:.0} s: commanding hover",
-                    STALE_STATE.as_secs_f64()
-                )));
+            Verdict::Hover => {
                 out.push(HOVER);
                 return out;
             }
-            Event::State { estimate, mode, .. } => (estimate, mode),
-            Event::Interrupt => unreachable!("handled above"),
+            Verdict::Wait | Verdict::NotGuided(_) => return out,
+            Verdict::Fly(estimate) => estimate,
         };
-        if mode != Some(MODE_GUIDED) {
-            if !self.paused {
-                out.push(Action::Say(format!(
-                    "the vehicle left GUIDED (mode {mode:?}): paused; resumes on return to GUIDED"
-                )));
-                self.paused = true;
-            }
-            return out;
-        }
-        if self.paused {
-            out.push(Action::Say("back in GUIDED: resuming".into()));
-            self.paused = false;
-        }
         let Some(est) = estimate else { return out };
         let t_start = *self.t_start.get_or_insert(est.t_s);
         let o = self.guidance.step(&est);
@@ -331,6 +298,7 @@ impl<'a> Supervisor<'a> {
 mod tests {
     use super::*;
     use crate::guidance::Leg;
+    use crate::link::MODE_GUIDED;
 
     fn lib() -> Library {
         cost_tables::defaults::load_library(None, cost_tables::defaults::Builtin::Paper).unwrap()
