@@ -12,7 +12,6 @@ MAX_FILE_LINES = 500
 MAX_FN_LINES = 80
 # Still to split, at most this long (the list; remove an entry once it is split).
 NOT_YET_SPLIT = {
-    ("characterize/mod.rs", "characterize"): 314,
     ("bench.rs", "run"): 165,
     ("link/mod.rs", "connect_signed"): 156,
     ("guidance/mod.rs", "step_inner"): 150,

@@ -17,6 +17,8 @@
 //! (`LIB.toml.journal`, one JSON line per finished run, flushed) lets `--resume` go on
 //! without flying finished runs again.
 
+mod campaign;
+use campaign::{write_library, Campaign, Runs};
 mod flyer;
 mod journal;
 mod report;
@@ -29,16 +31,12 @@ use crate::ready::{prepare, wait_ready, COMMAND_TIMEOUT};
 use anyhow::{bail, Context, Result};
 use automaton::catalog::{Catalog, CatalogManeuver, CatalogTrim};
 use automaton::frame::CommandFrame;
-use automaton::library::{Library, Meta};
-use automaton::steady::{maneuver_row, trim_row, Band, Rules};
+use automaton::library::Library;
 use flyer::{Flyer, Halt};
-use journal::{journal_path, read_journal, Entry};
+use journal::{journal_path, read_journal};
 use mavlink::dialects::ardupilotmega::MavCmd;
-use report::{report_markdown, today_utc};
 use safety::{start_point, MANEUVER_PATH_S};
 use serde::Serialize;
-use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -88,6 +86,25 @@ pub struct CharacterizeSummary {
     pub wall_time_s: f64,
     /// Mean interval between state samples, s (the rules' sample time).
     pub sample_interval_s: f64,
+}
+
+impl CharacterizeSummary {
+    /// Before the first run of this session: `runs_resumed` already in `journal`.
+    fn starting(journal: PathBuf, runs_resumed: usize, opts: &CharacterizeOptions) -> Self {
+        CharacterizeSummary {
+            complete: false,
+            message: String::new(),
+            library: None,
+            report: None,
+            journal,
+            runs_flown: 0,
+            runs_resumed,
+            runs_not_settled: 0,
+            vehicle_time_s: 0.0,
+            wall_time_s: 0.0,
+            sample_interval_s: 1.0 / opts.rate_hz,
+        }
+    }
 }
 
 /// The catalogue to fly: a named one, or a library file's trims, maneuvers and frame.
@@ -142,8 +159,126 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
     let wall = std::time::Instant::now();
     let catalog = resolve_catalog(&opts.catalog, &opts.only)?;
     let frame = opts.frame.unwrap_or(catalog.frame);
-    let rules = Rules::default();
-    // Every run must fit the box: refuse before take-off.
+    check_fits(&catalog, &opts)?;
+    let journal = journal_path(&opts.out);
+    let mut runs = Runs::default();
+    if opts.resume {
+        runs.add(read_journal(&journal)?);
+    }
+    let runs_resumed = runs.done(&catalog, opts.runs);
+    let total = (catalog.trims.len() + catalog.maneuvers.len()) * opts.runs;
+    if opts.resume {
+        eprintln!(
+            "ma-agent: resuming: {runs_resumed} of {total} runs already in {}",
+            journal.display()
+        );
+    }
+    // Appended to on --resume, else started anew.
+    let mut jfile = std::fs::OpenOptions::new()
+        .create(true)
+        .write(true)
+        .append(opts.resume)
+        .truncate(!opts.resume)
+        .open(&journal)
+        .with_context(|| format!("opening {}", journal.display()))?;
+    let mut summary = CharacterizeSummary::starting(journal.clone(), runs_resumed, &opts);
+
+    let (_sim, link, url) = take_off(&opts, &catalog).await?;
+    let alt_m = opts.safety_box.altitude_m();
+    let mut fl = Flyer::new(&link, opts.safety_box, alt_m, shutdown_signal(), frame);
+    let bar = progress_bar(total, runs_resumed);
+    let t_first = estimate(&link).map_or(0.0, |e| e.t_s);
+    let mut campaign = Campaign {
+        catalog: &catalog,
+        opts: &opts,
+        runs,
+        journal: &mut jfile,
+        summary: &mut summary,
+        bar: &bar,
+    };
+    let (halt, trims) = campaign.fly(&mut fl).await?;
+    let runs = campaign.runs;
+    bar.finish_and_clear();
+    summary.vehicle_time_s = fl.last_t.map_or(0.0, |t| t - t_first);
+    summary.sample_interval_s = fl.dt_s(1.0 / opts.rate_hz);
+    summary.wall_time_s = wall.elapsed().as_secs_f64();
+    if !matches!(halt, Some(Halt::ModeChanged(_))) {
+        let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+    }
+    if let Some(h) = halt {
+        if matches!(h, Halt::LeftBox(_)) {
+            let rtl = [1.0, MODE_RTL as f32, 0.0, 0.0, 0.0, 0.0, 0.0];
+            let _ = link
+                .command(MavCmd::MAV_CMD_DO_SET_MODE, rtl, COMMAND_TIMEOUT)
+                .await;
+        }
+        let done = runs.done(&catalog, opts.runs);
+        summary.message = format!(
+            "{h}; {done} of {total} runs in {}: --resume goes on from there",
+            journal.display()
+        );
+        link.shutdown();
+        return Ok(summary);
+    }
+    let done = write_library(
+        &catalog,
+        &opts,
+        frame,
+        &runs,
+        trims,
+        &mut summary,
+        (&link, &url),
+    )
+    .await;
+    link.shutdown();
+    done?;
+    Ok(summary)
+}
+
+/// The campaign's progress bar: `done` of `total` runs, with an ETA.
+fn progress_bar(total: usize, done: usize) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} runs, ETA {eta} {msg}",
+        )
+        .expect("progress template"),
+    );
+    bar.set_position(done as u64);
+    bar
+}
+
+/// Connects (or starts the bundled simulator), bounds the set-points to the catalogue's
+/// commands, waits until the vehicle is ready and takes off to the box's middle altitude.
+async fn take_off(
+    opts: &CharacterizeOptions,
+    catalog: &Catalog,
+) -> Result<(Option<crate::fly::BundledSim>, crate::link::Link, String)> {
+    let side = SimSidecar {
+        seed: opts.seed,
+        signing: opts.signing.clone(),
+        ..SimSidecar::default()
+    };
+    let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
+    let (sim, mut link, url) = crate::fly::open_vehicle(
+        opts.connect.as_deref(),
+        &side,
+        opts.speedup.unwrap_or(10.0),
+        (opts.system_id, opts.component_id),
+        opts.ready_timeout,
+    )
+    .await?;
+    link.set_limits(crate::telemetry::SetpointLimits::of_commands(
+        catalog.trims.iter().map(|t| (t.u_cmd, t.v_cmd, t.r_cmd)),
+    ));
+    let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
+    wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
+    prepare(&link, opts.safety_box.altitude_m(), ready_by).await?;
+    Ok((sim, link, url))
+}
+
+/// Every run must fit the box: refused before take-off, all misfits listed.
+fn check_fits(catalog: &Catalog, opts: &CharacterizeOptions) -> Result<()> {
     let trim_of = |id: u32| {
         catalog
             .trim(id)
@@ -169,286 +304,5 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
         );
     }
 
-    let journal = journal_path(&opts.out);
-    let earlier = if opts.resume {
-        read_journal(&journal)?
-    } else {
-        Vec::new()
-    };
-    let mut trim_runs: BTreeMap<u32, BTreeMap<usize, Vec<[f64; 3]>>> = BTreeMap::new();
-    let mut man_runs: BTreeMap<u32, BTreeMap<usize, Option<[f64; 4]>>> = BTreeMap::new();
-    for e in earlier {
-        match e {
-            Entry::Trim { id, run, blocks } => {
-                trim_runs.entry(id).or_default().insert(run, blocks);
-            }
-            Entry::Maneuver { id, run, result } => {
-                man_runs.entry(id).or_default().insert(run, result);
-            }
-        }
-    }
-    let done = |trims: &BTreeMap<u32, BTreeMap<usize, Vec<[f64; 3]>>>,
-                mans: &BTreeMap<u32, BTreeMap<usize, Option<[f64; 4]>>>| {
-        catalog
-            .trims
-            .iter()
-            .map(|t| {
-                trims
-                    .get(&t.id)
-                    .map_or(0, |r| r.keys().filter(|&&k| k < opts.runs).count())
-            })
-            .sum::<usize>()
-            + catalog
-                .maneuvers
-                .iter()
-                .map(|m| {
-                    mans.get(&m.id)
-                        .map_or(0, |r| r.keys().filter(|&&k| k < opts.runs).count())
-                })
-                .sum::<usize>()
-    };
-    let runs_resumed = done(&trim_runs, &man_runs);
-    let total = (catalog.trims.len() + catalog.maneuvers.len()) * opts.runs;
-    if opts.resume {
-        eprintln!(
-            "ma-agent: resuming: {runs_resumed} of {total} runs already in {}",
-            journal.display()
-        );
-    }
-    let mut jfile = std::fs::OpenOptions::new()
-        .create(true)
-        .write(true)
-        .append(opts.resume)
-        .truncate(!opts.resume)
-        .open(&journal)
-        .with_context(|| format!("opening {}", journal.display()))?;
-    let mut summary = CharacterizeSummary {
-        complete: false,
-        message: String::new(),
-        library: None,
-        report: None,
-        journal: journal.clone(),
-        runs_flown: 0,
-        runs_resumed,
-        runs_not_settled: 0,
-        vehicle_time_s: 0.0,
-        wall_time_s: 0.0,
-        sample_interval_s: 1.0 / opts.rate_hz,
-    };
-
-    // Connect, take off to the box's middle altitude.
-    let side = SimSidecar {
-        seed: opts.seed,
-        signing: opts.signing.clone(),
-        ..SimSidecar::default()
-    };
-    let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
-    let (_sim, mut link, url) = crate::fly::open_vehicle(
-        opts.connect.as_deref(),
-        &side,
-        opts.speedup.unwrap_or(10.0),
-        (opts.system_id, opts.component_id),
-        opts.ready_timeout,
-    )
-    .await?;
-    link.set_limits(crate::telemetry::SetpointLimits::of_commands(
-        catalog.trims.iter().map(|t| (t.u_cmd, t.v_cmd, t.r_cmd)),
-    ));
-    let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
-    wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
-    let alt_m = opts.safety_box.altitude_m();
-    prepare(&link, alt_m, ready_by).await?;
-    let mut fl = Flyer::new(&link, opts.safety_box, alt_m, shutdown_signal(), frame);
-    let bar = indicatif::ProgressBar::new(total as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} runs, ETA {eta} {msg}",
-        )
-        .expect("progress template"),
-    );
-    bar.set_position(runs_resumed as u64);
-    let t_first = estimate(&link).map_or(0.0, |e| e.t_s);
-    let mut trims: Vec<automaton::library::Trim> = Vec::new();
-    let halt = 'campaign: {
-        for t in &catalog.trims {
-            for run in 0..opts.runs {
-                if trim_runs.get(&t.id).is_some_and(|r| r.contains_key(&run)) {
-                    continue;
-                }
-                bar.set_message(format!("trim {} ({}) run {}", t.id, t.description, run + 1));
-                let start = start_point(t, t, opts.settle_s, opts.window_s, &opts.safety_box)
-                    .expect("checked before take-off");
-                let blocks = match fl.trim_run(t, start, &opts).await? {
-                    Ok(b) => b,
-                    Err(h) => break 'campaign Some(h),
-                };
-                let line = serde_json::to_string(&Entry::Trim {
-                    id: t.id,
-                    run,
-                    blocks: blocks.clone(),
-                })?;
-                writeln!(jfile, "{line}").and_then(|()| jfile.flush())?;
-                trim_runs.entry(t.id).or_default().insert(run, blocks);
-                summary.runs_flown += 1;
-                bar.inc(1);
-            }
-        }
-        // Every trim measured: their rows, for the maneuvers' bands and the library.
-        trims = catalog
-            .trims
-            .iter()
-            .map(|t| {
-                let rows: Vec<[f64; 3]> = trim_runs[&t.id]
-                    .range(..opts.runs)
-                    .flat_map(|(_, b)| b.iter().copied())
-                    .collect();
-                trim_row(t, &rows)
-            })
-            .collect();
-        for m in &catalog.maneuvers {
-            let (a, b) = (trim_of(m.from), trim_of(m.to));
-            let end = trims
-                .iter()
-                .find(|t| t.id == m.to)
-                .expect("rows of every trim");
-            let band = Band::of(end, &rules);
-            for run in 0..opts.runs {
-                if man_runs.get(&m.id).is_some_and(|r| r.contains_key(&run)) {
-                    continue;
-                }
-                bar.set_message(format!(
-                    "maneuver {} ({}) run {}",
-                    m.id,
-                    m.description,
-                    run + 1
-                ));
-                let start = start_point(a, b, opts.settle_s, MANEUVER_PATH_S, &opts.safety_box)
-                    .expect("checked before take-off");
-                let result = match fl.maneuver_run(a, b, band, start, &opts).await? {
-                    Ok(r) => r,
-                    Err(h) => break 'campaign Some(h),
-                };
-                if result.is_none() {
-                    summary.runs_not_settled += 1;
-                    eprintln!(
-                        "ma-agent: maneuver {} run {}: did not settle in trim {} within {} s",
-                        m.id,
-                        run + 1,
-                        m.to,
-                        opts.max_maneuver_s
-                    );
-                }
-                let line = serde_json::to_string(&Entry::Maneuver {
-                    id: m.id,
-                    run,
-                    result,
-                })?;
-                writeln!(jfile, "{line}").and_then(|()| jfile.flush())?;
-                man_runs.entry(m.id).or_default().insert(run, result);
-                summary.runs_flown += 1;
-                bar.inc(1);
-            }
-        }
-        None
-    };
-    bar.finish_and_clear();
-    summary.vehicle_time_s = fl.last_t.map_or(0.0, |t| t - t_first);
-    summary.sample_interval_s = fl.dt_s(1.0 / opts.rate_hz);
-    summary.wall_time_s = wall.elapsed().as_secs_f64();
-    if !matches!(halt, Some(Halt::ModeChanged(_))) {
-        let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
-    }
-    if let Some(h) = halt {
-        if matches!(h, Halt::LeftBox(_)) {
-            let _ = link
-                .command(
-                    MavCmd::MAV_CMD_DO_SET_MODE,
-                    [1.0, MODE_RTL as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
-                    COMMAND_TIMEOUT,
-                )
-                .await;
-        }
-        summary.message = format!(
-            "{h}; {} of {total} runs in {}: --resume goes on from there",
-            done(&trim_runs, &man_runs),
-            journal.display()
-        );
-        link.shutdown();
-        return Ok(summary);
-    }
-    // Every run flown: the library and its report.
-    let mut maneuvers = Vec::with_capacity(catalog.maneuvers.len());
-    let mut unsettled = Vec::new();
-    for m in &catalog.maneuvers {
-        let ok: Vec<[f64; 4]> = man_runs[&m.id]
-            .range(..opts.runs)
-            .filter_map(|(_, r)| *r)
-            .collect();
-        if ok.is_empty() {
-            unsettled.push(format!("maneuver {} ({})", m.id, m.description));
-            continue;
-        }
-        let end = trims
-            .iter()
-            .find(|t| t.id == m.to)
-            .expect("rows of every trim");
-        maneuvers.push(maneuver_row(m, &ok, end, summary.sample_interval_s));
-    }
-    if !unsettled.is_empty() {
-        summary.message = format!(
-            "no run of {} settled: no library written (journal kept)",
-            unsettled.join(", ")
-        );
-        link.shutdown();
-        return Ok(summary);
-    }
-    let s = |x: String| toml::Value::String(x);
-    let mut extra = BTreeMap::new();
-    extra.insert("generator".into(), s("ma-agent characterize".into()));
-    extra.insert("date".into(), s(today_utc()));
-    extra.insert("link".into(), s(url.clone()));
-    extra.insert("runs".into(), toml::Value::Integer(opts.runs as i64));
-    extra.insert(
-        "rules".into(),
-        s(
-            "automaton::steady: trims from 1-s block means, maneuvers from command steps until \
-           the centred 1-s average stays in the end trim's band for 1 s; from telemetry \
-           (LOCAL_POSITION_NED, ATTITUDE)"
-                .into(),
-        ),
-    );
-    // What the vehicle reports, so that `fly` knows the library is this vehicle's.
-    let identity = crate::identity::read(&link, Duration::from_secs(5)).await;
-    extra.insert("identity".into(), identity.to_toml());
-    let vehicle = match &opts.connect {
-        Some(u) => format!("MAVLink system {} on {u}", link.target()),
-        None => "the bundled xcell-sim over MAVLink".into(),
-    };
-    let meta = Meta {
-        name: format!("{}-characterized", catalog.name),
-        vehicle,
-        complete: true,
-        provisional: false,
-        command_frame: frame,
-        extra,
-    };
-    let lib = Library::from_parts(meta, trims, maneuvers, &opts.out)?;
-    std::fs::write(&opts.out, lib.to_toml())
-        .with_context(|| format!("writing {}", opts.out.display()))?;
-    let report = opts.out.with_extension("md");
-    std::fs::write(&report, report_markdown(&lib, &summary, opts.runs))
-        .with_context(|| format!("writing {}", report.display()))?;
-    summary.complete = true;
-    summary.library = Some(opts.out.clone());
-    summary.report = Some(report);
-    summary.message = format!(
-        "{} trims and {} maneuvers, {} runs each ({} flown now, {} from the journal)",
-        lib.trims.len(),
-        lib.maneuvers.len(),
-        opts.runs,
-        summary.runs_flown,
-        summary.runs_resumed
-    );
-    link.shutdown();
-    Ok(summary)
+    Ok(())
 }

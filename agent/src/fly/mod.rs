@@ -20,8 +20,8 @@ mod summary;
 mod tables;
 use mission_legs::{file_home, legs_of};
 use sim::load_sidecar;
-pub(crate) use sim::open_vehicle;
 pub use sim::SimSidecar;
+pub(crate) use sim::{open_vehicle, BundledSim};
 pub use summary::{estimate, FlightSummary, FlyOptions, FlyPolicy, SetupTimings, WaypointSummary};
 
 pub use crate::supervisor::{GIVE_UP_LINK, HEARTBEAT_LOST, STALE_STATE};

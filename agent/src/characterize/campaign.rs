@@ -1,0 +1,289 @@
+//! The campaign: the runs measured so far (from the journal and this session), flying the
+//! rest, and the library written from them.
+
+use super::flyer::{Flyer, Halt};
+use super::journal::Entry;
+use super::report::{report_markdown, today_utc};
+use super::safety::{start_point, MANEUVER_PATH_S};
+use super::{CharacterizeOptions, CharacterizeSummary};
+use anyhow::{Context, Result};
+use automaton::catalog::Catalog;
+use automaton::frame::CommandFrame;
+use automaton::library::{Library, Meta};
+use automaton::steady::{maneuver_row, trim_row, Band, Rules};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::time::Duration;
+
+/// The runs measured so far, by primitive id and run number: a trim's block means, a
+/// maneuver's (T, dx, dy, dpsi) or None when it did not settle.
+#[derive(Default)]
+pub(super) struct Runs {
+    pub(super) trims: BTreeMap<u32, BTreeMap<usize, Vec<[f64; 3]>>>,
+    pub(super) maneuvers: BTreeMap<u32, BTreeMap<usize, Option<[f64; 4]>>>,
+}
+
+impl Runs {
+    /// The runs of a journal.
+    pub(super) fn add(&mut self, entries: Vec<Entry>) {
+        for e in entries {
+            match e {
+                Entry::Trim { id, run, blocks } => {
+                    self.trims.entry(id).or_default().insert(run, blocks);
+                }
+                Entry::Maneuver { id, run, result } => {
+                    self.maneuvers.entry(id).or_default().insert(run, result);
+                }
+            }
+        }
+    }
+
+    /// How many of the campaign's runs (the first `runs` of each primitive) are done.
+    pub(super) fn done(&self, catalog: &Catalog, runs: usize) -> usize {
+        let trims = catalog.trims.iter().filter_map(|t| self.trims.get(&t.id));
+        let mans = catalog
+            .maneuvers
+            .iter()
+            .filter_map(|m| self.maneuvers.get(&m.id));
+        trims.map(|r| r.range(..runs).count()).sum::<usize>()
+            + mans.map(|r| r.range(..runs).count()).sum::<usize>()
+    }
+}
+
+/// The campaign's flight: every run not yet in the journal, trims first (a maneuver ends in
+/// its end trim's measured band), each written to the journal as it ends.
+pub(super) struct Campaign<'c> {
+    pub(super) catalog: &'c Catalog,
+    pub(super) opts: &'c CharacterizeOptions,
+    pub(super) runs: Runs,
+    pub(super) journal: &'c mut std::fs::File,
+    pub(super) summary: &'c mut CharacterizeSummary,
+    pub(super) bar: &'c indicatif::ProgressBar,
+}
+
+impl Campaign<'_> {
+    /// Flies the runs; returns why it stopped early (None: every run flown) and the trims'
+    /// rows once every trim is measured (the maneuvers end in their end trim's band).
+    pub(super) async fn fly(
+        &mut self,
+        fl: &mut Flyer<'_>,
+    ) -> Result<(Option<Halt>, Vec<automaton::library::Trim>)> {
+        if let Some(h) = self.fly_trims(fl).await? {
+            return Ok((Some(h), Vec::new()));
+        }
+        let trims = self.trim_rows();
+        Ok((self.fly_maneuvers(fl, &trims).await?, trims))
+    }
+
+    /// Every trim run not yet done, each written to the journal as it ends.
+    async fn fly_trims(&mut self, fl: &mut Flyer<'_>) -> Result<Option<Halt>> {
+        let opts = self.opts;
+        for t in &self.catalog.trims {
+            for run in 0..opts.runs {
+                if self
+                    .runs
+                    .trims
+                    .get(&t.id)
+                    .is_some_and(|r| r.contains_key(&run))
+                {
+                    continue;
+                }
+                self.bar
+                    .set_message(format!("trim {} ({}) run {}", t.id, t.description, run + 1));
+                let start = start_point(t, t, opts.settle_s, opts.window_s, &opts.safety_box)
+                    .expect("checked before take-off");
+                let blocks = match fl.trim_run(t, start, opts).await? {
+                    Ok(b) => b,
+                    Err(h) => return Ok(Some(h)),
+                };
+                self.record(&Entry::Trim {
+                    id: t.id,
+                    run,
+                    blocks: blocks.clone(),
+                })?;
+                self.runs.trims.entry(t.id).or_default().insert(run, blocks);
+            }
+        }
+        Ok(None)
+    }
+
+    /// Every trim's row from its runs (all measured).
+    fn trim_rows(&self) -> Vec<automaton::library::Trim> {
+        let runs = self.opts.runs;
+        let rows_of = |id: u32| -> Vec<[f64; 3]> {
+            let r = &self.runs.trims[&id];
+            r.range(..runs)
+                .flat_map(|(_, b)| b.iter().copied())
+                .collect()
+        };
+        let trims = self.catalog.trims.iter();
+        trims.map(|t| trim_row(t, &rows_of(t.id))).collect()
+    }
+
+    /// Every maneuver run not yet done, each ending in its end trim's band (`trims`), each
+    /// written to the journal as it ends.
+    async fn fly_maneuvers(
+        &mut self,
+        fl: &mut Flyer<'_>,
+        trims: &[automaton::library::Trim],
+    ) -> Result<Option<Halt>> {
+        let (opts, catalog, rules) = (self.opts, self.catalog, Rules::default());
+        let trim_of = |id: u32| {
+            catalog
+                .trim(id)
+                .expect("catalogue maneuvers name its trims")
+        };
+        for m in &catalog.maneuvers {
+            let (a, b) = (trim_of(m.from), trim_of(m.to));
+            let end = trims
+                .iter()
+                .find(|t| t.id == m.to)
+                .expect("rows of every trim");
+            let band = Band::of(end, &rules);
+            for run in 0..opts.runs {
+                if self
+                    .runs
+                    .maneuvers
+                    .get(&m.id)
+                    .is_some_and(|r| r.contains_key(&run))
+                {
+                    continue;
+                }
+                let what = format!("maneuver {} ({}) run {}", m.id, m.description, run + 1);
+                self.bar.set_message(what);
+                let start = start_point(a, b, opts.settle_s, MANEUVER_PATH_S, &opts.safety_box)
+                    .expect("checked before take-off");
+                let result = match fl.maneuver_run(a, b, band, start, opts).await? {
+                    Ok(r) => r,
+                    Err(h) => return Ok(Some(h)),
+                };
+                if result.is_none() {
+                    self.summary.runs_not_settled += 1;
+                    eprintln!(
+                        "ma-agent: maneuver {} run {}: did not settle in trim {} within {} s",
+                        m.id,
+                        run + 1,
+                        m.to,
+                        opts.max_maneuver_s
+                    );
+                }
+                self.record(&Entry::Maneuver {
+                    id: m.id,
+                    run,
+                    result,
+                })?;
+                self.runs
+                    .maneuvers
+                    .entry(m.id)
+                    .or_default()
+                    .insert(run, result);
+            }
+        }
+        Ok(None)
+    }
+
+    /// A finished run: a journal line (flushed), counted and shown.
+    fn record(&mut self, entry: &Entry) -> Result<()> {
+        let line = serde_json::to_string(entry)?;
+        writeln!(self.journal, "{line}").and_then(|()| self.journal.flush())?;
+        self.summary.runs_flown += 1;
+        self.bar.inc(1);
+        Ok(())
+    }
+}
+
+/// Every run flown: the library (trims, and maneuvers from the runs that settled) with the
+/// vehicle's identity, and its report, written beside each other.
+pub(super) async fn write_library(
+    catalog: &Catalog,
+    opts: &CharacterizeOptions,
+    frame: CommandFrame,
+    runs: &Runs,
+    trims: Vec<automaton::library::Trim>,
+    summary: &mut CharacterizeSummary,
+    (link, url): (&crate::link::Link, &str),
+) -> Result<()> {
+    // Every run flown: the library and its report.
+    let mut maneuvers = Vec::with_capacity(catalog.maneuvers.len());
+    let mut unsettled = Vec::new();
+    for m in &catalog.maneuvers {
+        let ok: Vec<[f64; 4]> = runs.maneuvers[&m.id]
+            .range(..opts.runs)
+            .filter_map(|(_, r)| *r)
+            .collect();
+        if ok.is_empty() {
+            unsettled.push(format!("maneuver {} ({})", m.id, m.description));
+            continue;
+        }
+        let end = trims
+            .iter()
+            .find(|t| t.id == m.to)
+            .expect("rows of every trim");
+        maneuvers.push(maneuver_row(m, &ok, end, summary.sample_interval_s));
+    }
+    if !unsettled.is_empty() {
+        summary.message = format!(
+            "no run of {} settled: no library written (journal kept)",
+            unsettled.join(", ")
+        );
+        return Ok(());
+    }
+    let meta = library_meta(catalog, opts, frame, (link, url)).await;
+    let lib = Library::from_parts(meta, trims, maneuvers, &opts.out)?;
+    std::fs::write(&opts.out, lib.to_toml())
+        .with_context(|| format!("writing {}", opts.out.display()))?;
+    let report = opts.out.with_extension("md");
+    std::fs::write(&report, report_markdown(&lib, summary, opts.runs))
+        .with_context(|| format!("writing {}", report.display()))?;
+    summary.complete = true;
+    summary.library = Some(opts.out.clone());
+    summary.report = Some(report);
+    summary.message = format!(
+        "{} trims and {} maneuvers, {} runs each ({} flown now, {} from the journal)",
+        lib.trims.len(),
+        lib.maneuvers.len(),
+        opts.runs,
+        summary.runs_flown,
+        summary.runs_resumed
+    );
+    Ok(())
+}
+
+/// The characterized library's meta: what made it, when, over which link, by which rules,
+/// and the vehicle's identity (so that `fly` knows the library is this vehicle's).
+async fn library_meta(
+    catalog: &Catalog,
+    opts: &CharacterizeOptions,
+    frame: CommandFrame,
+    (link, url): (&crate::link::Link, &str),
+) -> Meta {
+    let s = |x: String| toml::Value::String(x);
+    let mut extra = BTreeMap::new();
+    extra.insert("generator".into(), s("ma-agent characterize".into()));
+    extra.insert("date".into(), s(today_utc()));
+    extra.insert("link".into(), s(url.to_owned()));
+    extra.insert("runs".into(), toml::Value::Integer(opts.runs as i64));
+    extra.insert(
+        "rules".into(),
+        s(
+            "automaton::steady: trims from 1-s block means, maneuvers from command steps until \
+           the centred 1-s average stays in the end trim's band for 1 s; from telemetry \
+           (LOCAL_POSITION_NED, ATTITUDE)"
+                .into(),
+        ),
+    );
+    let identity = crate::identity::read(link, Duration::from_secs(5)).await;
+    extra.insert("identity".into(), identity.to_toml());
+    let vehicle = match &opts.connect {
+        Some(u) => format!("MAVLink system {} on {u}", link.target()),
+        None => "the bundled xcell-sim over MAVLink".into(),
+    };
+    Meta {
+        name: format!("{}-characterized", catalog.name),
+        vehicle,
+        complete: true,
+        provisional: false,
+        command_frame: frame,
+        extra,
+    }
+}
