@@ -13,7 +13,6 @@ MAX_FN_LINES = 80
 # Still to split, at most this long (the list; remove an entry once it is split).
 NOT_YET_SPLIT = {
     ("bench.rs", "run"): 165,
-    ("link/mod.rs", "connect_signed"): 156,
     ("guidance/mod.rs", "step_inner"): 150,
     ("supervisor/mod.rs", "on"): 102,
     ("ready.rs", "wait_ready"): 84,
