@@ -10,13 +10,9 @@ AGENT_SRC = ROOT / "agent" / "src"
 
 MAX_FILE_LINES = 500
 MAX_FN_LINES = 80
-# Still to split, at most this long (the list; remove an entry once it is split).
-NOT_YET_SPLIT = {
-    ("bench.rs", "run"): 165,
-    ("guidance/mod.rs", "step_inner"): 150,
-    ("supervisor/mod.rs", "on"): 102,
-    ("ready.rs", "wait_ready"): 84,
-}
+# Still to split, at most this long: (file, function) -> lines (empty: every function is
+# under the limit or says why).
+NOT_YET_SPLIT: dict = {}
 
 FN = re.compile(r"^(\s*)(pub(\([^)]*\))? )?(async )?fn (\w+)")
 

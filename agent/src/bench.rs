@@ -50,10 +50,50 @@ pub async fn run(samples: usize) -> Result<()> {
         pass_through: false,
     }];
 
-    // 1. Core per-step cost, on estimates sweeping distance and bearing.
+    let mut core = core_step_us(&policy, &lib, &legs, samples);
+
+    // 2. Loopback latency.
+    let latencies: Arc<Mutex<Vec<f64>>> = Arc::default();
+    let (port, server) = stand_in(samples, latencies.clone()).await?;
+    let link = Link::connect(
+        &format!("tcp:127.0.0.1:{port}"),
+        1,
+        191,
+        std::time::Duration::from_secs(15),
+    )
+    .await?;
+    let mut g = Guidance::new(&policy, &lib, legs, 0.05);
+    answer_states(&link, &mut g, samples).await?;
+    link.shutdown();
+    server.await??;
+    let mut lat = latencies.lock().expect("lock").clone();
+    let mut core2 = core.clone();
+    println!("ma-agent bench ({samples} samples, robust default table)");
+    println!(
+        "  guidance core step: p50 {:.2} us, p99 {:.2} us",
+        percentile(&mut core2, 0.5),
+        percentile(&mut core, 0.99)
+    );
+    if lat.is_empty() {
+        anyhow::bail!("no set-point came back");
+    }
+    let n = lat.len();
+    let (p50, p99) = (percentile(&mut lat, 0.5), percentile(&mut lat, 0.99));
+    println!("  state in -> set-point out over loopback TCP: {n} answered, p50 {p50:.0} us, p99 {p99:.0} us");
+    Ok(())
+}
+
+/// The guidance core's per-step cost, us, on `samples` estimates sweeping distance and
+/// bearing (each from a fresh core).
+fn core_step_us(
+    policy: &automaton::Policy,
+    lib: &automaton::Library,
+    legs: &[Leg],
+    samples: usize,
+) -> Vec<f64> {
     let mut core = Vec::with_capacity(samples);
     for i in 0..samples {
-        let mut g = Guidance::new(&policy, &lib, legs.clone(), 0.05);
+        let mut g = Guidance::new(policy, lib, legs.to_vec(), 0.05);
         let a = i as f64 * 0.37;
         let est = Estimate {
             t_s: 0.0,
@@ -69,13 +109,20 @@ pub async fn run(samples: usize) -> Result<()> {
         std::hint::black_box(g.step(&est));
         core.push(t0.elapsed().as_secs_f64() * 1e6);
     }
+    core
+}
 
-    // 2. Loopback latency.
+/// The vehicle stand-in on a free loopback port: HEARTBEAT, then ATTITUDE and
+/// LOCAL_POSITION_NED at 50 Hz for `samples` + 50 states, each timestamped; every
+/// set-point that echoes a state's time_boot_ms adds its latency, us, to `latencies`.
+async fn stand_in(
+    samples: usize,
+    latencies: Arc<Mutex<Vec<f64>>>,
+) -> Result<(u16, tokio::task::JoinHandle<Result<()>>)> {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await?;
     let port = listener.local_addr()?.port();
     let sent: Arc<Mutex<HashMap<u32, Instant>>> = Arc::default();
-    let latencies: Arc<Mutex<Vec<f64>>> = Arc::default();
-    let (s2, l2) = (sent.clone(), latencies.clone());
+    let (s2, l2) = (sent.clone(), latencies);
     let server = tokio::spawn(async move {
         let (stream, _) = listener.accept().await?;
         stream.set_nodelay(true)?;
@@ -134,66 +181,44 @@ pub async fn run(samples: usize) -> Result<()> {
     fn s2_insert(sent: &Arc<Mutex<HashMap<u32, Instant>>>, k: u32) {
         sent.lock().expect("lock").insert(k, Instant::now());
     }
-    let link = Link::connect(
-        &format!("tcp:127.0.0.1:{port}"),
-        1,
-        191,
-        std::time::Duration::from_secs(15),
-    )
-    .await?;
-    let mut g = Guidance::new(&policy, &lib, legs, 0.05);
+    Ok((port, server))
+}
+
+/// The agent's side: each state answered with the core's set-point, `samples` of them
+/// (stopping before the stand-in closes its end, so that the link is not reported dropped).
+async fn answer_states(link: &Link, g: &mut Guidance<'_>, samples: usize) -> Result<()> {
     let mut ticks = link.ticks.clone();
-    let agent = async {
-        let mut answered = 0usize;
-        // Every sample answered: stop before the stand-in closes its end, so that the
-        // link is not reported dropped and re-opened.
-        while answered < samples {
-            answered += 1;
-            if tokio::time::timeout(Duration::from_secs(2), ticks.changed())
-                .await
-                .is_err()
-            {
-                break;
-            }
-            let (t_s, north_m, east_m, alt_m) = link.read(|s| s.position()).context("state")?;
-            let est = Estimate {
-                t_s,
-                north_m,
-                east_m,
-                alt_m,
-                heading_rad: 0.3,
-                u_m_s: 3.0,
-                v_m_s: 0.0,
-                r_rad_s: 0.0,
-            };
-            let out = g.step(&est);
-            let sp = out.setpoint;
-            if link
-                .velocity_body(sp.u_m_s, sp.v_m_s, 0.0, sp.r_rad_s)
-                .await
-                .is_err()
-            {
-                break; // the stand-in closed the link: done
-            }
+    let mut answered = 0usize;
+    // Every sample answered: stop before the stand-in closes its end, so that the
+    // link is not reported dropped and re-opened.
+    while answered < samples {
+        answered += 1;
+        if tokio::time::timeout(Duration::from_secs(2), ticks.changed())
+            .await
+            .is_err()
+        {
+            break;
         }
-        anyhow::Ok(())
-    };
-    agent.await?;
-    link.shutdown();
-    server.await??;
-    let mut lat = latencies.lock().expect("lock").clone();
-    let mut core2 = core.clone();
-    println!("ma-agent bench ({samples} samples, robust default table)");
-    println!(
-        "  guidance core step: p50 {:.2} us, p99 {:.2} us",
-        percentile(&mut core2, 0.5),
-        percentile(&mut core, 0.99)
-    );
-    if lat.is_empty() {
-        anyhow::bail!("no set-point came back");
+        let (t_s, north_m, east_m, alt_m) = link.read(|s| s.position()).context("state")?;
+        let est = Estimate {
+            t_s,
+            north_m,
+            east_m,
+            alt_m,
+            heading_rad: 0.3,
+            u_m_s: 3.0,
+            v_m_s: 0.0,
+            r_rad_s: 0.0,
+        };
+        let out = g.step(&est);
+        let sp = out.setpoint;
+        if link
+            .velocity_body(sp.u_m_s, sp.v_m_s, 0.0, sp.r_rad_s)
+            .await
+            .is_err()
+        {
+            break; // the stand-in closed the link: done
+        }
     }
-    let n = lat.len();
-    let (p50, p99) = (percentile(&mut lat, 0.5), percentile(&mut lat, 0.99));
-    println!("  state in -> set-point out over loopback TCP: {n} answered, p50 {p50:.0} us, p99 {p99:.0} us");
     Ok(())
 }

@@ -26,51 +26,22 @@ pub async fn wait_ready(
     let started = Instant::now();
     let mut next_request = started;
     let mut next_report = started + Duration::from_secs(5);
-    let interval = |msg: u32, every: Duration| {
-        let p1 = ma_link::message_id::param(msg);
-        [p1, every.as_micros() as f32, 0.0, 0.0, 0.0, 0.0, 0.0]
-    };
     loop {
         let (home, streams) = link.read(|s| (s.home(), s.streams()));
-        let crate::link::Streams {
-            local,
-            attitude,
-            global,
-            landed,
-            sys_status: sys,
-        } = streams;
+        let (local, attitude) = (streams.local, streams.attitude);
         if let (Some(h), true, true) = (&home, local, attitude) {
             return Ok((h.lat_deg, h.lon_deg, h.alt_amsl_m));
         }
         let now = Instant::now();
         if now >= next_request {
-            use MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL;
-            let ms = Duration::from_millis;
-            use ma_link::message_id as id;
-            let wanted = [
-                (!local, id::LOCAL_POSITION_NED, period),
-                (!attitude, id::ATTITUDE, period),
-                (!global, id::GLOBAL_POSITION_INT, ms(200)),
-                (!landed, id::EXTENDED_SYS_STATE, ms(500)),
-                (!sys, id::SYS_STATUS, ms(1000)),
-                // Where the vehicle's mission stands, also as a ground station sets it
-                // (`fly::current`); asked for once.
-                (false, id::MISSION_CURRENT, ms(1000)),
-            ];
-            // The first round asks for every stream at its rate (a vehicle may already
-            // send some, but slower than the control rate); later rounds for what is
-            // still missing.
-            let first = next_request == started;
-            for (missing, msg, every) in wanted {
-                if missing || first {
-                    link.command_nowait(MAV_CMD_SET_MESSAGE_INTERVAL, interval(msg, every))
-                        .await?;
-                }
-            }
-            if home.is_none() {
-                link.request_message(ma_link::message_id::HOME_POSITION)
-                    .await?;
-            }
+            request_streams(
+                link,
+                streams,
+                home.is_none(),
+                next_request == started,
+                period,
+            )
+            .await?;
             next_request = now + Duration::from_secs(2);
         }
         let mut missing = Vec::new();
@@ -99,6 +70,50 @@ pub async fn wait_ready(
         let wake = next_request.min(next_report).min(deadline);
         link.next_message(wake - Instant::now()).await;
     }
+}
+
+/// Asks for the streams a flight needs (the position estimate at the control `period`),
+/// and HOME_POSITION while `no_home`: the `first` round asks for every stream at its rate
+/// (a vehicle may already send some, but slower than the control rate), later rounds for
+/// what is still missing.
+async fn request_streams(
+    link: &Link,
+    seen: crate::link::Streams,
+    no_home: bool,
+    first: bool,
+    period: Duration,
+) -> Result<()> {
+    use ma_link::message_id as id;
+    use MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL;
+    let ms = Duration::from_millis;
+    let wanted = [
+        (!seen.local, id::LOCAL_POSITION_NED, period),
+        (!seen.attitude, id::ATTITUDE, period),
+        (!seen.global, id::GLOBAL_POSITION_INT, ms(200)),
+        (!seen.landed, id::EXTENDED_SYS_STATE, ms(500)),
+        (!seen.sys_status, id::SYS_STATUS, ms(1000)),
+        // Where the vehicle's mission stands, also as a ground station sets it
+        // (`fly::current`); asked for once.
+        (false, id::MISSION_CURRENT, ms(1000)),
+    ];
+    for (missing, msg, every) in wanted {
+        if missing || first {
+            let p = [
+                id::param(msg),
+                every.as_micros() as f32,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ];
+            link.command_nowait(MAV_CMD_SET_MESSAGE_INTERVAL, p).await?;
+        }
+    }
+    if no_home {
+        link.request_message(id::HOME_POSITION).await?;
+    }
+    Ok(())
 }
 
 /// Checks, during the first seconds of the flight, that state arrives at the control rate,

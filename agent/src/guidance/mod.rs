@@ -300,21 +300,7 @@ impl<'a> Guidance<'a> {
     fn step_inner(&mut self, est: &Estimate) -> Output {
         let hover = self.lib.hover;
         if self.leg >= self.legs.len() {
-            let last = self.legs.last().copied();
-            return Output {
-                setpoint: Setpoint {
-                    u_m_s: 0.0,
-                    v_m_s: 0.0,
-                    alt_m: last.map_or(est.alt_m, |l| l.alt_m),
-                    r_rad_s: 0.0,
-                },
-                activity: Activity::Done,
-                leg: self.legs.len(),
-                distance_m: 0.0,
-                time_to_go_s: 0.0,
-                reached: None,
-                position_target: None,
-            };
+            return self.done_output(est);
         }
         let Some(policy) = self.policy else {
             return match self.wpnav {
@@ -336,16 +322,7 @@ impl<'a> Guidance<'a> {
 
         // Pass-through waypoint: reached on entering the radius, whatever the trim, also
         // between two estimates.
-        let d_path = match self.last_pos {
-            Some((t, n, e)) if est.t_s - t <= PASS_SEGMENT_MAX_S => {
-                // The vehicle moves continuously between two estimates; ArduPilot tests
-                // its radius at its 400 Hz loop, we at the telemetry rate, 0.5 m apart at
-                // 10 m/s.
-                let (wp, from) = ((leg.north_m, leg.east_m), (n, e));
-                automaton::plan::segment_distance(wp, from, (est.north_m, est.east_m))
-            }
-            _ => d,
-        };
+        let d_path = self.path_distance(est, &leg, d);
         if d_path <= leg.radius_m
             && self.passes()
             && !matches!(self.phase, Phase::Holding { .. })
@@ -375,19 +352,7 @@ impl<'a> Guidance<'a> {
         } = self.phase
         {
             if est.t_s < until_s {
-                let to = self.lib.to_of(p);
-                return Output {
-                    setpoint: self.trim_setpoint(to, leg.alt_m),
-                    activity: Activity::Maneuver {
-                        maneuver_id: self.lib.maneuvers[p].id,
-                        until_s,
-                    },
-                    leg: self.leg,
-                    distance_m: d,
-                    time_to_go_s: (until_s - est.t_s) + after_s,
-                    reached: None,
-                    position_target: None,
-                };
+                return self.maneuver_output(p, until_s, d, (until_s - est.t_s) + after_s);
             }
             self.trim = Some(self.lib.to_of(p));
             self.phase = Phase::Coast;
@@ -404,11 +369,30 @@ impl<'a> Guidance<'a> {
             // Reached on the next step: hover until then.
             return self.coast_output(hover, hover, d, 0.0);
         }
+        self.decide(est, policy, pass_table.is_some(), q, d)
+    }
+
+    /// The decision of the table `policy` (a pass-through table when `with_pass_table`,
+    /// else the hover table, looking ahead to the next waypoint once its plan flies
+    /// through this one) in trim `q` at distance `d` from the leg's waypoint: coast, or
+    /// start a maneuver (the round-trip guard bans one that would undo the last).
+    fn decide(
+        &mut self,
+        est: &Estimate,
+        policy: &'a Policy,
+        with_pass_table: bool,
+        q: usize,
+        d: f64,
+    ) -> Output {
+        let hover = self.lib.hover;
+        let leg = self.legs[self.leg];
+        let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
+        let (_, b) = pose.relative_goal(leg.north_m, leg.east_m);
         let grid = &policy.table.header.grid;
         let pose_now = [est.north_m, est.east_m, est.heading_rad];
         self.guard
             .release(pose_now, grid.dd_m, grid.bearing_step_rad());
-        self.aiming_next = pass_table.is_none() && self.aim_through(policy, pose, q);
+        self.aiming_next = !with_pass_table && self.aim_through(policy, pose, q);
         let (dg, bg) = if self.aiming_next {
             let next = self.legs[self.leg + 1];
             pose.relative_goal(next.north_m, next.east_m)
@@ -434,15 +418,53 @@ impl<'a> Guidance<'a> {
             until_s,
             after_s: (best.time_to_go_s - duration).max(0.0),
         };
+        self.maneuver_output(p, until_s, d, best.time_to_go_s)
+    }
+
+    /// After the last leg: hover at its altitude.
+    fn done_output(&self, est: &Estimate) -> Output {
+        let last = self.legs.last().copied();
         Output {
-            setpoint: self.trim_setpoint(self.lib.to_of(p), leg.alt_m),
+            setpoint: Setpoint {
+                u_m_s: 0.0,
+                v_m_s: 0.0,
+                alt_m: last.map_or(est.alt_m, |l| l.alt_m),
+                r_rad_s: 0.0,
+            },
+            activity: Activity::Done,
+            leg: self.legs.len(),
+            distance_m: 0.0,
+            time_to_go_s: 0.0,
+            reached: None,
+            position_target: None,
+        }
+    }
+
+    /// The distance from the leg's waypoint to the path flown since the previous estimate
+    /// (`d` when there is none, or the gap is longer than [`PASS_SEGMENT_MAX_S`]): the
+    /// vehicle moves continuously between two estimates; ArduPilot tests its radius at its
+    /// 400 Hz loop, we at the telemetry rate, 0.5 m apart at 10 m/s.
+    fn path_distance(&self, est: &Estimate, leg: &Leg, d: f64) -> f64 {
+        match self.last_pos {
+            Some((t, n, e)) if est.t_s - t <= PASS_SEGMENT_MAX_S => {
+                let (wp, from) = ((leg.north_m, leg.east_m), (n, e));
+                automaton::plan::segment_distance(wp, from, (est.north_m, est.east_m))
+            }
+            _ => d,
+        }
+    }
+
+    /// Maneuver `p` running until `until_s`: its end trim's commands at the leg's altitude.
+    fn maneuver_output(&self, p: usize, until_s: f64, d: f64, time_to_go_s: f64) -> Output {
+        Output {
+            setpoint: self.trim_setpoint(self.lib.to_of(p), self.legs[self.leg].alt_m),
             activity: Activity::Maneuver {
                 maneuver_id: self.lib.maneuvers[p].id,
                 until_s,
             },
             leg: self.leg,
             distance_m: d,
-            time_to_go_s: best.time_to_go_s,
+            time_to_go_s,
             reached: None,
             position_target: None,
         }

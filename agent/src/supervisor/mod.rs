@@ -189,6 +189,62 @@ impl<'a> Supervisor<'a> {
         self.finished = true;
     }
 
+    /// A step's outputs: the capture said when it begins, the set-point (the autopilot's
+    /// position target under the capture, else velocity with the climb rate to the leg's
+    /// altitude), and once a second the progress.
+    fn step_actions(
+        &mut self,
+        est: &Estimate,
+        o: &crate::guidance::Output,
+        t_start: f64,
+        out: &mut Vec<Action>,
+    ) {
+        let capturing = o.position_target.is_some();
+        if capturing && !self.capturing {
+            out.push(Action::Say(format!(
+                    "no progress within {:.0} m of {} for {:.0} s: the autopilot's position controller captures it",
+                    crate::guidance::capture::CAPTURE_NEAR_M,
+                    self.waypoint(o.leg + self.skip),
+                    crate::guidance::capture::CAPTURE_NO_PROGRESS_S
+                )));
+        }
+        self.capturing = capturing;
+        match o.position_target {
+            Some(target) => out.push(Action::Position(target)),
+            None => {
+                let sp = o.setpoint;
+                out.push(Action::Velocity {
+                    u_m_s: sp.u_m_s,
+                    v_m_s: sp.v_m_s,
+                    vz_m_s: -(ALT_GAIN_1_S * (sp.alt_m - est.alt_m))
+                        .clamp(-MAX_CLIMB_M_S, MAX_CLIMB_M_S),
+                    r_rad_s: sp.r_rad_s,
+                });
+            }
+        }
+        if est.t_s - self.last_print >= 1.0 {
+            self.last_print = est.t_s;
+            out.push(Action::Progress {
+                time_to_go_s: if o.time_to_go_s.is_finite() {
+                    o.time_to_go_s
+                } else {
+                    -1.0
+                },
+                distance_m: o.distance_m,
+                waypoint: o.leg + 1,
+                time_boot_ms: (est.t_s * 1000.0) as u32,
+            });
+            out.push(Action::Say(format!(
+                "t {:6.1} s  {}  distance {:6.2} m  time-to-go {:6.2} s  {}",
+                est.t_s - t_start,
+                self.waypoint(o.leg + self.skip),
+                o.distance_m,
+                o.time_to_go_s,
+                o.activity.describe(self.lib, est.t_s)
+            )));
+        }
+    }
+
     /// The actions for one event (see the module doc for the rules).
     pub fn on(&mut self, event: Event) -> Vec<Action> {
         let mut out = Vec::new();
@@ -242,50 +298,7 @@ impl<'a> Supervisor<'a> {
             estimate: est,
             output: o,
         });
-        let capturing = o.position_target.is_some();
-        if capturing && !self.capturing {
-            out.push(Action::Say(format!(
-                "no progress within {:.0} m of {} for {:.0} s: the autopilot's position controller captures it",
-                crate::guidance::capture::CAPTURE_NEAR_M,
-                self.waypoint(o.leg + self.skip),
-                crate::guidance::capture::CAPTURE_NO_PROGRESS_S
-            )));
-        }
-        self.capturing = capturing;
-        match o.position_target {
-            Some(target) => out.push(Action::Position(target)),
-            None => {
-                let sp = o.setpoint;
-                out.push(Action::Velocity {
-                    u_m_s: sp.u_m_s,
-                    v_m_s: sp.v_m_s,
-                    vz_m_s: -(ALT_GAIN_1_S * (sp.alt_m - est.alt_m))
-                        .clamp(-MAX_CLIMB_M_S, MAX_CLIMB_M_S),
-                    r_rad_s: sp.r_rad_s,
-                });
-            }
-        }
-        if est.t_s - self.last_print >= 1.0 {
-            self.last_print = est.t_s;
-            out.push(Action::Progress {
-                time_to_go_s: if o.time_to_go_s.is_finite() {
-                    o.time_to_go_s
-                } else {
-                    -1.0
-                },
-                distance_m: o.distance_m,
-                waypoint: o.leg + 1,
-                time_boot_ms: (est.t_s * 1000.0) as u32,
-            });
-            out.push(Action::Say(format!(
-                "t {:6.1} s  {}  distance {:6.2} m  time-to-go {:6.2} s  {}",
-                est.t_s - t_start,
-                self.waypoint(o.leg + self.skip),
-                o.distance_m,
-                o.time_to_go_s,
-                o.activity.describe(self.lib, est.t_s)
-            )));
-        }
+        self.step_actions(&est, &o, t_start, &mut out);
         if est.t_s - t_start > self.timeout_s {
             let m = format!("gave up after {:.0} s of flight", self.timeout_s);
             self.finish(&mut out, true, m);
