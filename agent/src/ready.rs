@@ -242,7 +242,20 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
 }
 
 pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Instant) -> Result<()> {
-    let (armed, landed, mode) = link.read(|s| (s.armed(), s.on_ground(), s.mode()));
+    // On the ground or in the air: from EXTENDED_SYS_STATE or GLOBAL_POSITION_INT, asked for
+    // by `wait_ready`; without either within 5 s, from the local altitude.
+    let landed = match link
+        .wait_until(Duration::from_secs(5), |s| s.on_ground())
+        .await
+    {
+        Some(landed) => landed,
+        None => {
+            let alt = link.read(|s| s.local_alt_m()).unwrap_or(0.0);
+            eprintln!("ma-agent: warning: the vehicle reports neither EXTENDED_SYS_STATE nor GLOBAL_POSITION_INT: taking it as {} from its local altitude ({alt:.1} m)", if alt < 0.5 { "on the ground" } else { "in the air" });
+            alt < 0.5
+        }
+    };
+    let (armed, mode) = link.read(|s| (s.armed(), s.mode()));
     if mode != Some(MODE_GUIDED) {
         eprintln!("ma-agent: switching to GUIDED");
         let r = link

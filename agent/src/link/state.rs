@@ -214,12 +214,14 @@ impl VehicleState {
     }
 
     /// On the ground: EXTENDED_SYS_STATE says so, or (without it) the relative altitude is
-    /// below half a metre.
-    pub fn on_ground(&self) -> bool {
-        let alt = self.relative_alt_m().unwrap_or(0.0);
-        self.landed.map_or(alt < 0.5, |l| {
-            l == MavLandedState::MAV_LANDED_STATE_ON_GROUND
-        })
+    /// below half a metre; None while neither has come (a vehicle just met: deciding then
+    /// would take a flying one for landed and run the take-off sequence on it).
+    pub fn on_ground(&self) -> Option<bool> {
+        match (self.landed, self.relative_alt_m()) {
+            (Some(l), _) => Some(l == MavLandedState::MAV_LANDED_STATE_ON_GROUND),
+            (None, Some(alt)) => Some(alt < 0.5),
+            (None, None) => None,
+        }
     }
 
     /// Armed and taking off: EXTENDED_SYS_STATE says taking off or in the air, or the
@@ -381,6 +383,37 @@ mod tests {
             chunk_seq: 0,
         });
         fold(s, &signals.ticks, MavHeader::default(), msg);
+    }
+
+    #[test]
+    fn on_the_ground_is_unknown_until_the_vehicle_says() {
+        let (signals, _, _) = Signals::new();
+        let mut s = VehicleState::default();
+        assert_eq!(
+            s.on_ground(),
+            None,
+            "no EXTENDED_SYS_STATE, no GLOBAL_POSITION_INT"
+        );
+        let landed = |state| {
+            MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
+                vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
+                landed_state: state,
+            })
+        };
+        fold(
+            &mut s,
+            &signals.ticks,
+            MavHeader::default(),
+            landed(MavLandedState::MAV_LANDED_STATE_IN_AIR),
+        );
+        assert_eq!(s.on_ground(), Some(false));
+        fold(
+            &mut s,
+            &signals.ticks,
+            MavHeader::default(),
+            landed(MavLandedState::MAV_LANDED_STATE_ON_GROUND),
+        );
+        assert_eq!(s.on_ground(), Some(true));
     }
 
     #[test]
