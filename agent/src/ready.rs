@@ -318,11 +318,12 @@ async fn take_off(
             break;
         }
         // The next try in half a second, unless the vehicle is seen leaving the ground.
-        link.wait_until(Duration::from_millis(500), |s| {
-            s.leaving_ground().then_some(())
-        })
-        .await;
-        if leaving_ground(link) {
+        let leaving = link
+            .wait_until(Duration::from_millis(500), |s| {
+                s.leaving_ground().then_some(())
+            })
+            .await;
+        if leaving.is_some() {
             // ArduCopter refuses a second NAV_TAKEOFF once off the ground ("Takeoff:
             // already flying"): the first was accepted and its ACK lost on the link.
             eprintln!("ma-agent: take-off under way (its acceptance was lost on the link)");
@@ -351,9 +352,4 @@ async fn take_off(
         })
         .await;
     climbed.context("did not reach the take-off altitude")
-}
-
-/// The vehicle has begun its take-off (see [`crate::link::VehicleState::leaving_ground`]).
-fn leaving_ground(link: &Link) -> bool {
-    link.read(|s| s.leaving_ground())
 }
