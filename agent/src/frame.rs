@@ -92,6 +92,18 @@ impl Commander {
         }
     }
 
+    /// The course (course frame only) steps by `step_rad` now, at the last estimate's
+    /// time: a maneuver with a course step starts (`Maneuver::course_step_deg`). The
+    /// next estimate is seen about the new course.
+    pub fn step_course(&mut self, step_rad: f64) {
+        if let Some(c) = self.course.as_mut().filter(|_| step_rad.is_finite()) {
+            let psi = c.at(self.last_t_s);
+            let r = c.rate();
+            *c = CourseHeading::new(psi + step_rad, self.last_t_s);
+            c.command(r);
+        }
+    }
+
     /// A set-point other than a velocity (a position target) went out: the course holds.
     pub fn hold_course(&mut self) {
         if let Some(c) = self.course.as_mut() {
@@ -144,6 +156,34 @@ mod tests {
             (2.0, 0.0),
             "a non-finite rate holds"
         );
+    }
+
+    #[test]
+    fn a_course_step_turns_the_frame_at_once_and_keeps_the_rate() {
+        // Flying north at 3 m/s, course north turning at 0.2 rad/s; the course steps
+        // +90 deg: the same NED velocity is now 3 m/s to the left of the course.
+        let mut k = Commander::new(CommandFrame::Course);
+        let e = Estimate {
+            r_rad_s: 0.0,
+            ..est(0.0, 3.0, 0.0)
+        };
+        k.estimate(e);
+        k.course.as_mut().unwrap().command(0.2);
+        k.step_course(std::f64::consts::FRAC_PI_2);
+        let seen = k.estimate(e);
+        assert!((seen.heading_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!(
+            seen.u_m_s.abs() < 1e-12 && (seen.v_m_s + 3.0).abs() < 1e-12,
+            "{seen:?}"
+        );
+        assert_eq!(seen.r_rad_s, 0.2, "the course rate goes on");
+        // Nothing to step in the body frame, or without an estimate yet.
+        let mut b = Commander::new(CommandFrame::Body);
+        b.step_course(1.0);
+        assert_eq!(b.estimate(e), e);
+        let mut fresh = Commander::new(CommandFrame::Course);
+        fresh.step_course(1.0);
+        assert_eq!(fresh.estimate(e).heading_rad, 0.0);
     }
 
     #[test]

@@ -110,13 +110,16 @@ pub struct CatalogTrim {
     pub r_cmd: f64,
 }
 
-/// One maneuver of a catalogue: id, meaning, start and end trim ids.
+/// One maneuver of a catalogue: id, meaning, start and end trim ids, and the course step
+/// at its start (course frame only, deg; 0 for the others: see
+/// [`crate::library::Maneuver::course_step_deg`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CatalogManeuver {
     pub id: u32,
     pub description: String,
     pub from: u32,
     pub to: u32,
+    pub course_step_deg: f64,
 }
 
 /// Which primitives a library is made of: the input of a characterization campaign.
@@ -132,6 +135,16 @@ pub struct Catalog {
 
 /// Forward speeds of the course-frame catalogue ([`Catalog::course`]), m/s.
 pub const COURSE_FORWARD_M_S: [f64; 7] = [0.5, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0];
+/// Course steps of the course catalogue, deg: at the start of a maneuver from hover, or
+/// from forward flight at the same speed ([`COURSE_STEP_SPEEDS_M_S`]), the course
+/// heading jumps by the step and the end trim is flown about it. ArduPilot's GUIDED
+/// velocity loop does not wait for the nose: a new velocity vector is reached at its
+/// acceleration limit, so a corner or a start towards a goal behind costs the velocity
+/// change alone, not a turn at a trim's rate (the coordinated turns stay for the arcs).
+pub const COURSE_STEPS_DEG: [f64; 7] = [45.0, -45.0, 90.0, -90.0, 135.0, -135.0, 180.0];
+/// The forward speeds the course steps are flown at, m/s (from hover: every step; at
+/// speed: the 45 and 90 deg ones).
+pub const COURSE_STEP_SPEEDS_M_S: [f64; 4] = [1.0, 2.0, 3.0, 5.0];
 /// Lateral acceleration of the course catalogue's coordinated turns, m/s^2: 80 % of
 /// ArduPilot's default WPNAV_ACCEL (2.5 m/s^2), the limit its GUIDED velocity input is
 /// shaped with, so a turn is flown as commanded rather than sliding outwards.
@@ -207,6 +220,7 @@ impl Catalog {
                     description: d.into(),
                     from,
                     to,
+                    course_step_deg: 0.0,
                 })
                 .collect(),
             frame: crate::frame::CommandFrame::Body,
@@ -334,8 +348,10 @@ impl Catalog {
     /// lateral acceleration A = [`COURSE_LATERAL_M_S2`]. Maneuvers: up and down the
     /// forward ladder one and two steps, hover to and from every speed, the hover-based
     /// ones, each turn from and to the straight trim of its speed, corners (from the next
-    /// speed up straight into each turn and out of it straight to the next speed up), and
-    /// the 1-3 m/s turns to hover.
+    /// speed up straight into each turn and out of it straight to the next speed up), the
+    /// 1-3 m/s turns to hover; then, numbered after them, the course steps
+    /// ([`COURSE_STEPS_DEG`]): hover to forward at 1-5 m/s with every step, and forward
+    /// at 1-5 m/s to the same speed with the 45 and 90 deg ones.
     pub fn course() -> Catalog {
         let mut c = Catalog {
             name: "course".into(),
@@ -410,22 +426,44 @@ impl Catalog {
                 c.link(t, hover);
             }
         }
+        for &u in &COURSE_STEP_SPEEDS_M_S {
+            let k = COURSE_FORWARD_M_S
+                .iter()
+                .position(|&x| x == u)
+                .expect("a course-step speed is on the forward ladder");
+            for &step in &COURSE_STEPS_DEG {
+                c.link_stepped(hover, forward[k], step);
+            }
+            for &step in COURSE_STEPS_DEG.iter().filter(|s| s.abs() <= 90.0) {
+                c.link_stepped(forward[k], forward[k], step);
+            }
+        }
         c
     }
 
     /// Appends the maneuver `from` -> `to` (trim ids), numbered after the last and named
     /// "FROM to TO" from the trims' descriptions.
     fn link(&mut self, from: u32, to: u32) {
+        self.link_stepped(from, to, 0.0);
+    }
+
+    /// As [`Catalog::link`], with the course stepping by `step_deg` at the start (named
+    /// "FROM to TO, course +STEP deg").
+    fn link_stepped(&mut self, from: u32, to: u32, step_deg: f64) {
         let name = |id: u32| {
             self.trim(id)
                 .map_or_else(|| format!("trim {id}"), |t| t.description.clone())
         };
-        let description = format!("{} to {}", name(from), name(to));
+        let mut description = format!("{} to {}", name(from), name(to));
+        if step_deg != 0.0 {
+            description += &format!(", course {step_deg:+} deg");
+        }
         self.maneuvers.push(CatalogManeuver {
             id: self.maneuvers.len() as u32 + 1,
             description,
             from,
             to,
+            course_step_deg: step_deg,
         });
     }
 
@@ -601,12 +639,32 @@ mod tests {
             );
         }
         for m in &c.maneuvers {
-            assert!(c.trim(m.from).is_some() && c.trim(m.to).is_some() && m.from != m.to);
+            assert!(c.trim(m.from).is_some() && c.trim(m.to).is_some());
+            assert!(m.from != m.to || m.course_step_deg != 0.0, "{m:?}");
         }
-        let mut links: Vec<(u32, u32)> = c.maneuvers.iter().map(|m| (m.from, m.to)).collect();
+        let mut links: Vec<(u32, u32, i64)> = c
+            .maneuvers
+            .iter()
+            .map(|m| (m.from, m.to, m.course_step_deg as i64))
+            .collect();
         links.sort();
         links.dedup();
         assert_eq!(links.len(), c.maneuvers.len(), "no maneuver twice");
+        // The course steps come after the rest (the earlier ids keep their meaning): from
+        // hover every step at 1-5 m/s, at speed the 45 and 90 deg ones.
+        let stepped: Vec<&CatalogManeuver> = c
+            .maneuvers
+            .iter()
+            .filter(|m| m.course_step_deg != 0.0)
+            .collect();
+        assert_eq!(stepped.len(), 4 * (7 + 4));
+        assert_eq!(
+            stepped[0].id as usize,
+            c.maneuvers.len() - stepped.len() + 1
+        );
+        assert!(stepped
+            .iter()
+            .any(|m| m.from == 1 && m.course_step_deg == 180.0));
     }
 
     #[test]

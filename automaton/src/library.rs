@@ -113,6 +113,17 @@ pub struct Maneuver {
     pub eps_dx: f64,
     pub eps_dy: f64,
     pub eps_dpsi_deg: f64,
+    /// Course frame only ([`CommandFrame::Course`]): the step the course heading makes
+    /// at the maneuver's start, deg, clockwise; the end trim is then flown about the new
+    /// course. `dpsi_deg` includes it. A vehicle whose velocity loop ignores the nose
+    /// (ArduPilot GUIDED) turns its velocity vector as fast as its acceleration limit
+    /// allows, not at a trim's turn rate. Absent (0) for every other maneuver.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub course_step_deg: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -210,10 +221,16 @@ impl Library {
             let to = *trim_pos
                 .get(&m.to)
                 .ok_or_else(|| field_err("to", format!("trim {} does not exist", m.to)))?;
-            if from == to {
+            if from == to && m.course_step_deg == 0.0 {
                 return Err(field_err(
                     "to",
-                    "a maneuver must change trim (from == to)".into(),
+                    "a maneuver must change trim or step the course (from == to)".into(),
+                ));
+            }
+            if m.course_step_deg != 0.0 && meta.command_frame != CommandFrame::Course {
+                return Err(field_err(
+                    "course_step_deg",
+                    "a course step needs meta.command_frame = \"course\"".into(),
                 ));
             }
             check_maneuver(m).map_err(|(field, reason)| field_err(field, reason))?;
@@ -372,6 +389,12 @@ impl Library {
             ] {
                 h.update(x.to_le_bytes());
             }
+            // Only where present, so the libraries without course steps keep their hash
+            // (and their cached tables).
+            if m.course_step_deg != 0.0 {
+                h.update(b"course-step");
+                h.update(m.course_step_deg.to_le_bytes());
+            }
         }
         h.finalize().into()
     }
@@ -392,6 +415,7 @@ impl Library {
             m.dpsi_deg = -m.dpsi_deg;
             m.eps_dy = -m.eps_dy;
             m.eps_dpsi_deg = -m.eps_dpsi_deg;
+            m.course_step_deg = -m.course_step_deg;
         }
         lib.meta.name = format!("{}-mirrored", lib.meta.name);
         lib
@@ -463,6 +487,7 @@ fn check_maneuver(m: &Maneuver) -> Result<(), (&'static str, String)> {
     for (f, x) in [("dpsi_deg", m.dpsi_deg), ("eps_dpsi_deg", m.eps_dpsi_deg)] {
         finite_in(f, x, MAX_HEADING_CHANGE_DEG)?;
     }
+    finite_in("course_step_deg", m.course_step_deg, 180.0)?;
     Ok(())
 }
 

@@ -276,6 +276,7 @@ pub fn maneuver_row(
         eps_dx: round(dev[1], 3),
         eps_dy: round(dev[2], 3),
         eps_dpsi_deg: round(dev[3].to_degrees(), 2),
+        course_step_deg: cm.course_step_deg,
     }
 }
 
@@ -367,6 +368,7 @@ mod tests {
             description: "to 10 m/s".into(),
             from: 1,
             to: 2,
+            course_step_deg: 0.0,
         };
         let end = trim(10.0, 0.0);
         let row = maneuver_row(

@@ -170,3 +170,41 @@ fn missing_file_is_an_io_error_naming_it() {
         "{e}"
     );
 }
+
+/// A third maneuver, 2 -> 2 with a course step of `step` deg.
+fn with_course_step(text: &str, step: &str) -> String {
+    format!(
+        "{text}\n[[maneuver]]\nid = 3\nfrom = 2\nto = 2\nduration = 1.0\ndx = 1.0\ndy = 1.0\n\
+         dpsi_deg = 90.0\neps_duration = 0.2\neps_dx = 0.1\neps_dy = 0.1\neps_dpsi_deg = 0.0\n\
+         course_step_deg = {step}\n"
+    )
+}
+
+#[test]
+fn a_course_step_needs_the_course_frame_and_a_half_turn_at_most() {
+    let course = GOOD.replacen(
+        "complete = true",
+        "complete = true\ncommand_frame = \"course\"",
+        1,
+    );
+    let lib = Library::parse(&with_course_step(&course, "90.0"), Path::new("c.toml")).unwrap();
+    assert_eq!(lib.maneuvers[2].course_step_deg, 90.0);
+    // It keeps its step through the writer, and the step is part of the content.
+    let again = Library::parse(&lib.to_toml(), Path::new("again.toml")).unwrap();
+    assert_eq!(again.content_hash(), lib.content_hash());
+    let other = Library::parse(&with_course_step(&course, "45.0"), Path::new("c.toml")).unwrap();
+    assert_ne!(other.content_hash(), lib.content_hash());
+    assert_eq!(lib.mirrored().maneuvers[2].course_step_deg, -90.0);
+    check(
+        &with_course_step(GOOD, "90.0"),
+        &["maneuver 3", "`course_step_deg`", "command_frame"],
+    );
+    check(
+        &with_course_step(&course, "200.0"),
+        &["maneuver 3", "`course_step_deg`", "out of range"],
+    );
+    check(
+        &with_course_step(&course, "0.0"),
+        &["maneuver 3", "`to`", "from == to"],
+    );
+}

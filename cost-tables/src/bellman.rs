@@ -66,7 +66,7 @@ use automaton::{Library, PolicySpec};
 use rayon::prelude::*;
 
 /// Most maneuvers that may leave one trim (stack arrays in the inner loop).
-pub const MAX_MANEUVERS_PER_TRIM: usize = 32;
+pub const MAX_MANEUVERS_PER_TRIM: usize = 64;
 /// Most perturbation points of one trim (7 for the `axes` expectation).
 const MAX_TRIM_POINTS: usize = 8;
 /// Policy evaluations after each full sweep, at most (fewer once they stop changing J).

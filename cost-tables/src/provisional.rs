@@ -126,6 +126,7 @@ fn maneuver_row(id: u32, description: &str, from: &Trim, to: &Trim) -> Maneuver 
         eps_dx: round3(eps[0]),
         eps_dy: round3(eps[1]),
         eps_dpsi_deg: round3(eps[2].to_degrees()),
+        course_step_deg: 0.0,
     }
 }
 

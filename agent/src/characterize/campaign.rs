@@ -10,7 +10,7 @@ use anyhow::{Context, Result};
 use automaton::catalog::Catalog;
 use automaton::frame::CommandFrame;
 use automaton::library::{Library, Meta};
-use automaton::steady::{maneuver_row, trim_row, Band, Rules};
+use automaton::steady::{maneuver_row, trim_row, Band};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::time::Duration;
@@ -90,7 +90,7 @@ impl Campaign<'_> {
                 }
                 self.bar
                     .set_message(format!("trim {} ({}) run {}", t.id, t.description, run + 1));
-                let start = start_point(t, t, opts.settle_s, opts.window_s, &opts.safety_box)
+                let start = start_point(t, t, 0.0, opts.settle_s, opts.window_s, &opts.safety_box)
                     .expect("checked before take-off");
                 let blocks = match fl.trim_run(t, start, opts).await? {
                     Ok(b) => b,
@@ -127,7 +127,8 @@ impl Campaign<'_> {
         fl: &mut Flyer<'_>,
         trims: &[automaton::library::Trim],
     ) -> Result<Option<Halt>> {
-        let (opts, catalog, rules) = (self.opts, self.catalog, Rules::default());
+        let (opts, catalog) = (self.opts, self.catalog);
+        let rules = opts.rules();
         let trim_of = |id: u32| {
             catalog
                 .trim(id)
@@ -151,9 +152,17 @@ impl Campaign<'_> {
                 }
                 let what = format!("maneuver {} ({}) run {}", m.id, m.description, run + 1);
                 self.bar.set_message(what);
-                let start = start_point(a, b, opts.settle_s, MANEUVER_PATH_S, &opts.safety_box)
-                    .expect("checked before take-off");
-                let result = match fl.maneuver_run(a, b, band, start, opts).await? {
+                let step_rad = m.course_step_deg.to_radians();
+                let start = start_point(
+                    a,
+                    b,
+                    step_rad,
+                    opts.settle_s,
+                    MANEUVER_PATH_S,
+                    &opts.safety_box,
+                )
+                .expect("checked before take-off");
+                let result = match fl.maneuver_run(a, b, step_rad, band, start, opts).await? {
                     Ok(r) => r,
                     Err(h) => return Ok(Some(h)),
                 };
@@ -265,12 +274,12 @@ async fn library_meta(
     extra.insert("runs".into(), toml::Value::Integer(opts.runs as i64));
     extra.insert(
         "rules".into(),
-        s(
+        s(format!(
             "automaton::steady: trims from 1-s block means, maneuvers from command steps until \
-           the centred 1-s average stays in the end trim's band for 1 s; from telemetry \
-           (LOCAL_POSITION_NED, ATTITUDE)"
-                .into(),
-        ),
+             the centred 1-s average stays in the end trim's band (at least +/-{} m/s) for 1 s; \
+             from telemetry (LOCAL_POSITION_NED, ATTITUDE)",
+            opts.band_uv_m_s
+        )),
     );
     let identity = crate::identity::read(link, Duration::from_secs(5)).await;
     extra.insert("identity".into(), identity.to_toml());

@@ -10,7 +10,7 @@ use crate::supervisor::{Action, Event, LinkRules, Verdict};
 use anyhow::{bail, Result};
 use automaton::catalog::CatalogTrim;
 use automaton::frame::wrap_pi;
-use automaton::steady::{Band, BlockMeans, Rules, Settle};
+use automaton::steady::{Band, BlockMeans, Settle};
 
 /// The flight-side state of a campaign.
 pub(super) struct Flyer<'a> {
@@ -267,12 +267,14 @@ impl Flyer<'_> {
     }
 
     /// One maneuver run: from a hover at `start`, `settle_s` in trim `a`, then the step to
-    /// `b` until the samples settle in `band` ([`Settle`]): (T_p, dx, dy, dpsi), or None
-    /// after `max_maneuver_s`.
+    /// `b` (the course stepping by `step_rad` first) until the samples settle in `band`
+    /// ([`Settle`]): (T_p, dx, dy, dpsi), or None after `max_maneuver_s`.
+    #[allow(clippy::too_many_arguments)]
     pub(super) async fn maneuver_run(
         &mut self,
         a: &CatalogTrim,
         b: &CatalogTrim,
+        step_rad: f64,
         band: Band,
         start: (f64, f64),
         opts: &CharacterizeOptions,
@@ -284,13 +286,20 @@ impl Flyer<'_> {
             Ok(e) => e,
             Err(h) => return Ok(Err(h)),
         };
-        // The step: the end trim's set-point answers the sample e0.
+        // The step: the end trim's set-point answers the sample e0, about the course
+        // stepped by the maneuver's course step (if any), which its dpsi includes.
+        let psi0 = self.heading;
+        if step_rad != 0.0 {
+            self.commander.step_course(step_rad);
+            self.heading += step_rad;
+            self.last_yaw = self.last_yaw.map(|y| wrap_pi(y + step_rad));
+        }
         self.velocity(b, &e0).await?;
-        let (psi0, t0) = (self.heading, e0.t_s);
+        let t0 = e0.t_s;
         let (s0, c0) = psi0.sin_cos();
         let dt = self.dt_s(1.0 / opts.rate_hz);
         let n_max = (opts.max_maneuver_s / dt).round() as usize;
-        let mut settle = Settle::new(band, dt, &Rules::default(), n_max + 400);
+        let mut settle = Settle::new(band, dt, &opts.rules(), n_max + 400);
         let mut poses: Vec<[f64; 4]> = Vec::with_capacity(n_max + 400);
         loop {
             let e = match self.next().await {

@@ -32,6 +32,7 @@ use anyhow::{bail, Context, Result};
 use automaton::catalog::{Catalog, CatalogManeuver, CatalogTrim};
 use automaton::frame::CommandFrame;
 use automaton::library::Library;
+use automaton::steady::Rules;
 use flyer::{Flyer, Halt};
 use journal::{journal_path, read_journal};
 use mavlink::dialects::ardupilotmega::MavCmd;
@@ -64,11 +65,23 @@ pub struct CharacterizeOptions {
     pub settle_s: f64,
     pub window_s: f64,
     pub max_maneuver_s: f64,
+    /// The settling band's smallest half-width for u and v, m/s (`Rules::tol_uv_m_s`).
+    pub band_uv_m_s: f64,
     pub system_id: u8,
     pub component_id: u8,
     pub ready_timeout: Duration,
     /// MAVLink 2 signing (the bundled simulator gets the same key).
     pub signing: Option<crate::link::SigningArg>,
+}
+
+impl CharacterizeOptions {
+    /// The steady-state rules of this campaign: the defaults with its band.
+    pub fn rules(&self) -> Rules {
+        Rules {
+            tol_uv_m_s: self.band_uv_m_s,
+            ..Rules::default()
+        }
+    }
 }
 
 /// What a campaign did (`--json`).
@@ -134,6 +147,7 @@ fn resolve_catalog(name: &str, only: &[u32]) -> Result<Catalog> {
                         description: m.description.clone(),
                         from: m.from,
                         to: m.to,
+                        course_step_deg: m.course_step_deg,
                     })
                     .collect(),
                 frame: lib.meta.command_frame,
@@ -286,13 +300,22 @@ fn check_fits(catalog: &Catalog, opts: &CharacterizeOptions) -> Result<()> {
     };
     let mut misfits = Vec::new();
     for t in &catalog.trims {
-        if let Err(why) = start_point(t, t, opts.settle_s, opts.window_s, &opts.safety_box) {
+        if let Err(why) = start_point(t, t, 0.0, opts.settle_s, opts.window_s, &opts.safety_box) {
             misfits.push(format!("trim {} ({}): {why}", t.id, t.description));
         }
     }
     for m in &catalog.maneuvers {
         let (a, b) = (trim_of(m.from), trim_of(m.to));
-        if let Err(why) = start_point(a, b, opts.settle_s, MANEUVER_PATH_S, &opts.safety_box) {
+        let step_rad = m.course_step_deg.to_radians();
+        let fits = start_point(
+            a,
+            b,
+            step_rad,
+            opts.settle_s,
+            MANEUVER_PATH_S,
+            &opts.safety_box,
+        );
+        if let Err(why) = fits {
             misfits.push(format!("maneuver {} ({}): {why}", m.id, m.description));
         }
     }

@@ -71,15 +71,26 @@ impl SafetyBox {
 }
 
 /// The nominal path of a run from the origin heading north: the start command for
-/// `settle_s`, then the end command for `rest_s`; returns its bounding box
-/// (north min, north max, east min, east max).
-fn path_bounds(a: &CatalogTrim, b: &CatalogTrim, settle_s: f64, rest_s: f64) -> [f64; 4] {
+/// `settle_s`, then (the course stepping by `step_rad`) the end command for `rest_s`;
+/// returns its bounding box (north min, north max, east min, east max).
+fn path_bounds(
+    a: &CatalogTrim,
+    b: &CatalogTrim,
+    step_rad: f64,
+    settle_s: f64,
+    rest_s: f64,
+) -> [f64; 4] {
     let dt = 0.05;
     let (mut n, mut e, mut psi) = (0.0f64, 0.0f64, 0.0f64);
     let mut bb = [0.0f64; 4];
     let mut t = 0.0;
+    let mut stepped = false;
     while t < settle_s + rest_s {
         let c = if t < settle_s { a } else { b };
+        if t >= settle_s && !stepped {
+            psi += step_rad;
+            stepped = true;
+        }
         let (s, co) = psi.sin_cos();
         n += (co * c.u_cmd - s * c.v_cmd) * dt;
         e += (s * c.u_cmd + co * c.v_cmd) * dt;
@@ -95,11 +106,12 @@ fn path_bounds(a: &CatalogTrim, b: &CatalogTrim, settle_s: f64, rest_s: f64) -> 
 pub(super) fn start_point(
     a: &CatalogTrim,
     b: &CatalogTrim,
+    step_rad: f64,
     settle_s: f64,
     rest_s: f64,
     bx: &SafetyBox,
 ) -> Result<(f64, f64), String> {
-    let bb = path_bounds(a, b, settle_s, rest_s);
+    let bb = path_bounds(a, b, step_rad, settle_s, rest_s);
     let (len_n, len_e) = (bb[1] - bb[0], bb[3] - bb[2]);
     if len_n > 2.0 * (bx.north_m - BOX_MARGIN_M) || len_e > 2.0 * (bx.east_m - BOX_MARGIN_M) {
         return Err(format!(
@@ -149,13 +161,13 @@ mod tests {
     fn a_run_starts_so_that_its_path_is_centred_and_too_long_a_run_is_refused() {
         let b: SafetyBox = "60,60,5,30".parse().unwrap();
         // 3 m/s for 18 s: 54 m north, centred on home.
-        let (n, e) = start_point(&trim(3.0, 0.0), &trim(3.0, 0.0), 8.0, 10.0, &b).unwrap();
+        let (n, e) = start_point(&trim(3.0, 0.0), &trim(3.0, 0.0), 0.0, 8.0, 10.0, &b).unwrap();
         assert!((n + 27.0).abs() < 0.3 && e.abs() < 1e-9, "{n} {e}");
         // 10 m/s for 18 s: 180 m does not fit 120 m less the margins.
-        let why = start_point(&trim(10.0, 0.0), &trim(10.0, 0.0), 8.0, 10.0, &b).unwrap_err();
+        let why = start_point(&trim(10.0, 0.0), &trim(10.0, 0.0), 0.0, 8.0, 10.0, &b).unwrap_err();
         assert!(why.contains("180 m north"), "{why}");
         // A turn circles: 3 m/s at 1.2 rad/s stays within a 5 m circle.
-        let (n, e) = start_point(&trim(3.0, 1.2), &trim(3.0, 1.2), 8.0, 10.0, &b).unwrap();
+        let (n, e) = start_point(&trim(3.0, 1.2), &trim(3.0, 1.2), 0.0, 8.0, 10.0, &b).unwrap();
         assert!(n.abs() < 5.0 && e.abs() < 5.0, "{n} {e}");
     }
 }

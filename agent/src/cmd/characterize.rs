@@ -62,6 +62,14 @@ pub struct CharacterizeArgs {
     /// Longest maneuver before a run counts as not settling, s.
     #[arg(long, default_value_t = 25.0)]
     pub max_maneuver: f64,
+    /// Smallest half-width of a maneuver's settling band for u and v, m/s: a maneuver
+    /// ends once (u, v) stay within this (or the end trim's own deviation, if larger) of
+    /// the end trim's mean. 0.1 is the X-Cell's velocity control system
+    /// (xcell-model.md 2.2); an autopilot whose velocity loop rings after a yaw swing
+    /// (ArduPilot trad-heli GUIDED, about +/-0.25 m/s for 5 s) needs more, or every
+    /// maneuver lasts as long as the ringing.
+    #[arg(long, default_value_t = 0.1, value_name = "M_S")]
+    pub band_uv: f64,
     #[arg(long, default_value_t = 1)]
     pub sysid: u8,
     #[arg(long, default_value_t = 191)]
@@ -98,6 +106,9 @@ impl CharacterizeArgs {
                 bail!("{name} must be at least 1 s");
             }
         }
+        if !(self.band_uv.is_finite() && (0.01..=2.0).contains(&self.band_uv)) {
+            bail!("--band-uv must be within 0.01..2 m/s");
+        }
         Ok(agent::characterize::CharacterizeOptions {
             connect: self.connect,
             out: self.out,
@@ -113,6 +124,7 @@ impl CharacterizeArgs {
             settle_s: self.settle,
             window_s: self.window,
             max_maneuver_s: self.max_maneuver,
+            band_uv_m_s: self.band_uv,
             system_id: self.sysid,
             component_id: self.compid,
             ready_timeout: super::ready_timeout(self.ready_timeout)?,

@@ -303,6 +303,7 @@ impl<'f> Control<'f> {
                     return Ok(true);
                 }
             }
+            Action::CourseStep(step_rad) => self.commander.step_course(step_rad),
             Action::Position(target) => {
                 self.commander.hold_course();
                 let sent = link.position_target(target).await;

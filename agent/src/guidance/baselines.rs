@@ -88,6 +88,7 @@ impl<'a> Guidance<'a> {
             time_to_go_s: remaining_s,
             reached: None,
             position_target: None,
+            course_step_rad: 0.0,
         }
     }
 
@@ -124,6 +125,7 @@ impl<'a> Guidance<'a> {
             time_to_go_s: eta,
             reached: None,
             position_target: None,
+            course_step_rad: 0.0,
         }
     }
 }

@@ -58,6 +58,7 @@ impl Guidance<'_> {
                 time_to_go_s: 0.0,
                 reached: None,
                 position_target: None,
+                course_step_rad: 0.0,
             };
         }
         self.phase = Phase::Coast;

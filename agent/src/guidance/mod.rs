@@ -232,6 +232,7 @@ impl<'a> Guidance<'a> {
             time_to_go_s,
             reached: None,
             position_target: None,
+            course_step_rad: 0.0,
         }
     }
 
@@ -280,6 +281,7 @@ impl<'a> Guidance<'a> {
             distance_m: d,
             time_to_go_s: f64::NAN,
             reached: None,
+            course_step_rad: 0.0,
             position_target: Some(PositionTarget {
                 north_m: leg.north_m,
                 east_m: leg.east_m,
@@ -418,7 +420,10 @@ impl<'a> Guidance<'a> {
             until_s,
             after_s: (best.time_to_go_s - duration).max(0.0),
         };
-        self.maneuver_output(p, until_s, d, best.time_to_go_s)
+        Output {
+            course_step_rad: self.lib.maneuvers[p].course_step_deg.to_radians(),
+            ..self.maneuver_output(p, until_s, d, best.time_to_go_s)
+        }
     }
 
     /// After the last leg: hover at its altitude.
@@ -437,6 +442,7 @@ impl<'a> Guidance<'a> {
             time_to_go_s: 0.0,
             reached: None,
             position_target: None,
+            course_step_rad: 0.0,
         }
     }
 
@@ -467,9 +473,12 @@ impl<'a> Guidance<'a> {
             time_to_go_s,
             reached: None,
             position_target: None,
+            course_step_rad: 0.0,
         }
     }
 }
 
+#[cfg(test)]
+mod course_step_tests;
 #[cfg(test)]
 mod tests;

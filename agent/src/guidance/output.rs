@@ -108,4 +108,8 @@ pub struct Output {
     /// (which then holds the in-process stand-in's velocity, for vehicles that take
     /// velocity only).
     pub position_target: Option<PositionTarget>,
+    /// Set on the step a maneuver with a course step starts (course frame, rad,
+    /// clockwise; `Maneuver::course_step_deg`): the command frame's course steps by it
+    /// before `setpoint` goes out. 0 on every other step.
+    pub course_step_rad: f64,
 }

@@ -57,6 +57,9 @@ pub enum Action {
         vz_m_s: f64,
         r_rad_s: f64,
     },
+    /// The command frame's course steps by this angle, rad, clockwise, before the
+    /// velocity that follows (a maneuver with a course step starts).
+    CourseStep(f64),
     /// GUIDED position set-point (local NED from home, altitude up, heading held): the
     /// capture fallback hands the waypoint to the autopilot's position controller.
     Position(crate::guidance::PositionTarget),
@@ -213,6 +216,9 @@ impl<'a> Supervisor<'a> {
             Some(target) => out.push(Action::Position(target)),
             None => {
                 let sp = o.setpoint;
+                if o.course_step_rad != 0.0 {
+                    out.push(Action::CourseStep(o.course_step_rad));
+                }
                 out.push(Action::Velocity {
                     u_m_s: sp.u_m_s,
                     v_m_s: sp.v_m_s,
