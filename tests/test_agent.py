@@ -383,6 +383,17 @@ def test_missions_scenario_passes_through_every_waypoint(tmp_path):
     assert "| robust faster than pursuit |" in (tmp_path / "missions.md").read_text()
 
 
+def test_eval_refuses_a_course_frame_library_it_cannot_fly():
+    """ma-eval's in-process X-Cell takes body-frame commands: the ArduPilot library (course
+    frame, course steps) is refused with the reason, not flown as something it is not."""
+    proc = subprocess.run([str(binary("ma-agent")), "eval", "--scenario", "missions", "--seeds", "1",
+                           "--library", str(ROOT / "cost-tables" / "library" / "ardupilot-heli.toml")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0
+    assert "course frame" in proc.stderr and "ardupilot-heli" in proc.stderr, proc.stderr
+    assert "panicked" not in proc.stderr
+
+
 def test_do_change_speed_limits_the_legs_it_runs_on(tmp_path):
     """Issue 25: `missions/speed-changes.waypoints` sets 2 m/s after its first waypoint
     (DO_CHANGE_SPEED, ground speed) and the default speed back (-2) before the last. The

@@ -85,21 +85,25 @@ def test_the_agent_takes_off_from_the_ground_and_flies_a_mission_file_on_ardupil
 def test_a_mission_uploaded_by_a_ground_station_is_flown_from_the_vehicle_on_ardupilot(sitl):
     """A pymavlink ground station uploads the mission on SERIAL0; the agent downloads it
     (`--from-vehicle`) on SERIAL1 and flies it; the ground station sees the progress in
-    MISSION_CURRENT."""
+    MISSION_CURRENT, and each waypoint's MISSION_ITEM_REACHED (as AUTO sends them), which
+    ArduPilot forwards from the agent's link."""
     sitl.wait_ekf()
     items = ardupilot.wpl_items(MISSIONS / "survey.waypoints")
     assert sitl.upload(items) == M.MAV_MISSION_ACCEPTED
     proc = agent(sitl, "--from-vehicle")
-    seqs = set()
+    seqs, reached = set(), []
     deadline = time.time() + 600
     while proc.poll() is None and time.time() < deadline:
-        mc = sitl.m.recv_match(type="MISSION_CURRENT", blocking=True, timeout=0.5)
-        if mc is not None:
-            seqs.add(mc.seq)
+        msg = sitl.m.recv_match(type=["MISSION_CURRENT", "MISSION_ITEM_REACHED"], blocking=True, timeout=0.5)
+        if msg is not None and msg.get_type() == "MISSION_CURRENT":
+            seqs.add(msg.seq)
+        elif msg is not None:
+            reached.append(msg.seq)
     summary, err = finish(proc)
-    n = sum(1 for it in items[1:] if it["command"] == M.MAV_CMD_NAV_WAYPOINT)
-    assert_flown(summary, err, n)
+    wps = [k for k, it in enumerate(items) if k > 0 and it["command"] == M.MAV_CMD_NAV_WAYPOINT]
+    assert_flown(summary, err, len(wps))
     assert len(seqs) >= 2, f"MISSION_CURRENT never moved: {seqs}"
+    assert reached == wps, f"MISSION_ITEM_REACHED {reached}, waypoints at {wps}"
 
 
 def test_leaving_guided_pauses_the_agent_and_guided_resumes_it_on_ardupilot(sitl):

@@ -89,6 +89,18 @@ fn run(e: Eval) -> Result<()> {
         library.as_deref(),
         cost_tables::defaults::Builtin::Paper,
     )?;
+    if !lib.meta.command_frame.is_body() {
+        // The in-process X-Cell takes body-frame commands; a course-frame library (its
+        // trims about a course heading, its course steps) would be flown as something
+        // it is not.
+        anyhow::bail!(
+            "library `{}` is characterized in the {} frame; ma-eval flies the bundled X-Cell \
+             in the body frame: evaluate it on its vehicle (`ma-agent fly --connect`, \
+             tests/bench_ardupilot.py for ArduPilot)",
+            lib.meta.name,
+            lib.meta.command_frame
+        );
+    }
     // What the MAVLink sample's `ma-agent fly` subprocesses are told to fly.
     let library_path = library
         .clone()

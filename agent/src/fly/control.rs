@@ -315,6 +315,9 @@ impl<'f> Control<'f> {
             Action::Say(line) => eprintln!("ma-agent: {line}"),
             Action::Reached(r) => {
                 self.journal.record(r.index + 1)?;
+                if let Some(&seq) = self.leg_seqs.and_then(|s| s.get(r.index)) {
+                    link.mission_item_reached(seq).await?;
+                }
                 let lap = self.lap_of(r.index);
                 let text = if self.laps.last().is_some_and(|&l| l > 1) {
                     format!("ma-agent: waypoint {} reached (lap {lap})", r.index + 1)

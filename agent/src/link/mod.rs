@@ -298,6 +298,16 @@ impl Link {
         .await
     }
 
+    /// MISSION_ITEM_REACHED for the vehicle's mission item `seq`, as AUTO sends it when a
+    /// waypoint is reached (ground stations mark the item; the autopilot forwards it to
+    /// its other links: our component is on the vehicle's system).
+    pub async fn mission_item_reached(&self, seq: u16) -> Result<()> {
+        self.send(&MavMessage::MISSION_ITEM_REACHED(
+            MISSION_ITEM_REACHED_DATA { seq },
+        ))
+        .await
+    }
+
     pub async fn statustext(&self, text: &str) -> Result<()> {
         self.send(&MavMessage::STATUSTEXT(STATUSTEXT_DATA {
             severity: MavSeverity::MAV_SEVERITY_INFO,
