@@ -550,6 +550,9 @@ impl Catalog {
         c
     }
 
+    /// The names [`Catalog::by_name`] knows.
+    pub const NAMES: [&'static str; 4] = ["paper", "envelope", "envelope-corners", "course"];
+
     /// A catalogue by name: `paper`, `envelope`, `envelope-corners` (candidates) or `course`.
     pub fn by_name(name: &str) -> Option<Catalog> {
         match name {
@@ -619,6 +622,7 @@ mod tests {
     fn the_course_catalogue_turns_within_its_lateral_acceleration() {
         let c = Catalog::course();
         assert_eq!(Catalog::by_name("course"), Some(c.clone()));
+        assert!(Catalog::NAMES.iter().all(|n| Catalog::by_name(n).is_some()));
         let max_u = c.trims.iter().map(|t| t.u_cmd).fold(0.0, f64::max);
         assert_eq!(max_u, 10.0);
         for t in c.trims.iter().filter(|t| t.u_cmd >= 1.0 && t.r_cmd != 0.0) {

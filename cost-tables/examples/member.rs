@@ -11,10 +11,8 @@ fn main() -> anyhow::Result<()> {
     let lib_arg = args.first().map_or("envelope", String::as_str);
     let next_m: f64 = args.get(1).map_or(Ok(20.0), |s| s.parse())?;
     let turn_deg: f64 = args.get(2).map_or(Ok(90.0), |s| s.parse())?;
-    let lib = cost_tables::defaults::load_library(
-        Some(std::path::Path::new(lib_arg)),
-        cost_tables::defaults::Builtin::Envelope,
-    )?;
+    let lib_arg: cost_tables::defaults::LibraryArg = lib_arg.parse().map_err(anyhow::Error::msg)?;
+    let lib = lib_arg.load()?;
     let grid = cost_tables::defaults::default_grid(&lib, 0.5);
     let (spec, settings) = (PolicySpec::robust(), SolverSettings::default());
     let hover = cost_tables::cache::load_or_solve(&lib, grid, spec, settings, || {

@@ -41,12 +41,19 @@ pub enum Builtin {
     Paper,
     /// The full envelope up to 10 m/s (`xcell-envelope.toml`).
     Envelope,
-    /// The full envelope catalogue characterized on ArduPilot's trad-heli SITL over
-    /// MAVLink (`ardupilot-heli.toml`, `ma-agent characterize --connect`).
+    /// The course catalogue (with course steps) characterized on ArduPilot's trad-heli
+    /// SITL over MAVLink (`ardupilot-heli.toml`, `ma-agent characterize --connect`).
     ArduPilotHeli,
 }
 
 impl Builtin {
+    pub const ALL: [Builtin; 3] = [Builtin::Paper, Builtin::Envelope, Builtin::ArduPilotHeli];
+
+    /// The built-in library of this name.
+    pub fn by_name(name: &str) -> Option<Builtin> {
+        Builtin::ALL.into_iter().find(|b| b.name() == name)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Builtin::Paper => "paper",
@@ -73,18 +80,60 @@ impl Builtin {
     }
 }
 
-/// The library a command line names: `paper` or `envelope` (built in), else a file; none:
-/// `default`.
+/// A `--library` argument: a built-in library by name ([`Builtin::by_name`]), else a
+/// library file that exists. Parsed when the command line is, so that a typo is refused
+/// with the names it could have meant before anything starts.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LibraryArg {
+    Builtin(Builtin),
+    File(PathBuf),
+}
+
+impl std::str::FromStr for LibraryArg {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if let Some(b) = Builtin::by_name(s) {
+            return Ok(LibraryArg::Builtin(b));
+        }
+        let p = PathBuf::from(s);
+        if p.is_file() {
+            return Ok(LibraryArg::File(p));
+        }
+        let names: Vec<&str> = Builtin::ALL.iter().map(|b| b.name()).collect();
+        Err(format!(
+            "`{s}` is neither a built-in library ({}) nor a library file",
+            names.join(", ")
+        ))
+    }
+}
+
+impl std::fmt::Display for LibraryArg {
+    /// As it was given: the built-in name or the file's path.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LibraryArg::Builtin(b) => f.write_str(b.name()),
+            LibraryArg::File(p) => write!(f, "{}", p.display()),
+        }
+    }
+}
+
+impl LibraryArg {
+    pub fn load(&self) -> Result<Library, automaton::library::LibraryError> {
+        match self {
+            LibraryArg::Builtin(b) => b.load(),
+            LibraryArg::File(p) => Library::load(p),
+        }
+    }
+}
+
+/// The library a command line names; none: `default`.
 pub fn load_library(
-    arg: Option<&Path>,
+    arg: Option<&LibraryArg>,
     default: Builtin,
 ) -> Result<Library, automaton::library::LibraryError> {
     match arg {
         None => default.load(),
-        Some(p) if p == Path::new(Builtin::Paper.name()) => Builtin::Paper.load(),
-        Some(p) if p == Path::new(Builtin::Envelope.name()) => Builtin::Envelope.load(),
-        Some(p) if p == Path::new(Builtin::ArduPilotHeli.name()) => Builtin::ArduPilotHeli.load(),
-        Some(p) => Library::load(p),
+        Some(a) => a.load(),
     }
 }
 

@@ -57,9 +57,10 @@ enum Command {
         queries: usize,
         #[arg(long)]
         json: bool,
-        /// Library: `paper` (default), `envelope` (built in) or a TOML file.
+        /// Library: `paper` (default), `envelope`, `ardupilot-heli` (built in) or a TOML
+        /// file.
         #[arg(long)]
-        library: Option<PathBuf>,
+        library: Option<defaults::LibraryArg>,
     },
 }
 
@@ -84,9 +85,10 @@ enum RiskArg {
 #[derive(Args, Clone)]
 struct SpecArgs {
     /// Primitive library: `paper` (default: the built-in paper library,
-    /// cost-tables/library/xcell.toml), `envelope` (built-in, up to 10 m/s) or a TOML file.
+    /// cost-tables/library/xcell.toml), `envelope` (built-in, up to 10 m/s),
+    /// `ardupilot-heli` (built-in) or a TOML file.
     #[arg(long)]
-    library: Option<PathBuf>,
+    library: Option<defaults::LibraryArg>,
     #[arg(long, value_enum, default_value = "robust")]
     policy: PolicyArg,
     /// Robust expectation: `paper` (Eq. 15, joint extremes) or `axes` (per-component sigma points).
@@ -183,7 +185,7 @@ fn parse_numbers(s: &str, n: usize, what: &str) -> Result<Vec<f64>> {
 impl SpecArgs {
     fn library(&self) -> Result<Library> {
         Ok(defaults::load_library(
-            self.library.as_deref(),
+            self.library.as_ref(),
             defaults::Builtin::Paper,
         )?)
     }
@@ -291,7 +293,7 @@ fn main() -> std::process::ExitCode {
             queries,
             json,
             library,
-        } => cmd_bench(queries, json, library.as_deref()),
+        } => cmd_bench(queries, json, library.as_ref()),
     };
     match r {
         Ok(()) => std::process::ExitCode::SUCCESS,

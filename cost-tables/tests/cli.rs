@@ -138,6 +138,10 @@ fn errors_are_clear_and_nonzero() {
             ],
             "/nonexistent.toml",
         ),
+        (
+            &["build", "--library", "envelop", "--out", "/tmp/x.mat"],
+            "`envelop` is neither a built-in library (paper, envelope, ardupilot-heli) nor a library file",
+        ),
         (&["build", "--dd", "0", "--out", "/tmp/x.mat"], "--dd 0"),
         (
             &[

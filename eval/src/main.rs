@@ -32,9 +32,9 @@ struct Eval {
     #[arg(long, default_value_t = 10.0)]
     mavlink_speedup: f64,
     /// Primitive library: `paper` (default, built in), `envelope` or a library file; the
-    /// scenarios need a forward trim at 3 m/s.
+    /// scenarios need a forward trim at 3 m/s (and the body frame).
     #[arg(long)]
-    library: Option<PathBuf>,
+    library: Option<cost_tables::defaults::LibraryArg>,
     /// Missions scenario: also fly `robust-pass`, robust with a pass-through table per
     /// intermediate waypoint (each mission's own, solved in memory: slow).
     #[arg(long)]
@@ -86,7 +86,7 @@ fn run(e: Eval) -> Result<()> {
         anyhow::bail!("--mavlink flies seeds of the paper scenario: use --scenario paper or all");
     }
     let lib = cost_tables::defaults::load_library(
-        library.as_deref(),
+        library.as_ref(),
         cost_tables::defaults::Builtin::Paper,
     )?;
     if !lib.meta.command_frame.is_body() {
@@ -102,9 +102,10 @@ fn run(e: Eval) -> Result<()> {
         );
     }
     // What the MAVLink sample's `ma-agent fly` subprocesses are told to fly.
-    let library_path = library
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(cost_tables::defaults::Builtin::Paper.name()));
+    let library_path = PathBuf::from(library.as_ref().map_or_else(
+        || cost_tables::defaults::Builtin::Paper.name().to_string(),
+        |l| l.to_string(),
+    ));
     let load =
         |spec: automaton::PolicySpec, grid: automaton::GridSpec| -> Result<automaton::Policy> {
             let settings = automaton::SolverSettings::default();

@@ -15,7 +15,7 @@ pub struct CharacterizeArgs {
     /// Which primitives: `paper`, `envelope`, `course` (for a course-frame vehicle such
     /// as ArduPilot's GUIDED) or a library file (its trims' commands and its maneuvers'
     /// links).
-    #[arg(long, default_value = "paper")]
+    #[arg(long, default_value = "paper", value_parser = catalog_arg)]
     pub catalog: String,
     /// The command frame the primitives are flown and measured in: `body` (body
     /// velocity and yaw rate) or `course` (NED velocity about a course heading the
@@ -154,4 +154,18 @@ pub fn run(args: CharacterizeArgs) -> Result<()> {
         std::process::exit(2);
     }
     Ok(())
+}
+
+/// `--catalog`: a catalogue name or a library file that exists, checked when the command
+/// line is parsed (a typo is refused with the names it could have meant).
+fn catalog_arg(s: &str) -> Result<String, String> {
+    use automaton::catalog::Catalog;
+    if Catalog::NAMES.contains(&s) || std::path::Path::new(s).is_file() {
+        Ok(s.to_string())
+    } else {
+        Err(format!(
+            "`{s}` is neither a catalogue ({}) nor a library file",
+            Catalog::NAMES.join(", ")
+        ))
+    }
 }

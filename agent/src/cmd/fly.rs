@@ -24,11 +24,13 @@ pub struct FlyArgs {
     /// first use).
     #[arg(long)]
     pub table: Option<PathBuf>,
-    /// Primitive library: `envelope` (default: the built-in full-envelope library up to
-    /// 10 m/s, cost-tables/library/xcell-envelope.toml), `paper` (the paper's 3 m/s
-    /// library, cost-tables/library/xcell.toml) or a library file.
+    /// Primitive library: `envelope` (the built-in full-envelope library up to 10 m/s,
+    /// cost-tables/library/xcell-envelope.toml), `paper` (the paper's 3 m/s library,
+    /// cost-tables/library/xcell.toml), `ardupilot-heli` (characterized on ArduPilot's
+    /// trad-heli SITL) or a library file. Default: the built-in library characterized on
+    /// the vehicle met, else `envelope`.
     #[arg(long)]
-    pub library: Option<PathBuf>,
+    pub library: Option<cost_tables::defaults::LibraryArg>,
     /// robust (Eq. 15), nominal (Eq. 7), wpnav (ArduPilot-like waypoint navigation:
     /// WPNAV_SPEED 10 m/s, WPNAV_ACCEL 2.5 m/s^2, corners at WPNAV_RADIUS 2 m) or pursuit
     /// (the conventional baseline: turn to the goal, fly at it, stop).

@@ -58,7 +58,7 @@ pub struct FlyOptions {
     pub policy: FlyPolicy,
     pub table: Option<PathBuf>,
     /// The primitive library (`paper`, `envelope` or a file); None: the built-in envelope.
-    pub library: Option<PathBuf>,
+    pub library: Option<cost_tables::defaults::LibraryArg>,
     pub radius_m: f64,
     pub speedup: Option<f64>,
     pub max_range_m: f64,

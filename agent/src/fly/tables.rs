@@ -9,12 +9,11 @@ use crate::link::Link;
 use anyhow::{Context, Result};
 use automaton::{Library, Policy, SolverSettings};
 use missions::Mission;
-use std::path::PathBuf;
 use std::time::Duration;
 
 fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
     let lib = cost_tables::defaults::load_library(
-        opts.library.as_deref(),
+        opts.library.as_ref(),
         cost_tables::defaults::Builtin::Envelope,
     )?;
     let lib = match opts.max_speed_m_s {
@@ -119,19 +118,18 @@ pub(super) async fn choose_library(link: &Link, opts: &FlyOptions, url: &str) ->
     );
     match &opts.library {
         Some(given) => {
-            let recorded = cost_tables::defaults::load_library(Some(given), cost_tables::defaults::Builtin::Envelope)
+            let recorded = given
+                .load()
                 .ok()
                 .and_then(|l| crate::identity::Identity::of_library(&l));
             match recorded.map(|r| r.differences(&seen)) {
                 Some(d) if d.is_empty() => {}
                 Some(d) => eprintln!(
-                    "ma-agent: warning: library {} was characterized on another vehicle ({}); {how}",
-                    given.display(),
+                    "ma-agent: warning: library {given} was characterized on another vehicle ({}); {how}",
                     d.join(", ")
                 ),
                 None => eprintln!(
-                    "ma-agent: library {} records no vehicle identity: it cannot be checked against this one",
-                    given.display()
+                    "ma-agent: library {given} records no vehicle identity: it cannot be checked against this one"
                 ),
             }
         }
@@ -140,7 +138,7 @@ pub(super) async fn choose_library(link: &Link, opts: &FlyOptions, url: &str) ->
                 if b != cost_tables::defaults::Builtin::Envelope {
                     eprintln!("ma-agent: flying the built-in library `{}`, characterized on this vehicle", b.name());
                 }
-                o.library = Some(PathBuf::from(b.name()));
+                o.library = Some(cost_tables::defaults::LibraryArg::Builtin(b));
             }
             None => eprintln!(
                 "ma-agent: warning: no built-in library was characterized on this vehicle ({} {}, firmware {}): flying the bundled simulator's envelope library, whose predictions will be off; {how}",

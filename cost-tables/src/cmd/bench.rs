@@ -2,7 +2,11 @@
 
 use crate::*;
 
-pub(crate) fn cmd_bench(queries: usize, json_out: bool, library: Option<&Path>) -> Result<()> {
+pub(crate) fn cmd_bench(
+    queries: usize,
+    json_out: bool,
+    library: Option<&defaults::LibraryArg>,
+) -> Result<()> {
     let lib = defaults::load_library(library, defaults::Builtin::Paper)?;
     let spec = |p: PolicySpec| {
         (
