@@ -97,10 +97,7 @@ impl Commander {
     /// next estimate is seen about the new course.
     pub fn step_course(&mut self, step_rad: f64) {
         if let Some(c) = self.course.as_mut().filter(|_| step_rad.is_finite()) {
-            let psi = c.at(self.last_t_s);
-            let r = c.rate();
-            *c = CourseHeading::new(psi + step_rad, self.last_t_s);
-            c.command(r);
+            c.step(self.last_t_s, step_rad);
         }
     }
 

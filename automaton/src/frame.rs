@@ -135,6 +135,12 @@ impl CourseHeading {
         self.psi_rad
     }
 
+    /// The course steps by `step_rad` at vehicle time `t_s` (a maneuver with a course
+    /// step starts); the commanded rate goes on.
+    pub fn step(&mut self, t_s: f64, step_rad: f64) {
+        self.psi_rad = self.at(t_s) + step_rad;
+    }
+
     /// The commanded course rate from now on, rad/s.
     pub fn command(&mut self, r_rad_s: f64) {
         self.r_rad_s = if r_rad_s.is_finite() { r_rad_s } else { 0.0 };

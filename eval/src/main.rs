@@ -102,10 +102,14 @@ fn run(e: Eval) -> Result<()> {
         );
     }
     // What the MAVLink sample's `ma-agent fly` subprocesses are told to fly.
-    let library_path = PathBuf::from(library.as_ref().map_or_else(
-        || cost_tables::defaults::Builtin::Paper.name().to_string(),
-        |l| l.to_string(),
-    ));
+    let library_path = PathBuf::from(
+        library
+            .clone()
+            .unwrap_or(cost_tables::defaults::LibraryArg::Builtin(
+                cost_tables::defaults::Builtin::Paper,
+            ))
+            .to_string(),
+    );
     let load =
         |spec: automaton::PolicySpec, grid: automaton::GridSpec| -> Result<automaton::Policy> {
             let settings = automaton::SolverSettings::default();

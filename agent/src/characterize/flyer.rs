@@ -269,7 +269,6 @@ impl Flyer<'_> {
     /// One maneuver run: from a hover at `start`, `settle_s` in trim `a`, then the step to
     /// `b` (the course stepping by `step_rad` first) until the samples settle in `band`
     /// ([`Settle`]): (T_p, dx, dy, dpsi), or None after `max_maneuver_s`.
-    #[allow(clippy::too_many_arguments)]
     pub(super) async fn maneuver_run(
         &mut self,
         a: &CatalogTrim,

@@ -84,12 +84,11 @@ fn path_bounds(
     let (mut n, mut e, mut psi) = (0.0f64, 0.0f64, 0.0f64);
     let mut bb = [0.0f64; 4];
     let mut t = 0.0;
-    let mut stepped = false;
+    let mut step_pending = step_rad;
     while t < settle_s + rest_s {
         let c = if t < settle_s { a } else { b };
-        if t >= settle_s && !stepped {
-            psi += step_rad;
-            stepped = true;
+        if t >= settle_s {
+            psi += std::mem::take(&mut step_pending);
         }
         let (s, co) = psi.sin_cos();
         n += (co * c.u_cmd - s * c.v_cmd) * dt;
