@@ -49,12 +49,18 @@ def test_over_the_link_agrees_with_the_in_process_library_and_resumes_after_sigi
     ours = tomllib.loads(out.read_text())
     assert ours["meta"]["generator"] == "ma-agent characterize" and ours["meta"]["runs"] == RUNS
     assert ours["meta"]["link"].startswith("tcp:127.0.0.1:") and ours["meta"]["date"].startswith("20")
-    # The same vehicle characterized in-process (true state, 100 runs, cost-tables/library/
-    # xcell.toml): trims within 0.05 m/s; maneuvers within 0.35 s or 20 % of T, and
-    # 0.4 m or 20 % of dx (telemetry at about 40 Hz with the vehicle's estimator lag, 2 runs
-    # of one simulator seed against 100 runs of spread parameters and winds; over the link at
-    # speed-up 5, where a set-point 10 ms late on the wall clock is 0.05 s of vehicle time; at 20,
-    # on a loaded 2-core machine, hover-to-forward came out 0.68 s and 0.69 m off).
+    agrees_with_the_in_process_library(ours)
+    report = out.with_suffix(".md").read_text()
+    assert "characterized over MAVLink" in report and "| 3 | hover to forward" in report
+
+
+def agrees_with_the_in_process_library(ours):
+    """The same vehicle characterized in-process (true state, 100 runs, cost-tables/library/
+    xcell.toml): trims within 0.05 m/s; maneuvers within 0.35 s or 20 % of T, and 0.4 m or
+    20 % of dx (telemetry at about 40 Hz with the vehicle's estimator lag, 2 runs of one
+    simulator seed against 100 runs of spread parameters and winds; over the link at speed-up
+    5, where a set-point 10 ms late on the wall clock is 0.05 s of vehicle time; at 20, on a
+    loaded 2-core machine, hover-to-forward came out 0.68 s and 0.69 m off)."""
     ref = tomllib.loads((ROOT / "cost-tables" / "library" / "xcell.toml").read_text())
     rt = {t["id"]: t for t in ref["trim"]}
     rm = {m["id"]: m for m in ref["maneuver"]}
@@ -67,8 +73,22 @@ def test_over_the_link_agrees_with_the_in_process_library_and_resumes_after_sigi
         r = rm[m["id"]]
         assert abs(m["duration"] - r["duration"]) <= max(0.35, 0.2 * r["duration"]), (m, r)
         assert abs(m["dx"] - r["dx"]) <= max(0.4, 0.2 * abs(r["dx"])), (m, r)
-    report = out.with_suffix(".md").read_text()
-    assert "characterized over MAVLink" in report and "| 3 | hover to forward" in report
+
+
+def test_chained_runs_agree_with_the_in_process_library_with_few_repositionings(tmp_path):
+    """`--chain`: each maneuver steps from the trim the last one settled in; the library
+    agrees with the in-process one as the repositioned protocol's does, and the vehicle
+    repositions a few times instead of before every run."""
+    out = tmp_path / "chained.toml"
+    proc = subprocess.run(characterize(out, "--chain", "--settle", "4", "--window", "5"),
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert summary["complete"] and summary["runs_flown"] == (3 + 6) * RUNS, summary
+    assert summary["repositions"] <= 3, summary
+    ours = tomllib.loads(out.read_text())
+    assert ours["meta"]["protocol"].startswith("chained"), ours["meta"]
+    agrees_with_the_in_process_library(ours)
 
 
 def test_a_box_too_small_is_refused_before_take_off(tmp_path):

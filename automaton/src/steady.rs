@@ -6,7 +6,10 @@
 //! Samples are (u, v, r): forward and right velocity in the heading frame at the step, m/s,
 //! and the turn rate, rad/s, taken every `dt_s` seconds.
 //! - A trim is measured by 1-s block means ([`BlockMeans`]); its maximal deviation is the
-//!   largest distance of a block from the mean over all runs ([`mean_and_max_dev`]).
+//!   largest distance of a block from the mean over all runs ([`mean_and_max_dev`]). The
+//!   blocks of a run are steady ([`Rules::steady`]) when no two differ by more than twice
+//!   the band's smallest half-width in u or v: a campaign over a link flies on until they
+//!   are (a trim entered from another may take longer than the settling time to reach).
 //! - A maneuver has settled ([`Settle`]) from the first sample after the command step from
 //!   which the centred 1-s average of (u, v, r) stays for `hold_s` within the end trim's
 //!   [`Band`] (its mean plus or minus max(tolerance, its maximal deviation)), and where
@@ -44,6 +47,22 @@ impl Default for Rules {
             tol_uv_m_s: 0.1,
             tol_r_rad_s: 0.02,
         }
+    }
+}
+
+impl Rules {
+    /// Whether a trim run's block means are steady: the spread of u and of v over them
+    /// (max - min) at most twice `tol_uv_m_s`, and of r at most twice `tol_r_rad_s`.
+    pub fn steady(&self, blocks: &[[f64; 3]]) -> bool {
+        let tol = [self.tol_uv_m_s, self.tol_uv_m_s, self.tol_r_rad_s];
+        (0..3).all(|k| {
+            let (lo, hi) = blocks
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), b| {
+                    (l.min(b[k]), h.max(b[k]))
+                });
+            blocks.is_empty() || hi - lo <= 2.0 * tol[k]
+        })
     }
 }
 
@@ -289,6 +308,31 @@ mod tests {
             mean: [3.0, 0.0, 0.0],
             half: [0.1, 0.1, 0.02],
         }
+    }
+
+    #[test]
+    fn block_means_still_converging_are_not_steady() {
+        let rules = Rules {
+            tol_uv_m_s: 0.3,
+            ..Rules::default()
+        };
+        // The blocks of ArduPilot's right turn at 3 m/s entered from a left turn, 4 s on.
+        let late = [
+            [-0.06, -1.38, 0.66],
+            [1.53, -0.71, 0.66],
+            [2.71, -1.16, 0.66],
+        ];
+        assert!(!rules.steady(&late));
+        assert!(rules.steady(&late[2..]));
+        let settled = [
+            [2.87, -1.26, 0.66],
+            [2.93, -0.99, 0.66],
+            [3.11, -0.98, 0.66],
+        ];
+        assert!(rules.steady(&settled));
+        // At the X-Cell's 0.1 m/s, 0.3 m/s of spread is not steady.
+        assert!(!Rules::default().steady(&settled));
+        assert!(rules.steady(&[]));
     }
 
     #[test]

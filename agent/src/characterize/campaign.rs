@@ -1,13 +1,14 @@
 //! The campaign: the runs measured so far (from the journal and this session), flying the
 //! rest, and the library written from them.
 
+use super::chain::{choose, trim_fits, Pose, Start, Todo};
 use super::flyer::{Flyer, Halt};
 use super::journal::Entry;
 use super::report::{report_markdown, today_utc};
 use super::safety::{start_point, MANEUVER_PATH_S};
 use super::{CharacterizeOptions, CharacterizeSummary};
 use anyhow::{Context, Result};
-use automaton::catalog::Catalog;
+use automaton::catalog::{Catalog, CatalogManeuver, CatalogTrim};
 use automaton::frame::CommandFrame;
 use automaton::library::{Library, Meta};
 use automaton::steady::{maneuver_row, trim_row, Band};
@@ -59,9 +60,11 @@ pub(super) struct Campaign<'c> {
     pub(super) journal: &'c mut std::fs::File,
     pub(super) summary: &'c mut CharacterizeSummary,
     pub(super) bar: &'c indicatif::ProgressBar,
+    /// The trim the vehicle is settled in (a chained run may step from it).
+    pub(super) settled_in: Option<u32>,
 }
 
-impl Campaign<'_> {
+impl<'c> Campaign<'c> {
     /// Flies the runs; returns why it stopped early (None: every run flown) and the trims'
     /// rows once every trim is measured (the maneuvers end in their end trim's band).
     pub(super) async fn fly(
@@ -75,34 +78,55 @@ impl Campaign<'_> {
         Ok((self.fly_maneuvers(fl, &trims).await?, trims))
     }
 
-    /// Every trim run not yet done, each written to the journal as it ends.
+    /// Every trim run not yet done, each written to the journal as it ends. Chained, the
+    /// first that fits from here is flown from here; else the first, repositioned for.
     async fn fly_trims(&mut self, fl: &mut Flyer<'_>) -> Result<Option<Halt>> {
         let opts = self.opts;
+        let mut todo: Vec<(&CatalogTrim, usize)> = Vec::new();
         for t in &self.catalog.trims {
-            for run in 0..opts.runs {
-                if self
-                    .runs
-                    .trims
-                    .get(&t.id)
-                    .is_some_and(|r| r.contains_key(&run))
-                {
-                    continue;
+            let done = self.runs.trims.get(&t.id);
+            let left = (0..opts.runs).filter(|r| done.is_none_or(|d| !d.contains_key(r)));
+            todo.extend(left.map(|r| (t, r)));
+        }
+        while !todo.is_empty() {
+            let pose = fl.last_e.as_ref().map(Pose::of);
+            let secs = opts.settle_s + opts.window_s;
+            let here = opts.chain.then(|| {
+                let mut fit = todo.iter();
+                fit.position(|(t, _)| trim_fits(&opts.safety_box, pose, t, secs))
+            });
+            let (t, run) = todo.remove(here.flatten().unwrap_or(0));
+            self.bar
+                .set_message(format!("trim {} ({}) run {}", t.id, t.description, run + 1));
+            let start = match here.flatten() {
+                Some(_) => None,
+                None => Some(
+                    start_point(t, t, 0.0, opts.settle_s, opts.window_s, &opts.safety_box)
+                        .expect("checked before take-off"),
+                ),
+            };
+            let blocks = match fl.trim_run(t, start, opts).await? {
+                Ok((b, true)) => b,
+                Ok((b, false)) => {
+                    self.summary.trims_not_steady += 1;
+                    eprintln!(
+                        "ma-agent: trim {} run {}: its block means were still not steady \
+                         after {} s more (or at the box's edge); kept",
+                        t.id,
+                        run + 1,
+                        opts.max_maneuver_s
+                    );
+                    b
                 }
-                self.bar
-                    .set_message(format!("trim {} ({}) run {}", t.id, t.description, run + 1));
-                let start = start_point(t, t, 0.0, opts.settle_s, opts.window_s, &opts.safety_box)
-                    .expect("checked before take-off");
-                let blocks = match fl.trim_run(t, start, opts).await? {
-                    Ok(b) => b,
-                    Err(h) => return Ok(Some(h)),
-                };
-                self.record(&Entry::Trim {
-                    id: t.id,
-                    run,
-                    blocks: blocks.clone(),
-                })?;
-                self.runs.trims.entry(t.id).or_default().insert(run, blocks);
-            }
+                Err(h) => return Ok(Some(h)),
+            };
+            self.record(&Entry::Trim {
+                id: t.id,
+                run,
+                blocks: blocks.clone(),
+            })?;
+            self.runs.trims.entry(t.id).or_default().insert(run, blocks);
+            self.settled_in = Some(t.id);
         }
         Ok(None)
     }
@@ -121,7 +145,7 @@ impl Campaign<'_> {
     }
 
     /// Every maneuver run not yet done, each ending in its end trim's band (`trims`), each
-    /// written to the journal as it ends.
+    /// written to the journal as it ends; chained, in the order [`choose`] picks.
     async fn fly_maneuvers(
         &mut self,
         fl: &mut Flyer<'_>,
@@ -129,66 +153,92 @@ impl Campaign<'_> {
     ) -> Result<Option<Halt>> {
         let (opts, catalog) = (self.opts, self.catalog);
         let rules = opts.rules();
-        let trim_of = |id: u32| {
-            catalog
-                .trim(id)
-                .expect("catalogue maneuvers name its trims")
-        };
+        let mut todo: Vec<(&CatalogManeuver, usize)> = Vec::new();
         for m in &catalog.maneuvers {
-            let (a, b) = (trim_of(m.from), trim_of(m.to));
+            let done = self.runs.maneuvers.get(&m.id);
+            let left = (0..opts.runs).filter(|r| done.is_none_or(|d| !d.contains_key(r)));
+            todo.extend(left.map(|r| (m, r)));
+        }
+        while let Some((i, how)) = self.next_maneuver(&todo, fl) {
+            let (m, run) = todo.remove(i);
+            let (a, b) = (self.trim_of(m.from), self.trim_of(m.to));
             let end = trims
                 .iter()
                 .find(|t| t.id == m.to)
                 .expect("rows of every trim");
             let band = Band::of(end, &rules);
-            for run in 0..opts.runs {
-                if self
-                    .runs
-                    .maneuvers
-                    .get(&m.id)
-                    .is_some_and(|r| r.contains_key(&run))
-                {
-                    continue;
+            let what = format!("maneuver {} ({}) run {}", m.id, m.description, run + 1);
+            self.bar.set_message(what);
+            let step_rad = m.course_step_deg.to_radians();
+            let (start, hold_s) = match how {
+                Start::Chained => (None, opts.dwell_s),
+                Start::FromHere => (None, opts.settle_s),
+                Start::Reposition => {
+                    let (settle, path) = (opts.settle_s, MANEUVER_PATH_S);
+                    let at = start_point(a, b, step_rad, settle, path, &opts.safety_box);
+                    (Some(at.expect("checked before take-off")), opts.settle_s)
                 }
-                let what = format!("maneuver {} ({}) run {}", m.id, m.description, run + 1);
-                self.bar.set_message(what);
-                let step_rad = m.course_step_deg.to_radians();
-                let start = start_point(
-                    a,
-                    b,
-                    step_rad,
-                    opts.settle_s,
-                    MANEUVER_PATH_S,
-                    &opts.safety_box,
-                )
-                .expect("checked before take-off");
-                let result = match fl.maneuver_run(a, b, step_rad, band, start, opts).await? {
-                    Ok(r) => r,
-                    Err(h) => return Ok(Some(h)),
-                };
-                if result.is_none() {
-                    self.summary.runs_not_settled += 1;
-                    eprintln!(
-                        "ma-agent: maneuver {} run {}: did not settle in trim {} within {} s",
-                        m.id,
-                        run + 1,
-                        m.to,
-                        opts.max_maneuver_s
-                    );
-                }
-                self.record(&Entry::Maneuver {
-                    id: m.id,
-                    run,
-                    result,
-                })?;
-                self.runs
-                    .maneuvers
-                    .entry(m.id)
-                    .or_default()
-                    .insert(run, result);
+            };
+            let run_result = fl
+                .maneuver_run((a, b), step_rad, band, start, hold_s, opts)
+                .await?;
+            let result = match run_result {
+                Ok(r) => r,
+                Err(h) => return Ok(Some(h)),
+            };
+            self.settled_in = result.is_some().then_some(m.to);
+            if result.is_none() {
+                self.summary.runs_not_settled += 1;
+                eprintln!(
+                    "ma-agent: maneuver {} run {}: did not settle in trim {} within {} s",
+                    m.id,
+                    run + 1,
+                    m.to,
+                    opts.max_maneuver_s
+                );
             }
+            self.record(&Entry::Maneuver {
+                id: m.id,
+                run,
+                result,
+            })?;
+            self.runs
+                .maneuvers
+                .entry(m.id)
+                .or_default()
+                .insert(run, result);
         }
         Ok(None)
+    }
+
+    /// The catalogue's trim `id`.
+    fn trim_of(&self, id: u32) -> &'c CatalogTrim {
+        self.catalog
+            .trim(id)
+            .expect("catalogue maneuvers name its trims")
+    }
+
+    /// The next of the maneuver runs `todo` and how it starts: chained, as [`choose`] picks
+    /// from where the vehicle is; else the first, repositioned for.
+    fn next_maneuver(
+        &self,
+        todo: &[(&CatalogManeuver, usize)],
+        fl: &Flyer<'_>,
+    ) -> Option<(usize, Start)> {
+        if !self.opts.chain {
+            return (!todo.is_empty()).then_some((0, Start::Reposition));
+        }
+        let todos: Vec<Todo> = todo
+            .iter()
+            .map(|(m, _)| Todo {
+                from: self.trim_of(m.from),
+                to: self.trim_of(m.to),
+                step_rad: m.course_step_deg.to_radians(),
+            })
+            .collect();
+        let pose = fl.last_e.as_ref().map(Pose::of);
+        let times = (self.opts.dwell_s, self.opts.settle_s);
+        choose(&todos, self.settled_in, pose, &self.opts.safety_box, times)
     }
 
     /// A finished run: a journal line (flushed), counted and shown.
@@ -272,6 +322,20 @@ async fn library_meta(
     extra.insert("date".into(), s(today_utc()));
     extra.insert("link".into(), s(url.to_owned()));
     extra.insert("runs".into(), toml::Value::Integer(opts.runs as i64));
+    let protocol = if opts.chain {
+        format!(
+            "chained: a maneuver steps from the trim the last settled in after {} s where the \
+             box has room, else from its start trim flown {} s from where the vehicle is, else \
+             from a repositioned hover",
+            opts.dwell_s, opts.settle_s
+        )
+    } else {
+        format!(
+            "every run from a hover repositioned to centre its path, {} s in the start trim",
+            opts.settle_s
+        )
+    };
+    extra.insert("protocol".into(), s(protocol));
     extra.insert(
         "rules".into(),
         s(format!(

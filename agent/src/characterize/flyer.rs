@@ -1,6 +1,7 @@
 //! The flight side of a campaign: state samples with the safety rules, repositioning,
 //! and one trim or maneuver run.
 
+use super::chain::{trim_fits, Pose};
 use super::safety::SafetyBox;
 use super::CharacterizeOptions;
 use crate::fly::{estimate, GIVE_UP_LINK};
@@ -29,6 +30,10 @@ pub(super) struct Flyer<'a> {
     pub(super) commander: crate::frame::Commander,
     /// The link's rules, as in `fly`.
     pub(super) rules: LinkRules,
+    /// The last state sample in the command frame.
+    pub(super) last_e: Option<Estimate>,
+    /// Repositionings flown.
+    pub(super) repositions: usize,
 }
 
 /// Why a campaign stopped early.
@@ -76,6 +81,8 @@ impl<'a> Flyer<'a> {
             last_t: None,
             commander: crate::frame::Commander::new(frame),
             rules: LinkRules::default(),
+            last_e: None,
+            repositions: 0,
         }
     }
 
@@ -89,6 +96,7 @@ impl<'a> Flyer<'a> {
             None => e.heading_rad,
         };
         self.last_yaw = Some(e.heading_rad);
+        self.last_e = Some(e);
         Ok(e)
     }
 
@@ -182,6 +190,7 @@ impl<'a> Flyer<'a> {
         let mut since: Option<f64> = None;
         let mut started: Option<f64> = None;
         let mut last_sent = f64::NEG_INFINITY;
+        self.repositions += 1;
         loop {
             let e = match self.next_measured().await {
                 Ok(e) => e,
@@ -236,23 +245,31 @@ impl<'a> Flyer<'a> {
 }
 
 impl Flyer<'_> {
-    /// One trim run: from a hover at `start`, `settle_s` in the trim, then its 1-s block
-    /// means over `window_s`.
+    /// One trim run: from a hover at `start` (None: from here), `settle_s` in the trim,
+    /// then its 1-s block means over `window_s`; while those are not steady
+    /// ([`automaton::steady::Rules::steady`]) the window slides on by a block, for at most
+    /// `max_maneuver_s` more and while the box has room. The window's blocks, and whether
+    /// they were steady.
     pub(super) async fn trim_run(
         &mut self,
         t: &CatalogTrim,
-        start: (f64, f64),
+        start: Option<(f64, f64)>,
         opts: &CharacterizeOptions,
-    ) -> Result<Result<Vec<[f64; 3]>, Halt>> {
-        if let Err(h) = self.reposition(start.0, start.1).await? {
-            return Ok(Err(h));
+    ) -> Result<Result<(Vec<[f64; 3]>, bool), Halt>> {
+        if let Some((n, e)) = start {
+            if let Err(h) = self.reposition(n, e).await? {
+                return Ok(Err(h));
+            }
         }
         let e = match self.hold(t, opts.settle_s).await? {
             Ok(e) => e,
             Err(h) => return Ok(Err(h)),
         };
+        let rules = opts.rules();
         let mut means = BlockMeans::new(self.dt_s(1.0 / opts.rate_hz));
-        let t_end = e.t_s + opts.window_s;
+        let mut t_end = e.t_s + opts.window_s;
+        let give_up = t_end + opts.max_maneuver_s;
+        let mut window = None;
         loop {
             let e = match self.next().await {
                 Ok(e) => e,
@@ -260,28 +277,38 @@ impl Flyer<'_> {
             };
             self.velocity(t, &e).await?;
             if e.t_s > t_end {
-                return Ok(Ok(means.blocks().to_vec()));
+                let blocks = means.blocks();
+                let n = *window.get_or_insert(blocks.len());
+                let last = &blocks[blocks.len() - n..];
+                let steady = rules.steady(last);
+                let room = trim_fits(&self.bx, Some(Pose::of(&e)), t, 1.0);
+                if steady || e.t_s > give_up || !room {
+                    return Ok(Ok((last.to_vec(), steady)));
+                }
+                t_end += 1.0;
             }
             means.push(sample(&e));
         }
     }
 
-    /// One maneuver run: from a hover at `start`, `settle_s` in trim `a`, then the step to
-    /// `b` (the course stepping by `step_rad` first) until the samples settle in `band`
-    /// ([`Settle`]): (T_p, dx, dy, dpsi), or None after `max_maneuver_s`.
+    /// One maneuver run: from a hover at `start` (None: from here), `hold_s` in trim `a`,
+    /// then the step to `b` (the course stepping by `step_rad` first) until the samples
+    /// settle in `band` ([`Settle`]): (T_p, dx, dy, dpsi), or None after `max_maneuver_s`.
     pub(super) async fn maneuver_run(
         &mut self,
-        a: &CatalogTrim,
-        b: &CatalogTrim,
+        (a, b): (&CatalogTrim, &CatalogTrim),
         step_rad: f64,
         band: Band,
-        start: (f64, f64),
+        start: Option<(f64, f64)>,
+        hold_s: f64,
         opts: &CharacterizeOptions,
     ) -> Result<Result<Option<[f64; 4]>, Halt>> {
-        if let Err(h) = self.reposition(start.0, start.1).await? {
-            return Ok(Err(h));
+        if let Some((n, e)) = start {
+            if let Err(h) = self.reposition(n, e).await? {
+                return Ok(Err(h));
+            }
         }
-        let e0 = match self.hold(a, opts.settle_s).await? {
+        let e0 = match self.hold(a, hold_s).await? {
             Ok(e) => e,
             Err(h) => return Ok(Err(h)),
         };

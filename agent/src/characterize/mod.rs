@@ -18,6 +18,7 @@
 //! without flying finished runs again.
 
 mod campaign;
+mod chain;
 use campaign::{write_library, Campaign, Runs};
 mod flyer;
 mod journal;
@@ -67,6 +68,11 @@ pub struct CharacterizeOptions {
     pub max_maneuver_s: f64,
     /// The settling band's smallest half-width for u and v, m/s (`Rules::tol_uv_m_s`).
     pub band_uv_m_s: f64,
+    /// Chained runs (see `chain`): a maneuver steps from the trim the last one settled in
+    /// where the box has room, instead of from a repositioned hover.
+    pub chain: bool,
+    /// Chained, the flight in the settled start trim before the step, s.
+    pub dwell_s: f64,
     pub system_id: u8,
     pub component_id: u8,
     pub ready_timeout: Duration,
@@ -95,6 +101,10 @@ pub struct CharacterizeSummary {
     pub runs_flown: usize,
     pub runs_resumed: usize,
     pub runs_not_settled: usize,
+    /// Trim runs whose block means were still not steady when the window had to end.
+    pub trims_not_steady: usize,
+    /// Repositionings to a run's start point (every run's, unchained).
+    pub repositions: usize,
     pub vehicle_time_s: f64,
     pub wall_time_s: f64,
     /// Mean interval between state samples, s (the rules' sample time).
@@ -113,6 +123,8 @@ impl CharacterizeSummary {
             runs_flown: 0,
             runs_resumed,
             runs_not_settled: 0,
+            trims_not_steady: 0,
+            repositions: 0,
             vehicle_time_s: 0.0,
             wall_time_s: 0.0,
             sample_interval_s: 1.0 / opts.rate_hz,
@@ -187,14 +199,7 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
             journal.display()
         );
     }
-    // Appended to on --resume, else started anew.
-    let mut jfile = std::fs::OpenOptions::new()
-        .create(true)
-        .write(true)
-        .append(opts.resume)
-        .truncate(!opts.resume)
-        .open(&journal)
-        .with_context(|| format!("opening {}", journal.display()))?;
+    let mut jfile = open_journal(&journal, opts.resume)?;
     let mut summary = CharacterizeSummary::starting(journal.clone(), runs_resumed, &opts);
 
     let (_sim, link, url) = take_off(&opts, &catalog).await?;
@@ -209,12 +214,14 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
         journal: &mut jfile,
         summary: &mut summary,
         bar: &bar,
+        settled_in: None,
     };
     let (halt, trims) = campaign.fly(&mut fl).await?;
     let runs = campaign.runs;
     bar.finish_and_clear();
     summary.vehicle_time_s = fl.last_t.map_or(0.0, |t| t - t_first);
     summary.sample_interval_s = fl.dt_s(1.0 / opts.rate_hz);
+    summary.repositions = fl.repositions;
     summary.wall_time_s = wall.elapsed().as_secs_f64();
     if !matches!(halt, Some(Halt::ModeChanged(_))) {
         let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
@@ -247,6 +254,17 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
     link.shutdown();
     done?;
     Ok(summary)
+}
+
+/// The journal, appended to on `--resume`, else started anew.
+fn open_journal(path: &std::path::Path, resume: bool) -> Result<std::fs::File> {
+    std::fs::OpenOptions::new()
+        .create(true)
+        .write(true)
+        .append(resume)
+        .truncate(!resume)
+        .open(path)
+        .with_context(|| format!("opening {}", path.display()))
 }
 
 /// The campaign's progress bar: `done` of `total` runs, with an ETA.

@@ -70,6 +70,15 @@ pub struct CharacterizeArgs {
     /// maneuver lasts as long as the ringing.
     #[arg(long, default_value_t = 0.1, value_name = "M_S")]
     pub band_uv: f64,
+    /// Chain the runs: each maneuver steps from the trim the last one settled in (after
+    /// `--dwell` in it) where the box has room for it and for braking, else flies its start
+    /// trim for `--settle` from where the vehicle is, and repositions only when neither fits.
+    /// Without it every run starts from a hover repositioned to centre its path on home.
+    #[arg(long)]
+    pub chain: bool,
+    /// Chained, the flight in the settled start trim before the step, s.
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    pub dwell: f64,
     #[arg(long, default_value_t = 1)]
     pub sysid: u8,
     #[arg(long, default_value_t = 191)]
@@ -106,6 +115,9 @@ impl CharacterizeArgs {
                 bail!("{name} must be at least 1 s");
             }
         }
+        if !(self.dwell.is_finite() && (0.0..=60.0).contains(&self.dwell)) {
+            bail!("--dwell must be within 0..60 s");
+        }
         if !(self.band_uv.is_finite() && (0.01..=2.0).contains(&self.band_uv)) {
             bail!("--band-uv must be within 0.01..2 m/s");
         }
@@ -125,6 +137,8 @@ impl CharacterizeArgs {
             window_s: self.window,
             max_maneuver_s: self.max_maneuver,
             band_uv_m_s: self.band_uv,
+            chain: self.chain,
+            dwell_s: self.dwell,
             system_id: self.sysid,
             component_id: self.compid,
             ready_timeout: super::ready_timeout(self.ready_timeout)?,
