@@ -76,7 +76,9 @@ pub struct Guidance<'a> {
     trim: Option<usize>,
     phase: Phase,
     dt_s: f64,
-    leg_start: Option<(f64, f64)>,
+    /// The active leg's start: vehicle time, the table's time-to-go then, and the
+    /// pass-through table that value came from (None: the policy's own).
+    leg_start: Option<(f64, f64, Option<&'a Policy>)>,
     guard: RoundTripGuard,
     /// Deciding for the next waypoint while passing through the active one (see
     /// [`Guidance::aim_through`]).
@@ -320,7 +322,8 @@ impl<'a> Guidance<'a> {
         let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
         let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
         let ttg_now = policy.time_to_go(d, b, q);
-        let (t0, predicted) = *self.leg_start.get_or_insert((est.t_s, ttg_now));
+        let (t0, predicted, start_table) =
+            *self.leg_start.get_or_insert((est.t_s, ttg_now, pass_table));
 
         // Pass-through waypoint: reached on entering the radius, whatever the trim, also
         // between two estimates.
@@ -331,9 +334,10 @@ impl<'a> Guidance<'a> {
             && !self.reached_this_step
         {
             // A pass-through table's value includes the rest of the mission (its terminal
-            // cost): this leg's share is the start value less the terminal at entry.
-            let share = match pass_table {
-                Some(_) => predicted - ttg_now,
+            // cost): this leg's share is the start value less that same table's value at
+            // entry (the member may have changed since, by the approach, or arrived).
+            let share = match start_table {
+                Some(t) => predicted - t.time_to_go(d, b, q),
                 None => predicted,
             };
             return self.reach(est, d_path, t0, (share, predicted));

@@ -18,6 +18,14 @@ fn robust(lib: &Library) -> Policy {
     Policy::new(t, lib, 0.05).unwrap()
 }
 
+fn nominal(lib: &Library) -> Policy {
+    let grid = cost_tables::defaults::default_grid(lib, 0.5);
+    let spec = automaton::PolicySpec::nominal();
+    let settings = automaton::SolverSettings::default();
+    let t = cost_tables::cache::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
+    Policy::new(t, lib, 0.05).unwrap()
+}
+
 fn at(t_s: f64, north_m: f64, east_m: f64) -> Estimate {
     Estimate {
         t_s,
@@ -346,6 +354,49 @@ fn the_pass_through_table_is_chosen_by_the_approach_to_the_waypoint() {
     // Within APPROACH_FREEZE_M the choice stays, whatever the bearing.
     g.step(&at(0.1, 7.0, 0.0));
     assert_eq!(chosen(&g), (true, false), "kept near the waypoint");
+}
+
+/// A pass-through leg's predicted time is the share of the table it started with: that
+/// table's value at the start less its own value at the entry into the radius, even when
+/// the approach has changed the member since (the new member's value at entry made
+/// predictions of -2.6 s on ArduPilot's SITL).
+#[test]
+fn a_pass_through_prediction_is_the_share_of_the_table_it_started_with() {
+    let lib = lib();
+    let (right, straight) = (robust(&lib), nominal(&lib));
+    let leg = |north_m, east_m| Leg {
+        north_m,
+        east_m,
+        alt_m: 10.0,
+        radius_m: 1.0,
+        hold_s: 0.0,
+        pass_through: true,
+    };
+    let choices = vec![
+        vec![(0.0, &straight), (std::f64::consts::FRAC_PI_2, &right)],
+        Vec::new(),
+    ];
+    let legs = vec![leg(10.0, 0.0), leg(10.0, 10.0)];
+    let mut g = Guidance::new(&straight, &lib, legs, 0.05).with_pass_choices(choices);
+    let fast = |t_s, north_m, east_m| Estimate {
+        u_m_s: 2.0,
+        ..at(t_s, north_m, east_m)
+    };
+    // From home the right turn's member; from the west the straight one, kept near.
+    g.step(&fast(0.0, 0.0, 0.0));
+    let q = g.trim.unwrap();
+    g.step(&fast(0.05, 10.0, -20.0));
+    assert!(std::ptr::eq(g.pass_table().unwrap(), &straight));
+    let out = g.step(&fast(0.1, 9.5, 0.0));
+    let got = out.reached.expect("entered the radius").predicted_time_s;
+    assert_eq!(g.trim, Some(q), "no maneuver ended in 0.1 s");
+    let want = right.time_to_go(10.0, 0.0, q) - right.time_to_go(0.5, 0.0, q);
+    let with_new_member = right.time_to_go(10.0, 0.0, q) - straight.time_to_go(0.5, 0.0, q);
+    assert!((got - want).abs() < 1e-9, "{got} against {want}");
+    assert!(
+        (want - with_new_member).abs() > 0.01,
+        "{want} {with_new_member}"
+    );
 }
 
 #[test]
