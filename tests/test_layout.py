@@ -73,3 +73,10 @@ def test_only_the_link_touches_the_vehicle_state():
     outside = [str(p.relative_to(AGENT_SRC)) for p in sources()
                if "link" not in p.parts and re.search(r"\.state\.lock\(\)", p.read_text())]
     assert not outside, outside
+
+
+def test_the_agent_readme_says_what_is_in_under_150_lines():
+    """Issue 27: the README states the tool, its interface and today's figures; the history
+    of measurements lives in docs/results.md."""
+    lines = (ROOT / "agent" / "README.md").read_text().split("\n")
+    assert len(lines) - 1 < 150, f"agent/README.md has {len(lines) - 1} lines"

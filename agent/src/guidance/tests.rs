@@ -10,20 +10,19 @@ fn lib() -> Library {
     .unwrap()
 }
 
-fn robust(lib: &Library) -> Policy {
+fn policy(lib: &Library, spec: automaton::PolicySpec) -> Policy {
     let grid = cost_tables::defaults::default_grid(lib, 0.5);
-    let spec = automaton::PolicySpec::robust();
     let settings = automaton::SolverSettings::default();
     let t = cost_tables::cache::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
     Policy::new(t, lib, 0.05).unwrap()
 }
 
+fn robust(lib: &Library) -> Policy {
+    policy(lib, automaton::PolicySpec::robust())
+}
+
 fn nominal(lib: &Library) -> Policy {
-    let grid = cost_tables::defaults::default_grid(lib, 0.5);
-    let spec = automaton::PolicySpec::nominal();
-    let settings = automaton::SolverSettings::default();
-    let t = cost_tables::cache::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
-    Policy::new(t, lib, 0.05).unwrap()
+    policy(lib, automaton::PolicySpec::nominal())
 }
 
 fn at(t_s: f64, north_m: f64, east_m: f64) -> Estimate {
@@ -317,12 +316,9 @@ fn a_pass_through_waypoint_is_reached_when_the_path_between_two_estimates_crosse
     }
 }
 
-/// With choices by turn, a pass-through leg decides with the table of the turn the
-/// vehicle's approach makes at the waypoint, from where the vehicle is, and keeps it near.
-#[test]
-fn the_pass_through_table_is_chosen_by_the_approach_to_the_waypoint() {
-    let lib = lib();
-    let (straight, right) = (robust(&lib), robust(&lib));
+/// North to (10, 0), then east: a right turn of 90 deg on the mission's lines, both
+/// waypoints passed through.
+fn right_turn_legs() -> Vec<Leg> {
     let leg = |north_m, east_m| Leg {
         north_m,
         east_m,
@@ -331,12 +327,25 @@ fn the_pass_through_table_is_chosen_by_the_approach_to_the_waypoint() {
         hold_s: 0.0,
         pass_through: true,
     };
-    // North to (10, 0), then east: a right turn of 90 deg on the mission's lines.
-    let legs = vec![leg(10.0, 0.0), leg(10.0, 10.0)];
-    let choices = vec![
-        vec![(0.0, &straight), (std::f64::consts::FRAC_PI_2, &right)],
+    vec![leg(10.0, 0.0), leg(10.0, 10.0)]
+}
+
+/// The first leg's pass-through choices: `straight` on, or `right` by 90 deg.
+fn right_turn_choices<'a>(straight: &'a Policy, right: &'a Policy) -> Vec<Vec<(f64, &'a Policy)>> {
+    vec![
+        vec![(0.0, straight), (std::f64::consts::FRAC_PI_2, right)],
         Vec::new(),
-    ];
+    ]
+}
+
+/// With choices by turn, a pass-through leg decides with the table of the turn the
+/// vehicle's approach makes at the waypoint, from where the vehicle is, and keeps it near.
+#[test]
+fn the_pass_through_table_is_chosen_by_the_approach_to_the_waypoint() {
+    let lib = lib();
+    let (straight, right) = (robust(&lib), robust(&lib));
+    let legs = right_turn_legs();
+    let choices = right_turn_choices(&straight, &right);
     let chosen = |g: &Guidance| {
         let p = g.pass_table().unwrap();
         (std::ptr::eq(p, &straight), std::ptr::eq(p, &right))
@@ -364,19 +373,8 @@ fn the_pass_through_table_is_chosen_by_the_approach_to_the_waypoint() {
 fn a_pass_through_prediction_is_the_share_of_the_table_it_started_with() {
     let lib = lib();
     let (right, straight) = (robust(&lib), nominal(&lib));
-    let leg = |north_m, east_m| Leg {
-        north_m,
-        east_m,
-        alt_m: 10.0,
-        radius_m: 1.0,
-        hold_s: 0.0,
-        pass_through: true,
-    };
-    let choices = vec![
-        vec![(0.0, &straight), (std::f64::consts::FRAC_PI_2, &right)],
-        Vec::new(),
-    ];
-    let legs = vec![leg(10.0, 0.0), leg(10.0, 10.0)];
+    let choices = right_turn_choices(&straight, &right);
+    let legs = right_turn_legs();
     let mut g = Guidance::new(&straight, &lib, legs, 0.05).with_pass_choices(choices);
     let fast = |t_s, north_m, east_m| Estimate {
         u_m_s: 2.0,
