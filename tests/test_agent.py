@@ -2,6 +2,7 @@
 import json
 import math
 import os
+import re
 import socket
 import time
 import subprocess
@@ -421,3 +422,16 @@ def test_do_change_speed_limits_the_legs_it_runs_on(tmp_path):
     flown = max(math.hypot(float(c[u]), float(c[v])) for c in slow if float(c[t]) >= slow_from)
     assert commanded <= 2.0 + 1e-6 and flown <= 2.3, (commanded, flown)
     assert max(math.hypot(float(c[u]), float(c[v])) for c in fast) > 3.0
+
+
+def test_bench_measures_a_guidance_at_the_rate_asked_and_refuses_a_bad_rate():
+    """`ma-agent bench --rate`: the guidance it times is built for that control period (as
+    `fly --rate`), and the loopback stand-in's states are answered."""
+    bench = [str(binary("ma-agent")), "bench", "--samples", "50"]
+    proc = subprocess.run([*bench, "--rate", "50"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    answered = re.search(r"(\d+) answered, p50 (\d+) us", proc.stdout)
+    assert "guidance core step: p50" in proc.stdout and answered and int(answered[1]) > 0, proc.stdout
+    proc = subprocess.run([*bench, "--rate", "0"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1 and "--rate must be within 1..100 Hz" in proc.stderr, proc.stderr
+    assert "panicked" not in proc.stderr

@@ -32,7 +32,8 @@ fn frame(seq: u8, msg: &MavMessage) -> Vec<u8> {
     b
 }
 
-pub async fn run(samples: usize) -> Result<()> {
+/// The benchmark over `samples` steps of a guidance built for the control period `dt_s`.
+pub async fn run(samples: usize, dt_s: f64) -> Result<()> {
     let lib = cost_tables::defaults::Builtin::Paper.load()?;
     let grid = cost_tables::defaults::default_grid(&lib, 0.5);
     let spec = automaton::PolicySpec::robust();
@@ -40,7 +41,7 @@ pub async fn run(samples: usize) -> Result<()> {
     let table = cost_tables::cache::load_or_solve(&lib, grid, spec, settings, || {
         eprintln!("bench: building the robust table (first use)...")
     })?;
-    let policy = automaton::Policy::new(table, &lib, 0.05)?;
+    let policy = automaton::Policy::new(table, &lib, dt_s)?;
     let legs = vec![Leg {
         north_m: 5.1,
         east_m: 24.9,
@@ -50,7 +51,7 @@ pub async fn run(samples: usize) -> Result<()> {
         pass_through: false,
     }];
 
-    let mut core = core_step_us(&policy, &lib, &legs, samples);
+    let mut core = core_step_us(&policy, &lib, &legs, (samples, dt_s));
 
     // 2. Loopback latency.
     let latencies: Arc<Mutex<Vec<f64>>> = Arc::default();
@@ -62,7 +63,7 @@ pub async fn run(samples: usize) -> Result<()> {
         std::time::Duration::from_secs(15),
     )
     .await?;
-    let mut g = Guidance::new(&policy, &lib, legs, 0.05);
+    let mut g = Guidance::new(&policy, &lib, legs, dt_s);
     answer_states(&link, &mut g, samples).await?;
     link.shutdown();
     server.await??;
@@ -84,16 +85,16 @@ pub async fn run(samples: usize) -> Result<()> {
 }
 
 /// The guidance core's per-step cost, us, on `samples` estimates sweeping distance and
-/// bearing (each from a fresh core).
+/// bearing (each from a fresh core built for the period `dt_s`).
 fn core_step_us(
     policy: &automaton::Policy,
     lib: &automaton::Library,
     legs: &[Leg],
-    samples: usize,
+    (samples, dt_s): (usize, f64),
 ) -> Vec<f64> {
     let mut core = Vec::with_capacity(samples);
     for i in 0..samples {
-        let mut g = Guidance::new(policy, lib, legs.to_vec(), 0.05);
+        let mut g = Guidance::new(policy, lib, legs.to_vec(), dt_s);
         let a = i as f64 * 0.37;
         let est = Estimate {
             t_s: 0.0,

@@ -38,6 +38,9 @@ enum Command {
     Bench {
         #[arg(long, default_value_t = 1000)]
         samples: usize,
+        /// Control rate the guidance is built for, Hz (as `fly --rate`).
+        #[arg(long, default_value_t = 20.0)]
+        rate: f64,
     },
     /// Print what a vehicle reports about itself (HEARTBEAT, AUTOPILOT_VERSION, the
     /// parameters that shape its response) as the `[meta.identity]` table a library
@@ -107,7 +110,12 @@ fn real_main() -> Result<()> {
         Command::Eval { args } => run_eval(&args),
         Command::Identity { connect } => cmd::runtime()?.block_on(identity(&connect)),
         Command::Cache { action } => cache_command(&action),
-        Command::Bench { samples } => cmd::runtime()?.block_on(agent::bench::run(samples.max(10))),
+        Command::Bench { samples, rate } => {
+            if !(1.0..=100.0).contains(&rate) {
+                anyhow::bail!("--rate must be within 1..100 Hz");
+            }
+            cmd::runtime()?.block_on(agent::bench::run(samples.max(10), 1.0 / rate))
+        }
     }
 }
 

@@ -119,7 +119,11 @@ fn run(e: Eval) -> Result<()> {
                     spec.kind, grid.radius_m
                 )
             })?;
-            Ok(automaton::Policy::new(t, &lib, 0.05)?)
+            Ok(automaton::Policy::new(
+                t,
+                &lib,
+                ma_eval::scenarios::CONTROL_DT_S,
+            )?)
         };
     let grid = cost_tables::defaults::default_grid(&lib, 0.5);
     let (nominal, robust) = (

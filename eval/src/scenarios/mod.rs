@@ -72,7 +72,9 @@ pub struct OpenLoop {
 }
 
 const ALT_M: f64 = 20.0;
-pub(crate) const CONTROL_DT_S: f64 = 0.05;
+/// The control period every scenario flies (the agent's default `--rate` 20 Hz), s; the
+/// policies are built for it.
+pub const CONTROL_DT_S: f64 = 0.05;
 const MAX_FLIGHT_S: f64 = 120.0;
 
 /// A simulated vehicle at the start of a case, in trim `start_trim` of the library.
