@@ -51,7 +51,7 @@ pub async fn run(samples: usize, dt_s: f64) -> Result<()> {
         pass_through: false,
     }];
 
-    let mut core = core_step_us(&policy, &lib, &legs, (samples, dt_s));
+    let mut core = core_step_us(&policy, &lib, &legs, samples, dt_s);
 
     // 2. Loopback latency.
     let latencies: Arc<Mutex<Vec<f64>>> = Arc::default();
@@ -90,7 +90,8 @@ fn core_step_us(
     policy: &automaton::Policy,
     lib: &automaton::Library,
     legs: &[Leg],
-    (samples, dt_s): (usize, f64),
+    samples: usize,
+    dt_s: f64,
 ) -> Vec<f64> {
     let mut core = Vec::with_capacity(samples);
     for i in 0..samples {

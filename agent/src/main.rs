@@ -111,9 +111,7 @@ fn real_main() -> Result<()> {
         Command::Identity { connect } => cmd::runtime()?.block_on(identity(&connect)),
         Command::Cache { action } => cache_command(&action),
         Command::Bench { samples, rate } => {
-            if !(1.0..=100.0).contains(&rate) {
-                anyhow::bail!("--rate must be within 1..100 Hz");
-            }
+            cmd::check_rate(rate)?;
             cmd::runtime()?.block_on(agent::bench::run(samples.max(10), 1.0 / rate))
         }
     }

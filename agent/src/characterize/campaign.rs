@@ -51,6 +51,22 @@ impl Runs {
     }
 }
 
+/// The runs of `items` (each `runs` times, by `id`) not yet in `done`, in catalogue order.
+fn runs_left<'a, T, V>(
+    items: &'a [T],
+    id: impl Fn(&T) -> u32,
+    done: &BTreeMap<u32, BTreeMap<usize, V>>,
+    runs: usize,
+) -> Vec<(&'a T, usize)> {
+    let left = |item: &'a T| {
+        let done = done.get(&id(item));
+        let runs = 0..runs;
+        runs.filter(move |r| done.is_none_or(|d| !d.contains_key(r)))
+            .map(move |r| (item, r))
+    };
+    items.iter().flat_map(left).collect()
+}
+
 /// The campaign's flight: every run not yet in the journal, trims first (a maneuver ends in
 /// its end trim's measured band), each written to the journal as it ends.
 pub(super) struct Campaign<'c> {
@@ -82,23 +98,20 @@ impl<'c> Campaign<'c> {
     /// first that fits from here is flown from here; else the first, repositioned for.
     async fn fly_trims(&mut self, fl: &mut Flyer<'_>) -> Result<Option<Halt>> {
         let opts = self.opts;
-        let mut todo: Vec<(&CatalogTrim, usize)> = Vec::new();
-        for t in &self.catalog.trims {
-            let done = self.runs.trims.get(&t.id);
-            let left = (0..opts.runs).filter(|r| done.is_none_or(|d| !d.contains_key(r)));
-            todo.extend(left.map(|r| (t, r)));
-        }
+        let mut todo = runs_left(&self.catalog.trims, |t| t.id, &self.runs.trims, opts.runs);
         while !todo.is_empty() {
             let pose = fl.last_e.as_ref().map(Pose::of);
             let secs = opts.settle_s + opts.window_s;
-            let here = opts.chain.then(|| {
-                let mut fit = todo.iter();
-                fit.position(|(t, _)| trim_fits(&opts.safety_box, pose, t, secs))
-            });
-            let (t, run) = todo.remove(here.flatten().unwrap_or(0));
+            let fits = |t: &CatalogTrim| trim_fits(&opts.safety_box, pose, t, secs);
+            let here = if opts.chain {
+                todo.iter().position(|(t, _)| fits(t))
+            } else {
+                None
+            };
+            let (t, run) = todo.remove(here.unwrap_or(0));
             self.bar
                 .set_message(format!("trim {} ({}) run {}", t.id, t.description, run + 1));
-            let start = match here.flatten() {
+            let start = match here {
                 Some(_) => None,
                 None => Some(
                     start_point(t, t, 0.0, opts.settle_s, opts.window_s, &opts.safety_box)
@@ -153,12 +166,12 @@ impl<'c> Campaign<'c> {
     ) -> Result<Option<Halt>> {
         let (opts, catalog) = (self.opts, self.catalog);
         let rules = opts.rules();
-        let mut todo: Vec<(&CatalogManeuver, usize)> = Vec::new();
-        for m in &catalog.maneuvers {
-            let done = self.runs.maneuvers.get(&m.id);
-            let left = (0..opts.runs).filter(|r| done.is_none_or(|d| !d.contains_key(r)));
-            todo.extend(left.map(|r| (m, r)));
-        }
+        let mut todo = runs_left(
+            &catalog.maneuvers,
+            |m| m.id,
+            &self.runs.maneuvers,
+            opts.runs,
+        );
         while let Some((i, how)) = self.next_maneuver(&todo, fl) {
             let (m, run) = todo.remove(i);
             let (a, b) = (self.trim_of(m.from), self.trim_of(m.to));

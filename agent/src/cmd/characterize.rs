@@ -103,9 +103,7 @@ impl CharacterizeArgs {
         if self.runs == 0 {
             bail!("--runs must be at least 1");
         }
-        if !(1.0..=100.0).contains(&self.rate) {
-            bail!("--rate must be within 1..100 Hz");
-        }
+        super::check_rate(self.rate)?;
         for (name, v) in [
             ("--settle", self.settle),
             ("--window", self.window),

@@ -133,9 +133,7 @@ impl FlyArgs {
         if !(self.radius > 0.0 && self.radius.is_finite()) {
             bail!("--radius must be a positive number of metres");
         }
-        if !(1.0..=100.0).contains(&self.rate) {
-            bail!("--rate must be within 1..100 Hz (ArduPilot asks for at least 1 Hz set-points)");
-        }
+        super::check_rate(self.rate)?;
         Ok(agent::fly::FlyOptions {
             mission: self.mission,
             connect: self.connect,

@@ -14,6 +14,16 @@ pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
         .build()?)
 }
 
+/// `--rate HZ` checked: within 1..100 Hz (ArduPilot asks for set-points at 1 Hz at least).
+pub fn check_rate(rate_hz: f64) -> anyhow::Result<()> {
+    if !(1.0..=100.0).contains(&rate_hz) {
+        anyhow::bail!(
+            "--rate must be within 1..100 Hz (ArduPilot asks for at least 1 Hz set-points)"
+        );
+    }
+    Ok(())
+}
+
 /// `--ready-timeout S` as a duration: a positive number of seconds.
 pub fn ready_timeout(s: f64) -> anyhow::Result<std::time::Duration> {
     std::time::Duration::try_from_secs_f64(s)
