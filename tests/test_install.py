@@ -35,3 +35,22 @@ def test_installed_agent_flies_from_an_empty_directory(tmp_path):
                           timeout=60, env=env_no_eval)
     assert proc.returncode == 1 and "ma-eval" in proc.stderr and "cargo install --path eval" in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def _features(args):
+    """{package version: its enabled features} as `cargo tree` resolves them for `args`."""
+    out = subprocess.run(["cargo", "tree", "--offline", "--locked", "--prefix", "none", "-f", "{p}|{f}", *args],
+                         cwd=ROOT, check=True, capture_output=True, text=True).stdout
+    rows = (line.split("|", 1) for line in out.splitlines() if "|" in line)
+    return {p.split(" (")[0]: f.replace("(*)", "").strip() for p, f in rows}
+
+
+def test_installing_the_agent_reuses_the_workspace_build():
+    """`cargo install --path agent` resolves the agent's dependencies' features alone. Where
+    they differ from the workspace's test build (dev-dependencies turn more on), the install
+    compiles those crates and every crate above them again (162 s on a fresh clone, serde and
+    mavlink among them). agent/Cargo.toml names those features; this keeps it so."""
+    workspace = _features(["--workspace", "-e", "normal,build,dev"])
+    agent = _features(["-p", "agent", "-e", "normal,build"])
+    differ = {p: (agent[p], workspace[p]) for p in agent if p in workspace and agent[p] != workspace[p]}
+    assert not differ, f"features of the agent alone against the workspace: {differ}"
