@@ -225,6 +225,26 @@ pub fn coast(u_m_s: f64, v_m_s: f64, r_rad_s: f64, tau_s: f64) -> Motion {
     }
 }
 
+/// The closest the vehicle ever comes to a goal at body coordinates (gx, gy), m, coasting
+/// from the origin for any tau >= 0 in the trim (u, v, r) of [`coast`]: on its line when
+/// r = 0 (the start itself if the goal is behind), on its circle (centre (-v/r, u/r),
+/// radius |(u, v)| / |r|) otherwise. The solver's coast scans stop when even this
+/// distance cannot beat the best action so far.
+pub fn closest_approach_m(gx: f64, gy: f64, u_m_s: f64, v_m_s: f64, r_rad_s: f64) -> f64 {
+    let speed = u_m_s.hypot(v_m_s);
+    if r_rad_s.abs() < 1e-9 {
+        let along = gx * u_m_s + gy * v_m_s;
+        if along <= 0.0 || speed == 0.0 {
+            gx.hypot(gy)
+        } else {
+            (gx * v_m_s - gy * u_m_s).abs() / speed
+        }
+    } else {
+        let (cx, cy) = (-v_m_s / r_rad_s, u_m_s / r_rad_s);
+        ((gx - cx).hypot(gy - cy) - speed / r_rad_s.abs()).abs()
+    }
+}
+
 /// Where the goal is after the vehicle made the body-frame motion `m`: the goal at
 /// body coordinates `(gx, gy)` before, returned in the body frame after the motion.
 #[inline]
@@ -294,6 +314,39 @@ pub fn fast_atan2(y: f32, x: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn no_coast_sample_comes_closer_than_the_closest_approach() {
+        // Straight, turning and turning-on-the-spot trims, goals all around: sampled
+        // coasts never beat the bound, and come within a few mm of it.
+        for &(u, v, r) in &[
+            (5.0, 0.0, 0.0),
+            (2.0, -0.3, 0.0),
+            (3.0, 0.2, 0.66),
+            (1.0, 0.0, -1.0),
+            (0.0, 0.0, 1.0),
+        ] {
+            for k in 0..36 {
+                let b = f64::from(k) * 10f64.to_radians();
+                let (gx, gy) = (12.0 * b.cos(), 12.0 * b.sin());
+                let bound = closest_approach_m(gx, gy, u, v, r);
+                let closest = (0..40_000)
+                    .map(|i| {
+                        let m = coast(u, v, r, f64::from(i) * 1e-3);
+                        (gx - m.dx_m).hypot(gy - m.dy_m)
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    closest >= bound - 1e-9,
+                    "{u} {v} {r} {k}: {closest} < {bound}"
+                );
+                assert!(
+                    closest - bound < 5e-3,
+                    "{u} {v} {r} {k}: {closest} vs {bound}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn heading_frame_and_ned_rotations_are_inverse() {

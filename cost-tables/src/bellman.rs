@@ -56,7 +56,7 @@
 
 use std::time::Instant;
 
-use automaton::frame::{goal_after, RigidF32};
+use automaton::frame::{closest_approach_m, goal_after, RigidF32};
 use automaton::grid::{GridSpec, Stencil, BIG_S, UNREACHABLE_ABOVE};
 use automaton::model::Model;
 use automaton::table::{
@@ -74,6 +74,9 @@ const EVALUATIONS_PER_SWEEP: u32 = 4;
 /// The row-minimum bound, shrunk by a few float roundings: the bilinear weights of a
 /// stencil sum to 1 only up to rounding.
 const ROW_BOUND_SHRINK: f32 = 1.0 - 8.0 * f32::EPSILON;
+/// Taken off the closest approach of a coast ([`Sweeper::coast_floor`]), m: the samples'
+/// f32 distances round around the exact one.
+const CLOSEST_MARGIN_M: f64 = 1e-4;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SolveError {
@@ -300,6 +303,21 @@ pub fn solve_from(
     ))
 }
 
+/// The row bound of an end point between two distance rows whose smallest M is `rm`:
+/// BIG when every M value around it is unreachable; nothing (0) while some are still
+/// shrinking from BIG (see the convergence note: the skip must not drop them); else `rm`
+/// less a few float roundings.
+#[inline(always)]
+fn row_term(rm: f32) -> f32 {
+    if rm >= BIG_S {
+        BIG_S
+    } else if rm < UNREACHABLE_ABOVE {
+        rm * ROW_BOUND_SHRINK
+    } else {
+        0.0
+    }
+}
+
 /// A node's best action, packed as the table stores it ([`NodeAction`]); `NO_ACTION`
 /// until the node first improves from BIG.
 #[inline]
@@ -332,6 +350,9 @@ struct MTables {
     values: Vec<f32>,
     /// Per distance row, the smallest of `mins` (BIG: nothing reachable in the row).
     row_mins: Vec<f32>,
+    /// Per distance row k, the smallest row term [`Sweeper::coast_bound`] can give an end
+    /// point in row k or beyond (suffix minimum; see [`row_term`]).
+    row_floors: Vec<f32>,
     mins: Vec<f32>,
 }
 
@@ -368,6 +389,13 @@ impl Sweeper<'_> {
         }
         for (rm, row) in m.row_mins.iter_mut().zip(m.mins.chunks_exact(nb)) {
             *rm = row.iter().copied().fold(BIG_S, f32::min);
+        }
+        let mut floor = BIG_S;
+        for k in (0..m.row_floors.len()).rev() {
+            if k < self.last_row + 1 {
+                floor = floor.min(row_term(m.row_mins[k].min(m.row_mins[k + 1])));
+            }
+            m.row_floors[k] = floor;
         }
     }
 
@@ -411,19 +439,8 @@ impl Sweeper<'_> {
             } else {
                 // A stencil blends rows k0 and k0 + 1 with weights >= 0 summing to 1, and
                 // adds the extension's time (>= 0).
-                let rm = m.row_mins[k0].min(m.row_mins[k0 + 1]);
-                if rm >= BIG_S {
-                    BIG_S // every M value around this end point is unreachable
-                } else {
-                    // A row whose values are still shrinking from BIG (see the
-                    // convergence note) bounds nothing: the skip below must not drop it.
-                    let row = if rm < UNREACHABLE_ABOVE {
-                        rm * ROW_BOUND_SHRINK
-                    } else {
-                        0.0
-                    };
-                    ((d - radius) * self.inv_speed).max(w.min_cost_s).max(row)
-                }
+                let row = row_term(m.row_mins[k0].min(m.row_mins[k0 + 1]));
+                ((d - radius) * self.inv_speed).max(w.min_cost_s).max(row)
             };
             lb = agg.fold(lb, w.coast.weights[i], lbi);
         }
@@ -438,6 +455,39 @@ impl Sweeper<'_> {
             lb = agg.fold(lb, w.coast.weights[i], v);
         }
         (tau + lb < best).then_some(tau + lb)
+    }
+
+    /// A lower bound on `value - tau` of every coast sample from the node at goal position
+    /// (gx, gy): per trim point, the distance bound at the coast's closest approach to the
+    /// goal (`frame::closest_approach_m`: on a line, or on a circle), at least the
+    /// smallest action cost, and, if no end can reach the goal set, at least the smallest
+    /// row term of the rows from the closest approach's on (`MTables::row_floors`),
+    /// aggregated. Every sample's own first bound in
+    /// [`Self::coast_bound`] is at least this, and tau grows along the scan, so the scan
+    /// stops once `tau + floor` reaches the best value: the samples left would all be
+    /// skipped (the tables are bit-identical). Measured (`cost-tables build`, 2 cores, two
+    /// runs each on a noisy machine): ardupilot-heli robust 13.4-13.9 s -> 11.7-12.9 s,
+    /// nominal 5.7-5.8 s -> 4.7-5.7 s; envelope robust 23.9-29.5 s -> 23.8-24.5 s.
+    #[inline]
+    fn coast_floor(&self, q: usize, m: &MTables, (gx, gy): (f32, f32)) -> f32 {
+        let w = &self.work[q];
+        let agg = self.model.agg;
+        let radius = self.grid.radius_m;
+        let stationary = self.model.stationary[q];
+        let mut lb = agg.init();
+        for (p, &wi) in self.model.trim_points[q].iter().zip(&w.coast.weights) {
+            let d = closest_approach_m(f64::from(gx), f64::from(gy), p.u_m_s, p.v_m_s, p.r_rad_s)
+                - CLOSEST_MARGIN_M;
+            let mut lbi = ((d - radius) as f32 * self.inv_speed).max(w.min_cost_s);
+            // No end reaches the goal set, and the rows an end falls between are at
+            // or beyond the closest approach's (a stationary trim's lookups move rows).
+            if d > radius && !stationary {
+                let k0 = ((d as f32 * self.inv_dd) as usize).min(self.last_row);
+                lbi = lbi.max(m.row_floors[k0]);
+            }
+            lb = agg.fold(lb, wi, lbi);
+        }
+        lb
     }
 
     /// Values every maneuver after coast sample `t` (from the stencils [`Self::coast_bound`]
@@ -516,8 +566,13 @@ impl Sweeper<'_> {
                         }
                     }
                     let g = self.node_xy[node];
+                    let floor = if w.coast.taus.is_empty() {
+                        w.min_cost_s
+                    } else {
+                        self.coast_floor(q, m, g)
+                    };
                     for (t, &tau) in w.coast.taus.iter().enumerate() {
-                        if tau + w.min_cost_s >= best {
+                        if tau + floor >= best {
                             break;
                         }
                         if self.coast_bound(q, m, g, t, best, &mut scratch).is_some() {
@@ -690,6 +745,7 @@ fn iterate(
         .map(|w| MTables {
             values: vec![BIG_S; slab * w.maneuvers.len()],
             row_mins: vec![BIG_S; grid.n_d],
+            row_floors: vec![BIG_S; grid.n_d],
             mins: vec![BIG_S; slab],
         })
         .collect();
