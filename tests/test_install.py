@@ -49,7 +49,8 @@ def test_installing_the_agent_reuses_the_workspace_build():
     """`cargo install --path agent` resolves the agent's dependencies' features alone. Where
     they differ from the workspace's test build (dev-dependencies turn more on), the install
     compiles those crates and every crate above them again (162 s on a fresh clone, serde and
-    mavlink among them). agent/Cargo.toml names those features; this keeps it so."""
+    mavlink among them, against about 65 s for the workspace's own crates alone).
+    agent/Cargo.toml names those features; this keeps it so."""
     workspace = _features(["--workspace", "-e", "normal,build,dev"])
     agent = _features(["-p", "agent", "-e", "normal,build"])
     differ = {p: (agent[p], workspace[p]) for p in agent if p in workspace and agent[p] != workspace[p]}

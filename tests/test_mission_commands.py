@@ -126,8 +126,11 @@ def test_an_unlimited_loiter_holds_until_the_ground_station_sets_the_next_item(k
             x, y = at(n, e)
             items.append(dict(frame=3, command=cmd, x=x, y=y, z=10.0))
         assert v.upload(items) == M.MAV_MISSION_ACCEPTED
+        # The hold is the subject, not the corners: without pass-through tables the flight
+        # does not build (and finish, after landing) their members, 75 s of a cold run.
         proc = subprocess.Popen([str(binary("ma-agent")), "fly", "--from-vehicle", "--connect",
-                                 f"tcp:127.0.0.1:{v.port + port_offset}", "--json", "--restart"],
+                                 f"tcp:127.0.0.1:{v.port + port_offset}", "--json", "--restart",
+                                 "--no-pass-tables"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         held_from, released_at = None, None
         deadline = time.time() + 900

@@ -145,6 +145,28 @@ pub const COURSE_STEPS_DEG: [f64; 7] = [45.0, -45.0, 90.0, -90.0, 135.0, -135.0,
 /// The forward speeds the course steps are flown at, m/s (from hover: every step; at
 /// speed: the 45 and 90 deg ones).
 pub const COURSE_STEP_SPEEDS_M_S: [f64; 4] = [1.0, 2.0, 3.0, 5.0];
+/// Corners of the course catalogue: (from, to) forward speeds, m/s, of the course steps
+/// that change speed as they turn, by the 45 and 90 deg steps. At a waypoint the
+/// steps at one speed left two choices: slow to 1-3 m/s and step there, or stop and step
+/// from hover. ArduPilot's velocity loop moves the velocity vector straight to the new
+/// one at its acceleration limit, so braking and turning (or turning and speeding up)
+/// in one step is the shorter velocity change. On the SITL (`docs/results.md`, stop 36) the
+/// library with them flew 12 benchmark missions 1.64 s a mission faster [-3.40, +0.06]
+/// than the one without.
+pub const COURSE_CORNERS_M_S: [(f64, f64); 12] = [
+    (2.0, 1.0),
+    (3.0, 1.0),
+    (3.0, 2.0),
+    (5.0, 2.0),
+    (5.0, 3.0),
+    (7.0, 3.0),
+    (7.0, 5.0),
+    (1.0, 2.0),
+    (1.0, 3.0),
+    (2.0, 3.0),
+    (2.0, 5.0),
+    (3.0, 5.0),
+];
 /// Lateral acceleration of the course catalogue's coordinated turns, m/s^2: 80 % of
 /// ArduPilot's default WPNAV_ACCEL (2.5 m/s^2), the limit its GUIDED velocity input is
 /// shaped with, so a turn is flown as commanded rather than sliding outwards.
@@ -351,7 +373,8 @@ impl Catalog {
     /// speed up straight into each turn and out of it straight to the next speed up), the
     /// 1-3 m/s turns to hover; then, numbered after them, the course steps
     /// ([`COURSE_STEPS_DEG`]): hover to forward at 1-5 m/s with every step, and forward
-    /// at 1-5 m/s to the same speed with the 45 and 90 deg ones.
+    /// at 1-5 m/s to the same speed with the 45 and 90 deg ones; last, the corners
+    /// ([`COURSE_CORNERS_M_S`]) with the 45 and 90 deg steps.
     pub fn course() -> Catalog {
         let mut c = Catalog {
             name: "course".into(),
@@ -436,6 +459,15 @@ impl Catalog {
             }
             for &step in COURSE_STEPS_DEG.iter().filter(|s| s.abs() <= 90.0) {
                 c.link_stepped(forward[k], forward[k], step);
+            }
+        }
+        let at = |u: f64| {
+            let k = COURSE_FORWARD_M_S.iter().position(|&x| x == u);
+            forward[k.expect("a corner speed is on the forward ladder")]
+        };
+        for &(a, b) in &COURSE_CORNERS_M_S {
+            for &step in COURSE_STEPS_DEG.iter().filter(|s| s.abs() <= 90.0) {
+                c.link_stepped(at(a), at(b), step);
             }
         }
         c
@@ -655,13 +687,14 @@ mod tests {
         links.dedup();
         assert_eq!(links.len(), c.maneuvers.len(), "no maneuver twice");
         // The course steps come after the rest (the earlier ids keep their meaning): from
-        // hover every step at 1-5 m/s, at speed the 45 and 90 deg ones.
+        // hover every step at 1-5 m/s, at speed the 45 and 90 deg ones, then the corners.
         let stepped: Vec<&CatalogManeuver> = c
             .maneuvers
             .iter()
             .filter(|m| m.course_step_deg != 0.0)
             .collect();
-        assert_eq!(stepped.len(), 4 * (7 + 4));
+        assert_eq!(stepped.len(), 4 * (7 + 4) + 4 * COURSE_CORNERS_M_S.len());
+        assert_eq!(c.maneuvers.len(), 184);
         assert_eq!(
             stepped[0].id as usize,
             c.maneuvers.len() - stepped.len() + 1
