@@ -64,6 +64,7 @@ use automaton::table::{
 };
 use automaton::{Library, PolicySpec};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Most maneuvers that may leave one trim (stack arrays in the inner loop).
 pub const MAX_MANEUVERS_PER_TRIM: usize = 64;
@@ -354,6 +355,9 @@ struct MTables {
     /// point in row k or beyond (suffix minimum; see [`row_term`]).
     row_floors: Vec<f32>,
     mins: Vec<f32>,
+    /// Per node and maneuver (interleaved as `values`): whether a policy evaluation reads
+    /// it under the actions of the last backup ([`Sweeper::mark_needed`]).
+    needed: Vec<AtomicBool>,
 }
 
 impl Sweeper<'_> {
@@ -397,6 +401,78 @@ impl Sweeper<'_> {
             }
             m.row_floors[k] = floor;
         }
+    }
+
+    /// Flags the M values a policy evaluation of trim q reads under the recorded actions
+    /// `aq` ([`Self::evaluate`]): a node's own for a maneuver at once, the stencil nodes of
+    /// its coast ends for a coast. Between two backups the actions do not change, so the
+    /// evaluations re-make only these ([`Self::update_m_needed`]).
+    fn mark_needed(&self, q: usize, m: &MTables, aq: &[u32]) {
+        let w = &self.work[q];
+        let np = w.maneuvers.len();
+        m.needed
+            .par_iter()
+            .for_each(|f| f.store(false, Ordering::Relaxed));
+        let stationary = self.model.stationary[q];
+        let ni = w.coast.weights.len();
+        let flag = |i: usize| m.needed[i].store(true, Ordering::Relaxed);
+        aq.par_iter().enumerate().for_each(|(node, &packed)| {
+            let Some(a) = NodeAction::unpack(packed) else {
+                return;
+            };
+            let pi = a.maneuver_pos;
+            match a.coast_sample {
+                None => flag(node * np + pi),
+                Some(t) => {
+                    let (gx, gy) = self.node_xy[node];
+                    for i in 0..ni {
+                        let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
+                        if self
+                            .model
+                            .goal_value(&self.grid, self.terminal, q, x, y)
+                            .is_none()
+                        {
+                            for &c in &self.grid.stencil_for(stationary, x, y).idx {
+                                flag(c as usize * np + pi);
+                            }
+                        }
+                    }
+                }
+            }
+        });
+    }
+
+    /// As [`Self::update_m`], for the flagged M values only ([`Self::mark_needed`]); the
+    /// others and the pruning bounds are left as they are: the next backup's
+    /// [`Self::update_m`] re-makes them all first. Re-making every M value for each
+    /// evaluation was a fifth of a build. Measured (`cost-tables build`, 2 cores, the
+    /// binaries before and after in turn, twice; tables bit-identical): envelope robust
+    /// 17.9-18.2 s -> 13.8-13.9 s, ardupilot-heli robust 7.8-8.8 s -> 6.6-7.6 s, nominal
+    /// 4.5-4.7 s -> 2.8-3.8 s; the paper library's small robust table 3.8 s -> 4.0 s.
+    fn update_m_needed(&self, q: usize, j: &[f32], m: &mut MTables) {
+        let w = &self.work[q];
+        let np = w.maneuvers.len();
+        if np == 0 {
+            return;
+        }
+        let nb = self.grid.n_bearing;
+        m.values
+            .par_chunks_mut(nb * np)
+            .zip(m.needed.par_chunks(nb * np))
+            .enumerate()
+            .for_each(|(k, (row, needed))| {
+                for b in 0..nb {
+                    let (gx, gy) = self.node_xy[k * nb + b];
+                    for (pi, &p) in w.maneuvers.iter().enumerate() {
+                        if needed[b * np + pi].load(Ordering::Relaxed) {
+                            let v =
+                                self.model
+                                    .maneuver_value(&self.grid, self.terminal, j, gx, gy, p);
+                            row[b * np + pi] = v.min(BIG_S);
+                        }
+                    }
+                }
+            });
     }
 
     /// The lower bound of coast sample `t` from the node at goal position (gx, gy), tau
@@ -747,6 +823,9 @@ fn iterate(
             row_mins: vec![BIG_S; grid.n_d],
             row_floors: vec![BIG_S; grid.n_d],
             mins: vec![BIG_S; slab],
+            needed: (0..slab * w.maneuvers.len())
+                .map(|_| AtomicBool::new(false))
+                .collect(),
         })
         .collect();
     let order = update_order(lib);
@@ -766,6 +845,7 @@ fn iterate(
                 &mut j[q * slab..(q + 1) * slab],
                 &mut actions[q * slab..(q + 1) * slab],
             );
+            sweeper.mark_needed(q, &m_tables[q], &actions[q * slab..(q + 1) * slab]);
             sweep_res = sweep_res.max(res);
             sweep_newly += newly;
         }
@@ -780,7 +860,7 @@ fn iterate(
             evaluations += 1;
             let mut eval_res = 0.0f64;
             for &q in &order {
-                sweeper.update_m(q, &j, &mut m_tables[q]);
+                sweeper.update_m_needed(q, &j, &mut m_tables[q]);
                 let res = sweeper.evaluate(
                     q,
                     &m_tables[q],
