@@ -363,26 +363,12 @@ struct MTables {
 impl Sweeper<'_> {
     /// Phase A: M_p for the maneuvers leaving q, from the current J.
     fn update_m(&self, q: usize, j: &[f32], m: &mut MTables) {
-        let w = &self.work[q];
-        let np = w.maneuvers.len();
+        let np = self.work[q].maneuvers.len();
         if np == 0 {
             return;
         }
         let nb = self.grid.n_bearing;
-        m.values
-            .par_chunks_mut(nb * np)
-            .enumerate()
-            .for_each(|(k, row)| {
-                for b in 0..nb {
-                    let (gx, gy) = self.node_xy[k * nb + b];
-                    for (pi, &p) in w.maneuvers.iter().enumerate() {
-                        let v = self
-                            .model
-                            .maneuver_value(&self.grid, self.terminal, j, gx, gy, p);
-                        row[b * np + pi] = v.min(BIG_S);
-                    }
-                }
-            });
+        self.remake_m(q, j, &mut m.values, None);
         // Bilinear weights are >= 0 and the aggregations are monotone, so AGG_i
         // interp(min_p M_p) <= AGG_i interp(M_p) for every p, also in floats (each
         // rounding is monotone in its operands): a coast sample whose bound is not below
@@ -450,26 +436,33 @@ impl Sweeper<'_> {
     /// 17.9-18.2 s -> 13.8-13.9 s, ardupilot-heli robust 7.8-8.8 s -> 6.6-7.6 s, nominal
     /// 4.5-4.7 s -> 2.8-3.8 s; the paper library's small robust table 3.8 s -> 4.0 s.
     fn update_m_needed(&self, q: usize, j: &[f32], m: &mut MTables) {
+        self.remake_m(q, j, &mut m.values, Some(&m.needed));
+    }
+
+    /// The M values of the maneuvers leaving q from the current J, every one or (with
+    /// `needed`) the flagged ones.
+    fn remake_m(&self, q: usize, j: &[f32], values: &mut [f32], needed: Option<&[AtomicBool]>) {
         let w = &self.work[q];
         let np = w.maneuvers.len();
         if np == 0 {
             return;
         }
         let nb = self.grid.n_bearing;
-        m.values
+        values
             .par_chunks_mut(nb * np)
-            .zip(m.needed.par_chunks(nb * np))
             .enumerate()
-            .for_each(|(k, (row, needed))| {
+            .for_each(|(k, row)| {
                 for b in 0..nb {
-                    let (gx, gy) = self.node_xy[k * nb + b];
+                    let node = k * nb + b;
+                    let (gx, gy) = self.node_xy[node];
                     for (pi, &p) in w.maneuvers.iter().enumerate() {
-                        if needed[b * np + pi].load(Ordering::Relaxed) {
-                            let v =
-                                self.model
-                                    .maneuver_value(&self.grid, self.terminal, j, gx, gy, p);
-                            row[b * np + pi] = v.min(BIG_S);
+                        if needed.is_some_and(|n| !n[node * np + pi].load(Ordering::Relaxed)) {
+                            continue;
                         }
+                        let v = self
+                            .model
+                            .maneuver_value(&self.grid, self.terminal, j, gx, gy, p);
+                        row[b * np + pi] = v.min(BIG_S);
                     }
                 }
             });
