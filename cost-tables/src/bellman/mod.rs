@@ -66,6 +66,9 @@ use automaton::{Library, PolicySpec};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+mod m_tables;
+use m_tables::{row_term, MTables};
+
 /// Most maneuvers that may leave one trim (stack arrays in the inner loop).
 pub const MAX_MANEUVERS_PER_TRIM: usize = 64;
 /// Most perturbation points of one trim (7 for the `axes` expectation).
@@ -304,21 +307,6 @@ pub fn solve_from(
     ))
 }
 
-/// The row bound of an end point between two distance rows whose smallest M is `rm`:
-/// BIG when every M value around it is unreachable; nothing (0) while some are still
-/// shrinking from BIG (see the convergence note: the skip must not drop them); else `rm`
-/// less a few float roundings.
-#[inline(always)]
-fn row_term(rm: f32) -> f32 {
-    if rm >= BIG_S {
-        BIG_S
-    } else if rm < UNREACHABLE_ABOVE {
-        rm * ROW_BOUND_SHRINK
-    } else {
-        0.0
-    }
-}
-
 /// A node's best action, packed as the table stores it ([`NodeAction`]); `NO_ACTION`
 /// until the node first improves from BIG.
 #[inline]
@@ -345,129 +333,7 @@ struct Sweeper<'a> {
     terminal: Option<&'a Terminal>,
 }
 
-/// Per trim: the M_p tables (interleaved per node), which distance rows hold any value
-/// below BIG, and the per-node minimum over p (the pruning bound).
-struct MTables {
-    values: Vec<f32>,
-    /// Per distance row, the smallest of `mins` (BIG: nothing reachable in the row).
-    row_mins: Vec<f32>,
-    /// Per distance row k, the smallest row term [`Sweeper::coast_bound`] can give an end
-    /// point in row k or beyond (suffix minimum; see [`row_term`]).
-    row_floors: Vec<f32>,
-    mins: Vec<f32>,
-    /// Per node and maneuver (interleaved as `values`): whether a policy evaluation reads
-    /// it under the actions of the last backup ([`Sweeper::mark_needed`]).
-    needed: Vec<AtomicBool>,
-}
-
 impl Sweeper<'_> {
-    /// Phase A: M_p for the maneuvers leaving q, from the current J.
-    fn update_m(&self, q: usize, j: &[f32], m: &mut MTables) {
-        let np = self.work[q].maneuvers.len();
-        if np == 0 {
-            return;
-        }
-        let nb = self.grid.n_bearing;
-        self.remake_m(q, j, &mut m.values, None);
-        // Bilinear weights are >= 0 and the aggregations are monotone, so AGG_i
-        // interp(min_p M_p) <= AGG_i interp(M_p) for every p, also in floats (each
-        // rounding is monotone in its operands): a coast sample whose bound is not below
-        // the best so far is skipped exactly, for one scalar stencil per trim point
-        // instead of an np-wide one.
-        for (mn, ms) in m.mins.iter_mut().zip(m.values.chunks_exact(np)) {
-            *mn = ms.iter().copied().fold(BIG_S, f32::min);
-        }
-        for (rm, row) in m.row_mins.iter_mut().zip(m.mins.chunks_exact(nb)) {
-            *rm = row.iter().copied().fold(BIG_S, f32::min);
-        }
-        let mut floor = BIG_S;
-        for k in (0..m.row_floors.len()).rev() {
-            if k < self.last_row + 1 {
-                floor = floor.min(row_term(m.row_mins[k].min(m.row_mins[k + 1])));
-            }
-            m.row_floors[k] = floor;
-        }
-    }
-
-    /// Flags the M values a policy evaluation of trim q reads under the recorded actions
-    /// `aq` ([`Self::evaluate`]): a node's own for a maneuver at once, the stencil nodes of
-    /// its coast ends for a coast. Between two backups the actions do not change, so the
-    /// evaluations re-make only these ([`Self::update_m_needed`]).
-    fn mark_needed(&self, q: usize, m: &MTables, aq: &[u32]) {
-        let w = &self.work[q];
-        let np = w.maneuvers.len();
-        m.needed
-            .par_iter()
-            .for_each(|f| f.store(false, Ordering::Relaxed));
-        let stationary = self.model.stationary[q];
-        let ni = w.coast.weights.len();
-        let flag = |i: usize| m.needed[i].store(true, Ordering::Relaxed);
-        aq.par_iter().enumerate().for_each(|(node, &packed)| {
-            let Some(a) = NodeAction::unpack(packed) else {
-                return;
-            };
-            let pi = a.maneuver_pos;
-            match a.coast_sample {
-                None => flag(node * np + pi),
-                Some(t) => {
-                    let (gx, gy) = self.node_xy[node];
-                    for i in 0..ni {
-                        let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
-                        if self
-                            .model
-                            .goal_value(&self.grid, self.terminal, q, x, y)
-                            .is_none()
-                        {
-                            for &c in &self.grid.stencil_for(stationary, x, y).idx {
-                                flag(c as usize * np + pi);
-                            }
-                        }
-                    }
-                }
-            }
-        });
-    }
-
-    /// As [`Self::update_m`], for the flagged M values only ([`Self::mark_needed`]); the
-    /// others and the pruning bounds are left as they are: the next backup's
-    /// [`Self::update_m`] re-makes them all first. Re-making every M value for each
-    /// evaluation was a fifth of a build. Measured (`cost-tables build`, 2 cores, the
-    /// binaries before and after in turn, twice; tables bit-identical): envelope robust
-    /// 17.9-18.2 s -> 13.8-13.9 s, ardupilot-heli robust 7.8-8.8 s -> 6.6-7.6 s, nominal
-    /// 4.5-4.7 s -> 2.8-3.8 s; the paper library's small robust table 3.8 s -> 4.0 s.
-    fn update_m_needed(&self, q: usize, j: &[f32], m: &mut MTables) {
-        self.remake_m(q, j, &mut m.values, Some(&m.needed));
-    }
-
-    /// The M values of the maneuvers leaving q from the current J, every one or (with
-    /// `needed`) the flagged ones.
-    fn remake_m(&self, q: usize, j: &[f32], values: &mut [f32], needed: Option<&[AtomicBool]>) {
-        let w = &self.work[q];
-        let np = w.maneuvers.len();
-        if np == 0 {
-            return;
-        }
-        let nb = self.grid.n_bearing;
-        values
-            .par_chunks_mut(nb * np)
-            .enumerate()
-            .for_each(|(k, row)| {
-                for b in 0..nb {
-                    let node = k * nb + b;
-                    let (gx, gy) = self.node_xy[node];
-                    for (pi, &p) in w.maneuvers.iter().enumerate() {
-                        if needed.is_some_and(|n| !n[node * np + pi].load(Ordering::Relaxed)) {
-                            continue;
-                        }
-                        let v = self
-                            .model
-                            .maneuver_value(&self.grid, self.terminal, j, gx, gy, p);
-                        row[b * np + pi] = v.min(BIG_S);
-                    }
-                }
-            });
-    }
-
     /// The lower bound of coast sample `t` from the node at goal position (gx, gy), tau
     /// included, when it is below `best` (None: the sample cannot improve on `best`, or
     /// every end is still unreachable). Two exact bounds, cheapest first: per trim point
@@ -811,15 +677,7 @@ fn iterate(
     // that needs the coast, would block) its turning finite.
     let mut m_tables: Vec<MTables> = work
         .iter()
-        .map(|w| MTables {
-            values: vec![BIG_S; slab * w.maneuvers.len()],
-            row_mins: vec![BIG_S; grid.n_d],
-            row_floors: vec![BIG_S; grid.n_d],
-            mins: vec![BIG_S; slab],
-            needed: (0..slab * w.maneuvers.len())
-                .map(|_| AtomicBool::new(false))
-                .collect(),
-        })
+        .map(|w| MTables::new(slab, grid.n_d, w.maneuvers.len()))
         .collect();
     let order = update_order(lib);
     let mut sweeps = 0;
