@@ -28,6 +28,10 @@ pub(super) struct MTables {
     /// Per distance row k, the smallest row term [`Sweeper::coast_bound`] can give an end
     /// point in row k or beyond (suffix minimum; see [`row_term`]).
     pub(super) row_floors: Vec<f32>,
+    /// Per distance row k (k and k + 1 blended) and bearing sector: the row term of the
+    /// smallest of `mins` over the sector's columns (`sectors::Sectors::fill_mins`), or
+    /// the row's where that is not reachable.
+    pub(super) sector_terms: Vec<f32>,
     pub(super) mins: Vec<f32>,
     /// Per node and maneuver (interleaved as `values`): whether a policy evaluation reads
     /// it under the actions of the last backup ([`Sweeper::mark_needed`]).
@@ -41,6 +45,7 @@ impl MTables {
             values: vec![BIG_S; slab * maneuvers],
             row_mins: vec![BIG_S; n_d],
             row_floors: vec![BIG_S; n_d],
+            sector_terms: vec![BIG_S; (n_d - 1) * SECTORS],
             mins: vec![BIG_S; slab],
             needed: (0..slab * maneuvers)
                 .map(|_| AtomicBool::new(false))
@@ -75,6 +80,19 @@ impl Sweeper<'_> {
             floor = floor.min(row_term(m.row_mins[k].min(m.row_mins[k + 1])));
             m.row_floors[k] = floor;
         }
+        // A sector's own minimum where it is reachable; else the row's term, as before
+        // sectors (so that values still at or near BIG are skipped exactly as then, and
+        // the tables stay bit-identical).
+        let row_mins = &m.row_mins;
+        let term = |v: f32, k: usize| {
+            if v < UNREACHABLE_ABOVE {
+                row_term(v)
+            } else {
+                row_term(row_mins[k].min(row_mins[k + 1]))
+            }
+        };
+        self.sectors
+            .fill_mins(&m.mins, nb, self.last_row, term, &mut m.sector_terms);
     }
 
     /// Flags the M values a policy evaluation of trim q reads under the recorded actions

@@ -67,7 +67,9 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 mod m_tables;
+mod sectors;
 use m_tables::{row_term, MTables};
+use sectors::{Sectors, SECTORS};
 
 /// Most maneuvers that may leave one trim (stack arrays in the inner loop).
 pub const MAX_MANEUVERS_PER_TRIM: usize = 64;
@@ -318,6 +320,16 @@ fn pack_action(coast_sample: Option<usize>, pi: usize) -> u32 {
     .pack()
 }
 
+/// What [`Sweeper::coast_bound`] found for one coast sample.
+enum Coast {
+    /// Its bound is below the best so far: value its maneuvers.
+    Value,
+    /// It cannot improve on the best so far.
+    Skip,
+    /// Neither it nor any later sample of the coast can.
+    Stop,
+}
+
 /// Everything a sweep reads that does not change between sweeps.
 struct Sweeper<'a> {
     model: &'a Model,
@@ -329,17 +341,27 @@ struct Sweeper<'a> {
     last_row: usize,
     inv_dd: f32,
     inv_speed: f32,
+    sectors: Sectors,
     hover: usize,
     terminal: Option<&'a Terminal>,
 }
 
 impl Sweeper<'_> {
     /// The lower bound of coast sample `t` from the node at goal position (gx, gy), tau
-    /// included, when it is below `best` (None: the sample cannot improve on `best`, or
-    /// every end is still unreachable). Two exact bounds, cheapest first: per trim point
+    /// included, when it is below `best`. Two exact bounds, cheapest first: per trim point
     /// the distance bound and the smallest M of the two distance rows the end falls
-    /// between; then the interpolated minimum over p of M_p. Fills `ends`, `goals` and
-    /// `stencils` for [`Self::coast_value`].
+    /// between, within its bearing sector (`sectors`); then the interpolated minimum over
+    /// p of M_p. Fills `ends`, `goals` and `stencils` for [`Self::coast_value`].
+    ///
+    /// [`Coast::Stop`]: the distance part alone is not below `best`, and it never
+    /// decreases along a coast, so no later sample can improve either: with s_i the speed
+    /// of trim point i, at most `1 / 1.01` of the speed bound v (`Model::speed_bound`),
+    /// tau + AGG_i max((d_i - radius) / v, c) grows by at least (1 - 1 / 1.01) dtau per
+    /// sample. Not used for a stationary trim, whose lookups move to the far side of the
+    /// radius (`GridSpec::same_side_m`), nor at an end in the goal set.
+    ///
+    /// Measured (`cost-tables build`, 2 cores, the binaries before and after in turn;
+    /// tables bit-identical): see the sector bound in `docs/results.md`.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn coast_bound(
@@ -350,7 +372,7 @@ impl Sweeper<'_> {
         t: usize,
         best: f32,
         scratch: &mut Scratch,
-    ) -> Option<f32> {
+    ) -> Coast {
         let w = &self.work[q];
         let grid = &self.grid;
         let agg = self.model.agg;
@@ -359,6 +381,8 @@ impl Sweeper<'_> {
         let ni = w.coast.weights.len();
         let tau = w.coast.taus[t];
         let mut lb = agg.init();
+        let mut lb_dist = agg.init();
+        let mut monotone = !stationary;
         for i in 0..ni {
             let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
             scratch.ends[i] = (x, y);
@@ -369,18 +393,28 @@ impl Sweeper<'_> {
                 d = grid.same_side_m(d);
             }
             let k0 = ((d * self.inv_dd) as usize).min(self.last_row);
-            let lbi = if let Some(g) = scratch.goals[i] {
-                g
+            let (lbi, lbi_dist) = if let Some(g) = scratch.goals[i] {
+                monotone = false;
+                (g, g)
             } else {
                 // A stencil blends rows k0 and k0 + 1 with weights >= 0 summing to 1, and
                 // adds the extension's time (>= 0).
-                let row = row_term(m.row_mins[k0].min(m.row_mins[k0 + 1]));
-                ((d - radius) * self.inv_speed).max(w.min_cost_s).max(row)
+                let row = match Sectors::of(x, y) {
+                    Some(s) => m.sector_terms[k0 * SECTORS + s],
+                    None => row_term(m.row_mins[k0].min(m.row_mins[k0 + 1])),
+                };
+                let dist = ((d - radius) * self.inv_speed).max(w.min_cost_s);
+                (dist.max(row), dist)
             };
             lb = agg.fold(lb, w.coast.weights[i], lbi);
+            lb_dist = agg.fold(lb_dist, w.coast.weights[i], lbi_dist);
         }
         if tau + lb >= best || lb >= UNREACHABLE_ABOVE {
-            return None;
+            return if monotone && tau + lb_dist >= best {
+                Coast::Stop
+            } else {
+                Coast::Skip
+            };
         }
         let mut lb = agg.init();
         for i in 0..ni {
@@ -389,7 +423,11 @@ impl Sweeper<'_> {
             let v = scratch.goals[i].unwrap_or_else(|| scratch.stencils[i].apply(&m.mins));
             lb = agg.fold(lb, w.coast.weights[i], v);
         }
-        (tau + lb < best).then_some(tau + lb)
+        if tau + lb < best {
+            Coast::Value
+        } else {
+            Coast::Skip
+        }
     }
 
     /// A lower bound on `value - tau` of every coast sample from the node at goal position
@@ -510,8 +548,16 @@ impl Sweeper<'_> {
                         if tau + floor >= best {
                             break;
                         }
-                        if self.coast_bound(q, m, g, t, best, &mut scratch).is_some() {
-                            self.coast_value(q, m, t, &mut scratch, (&mut best, &mut action));
+                        match self.coast_bound(q, m, g, t, best, &mut scratch) {
+                            Coast::Value => self.coast_value(
+                                q,
+                                m,
+                                t,
+                                &mut scratch,
+                                (&mut best, &mut action),
+                            ),
+                            Coast::Skip => {}
+                            Coast::Stop => break,
                         }
                     }
                     let v = best.min(BIG_S);
@@ -647,6 +693,7 @@ fn iterate(
         last_row: grid.n_d - 2,
         inv_dd: (1.0 / grid.dd_m) as f32,
         inv_speed: 1.0 / model.speed_bound(),
+        sectors: Sectors::new(nb),
         hover: lib.hover,
         terminal,
     };
