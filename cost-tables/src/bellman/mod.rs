@@ -77,6 +77,10 @@ pub const MAX_MANEUVERS_PER_TRIM: usize = 64;
 const MAX_TRIM_POINTS: usize = 8;
 /// Policy evaluations after each full sweep, at most (fewer once they stop changing J).
 const EVALUATIONS_PER_SWEEP: u32 = 4;
+/// The first sweeps, in which a node not yet reachable scans only every
+/// `COARSE_STRIDE`-th coast sample (see [`Sweeper::backup`]).
+const COARSE_SWEEPS: u32 = 2;
+const COARSE_STRIDE: usize = 8;
 /// The row-minimum bound, shrunk by a few float roundings: the bilinear weights of a
 /// stencil sum to 1 only up to rounding.
 const ROW_BOUND_SHRINK: f32 = 1.0 - 8.0 * f32::EPSILON;
@@ -511,7 +515,26 @@ impl Sweeper<'_> {
     /// while still above the reachability threshold).
     /// Coast samples are scanned in order of duration, until the duration alone is no
     /// better than the best value so far.
-    fn backup(&self, q: usize, m: &MTables, jq: &mut [f32], aq: &mut [u32]) -> (f64, u64) {
+    ///
+    /// With `stride` > 1 (the first [`COARSE_SWEEPS`] sweeps from J = +inf), a node not
+    /// yet reachable scans only every `stride`-th coast sample. Its value stays an upper
+    /// bound of the solution (it is still some action's value, and J only decreases),
+    /// and the sweeps after them are exact backups, so the iteration reaches the same
+    /// fixed point; convergence is only declared after an exact sweep. Those first
+    /// sweeps did most of a cold build's work and little of its progress: every node
+    /// still far above the reachability threshold scanned every sample and valued the
+    /// ones that improved on values near BIG. Measured (`cost-tables build`, 2 cores):
+    /// envelope robust 13.0 s -> 7.5 s with one sweep more (9), values and actions
+    /// identical to the exact sweeps' (`examples/tablediff.rs`); the paper library's
+    /// within 1.2e-4 s, the same actions.
+    fn backup(
+        &self,
+        q: usize,
+        m: &MTables,
+        jq: &mut [f32],
+        aq: &mut [u32],
+        stride: usize,
+    ) -> (f64, u64) {
         let w = &self.work[q];
         let np = w.maneuvers.len();
         let nb = self.grid.n_bearing;
@@ -544,18 +567,18 @@ impl Sweeper<'_> {
                     } else {
                         self.coast_floor(q, m, g)
                     };
+                    let stride = if old >= UNREACHABLE_ABOVE { stride } else { 1 };
                     for (t, &tau) in w.coast.taus.iter().enumerate() {
                         if tau + floor >= best {
                             break;
                         }
+                        if (t + 1) % stride != 0 {
+                            continue;
+                        }
                         match self.coast_bound(q, m, g, t, best, &mut scratch) {
-                            Coast::Value => self.coast_value(
-                                q,
-                                m,
-                                t,
-                                &mut scratch,
-                                (&mut best, &mut action),
-                            ),
+                            Coast::Value => {
+                                self.coast_value(q, m, t, &mut scratch, (&mut best, &mut action))
+                            }
                             Coast::Skip => {}
                             Coast::Stop => break,
                         }
@@ -733,6 +756,12 @@ fn iterate(
     let mut converged = false;
     while sweeps < settings.max_sweeps {
         sweeps += 1;
+        // From a warm start every node is reachable already: exact sweeps from the first.
+        let stride = if upper.is_none() && sweeps <= COARSE_SWEEPS {
+            COARSE_STRIDE
+        } else {
+            1
+        };
         let mut sweep_res = 0.0f64;
         let mut sweep_newly = 0u64;
         for &q in &order {
@@ -742,6 +771,7 @@ fn iterate(
                 &m_tables[q],
                 &mut j[q * slab..(q + 1) * slab],
                 &mut actions[q * slab..(q + 1) * slab],
+                stride,
             );
             sweeper.mark_needed(q, &m_tables[q], &actions[q * slab..(q + 1) * slab]);
             sweep_res = sweep_res.max(res);
@@ -750,7 +780,7 @@ fn iterate(
         residual = sweep_res;
 
         progress(sweeps, residual);
-        if sweep_newly == 0 && residual < settings.tolerance_s {
+        if stride == 1 && sweep_newly == 0 && residual < settings.tolerance_s {
             converged = true;
             break;
         }

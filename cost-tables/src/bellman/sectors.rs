@@ -123,7 +123,9 @@ mod tests {
             let sectors = Sectors::new(nb);
             let mut seed = 7u64;
             let mut next = || {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 ((seed >> 40) as f32 / (1u64 << 24) as f32) * 20.0 - 10.0
             };
             let mut probes: Vec<(f32, f32)> = (0..20000).map(|_| (next(), next())).collect();
@@ -132,7 +134,13 @@ mod tests {
                 let (s, c) = g.bearing(m).sin_cos();
                 probes.push((c as f32 * 3.0, s as f32 * 3.0));
             }
-            probes.extend([(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (-1.0, -0.0)]);
+            probes.extend([
+                (1.0, 0.0),
+                (-1.0, 0.0),
+                (0.0, 1.0),
+                (0.0, -1.0),
+                (-1.0, -0.0),
+            ]);
             probes.extend([(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)]);
             for (x, y) in probes {
                 let (st, _) = g.stencil_xy(x, y);
@@ -141,7 +149,10 @@ mod tests {
                 for &i in &st.idx {
                     let c = i as usize % nb;
                     let off = (c + nb - first) % nb;
-                    assert!(off < n, "nb {nb}: ({x}, {y}) in sector {s} blends column {c}, not in {first}+{n}");
+                    assert!(
+                        off < n,
+                        "nb {nb}: ({x}, {y}) in sector {s} blends column {c}, not in {first}+{n}"
+                    );
                 }
             }
         }
