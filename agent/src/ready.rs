@@ -241,10 +241,10 @@ async fn arm_when_ready(link: &Link, deadline: tokio::time::Instant) -> Result<(
     }
 }
 
-pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Instant) -> Result<()> {
-    // On the ground or in the air: from EXTENDED_SYS_STATE or GLOBAL_POSITION_INT, asked for
-    // by `wait_ready`; without either within 5 s, from the local altitude.
-    let landed = match link
+/// Whether the vehicle is on the ground: from EXTENDED_SYS_STATE or GLOBAL_POSITION_INT,
+/// asked for by `wait_ready`; without either within 5 s, from the local altitude.
+pub async fn on_ground(link: &Link) -> bool {
+    match link
         .wait_until(Duration::from_secs(5), |s| s.on_ground())
         .await
     {
@@ -254,7 +254,17 @@ pub async fn prepare(link: &Link, takeoff_alt: f64, ready_by: tokio::time::Insta
             eprintln!("ma-agent: warning: the vehicle reports neither EXTENDED_SYS_STATE nor GLOBAL_POSITION_INT: taking it as {} from its local altitude ({alt:.1} m)", if alt < 0.5 { "on the ground" } else { "in the air" });
             alt < 0.5
         }
-    };
+    }
+}
+
+/// The vehicle in GUIDED and, when it is on the ground (`landed`, see [`on_ground`]),
+/// armed and climbing to `takeoff_alt` through the trad-heli sequence.
+pub async fn prepare(
+    link: &Link,
+    takeoff_alt: f64,
+    landed: bool,
+    ready_by: tokio::time::Instant,
+) -> Result<()> {
     let (armed, mode) = link.read(|s| (s.armed(), s.mode()));
     if mode != Some(MODE_GUIDED) {
         eprintln!("ma-agent: switching to GUIDED");

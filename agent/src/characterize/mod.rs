@@ -28,7 +28,7 @@ mod safety;
 pub use safety::SafetyBox;
 
 use crate::fly::{estimate, shutdown_signal, SimSidecar};
-use crate::ready::{prepare, wait_ready, COMMAND_TIMEOUT};
+use crate::ready::{on_ground, prepare, wait_ready, COMMAND_TIMEOUT};
 use anyhow::{bail, Context, Result};
 use automaton::catalog::{Catalog, CatalogManeuver, CatalogTrim};
 use automaton::frame::CommandFrame;
@@ -305,7 +305,8 @@ async fn take_off(
     ));
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
     wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
-    prepare(&link, opts.safety_box.altitude_m(), ready_by).await?;
+    let landed = on_ground(&link).await;
+    prepare(&link, opts.safety_box.altitude_m(), landed, ready_by).await?;
     Ok((sim, link, url))
 }
 

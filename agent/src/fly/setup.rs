@@ -7,15 +7,18 @@
 use super::actions::Pending;
 use super::mission_legs::{legs_of, MissionLegs};
 use super::sim::{open_vehicle, BundledSim, SimSidecar};
-use super::tables::{build_tables, choose_library, spawn_pass_tables, PassLater, PassUpdate};
+use super::tables::{
+    build_tables, choose_library, flight_library, spawn_pass_tables, PassLater, PassUpdate,
+};
 use super::{since, warn_skipped, FlyOptions, SetupTimings};
 use crate::guidance::{HeadingGoal, Leg};
 use crate::journal::Journal;
 use crate::link::Link;
 use crate::pass_tables::PassTables;
-use crate::ready::{prepare, wait_ready};
+use crate::ready::{on_ground, prepare, wait_ready, COMMAND_TIMEOUT};
 use anyhow::{Context, Result};
 use automaton::{Library, Policy};
+use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
 use missions::Mission;
 use std::time::{Duration, Instant};
 
@@ -58,15 +61,14 @@ pub(super) async fn set_up(
 ) -> Result<Flight> {
     let met = meet_vehicle(opts, file_mission.as_ref(), side, timings, started).await?;
     let (mission_legs, leg_seqs) = flight_mission(&met, file_mission, opts).await?;
-    let (speed_caps, classes) = speed_limits(&met.lib, &mission_legs, opts).await?;
+    let (speed_caps, caps) = speed_limits(&met.lib, &mission_legs);
     let Met {
         sim,
         link,
         lib,
-        policy,
+        tables,
         period,
-        mut ready_by,
-        tables_from,
+        ready_by,
         ..
     } = met;
     let MissionLegs {
@@ -78,29 +80,30 @@ pub(super) async fn set_up(
         headings,
         ..
     } = mission_legs;
-    // Pass-through tables build on a thread of their own while the vehicle arms and
-    // takes off; the flight waits for them at most --pass-wait after that.
-    let mut pass_later = match (&policy, opts.pass_tables) {
-        (Some(p), true) => Some(spawn_pass_tables(
-            lib.clone(),
-            p.clone(),
-            legs.clone(),
-            opts.pass_family,
-        )),
-        _ => None,
+    let journal = resume(&link, &legs, leg_seqs.as_deref(), opts.restart).await?;
+    let takeoff_alt = takeoff_alt.unwrap_or(legs[0].alt_m);
+    // The tables, then the DO_CHANGE_SPEED libraries' and the pass-through tables (those
+    // on a thread of their own, while the vehicle arms and takes off; the flight waits
+    // for them at most --pass-wait after that).
+    let finish_tables = async {
+        let (_, policy) = tables.await.context("building the tables")??;
+        timings.tables_ready_s = since(started);
+        let classes = speed_classes(caps, opts).await?;
+        let pass_later = match (&policy, opts.pass_tables) {
+            (Some(p), true) => Some(spawn_pass_tables(
+                lib.clone(),
+                p.clone(),
+                legs.clone(),
+                opts.pass_family,
+            )),
+            _ => None,
+        };
+        Ok::<_, anyhow::Error>((policy, speed_caps, classes, pass_later))
     };
-    ready_by += tables_from.elapsed();
-    let mut journal = Journal::open(&legs, opts.restart)?;
-    resume(
-        &link,
-        &mut journal,
-        leg_seqs.as_deref(),
-        opts.restart,
-        legs.len(),
-    )
-    .await;
-    prepare(&link, takeoff_alt.unwrap_or(legs[0].alt_m), ready_by).await?;
-    timings.airborne_s = since(started);
+    let (tables, airborne) =
+        take_off_meanwhile(&link, finish_tables, takeoff_alt, ready_by, started).await;
+    timings.airborne_s = airborne?;
+    let (policy, speed_caps, classes, mut pass_later) = tables?;
     let pass = wait_pass_tables(opts, &mut pass_later, timings, started).await?;
     link.statustext(&format!(
         "ma-agent: flying {} waypoints ({})",
@@ -128,24 +131,73 @@ pub(super) async fn set_up(
     })
 }
 
-/// The vehicle met and ready, with its library and hover table.
+/// The take-off and the tables' end (`finish_tables`), in the order the vehicle's state
+/// allows. On the ground the vehicle arms and takes off while the tables finish, and holds
+/// its hover in GUIDED until they are ready (if they fail, it lands). In the air (e.g. under
+/// a pilot) the mode stays as it is until they are ready, then the agent takes over in
+/// GUIDED. Returns the tables and when the vehicle was airborne in GUIDED.
+async fn take_off_meanwhile<T>(
+    link: &Link,
+    finish_tables: impl std::future::Future<Output = Result<T>>,
+    takeoff_alt: f64,
+    mut ready_by: tokio::time::Instant,
+    started: Instant,
+) -> (Result<T>, Result<Option<f64>>) {
+    let landed = on_ground(link).await;
+    if landed {
+        let (t, a) = tokio::join!(finish_tables, async {
+            let r = prepare(link, takeoff_alt, landed, ready_by).await;
+            r.map(|()| since(started))
+        });
+        if let (Err(e), Ok(_)) = (&t, &a) {
+            land_after(link, e).await;
+        }
+        return (t, a);
+    }
+    let tables_from = tokio::time::Instant::now();
+    let t = finish_tables.await;
+    // The time spent on tables after the vehicle was ready is added to the deadline.
+    ready_by += tables_from.elapsed();
+    let a = match &t {
+        Ok(_) => prepare(link, takeoff_alt, landed, ready_by)
+            .await
+            .map(|()| since(started)),
+        Err(_) => Ok(None),
+    };
+    (t, a)
+}
+
+/// The tables failed after the take-off: the vehicle lands where it is (NAV_LAND), and the
+/// error is reported.
+async fn land_after(link: &Link, e: &anyhow::Error) {
+    eprintln!("ma-agent: {e:#}: landing");
+    let r = link
+        .command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7], COMMAND_TIMEOUT)
+        .await;
+    if !matches!(r, Ok(MavResult::MAV_RESULT_ACCEPTED)) {
+        eprintln!("ma-agent: warning: the vehicle did not accept NAV_LAND ({r:?}): land it from the ground station");
+    }
+}
+
+/// The vehicle met and ready, with its library; its tables building.
 struct Met {
     sim: Option<BundledSim>,
     link: Link,
     url: String,
     lib: Library,
-    policy: Option<Policy>,
+    /// The library and the hover table's policy, building since the vehicle was met
+    /// (built already for the bundled simulator).
+    tables: tokio::task::JoinHandle<Result<(Library, Option<Policy>)>>,
     /// Home (lat, lon deg, alt AMSL m).
     home: (f64, f64, f64),
     period: Duration,
-    /// The ready deadline, and when the wait for the tables began (the time spent on
-    /// tables after the vehicle was ready is added to the deadline).
+    /// The ready deadline (in the air, the time spent on tables after the vehicle was
+    /// ready is added to it).
     ready_by: tokio::time::Instant,
-    tables_from: tokio::time::Instant,
 }
 
-/// The vehicle (started or connected), the library for it, and its tables, built while
-/// it boots; returns once the vehicle is ready and the hover table built.
+/// The vehicle (started or connected) and the library for it, its tables building while it
+/// boots; returns once the vehicle is ready.
 async fn meet_vehicle(
     opts: &FlyOptions,
     file_mission: Option<&Mission>,
@@ -189,30 +241,28 @@ async fn meet_vehicle(
     let o = choose_library(&link, opts, &url).await;
     // The tables build while the vehicle boots and its EKF converges (the bundled
     // simulator's were built before it started, above).
-    let tables = match bundled_tables.take() {
-        Some(built) => tokio::task::spawn_blocking(move || Ok(built)),
-        None => build_tables(o, file_mission, false),
+    let (lib, tables) = match bundled_tables.take() {
+        Some(built) => (
+            built.0.clone(),
+            tokio::task::spawn_blocking(move || Ok(built)),
+        ),
+        None => (flight_library(&o)?, build_tables(o, file_mission, false)),
     };
+    link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s));
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
-    // The ready deadline runs from here, when the agent starts waiting for the vehicle;
-    // time spent on tables after the vehicle is ready is added to it.
+    // The ready deadline runs from here, when the agent starts waiting for the vehicle.
     let ready_by = tokio::time::Instant::now() + opts.ready_timeout;
     let home = wait_ready(&link, period, ready_by, opts.ready_timeout).await?;
     timings.vehicle_ready_s = since(started);
-    let tables_from = tokio::time::Instant::now();
-    let (lib, policy) = tables.await.context("building the tables")??;
-    timings.tables_ready_s = since(started);
-    link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s));
     Ok(Met {
         sim,
         link,
         url,
         lib,
-        policy,
+        tables,
         home,
         period,
         ready_by,
-        tables_from,
     })
 }
 
@@ -288,13 +338,11 @@ async fn vehicle_mission(
 }
 
 /// DO_CHANGE_SPEED: per leg the limit in force below the library's own top speed, and
-/// a reduced library with its tables per limit (cached by the table build for a file
-/// mission).
-async fn speed_limits(
+/// the distinct limits (with the line that sets each).
+fn speed_limits(
     lib: &Library,
     mission_legs: &MissionLegs,
-    opts: &FlyOptions,
-) -> Result<(Vec<Option<f64>>, Vec<(f64, Library, Option<Policy>)>)> {
+) -> (Vec<Option<f64>>, Vec<(f64, String)>) {
     let top = lib.max_speed_m_s();
     let speed_caps: Vec<Option<f64>> = mission_legs
         .speed_caps
@@ -306,14 +354,22 @@ async fn speed_limits(
         .into_iter()
         .filter(|(v, _)| *v < top - 1e-9)
         .collect();
+    (speed_caps, caps)
+}
+
+/// A reduced library with its tables per DO_CHANGE_SPEED limit (cached by the table build
+/// for a file mission).
+async fn speed_classes(
+    caps: Vec<(f64, String)>,
+    opts: &FlyOptions,
+) -> Result<Vec<(f64, Library, Option<Policy>)>> {
     if caps.is_empty() {
-        return Ok((speed_caps, Vec::new()));
+        return Ok(Vec::new());
     }
     let o = opts.clone();
-    let classes = tokio::task::spawn_blocking(move || super::tables::speed_classes(&o, &caps))
+    tokio::task::spawn_blocking(move || super::tables::speed_classes(&o, &caps))
         .await
-        .context("building the DO_CHANGE_SPEED tables")??;
-    Ok((speed_caps, classes))
+        .context("building the DO_CHANGE_SPEED tables")?
 }
 
 /// The legs moved into the estimate's local frame, whose origin is the EKF's, not home
@@ -330,16 +386,18 @@ fn in_local_frame(link: &Link, legs: Vec<Leg>) -> Vec<Leg> {
         .collect()
 }
 
-/// Where an earlier run got to: the journal's reached waypoints, or for the vehicle's own
-/// mission its current item (the waypoints before it count as reached); `--restart` flies
-/// them all and sets the vehicle's current item back to the first.
+/// The flight's journal, with where an earlier run got to: the journal's reached
+/// waypoints, or for the vehicle's own mission its current item (the waypoints before it
+/// count as reached); `--restart` flies them all and sets the vehicle's current item back
+/// to the first.
 async fn resume(
     link: &Link,
-    journal: &mut Journal,
+    legs: &[Leg],
     leg_seqs: Option<&[u16]>,
     restart: bool,
-    n_legs: usize,
-) {
+) -> Result<Journal> {
+    let mut journal = Journal::open(legs, restart)?;
+    let n_legs = legs.len();
     if let Some(seqs) = leg_seqs {
         if restart {
             crate::journal::set_mission_current(link, seqs[0]).await;
@@ -366,6 +424,7 @@ async fn resume(
             journal.path().display()
         );
     }
+    Ok(journal)
 }
 
 /// The pass-through tables at take-off: all of them if they are there within

@@ -11,17 +11,23 @@ use automaton::{Library, Policy, SolverSettings};
 use missions::Mission;
 use std::time::Duration;
 
-fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
+/// The library `opts` fly: `--library` (the envelope library without it), below
+/// `--max-speed`.
+pub(super) fn flight_library(opts: &FlyOptions) -> Result<Library> {
     let lib = cost_tables::defaults::load_library(
         opts.library.as_ref(),
         cost_tables::defaults::Builtin::Envelope,
     )?;
-    let lib = match opts.max_speed_m_s {
+    Ok(match opts.max_speed_m_s {
         Some(v) => lib
             .with_max_speed(v)
             .with_context(|| format!("--max-speed {v}"))?,
         None => lib,
-    };
+    })
+}
+
+fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
+    let lib = flight_library(opts)?;
     let Some(spec) = opts.policy.table() else {
         return Ok((lib, None)); // a baseline: no table
     };
