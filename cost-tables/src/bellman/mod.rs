@@ -152,6 +152,10 @@ struct TrimWork {
     coast: CoastSamples,
     /// Smallest time cost of any point of any maneuver leaving the trim (pruning bound).
     min_cost_s: f32,
+    /// Per trim point i, a lower bound on the aggregated bounds of the points after it:
+    /// their weights times `min_cost_s` (0.999 of it, for rounding; the worst case: that
+    /// alone), for [`Sweeper::coast_bound`]'s early decision.
+    rest_s: [f32; MAX_TRIM_POINTS],
 }
 
 fn coast_samples(
@@ -364,8 +368,14 @@ impl Sweeper<'_> {
     /// sample. Not used for a stationary trim, whose lookups move to the far side of the
     /// radius (`GridSpec::same_side_m`), nor at an end in the goal set.
     ///
+    /// The points are folded in order (the nominal one first), and the sample is decided
+    /// as soon as the points so far, with the smallest action cost for each point left
+    /// (`TrimWork::rest_s`), reach `best`.
+    ///
     /// Measured (`cost-tables build`, 2 cores, the binaries before and after in turn;
-    /// tables bit-identical): see the sector bound in `docs/results.md`.
+    /// tables bit-identical): the sectors and the stop, envelope robust 14.7 -> 13.7 s,
+    /// ardupilot-heli robust 7.0 -> 5.1 s; the early decision, envelope robust 8.3 ->
+    /// 7.2-7.6 s, the others within the noise (one point: nominal tables).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn coast_bound(
@@ -386,7 +396,6 @@ impl Sweeper<'_> {
         let tau = w.coast.taus[t];
         let mut lb = agg.init();
         let mut lb_dist = agg.init();
-        let mut monotone = !stationary;
         for i in 0..ni {
             let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
             scratch.ends[i] = (x, y);
@@ -397,9 +406,11 @@ impl Sweeper<'_> {
                 d = grid.same_side_m(d);
             }
             let k0 = ((d * self.inv_dd) as usize).min(self.last_row);
-            let (lbi, lbi_dist) = if let Some(g) = scratch.goals[i] {
-                monotone = false;
-                (g, g)
+            // The distance part (at most an end's value in the goal set too: there
+            // d <= radius and the terminal cost is at least the smallest action cost).
+            let dist = ((d - radius) * self.inv_speed).max(w.min_cost_s);
+            let lbi = if let Some(g) = scratch.goals[i] {
+                g
             } else {
                 // A stencil blends rows k0 and k0 + 1 with weights >= 0 summing to 1, and
                 // adds the extension's time (>= 0).
@@ -407,18 +418,23 @@ impl Sweeper<'_> {
                     Some(s) => m.sector_terms[k0 * SECTORS + s],
                     None => row_term(m.row_mins[k0].min(m.row_mins[k0 + 1])),
                 };
-                let dist = ((d - radius) * self.inv_speed).max(w.min_cost_s);
-                (dist.max(row), dist)
+                dist.max(row)
             };
             lb = agg.fold(lb, w.coast.weights[i], lbi);
-            lb_dist = agg.fold(lb_dist, w.coast.weights[i], lbi_dist);
+            lb_dist = agg.fold(lb_dist, w.coast.weights[i], dist);
+            // The points left are each at least the smallest action cost (less a margin
+            // for the sums' rounding): decided once the points so far are enough.
+            let rest = w.rest_s[i];
+            if tau + agg.fold(lb, 1.0, rest) >= best {
+                return if !stationary && tau + agg.fold(lb_dist, 1.0, rest) >= best {
+                    Coast::Stop
+                } else {
+                    Coast::Skip
+                };
+            }
         }
-        if tau + lb >= best || lb >= UNREACHABLE_ABOVE {
-            return if monotone && tau + lb_dist >= best {
-                Coast::Stop
-            } else {
-                Coast::Skip
-            };
+        if lb >= UNREACHABLE_ABOVE {
+            return Coast::Skip;
         }
         let mut lb = agg.init();
         for i in 0..ni {
@@ -689,10 +705,20 @@ fn iterate(
             });
         }
         let min_cost_s = model.min_cost_s(&grid, terminal, q);
+        let coast = coast_samples(&model, q, lib, &grid, &settings);
+        let mut rest_s = [0.0; MAX_TRIM_POINTS];
+        for (i, r) in rest_s.iter_mut().enumerate().take(coast.weights.len()) {
+            let after: f32 = coast.weights[i + 1..].iter().sum();
+            *r = match policy.risk {
+                automaton::perturbation::Risk::Mean => after * min_cost_s * 0.999,
+                automaton::perturbation::Risk::Worst => f32::NEG_INFINITY,
+            };
+        }
         work.push(TrimWork {
             maneuvers,
-            coast: coast_samples(&model, q, lib, &grid, &settings),
+            coast,
             min_cost_s,
+            rest_s,
         });
     }
 
