@@ -36,6 +36,9 @@ pub(super) struct MTables {
     /// Per node and maneuver (interleaved as `values`): whether a policy evaluation reads
     /// it under the actions of the last backup ([`Sweeper::mark_needed`]).
     pub(super) needed: Vec<AtomicBool>,
+    /// The largest decrease of any M value since the trim's last backup (summed over the
+    /// re-makes), s: a backup skips a node whose gap is larger ([`Sweeper::backup`]).
+    pub(super) decrease_s: f32,
 }
 
 impl MTables {
@@ -50,6 +53,7 @@ impl MTables {
             needed: (0..slab * maneuvers)
                 .map(|_| AtomicBool::new(false))
                 .collect(),
+            decrease_s: BIG_S,
         }
     }
 }
@@ -62,7 +66,7 @@ impl Sweeper<'_> {
             return;
         }
         let nb = self.grid.n_bearing;
-        self.remake_m(q, j, &mut m.values, None);
+        m.decrease_s += self.remake_m(q, j, &mut m.values, None);
         // Bilinear weights are >= 0 and the aggregations are monotone, so AGG_i
         // interp(min_p M_p) <= AGG_i interp(M_p) for every p, also in floats (each
         // rounding is monotone in its operands): a coast sample whose bound is not below
@@ -142,22 +146,29 @@ impl Sweeper<'_> {
     /// 17.9-18.2 s -> 13.8-13.9 s, ardupilot-heli robust 7.8-8.8 s -> 6.6-7.6 s, nominal
     /// 4.5-4.7 s -> 2.8-3.8 s; the paper library's small robust table 3.8 s -> 4.0 s.
     pub(super) fn update_m_needed(&self, q: usize, j: &[f32], m: &mut MTables) {
-        self.remake_m(q, j, &mut m.values, Some(&m.needed));
+        m.decrease_s += self.remake_m(q, j, &mut m.values, Some(&m.needed));
     }
 
     /// The M values of the maneuvers leaving q from the current J, every one or (with
-    /// `needed`) the flagged ones.
-    fn remake_m(&self, q: usize, j: &[f32], values: &mut [f32], needed: Option<&[AtomicBool]>) {
+    /// `needed`) the flagged ones; returns the largest decrease of one.
+    fn remake_m(
+        &self,
+        q: usize,
+        j: &[f32],
+        values: &mut [f32],
+        needed: Option<&[AtomicBool]>,
+    ) -> f32 {
         let w = &self.work[q];
         let np = w.maneuvers.len();
         if np == 0 {
-            return;
+            return 0.0;
         }
         let nb = self.grid.n_bearing;
         values
             .par_chunks_mut(nb * np)
             .enumerate()
-            .for_each(|(k, row)| {
+            .map(|(k, row)| {
+                let mut decrease = 0.0f32;
                 for b in 0..nb {
                     let node = k * nb + b;
                     let (gx, gy) = self.node_xy[node];
@@ -167,10 +178,15 @@ impl Sweeper<'_> {
                         }
                         let v = self
                             .model
-                            .maneuver_value(&self.grid, self.terminal, j, gx, gy, p);
-                        row[b * np + pi] = v.min(BIG_S);
+                            .maneuver_value(&self.grid, self.terminal, j, gx, gy, p)
+                            .min(BIG_S);
+                        let slot = &mut row[b * np + pi];
+                        decrease = decrease.max(*slot - v);
+                        *slot = v;
                     }
                 }
-            });
+                decrease
+            })
+            .reduce(|| 0.0, f32::max)
     }
 }

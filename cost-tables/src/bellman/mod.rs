@@ -66,8 +66,10 @@ use automaton::{Library, PolicySpec};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+mod coast;
 mod m_tables;
 mod sectors;
+use coast::{Best, Scratch};
 use m_tables::{row_term, MTables};
 use sectors::{Sectors, SECTORS};
 
@@ -81,6 +83,10 @@ const EVALUATIONS_PER_SWEEP: u32 = 4;
 /// `COARSE_STRIDE`-th coast sample (see [`Sweeper::backup`]).
 const COARSE_SWEEPS: u32 = 2;
 const COARSE_STRIDE: usize = 8;
+/// A node's scan is skipped when its gap exceeds the M tables' decrease by this much
+/// (absolute, s, and relative to the value): the values' f32 roundings.
+const GAP_MARGIN_S: f32 = 1e-4;
+const GAP_MARGIN_REL: f32 = 1e-5;
 /// The row-minimum bound, shrunk by a few float roundings: the bilinear weights of a
 /// stencil sum to 1 only up to rounding.
 const ROW_BOUND_SHRINK: f32 = 1.0 - 8.0 * f32::EPSILON;
@@ -123,27 +129,6 @@ struct CoastSamples {
     taus: Vec<f32>,
     motions: Vec<RigidF32>,
     weights: Vec<f32>,
-}
-
-/// A backup's per-node working arrays (on the stack: the inner loop allocates nothing).
-struct Scratch {
-    acc: [f32; MAX_MANEUVERS_PER_TRIM],
-    tmp: [f32; MAX_MANEUVERS_PER_TRIM],
-    ends: [(f32, f32); MAX_TRIM_POINTS],
-    stencils: [Stencil; MAX_TRIM_POINTS],
-    goals: [Option<f32>; MAX_TRIM_POINTS],
-}
-
-impl Default for Scratch {
-    fn default() -> Self {
-        Scratch {
-            acc: [0.0; MAX_MANEUVERS_PER_TRIM],
-            tmp: [0.0; MAX_MANEUVERS_PER_TRIM],
-            ends: [(0.0, 0.0); MAX_TRIM_POINTS],
-            stencils: [Stencil::default(); MAX_TRIM_POINTS],
-            goals: [None; MAX_TRIM_POINTS],
-        }
-    }
 }
 
 /// Per-trim preparation: its maneuvers (positions), the interleaved M buffer, coasting.
@@ -328,16 +313,6 @@ fn pack_action(coast_sample: Option<usize>, pi: usize) -> u32 {
     .pack()
 }
 
-/// What [`Sweeper::coast_bound`] found for one coast sample.
-enum Coast {
-    /// Its bound is below the best so far: value its maneuvers.
-    Value,
-    /// It cannot improve on the best so far.
-    Skip,
-    /// Neither it nor any later sample of the coast can.
-    Stop,
-}
-
 /// Everything a sweep reads that does not change between sweeps.
 struct Sweeper<'a> {
     model: &'a Model,
@@ -355,176 +330,6 @@ struct Sweeper<'a> {
 }
 
 impl Sweeper<'_> {
-    /// The lower bound of coast sample `t` from the node at goal position (gx, gy), tau
-    /// included, when it is below `best`. Two exact bounds, cheapest first: per trim point
-    /// the distance bound and the smallest M of the two distance rows the end falls
-    /// between, within its bearing sector (`sectors`); then the interpolated minimum over
-    /// p of M_p. Fills `ends`, `goals` and `stencils` for [`Self::coast_value`].
-    ///
-    /// [`Coast::Stop`]: the distance part alone is not below `best`, and it never
-    /// decreases along a coast, so no later sample can improve either: with s_i the speed
-    /// of trim point i, at most `1 / 1.01` of the speed bound v (`Model::speed_bound`),
-    /// tau + AGG_i max((d_i - radius) / v, c) grows by at least (1 - 1 / 1.01) dtau per
-    /// sample. Not used for a stationary trim, whose lookups move to the far side of the
-    /// radius (`GridSpec::same_side_m`), nor at an end in the goal set.
-    ///
-    /// The points are folded in order (the nominal one first), and the sample is decided
-    /// as soon as the points so far, with the smallest action cost for each point left
-    /// (`TrimWork::rest_s`), reach `best`.
-    ///
-    /// Measured (`cost-tables build`, 2 cores, the binaries before and after in turn;
-    /// tables bit-identical): the sectors and the stop, envelope robust 14.7 -> 13.7 s,
-    /// ardupilot-heli robust 7.0 -> 5.1 s; the early decision, envelope robust 8.3 ->
-    /// 7.2-7.6 s, the others within the noise (one point: nominal tables).
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn coast_bound(
-        &self,
-        q: usize,
-        m: &MTables,
-        (gx, gy): (f32, f32),
-        t: usize,
-        best: f32,
-        scratch: &mut Scratch,
-    ) -> Coast {
-        let w = &self.work[q];
-        let grid = &self.grid;
-        let agg = self.model.agg;
-        let stationary = self.model.stationary[q];
-        let radius = grid.radius_m as f32;
-        let ni = w.coast.weights.len();
-        let tau = w.coast.taus[t];
-        let mut lb = agg.init();
-        let mut lb_dist = agg.init();
-        for i in 0..ni {
-            let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
-            scratch.ends[i] = (x, y);
-            // A coast end in the goal set (a pass-through circle): its value.
-            scratch.goals[i] = self.model.goal_value(grid, self.terminal, q, x, y);
-            let mut d = (x * x + y * y).sqrt();
-            if stationary {
-                d = grid.same_side_m(d);
-            }
-            let k0 = ((d * self.inv_dd) as usize).min(self.last_row);
-            // The distance part (at most an end's value in the goal set too: there
-            // d <= radius and the terminal cost is at least the smallest action cost).
-            let dist = ((d - radius) * self.inv_speed).max(w.min_cost_s);
-            let lbi = if let Some(g) = scratch.goals[i] {
-                g
-            } else {
-                // A stencil blends rows k0 and k0 + 1 with weights >= 0 summing to 1, and
-                // adds the extension's time (>= 0).
-                let row = match Sectors::of(x, y) {
-                    Some(s) => m.sector_terms[k0 * SECTORS + s],
-                    None => row_term(m.row_mins[k0].min(m.row_mins[k0 + 1])),
-                };
-                dist.max(row)
-            };
-            lb = agg.fold(lb, w.coast.weights[i], lbi);
-            lb_dist = agg.fold(lb_dist, w.coast.weights[i], dist);
-            // The points left are each at least the smallest action cost (less a margin
-            // for the sums' rounding): decided once the points so far are enough.
-            let rest = w.rest_s[i];
-            if tau + agg.fold(lb, 1.0, rest) >= best {
-                return if !stationary && tau + agg.fold(lb_dist, 1.0, rest) >= best {
-                    Coast::Stop
-                } else {
-                    Coast::Skip
-                };
-            }
-        }
-        if lb >= UNREACHABLE_ABOVE {
-            return Coast::Skip;
-        }
-        let mut lb = agg.init();
-        for i in 0..ni {
-            let (x, y) = scratch.ends[i];
-            scratch.stencils[i] = grid.stencil_for(stationary, x, y);
-            let v = scratch.goals[i].unwrap_or_else(|| scratch.stencils[i].apply(&m.mins));
-            lb = agg.fold(lb, w.coast.weights[i], v);
-        }
-        if tau + lb < best {
-            Coast::Value
-        } else {
-            Coast::Skip
-        }
-    }
-
-    /// A lower bound on `value - tau` of every coast sample from the node at goal position
-    /// (gx, gy): per trim point, the distance bound at the coast's closest approach to the
-    /// goal (`frame::closest_approach_m`: on a line, or on a circle), at least the
-    /// smallest action cost, and, if no end can reach the goal set, at least the smallest
-    /// row term of the rows from the closest approach's on (`MTables::row_floors`),
-    /// aggregated. Every sample's own first bound in
-    /// [`Self::coast_bound`] is at least this, and tau grows along the scan, so the scan
-    /// stops once `tau + floor` reaches the best value: the samples left would all be
-    /// skipped (the tables are bit-identical). Measured (`cost-tables build`, 2 cores, two
-    /// runs each on a noisy machine): ardupilot-heli robust 13.4-13.9 s -> 11.7-12.9 s,
-    /// nominal 5.7-5.8 s -> 4.7-5.7 s; envelope robust 23.9-29.5 s -> 23.8-24.5 s.
-    #[inline]
-    fn coast_floor(&self, q: usize, m: &MTables, (gx, gy): (f32, f32)) -> f32 {
-        let w = &self.work[q];
-        let agg = self.model.agg;
-        let radius = self.grid.radius_m;
-        let stationary = self.model.stationary[q];
-        let mut lb = agg.init();
-        for (p, &wi) in self.model.trim_points[q].iter().zip(&w.coast.weights) {
-            let d = closest_approach_m(f64::from(gx), f64::from(gy), p.u_m_s, p.v_m_s, p.r_rad_s)
-                - CLOSEST_MARGIN_M;
-            let mut lbi = ((d - radius) as f32 * self.inv_speed).max(w.min_cost_s);
-            // No end reaches the goal set, and the rows an end falls between are at
-            // or beyond the closest approach's (a stationary trim's lookups move rows).
-            if d > radius && !stationary {
-                let k0 = ((d as f32 * self.inv_dd) as usize).min(self.last_row);
-                lbi = lbi.max(m.row_floors[k0]);
-            }
-            lb = agg.fold(lb, wi, lbi);
-        }
-        lb
-    }
-
-    /// Values every maneuver after coast sample `t` (from the stencils [`Self::coast_bound`]
-    /// left in `scratch`) and keeps the best in (best, action).
-    #[inline(always)]
-    fn coast_value(
-        &self,
-        q: usize,
-        m: &MTables,
-        t: usize,
-        scratch: &mut Scratch,
-        (best, action): (&mut f32, &mut u32),
-    ) {
-        let w = &self.work[q];
-        let np = w.maneuvers.len();
-        let agg = self.model.agg;
-        let ni = w.coast.weights.len();
-        let tau = w.coast.taus[t];
-        let Scratch {
-            acc,
-            tmp,
-            goals,
-            stencils,
-            ..
-        } = scratch;
-        acc[..np].fill(agg.init());
-        for i in 0..ni {
-            match goals[i] {
-                Some(g) => tmp[..np].fill(g),
-                None => stencils[i].apply_interleaved(&m.values, np, tmp),
-            }
-            let wi = w.coast.weights[i];
-            for (a, &v) in acc[..np].iter_mut().zip(&tmp[..np]) {
-                *a = agg.fold(*a, wi, v);
-            }
-        }
-        for (pi, &a) in acc[..np].iter().enumerate() {
-            let v = tau + a;
-            if v < *best {
-                (*best, *action) = (v, pack_action(Some(t), pi));
-            }
-        }
-    }
-
     /// Phase B, the Bellman backup: J_q from M_q (coast tau, then maneuver), in place
     /// (J_q is not read by its own backup: a maneuver always changes trim), recording each
     /// improved node's action. Returns (residual over reachable nodes, nodes improving
@@ -543,21 +348,30 @@ impl Sweeper<'_> {
     /// envelope robust 13.0 s -> 7.5 s with one sweep more (9), values and actions
     /// identical to the exact sweeps' (`examples/tablediff.rs`); the paper library's
     /// within 1.2e-4 s, the same actions.
+    ///
+    /// A node's coast scan is skipped when every coast candidate but its best was above
+    /// the best by more than the M tables have come down since (`gq`, the gaps the scans
+    /// leave, [`Sweeper::scan_coasts`]; `MTables::decrease_s`): a candidate's value is a
+    /// weighted mean or max of M values plus constants, so it came down by no more, and
+    /// only the recorded action is valued again. Exact (the tables are bit-identical);
+    /// measured (`cost-tables build`, 2 cores, in turn): envelope robust 7.6 -> 6.9 s,
+    /// ardupilot-heli robust 4.2 -> 3.5 s, envelope nominal 3.45 -> 3.0 s.
     fn backup(
         &self,
         q: usize,
         m: &MTables,
-        jq: &mut [f32],
-        aq: &mut [u32],
+        (jq, aq, gq): (&mut [f32], &mut [u32], &mut [f32]),
         stride: usize,
     ) -> (f64, u64) {
         let w = &self.work[q];
         let np = w.maneuvers.len();
         let nb = self.grid.n_bearing;
+        let decrease = m.decrease_s;
         jq.par_chunks_mut(nb)
             .zip(aq.par_chunks_mut(nb))
+            .zip(gq.par_chunks_mut(nb))
             .enumerate()
-            .map(|(k, (out, act))| {
+            .map(|(k, ((out, act), gaps))| {
                 let mut res = 0.0f64;
                 let mut newly = 0u64;
                 if (q == self.hover || self.terminal.is_some()) && k < self.goal_rows {
@@ -570,39 +384,39 @@ impl Sweeper<'_> {
                     // positive weights, monotone rounding), so the backup is <= the old
                     // value and candidates >= it can be skipped exactly.
                     let old = out[b];
-                    let mut best = old;
-                    let mut action = NO_ACTION;
-                    for (pi, &v) in m.values[node * np..(node + 1) * np].iter().enumerate() {
-                        if v < best {
-                            (best, action) = (v, pack_action(None, pi));
-                        }
-                    }
-                    let g = self.node_xy[node];
-                    let floor = if w.coast.taus.is_empty() {
-                        w.min_cost_s
-                    } else {
-                        self.coast_floor(q, m, g)
+                    let mut best = Best {
+                        value: old,
+                        action: NO_ACTION,
+                        from_coast: false,
+                        second: f32::INFINITY,
                     };
-                    let stride = if old >= UNREACHABLE_ABOVE { stride } else { 1 };
-                    for (t, &tau) in w.coast.taus.iter().enumerate() {
-                        if tau + floor >= best {
-                            break;
-                        }
-                        if (t + 1) % stride != 0 {
-                            continue;
-                        }
-                        match self.coast_bound(q, m, g, t, best, &mut scratch) {
-                            Coast::Value => {
-                                self.coast_value(q, m, t, &mut scratch, (&mut best, &mut action))
-                            }
-                            Coast::Skip => {}
-                            Coast::Stop => break,
+                    for (pi, &v) in m.values[node * np..(node + 1) * np].iter().enumerate() {
+                        if v < best.value {
+                            (best.value, best.action) = (v, pack_action(None, pi));
                         }
                     }
-                    let v = best.min(BIG_S);
+                    if gaps[b] > decrease + GAP_MARGIN_S + best.value * GAP_MARGIN_REL {
+                        // Every other coast candidate is still above the best: only the
+                        // recorded action can have come down.
+                        if let Some(NodeAction {
+                            coast_sample: Some(t),
+                            maneuver_pos: pi,
+                        }) = NodeAction::unpack(act[b])
+                        {
+                            let v = self.coast_action_value(q, m, node, t, pi);
+                            if v < best.value {
+                                (best.value, best.action) = (v, act[b]);
+                            }
+                        }
+                        gaps[b] -= decrease;
+                    } else {
+                        gaps[b] =
+                            self.scan_coasts(q, m, node, old, stride, &mut best, &mut scratch);
+                    }
+                    let v = best.value.min(BIG_S);
                     out[b] = v;
-                    if action != NO_ACTION {
-                        act[b] = action;
+                    if best.action != NO_ACTION {
+                        act[b] = best.action;
                     }
                     if old >= UNREACHABLE_ABOVE {
                         // Not reachable yet, but improving: a retry loop (J = c + w J, w < 1:
@@ -629,10 +443,7 @@ impl Sweeper<'_> {
     fn evaluate(&self, q: usize, m: &MTables, jq: &mut [f32], aq: &[u32]) -> f64 {
         let w = &self.work[q];
         let np = w.maneuvers.len();
-        let (grid, nb) = (&self.grid, self.grid.n_bearing);
-        let agg = self.model.agg;
-        let stationary = self.model.stationary[q];
-        let ni = w.coast.weights.len();
+        let nb = self.grid.n_bearing;
         jq.par_chunks_mut(nb)
             .zip(aq.par_chunks(nb))
             .enumerate()
@@ -649,21 +460,7 @@ impl Sweeper<'_> {
                     let pi = a.maneuver_pos;
                     let v = match a.coast_sample {
                         None => m.values[node * np + pi],
-                        Some(t) => {
-                            let (gx, gy) = self.node_xy[node];
-                            let mut acc = agg.init();
-                            for i in 0..ni {
-                                let (x, y) = goal_after(gx, gy, &w.coast.motions[t * ni + i]);
-                                let v = match self.model.goal_value(grid, self.terminal, q, x, y) {
-                                    Some(g) => g,
-                                    None => grid
-                                        .stencil_for(stationary, x, y)
-                                        .apply_strided(&m.values, np, pi),
-                                };
-                                acc = agg.fold(acc, w.coast.weights[i], v);
-                            }
-                            w.coast.taus[t] + acc
-                        }
+                        Some(t) => self.coast_action_value(q, m, node, t, pi),
                     };
                     let old = out[b];
                     if v < old {
@@ -766,6 +563,9 @@ fn iterate(
         }
     }
     let mut actions = vec![NO_ACTION; grid.len()];
+    // Per node: by how much its coast candidates other than the best were above the best
+    // at its last scan, less the M tables' decrease since (0: scan it).
+    let mut gaps = vec![0.0f32; grid.len()];
     // Per trim and distance row: whether any M value of the row is below BIG (reachable,
     // or on its way: see the convergence note). Flagging only rows below the reachability
     // threshold is 8 % faster on the default robust table (43.9 s against 47.5 s) but can
@@ -795,10 +595,15 @@ fn iterate(
             let (res, newly) = sweeper.backup(
                 q,
                 &m_tables[q],
-                &mut j[q * slab..(q + 1) * slab],
-                &mut actions[q * slab..(q + 1) * slab],
+                (
+                    &mut j[q * slab..(q + 1) * slab],
+                    &mut actions[q * slab..(q + 1) * slab],
+                    &mut gaps[q * slab..(q + 1) * slab],
+                ),
                 stride,
             );
+            // The gaps are now relative to these M tables.
+            m_tables[q].decrease_s = 0.0;
             sweeper.mark_needed(q, &m_tables[q], &actions[q * slab..(q + 1) * slab]);
             sweep_res = sweep_res.max(res);
             sweep_newly += newly;
