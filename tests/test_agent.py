@@ -435,3 +435,33 @@ def test_bench_measures_a_guidance_at_the_rate_asked_and_refuses_a_bad_rate():
     proc = subprocess.run([*bench, "--rate", "0"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 1 and "--rate must be within 1..100 Hz" in proc.stderr, proc.stderr
     assert "panicked" not in proc.stderr
+
+
+def test_on_the_ground_it_takes_off_while_the_table_builds_and_refuses_a_bad_table_before_arming(tmp_path):
+    """Issue 26: on a cold cache the vehicle on the ground arms and takes off while the
+    hover table builds (airborne before the table is ready), holds its hover until it is,
+    then flies the mission; a corrupt --table is refused before any arming."""
+    from groundstation import Sim, M
+    sim = Sim(binary("xcell-sim"), speedup=10.0)
+    try:
+        bad = tmp_path / "bad.mat"
+        bad.write_bytes(b"not a cost table")
+        env = {**os.environ, "MA_TABLE_CACHE": str(tmp_path / "tables")}
+        agent = [str(binary("ma-agent")), "fly", str(ROOT / "missions" / "paper-example.waypoints"),
+                 "--connect", f"tcp:127.0.0.1:{sim.port}", "--json"]
+        refused = subprocess.run([*agent, "--table", str(bad)], capture_output=True, text=True, timeout=120, env=env)
+        assert refused.returncode != 0 and str(bad) in refused.stderr, refused.stderr
+        assert "arming" not in refused.stderr and "panicked" not in refused.stderr, refused.stderr
+        while sim.m.recv_match(blocking=False) is not None:
+            pass
+        hb = sim.recv("HEARTBEAT", 5.0, cond=lambda h: h.get_srcSystem() == 1)
+        assert hb is not None and not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED, hb
+        proc = subprocess.run(agent, capture_output=True, text=True, timeout=600, env=env)
+        assert proc.returncode == 0, proc.stderr
+        out = json.loads(proc.stdout)
+        assert out["reached"] and out["final_error_m"] <= 0.5, out
+        assert "building the robust table" in proc.stderr, proc.stderr
+        t = out["timings"]
+        assert t["airborne_s"] < t["tables_ready_s"] <= t["first_setpoint_s"], t
+    finally:
+        sim.close()

@@ -18,6 +18,7 @@ mod sim;
 mod speed;
 mod summary;
 mod tables;
+mod takeoff;
 use mission_legs::{file_home, legs_of};
 use sim::load_sidecar;
 pub use sim::SimSidecar;

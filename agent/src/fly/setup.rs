@@ -8,17 +8,17 @@ use super::actions::Pending;
 use super::mission_legs::{legs_of, MissionLegs};
 use super::sim::{open_vehicle, BundledSim, SimSidecar};
 use super::tables::{
-    build_tables, choose_library, flight_library, spawn_pass_tables, PassLater, PassUpdate,
+    build_tables, choose_library, flight_library, PassLater, PassUpdate, TablesTask,
 };
+use super::takeoff::{finish_tables, take_off_meanwhile};
 use super::{since, warn_skipped, FlyOptions, SetupTimings};
 use crate::guidance::{HeadingGoal, Leg};
 use crate::journal::Journal;
 use crate::link::Link;
 use crate::pass_tables::PassTables;
-use crate::ready::{on_ground, prepare, wait_ready, COMMAND_TIMEOUT};
+use crate::ready::wait_ready;
 use anyhow::{Context, Result};
 use automaton::{Library, Policy};
-use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
 use missions::Mission;
 use std::time::{Duration, Instant};
 
@@ -67,6 +67,7 @@ pub(super) async fn set_up(
         link,
         lib,
         tables,
+        building,
         period,
         ready_by,
         ..
@@ -82,28 +83,11 @@ pub(super) async fn set_up(
     } = mission_legs;
     let journal = resume(&link, &legs, leg_seqs.as_deref(), opts.restart).await?;
     let takeoff_alt = takeoff_alt.unwrap_or(legs[0].alt_m);
-    // The tables, then the DO_CHANGE_SPEED libraries' and the pass-through tables (those
-    // on a thread of their own, while the vehicle arms and takes off; the flight waits
-    // for them at most --pass-wait after that).
-    let finish_tables = async {
-        let (_, policy) = tables.await.context("building the tables")??;
-        timings.tables_ready_s = since(started);
-        let classes = speed_classes(caps, opts).await?;
-        let pass_later = match (&policy, opts.pass_tables) {
-            (Some(p), true) => Some(spawn_pass_tables(
-                lib.clone(),
-                p.clone(),
-                legs.clone(),
-                opts.pass_family,
-            )),
-            _ => None,
-        };
-        Ok::<_, anyhow::Error>((policy, speed_caps, classes, pass_later))
-    };
+    let finish = finish_tables(tables, (&lib, &legs, caps), opts, timings, started);
     let (tables, airborne) =
-        take_off_meanwhile(&link, finish_tables, takeoff_alt, ready_by, started).await;
+        take_off_meanwhile(&link, (finish, building), takeoff_alt, ready_by, started).await;
     timings.airborne_s = airborne?;
-    let (policy, speed_caps, classes, mut pass_later) = tables?;
+    let (policy, classes, mut pass_later) = tables?;
     let pass = wait_pass_tables(opts, &mut pass_later, timings, started).await?;
     link.statustext(&format!(
         "ma-agent: flying {} waypoints ({})",
@@ -131,54 +115,6 @@ pub(super) async fn set_up(
     })
 }
 
-/// The take-off and the tables' end (`finish_tables`), in the order the vehicle's state
-/// allows. On the ground the vehicle arms and takes off while the tables finish, and holds
-/// its hover in GUIDED until they are ready (if they fail, it lands). In the air (e.g. under
-/// a pilot) the mode stays as it is until they are ready, then the agent takes over in
-/// GUIDED. Returns the tables and when the vehicle was airborne in GUIDED.
-async fn take_off_meanwhile<T>(
-    link: &Link,
-    finish_tables: impl std::future::Future<Output = Result<T>>,
-    takeoff_alt: f64,
-    mut ready_by: tokio::time::Instant,
-    started: Instant,
-) -> (Result<T>, Result<Option<f64>>) {
-    let landed = on_ground(link).await;
-    if landed {
-        let (t, a) = tokio::join!(finish_tables, async {
-            let r = prepare(link, takeoff_alt, landed, ready_by).await;
-            r.map(|()| since(started))
-        });
-        if let (Err(e), Ok(_)) = (&t, &a) {
-            land_after(link, e).await;
-        }
-        return (t, a);
-    }
-    let tables_from = tokio::time::Instant::now();
-    let t = finish_tables.await;
-    // The time spent on tables after the vehicle was ready is added to the deadline.
-    ready_by += tables_from.elapsed();
-    let a = match &t {
-        Ok(_) => prepare(link, takeoff_alt, landed, ready_by)
-            .await
-            .map(|()| since(started)),
-        Err(_) => Ok(None),
-    };
-    (t, a)
-}
-
-/// The tables failed after the take-off: the vehicle lands where it is (NAV_LAND), and the
-/// error is reported.
-async fn land_after(link: &Link, e: &anyhow::Error) {
-    eprintln!("ma-agent: {e:#}: landing");
-    let r = link
-        .command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7], COMMAND_TIMEOUT)
-        .await;
-    if !matches!(r, Ok(MavResult::MAV_RESULT_ACCEPTED)) {
-        eprintln!("ma-agent: warning: the vehicle did not accept NAV_LAND ({r:?}): land it from the ground station");
-    }
-}
-
 /// The vehicle met and ready, with its library; its tables building.
 struct Met {
     sim: Option<BundledSim>,
@@ -187,7 +123,9 @@ struct Met {
     lib: Library,
     /// The library and the hover table's policy, building since the vehicle was met
     /// (built already for the bundled simulator).
-    tables: tokio::task::JoinHandle<Result<(Library, Option<Policy>)>>,
+    tables: TablesTask,
+    /// Hears once a hover table build is under way (see `build_tables`).
+    building: tokio::sync::oneshot::Receiver<()>,
     /// Home (lat, lon deg, alt AMSL m).
     home: (f64, f64, f64),
     period: Duration,
@@ -210,6 +148,7 @@ async fn meet_vehicle(
     let mut bundled_tables = match &opts.connect {
         None => Some(
             build_tables(opts.clone(), file_mission, true)
+                .0
                 .await
                 .context("building the tables")??,
         ),
@@ -241,10 +180,13 @@ async fn meet_vehicle(
     let o = choose_library(&link, opts, &url).await;
     // The tables build while the vehicle boots and its EKF converges (the bundled
     // simulator's were built before it started, above).
-    let (lib, tables) = match bundled_tables.take() {
+    let (lib, (tables, building)) = match bundled_tables.take() {
         Some(built) => (
             built.0.clone(),
-            tokio::task::spawn_blocking(move || Ok(built)),
+            (
+                tokio::task::spawn_blocking(move || Ok(built)),
+                tokio::sync::oneshot::channel().1,
+            ),
         ),
         None => (flight_library(&o)?, build_tables(o, file_mission, false)),
     };
@@ -260,6 +202,7 @@ async fn meet_vehicle(
         url,
         lib,
         tables,
+        building,
         home,
         period,
         ready_by,
@@ -355,21 +298,6 @@ fn speed_limits(
         .filter(|(v, _)| *v < top - 1e-9)
         .collect();
     (speed_caps, caps)
-}
-
-/// A reduced library with its tables per DO_CHANGE_SPEED limit (cached by the table build
-/// for a file mission).
-async fn speed_classes(
-    caps: Vec<(f64, String)>,
-    opts: &FlyOptions,
-) -> Result<Vec<(f64, Library, Option<Policy>)>> {
-    if caps.is_empty() {
-        return Ok(Vec::new());
-    }
-    let o = opts.clone();
-    tokio::task::spawn_blocking(move || super::tables::speed_classes(&o, &caps))
-        .await
-        .context("building the DO_CHANGE_SPEED tables")?
 }
 
 /// The legs moved into the estimate's local frame, whose origin is the EKF's, not home

@@ -26,7 +26,9 @@ pub(super) fn flight_library(opts: &FlyOptions) -> Result<Library> {
     })
 }
 
-fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
+/// The library and its hover table's policy (loaded, or built on first use and cached);
+/// `building` is called once a build has passed its first sweep (every input checked).
+fn load_policy(opts: &FlyOptions, building: &mut dyn FnMut()) -> Result<(Library, Option<Policy>)> {
     let lib = flight_library(opts)?;
     let Some(spec) = opts.policy.table() else {
         return Ok((lib, None)); // a baseline: no table
@@ -42,8 +44,17 @@ fn load_policy(opts: &FlyOptions) -> Result<(Library, Option<Policy>)> {
                         "ma-agent: building the {} table (first use; cached afterwards)...",
                         opts.policy
                     );
-                    let (t, s) =
-                        cost_tables::bellman::solve(&lib, grid, spec, settings, &mut |_, _| {})?;
+                    let (t, s) = cost_tables::bellman::solve(
+                        &lib,
+                        grid,
+                        spec,
+                        settings,
+                        &mut |sweep, _| {
+                            if sweep == 1 {
+                                building();
+                            }
+                        },
+                    )?;
                     eprintln!("ma-agent: built in {:.1} s", s.wall_s);
                     Ok(t)
                 })?;
@@ -68,8 +79,8 @@ pub(super) fn speed_classes(
         .map(|(v, line)| {
             let mut o = opts.clone();
             o.max_speed_m_s = Some(opts.max_speed_m_s.map_or(*v, |m| m.min(*v)));
-            let (lib, policy) =
-                load_policy(&o).with_context(|| format!("{line}: DO_CHANGE_SPEED to {v} m/s"))?;
+            let (lib, policy) = load_policy(&o, &mut || {})
+                .with_context(|| format!("{line}: DO_CHANGE_SPEED to {v} m/s"))?;
             Ok((*v, lib, policy))
         })
         .collect()
@@ -82,17 +93,25 @@ pub(super) fn speed_classes(
 /// otherwise it returns with the hover table and the members go on building on a thread of
 /// their own, into the cache, while the vehicle boots (the flight's own request for them,
 /// `spawn_pass_tables`, loads them or waits on the cache's lock for the one in progress).
+/// The receiver hears once a hover table build is under way, past its first sweep (a
+/// table loaded from the cache, or refused, is never heard of: the handle ends first).
 /// The legs from the vehicle's home are the same up to the first approach.
 pub(super) fn build_tables(
     o: FlyOptions,
     file_mission: Option<&Mission>,
     members_first: bool,
-) -> tokio::task::JoinHandle<Result<(Library, Option<Policy>)>> {
+) -> (TablesTask, tokio::sync::oneshot::Receiver<()>) {
+    let (tx, building) = tokio::sync::oneshot::channel();
     let prelim = file_mission.and_then(|m| legs_of(m, file_home(m), &o).ok());
     let caps = prelim.as_ref().map_or(Vec::new(), |ml| ml.distinct_caps());
     let prelim_legs = prelim.map(|ml| ml.legs);
-    tokio::task::spawn_blocking(move || {
-        let (lib, policy) = load_policy(&o)?;
+    let task = tokio::task::spawn_blocking(move || {
+        let mut tx = Some(tx);
+        let (lib, policy) = load_policy(&o, &mut || {
+            if let Some(tx) = tx.take() {
+                let _ = tx.send(());
+            }
+        })?;
         // The DO_CHANGE_SPEED libraries' tables, into the cache for the flight.
         speed_classes(&o, &caps)?;
         if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
@@ -109,8 +128,12 @@ pub(super) fn build_tables(
             }
         }
         Ok::<_, anyhow::Error>((lib, policy))
-    })
+    });
+    (task, building)
 }
+
+/// The hover table's build: the library and its policy.
+pub(super) type TablesTask = tokio::task::JoinHandle<Result<(Library, Option<Policy>)>>;
 
 /// The options with the library to fly (see [`crate::identity`]): `--library` as given,
 /// with a warning when it records another vehicle; else the built-in library whose

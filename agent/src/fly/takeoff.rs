@@ -1,0 +1,119 @@
+//! The take-off and the tables' end, in the order the vehicle's state allows: on the
+//! ground the vehicle takes off while the hover table builds; in the air the agent takes
+//! over once it is ready.
+
+use super::tables::{spawn_pass_tables, PassLater, TablesTask};
+use super::{since, FlyOptions, SetupTimings};
+use crate::guidance::Leg;
+use crate::link::Link;
+use crate::ready::{on_ground, prepare, COMMAND_TIMEOUT};
+use anyhow::{Context, Result};
+use automaton::{Library, Policy};
+use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
+use std::time::Instant;
+
+/// The tables, then the DO_CHANGE_SPEED libraries' (`caps`) and the pass-through tables
+/// (those on a thread of their own, while the vehicle arms and takes off; the flight waits
+/// for them at most --pass-wait after that): the policy, each speed limit's library and
+/// policy, and the pass-through tables still building.
+pub(super) async fn finish_tables(
+    tables: TablesTask,
+    (lib, legs, caps): (&Library, &[Leg], Vec<(f64, String)>),
+    opts: &FlyOptions,
+    timings: &mut SetupTimings,
+    started: Instant,
+) -> Result<(Option<Policy>, SpeedClasses, Option<PassLater>)> {
+    let (_, policy) = tables.await.context("building the tables")??;
+    timings.tables_ready_s = since(started);
+    let classes = speed_classes(caps, opts).await?;
+    let pass_later = match (&policy, opts.pass_tables) {
+        (Some(p), true) => Some(spawn_pass_tables(
+            lib.clone(),
+            p.clone(),
+            legs.to_vec(),
+            opts.pass_family,
+        )),
+        _ => None,
+    };
+    Ok((policy, classes, pass_later))
+}
+
+/// Per DO_CHANGE_SPEED limit, m/s: its reduced library and policy.
+pub(super) type SpeedClasses = Vec<(f64, Library, Option<Policy>)>;
+
+/// The take-off and the tables' end (`finish_tables`), in the order the vehicle's state
+/// allows. On the ground, once a hover table build is under way (`building`, past its
+/// first sweep: a table refused or loaded from the cache ends first, before any arming),
+/// the vehicle arms and takes off while it finishes, and holds its hover in GUIDED until
+/// the tables are ready (if they fail, it lands). In the air (e.g. under a pilot) the mode
+/// stays as it is until they are ready, then the agent takes over in GUIDED. Returns the
+/// tables and when the vehicle was airborne in GUIDED.
+pub(super) async fn take_off_meanwhile<T>(
+    link: &Link,
+    (finish_tables, building): (
+        impl std::future::Future<Output = Result<T>>,
+        tokio::sync::oneshot::Receiver<()>,
+    ),
+    takeoff_alt: f64,
+    ready_by: tokio::time::Instant,
+    started: Instant,
+) -> (Result<T>, Result<Option<f64>>) {
+    let landed = on_ground(link).await;
+    let mut finish_tables = std::pin::pin!(finish_tables);
+    let tables_from = tokio::time::Instant::now();
+    let head = if landed {
+        tokio::select! {
+            t = &mut finish_tables => Some(t),
+            Ok(()) = building => None,
+        }
+    } else {
+        Some(finish_tables.as_mut().await)
+    };
+    match head {
+        Some(Err(e)) => (Err(e), Ok(None)),
+        Some(Ok(t)) => {
+            // The time spent on tables after the vehicle was ready is added to the
+            // deadline.
+            let ready_by = ready_by + tables_from.elapsed();
+            let a = prepare(link, takeoff_alt, landed, ready_by)
+                .await
+                .map(|()| since(started));
+            (Ok(t), a)
+        }
+        None => {
+            let take_off = async {
+                let r = prepare(link, takeoff_alt, landed, ready_by).await;
+                r.map(|()| since(started))
+            };
+            let (t, a) = tokio::join!(finish_tables, take_off);
+            if let (Err(e), Ok(_)) = (&t, &a) {
+                land_after(link, e).await;
+            }
+            (t, a)
+        }
+    }
+}
+
+/// The tables failed after the take-off: the vehicle lands where it is (NAV_LAND), and the
+/// error is reported.
+async fn land_after(link: &Link, e: &anyhow::Error) {
+    eprintln!("ma-agent: {e:#}: landing");
+    let r = link
+        .command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7], COMMAND_TIMEOUT)
+        .await;
+    if !matches!(r, Ok(MavResult::MAV_RESULT_ACCEPTED)) {
+        eprintln!("ma-agent: warning: the vehicle did not accept NAV_LAND ({r:?}): land it from the ground station");
+    }
+}
+
+/// A reduced library with its tables per DO_CHANGE_SPEED limit (cached by the table build
+/// for a file mission).
+async fn speed_classes(caps: Vec<(f64, String)>, opts: &FlyOptions) -> Result<SpeedClasses> {
+    if caps.is_empty() {
+        return Ok(Vec::new());
+    }
+    let o = opts.clone();
+    tokio::task::spawn_blocking(move || super::tables::speed_classes(&o, &caps))
+        .await
+        .context("building the DO_CHANGE_SPEED tables")?
+}
