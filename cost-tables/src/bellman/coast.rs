@@ -132,12 +132,13 @@ impl Sweeper<'_> {
             // The points left are each at least the smallest action cost (less a margin
             // for the sums' rounding): decided once the points so far are enough.
             let rest = w.rest_s[i];
-            if tau + agg.fold(lb, 1.0, rest) >= best {
+            let bound = tau + agg.fold(lb, 1.0, rest);
+            if bound >= best {
                 let stop = tau + agg.fold(lb_dist, 1.0, rest);
                 return if !stationary && stop >= best {
                     Coast::Stop(stop)
                 } else {
-                    Coast::Skip(tau + agg.fold(lb, 1.0, rest))
+                    Coast::Skip(bound)
                 };
             }
         }

@@ -137,9 +137,10 @@ struct TrimWork {
     coast: CoastSamples,
     /// Smallest time cost of any point of any maneuver leaving the trim (pruning bound).
     min_cost_s: f32,
-    /// Per trim point i, a lower bound on the aggregated bounds of the points after it:
-    /// their weights times `min_cost_s` (0.999 of it, for rounding; the worst case: that
-    /// alone), for [`Sweeper::coast_bound`]'s early decision.
+    /// Per trim point i, a lower bound on the points after it: their weights times
+    /// `min_cost_s`, less 0.1 % for the sums' rounding (folded with weight 1: added to a
+    /// mean, and below the max so far in the worst case, where every point is at least
+    /// `min_cost_s`), for [`Sweeper::coast_bound`]'s early decision.
     rest_s: [f32; MAX_TRIM_POINTS],
 }
 
@@ -505,11 +506,7 @@ fn iterate(
         let coast = coast_samples(&model, q, lib, &grid, &settings);
         let mut rest_s = [0.0; MAX_TRIM_POINTS];
         for (i, r) in rest_s.iter_mut().enumerate().take(coast.weights.len()) {
-            let after: f32 = coast.weights[i + 1..].iter().sum();
-            *r = match policy.risk {
-                automaton::perturbation::Risk::Mean => after * min_cost_s * 0.999,
-                automaton::perturbation::Risk::Worst => f32::NEG_INFINITY,
-            };
+            *r = coast.weights[i + 1..].iter().sum::<f32>() * min_cost_s * 0.999;
         }
         work.push(TrimWork {
             maneuvers,
