@@ -146,12 +146,11 @@ async fn meet_vehicle(
     // The bundled simulator starts in the sidecar's state (e.g. flying north at 3 m/s):
     // its tables are built first, so that the agent takes over in that state.
     let mut bundled_tables = match &opts.connect {
-        None => Some(
-            build_tables(opts.clone(), file_mission, true)
-                .0
-                .await
-                .context("building the tables")??,
-        ),
+        None => {
+            let lib = flight_library(opts)?;
+            let (task, _) = build_tables(opts.clone(), lib.clone(), file_mission, true);
+            Some((lib, task.await.context("building the tables")??))
+        }
         Some(_) => None,
     };
     // The bundled vehicle starts where the mission was planned, unless the sidecar says
@@ -181,14 +180,18 @@ async fn meet_vehicle(
     // The tables build while the vehicle boots and its EKF converges (the bundled
     // simulator's were built before it started, above).
     let (lib, (tables, building)) = match bundled_tables.take() {
-        Some(built) => (
-            built.0.clone(),
+        // Built: the handle ends at once, and the receiver never hears of a build.
+        Some((lib, policy)) => (
+            lib,
             (
-                tokio::task::spawn_blocking(move || Ok(built)),
+                tokio::task::spawn_blocking(move || Ok(policy)),
                 tokio::sync::oneshot::channel().1,
             ),
         ),
-        None => (flight_library(&o)?, build_tables(o, file_mission, false)),
+        None => {
+            let lib = flight_library(&o)?;
+            (lib.clone(), build_tables(o, lib, file_mission, false))
+        }
     };
     link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s));
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);

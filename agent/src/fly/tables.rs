@@ -26,35 +26,34 @@ pub(super) fn flight_library(opts: &FlyOptions) -> Result<Library> {
     })
 }
 
-/// The library and its hover table's policy (loaded, or built on first use and cached);
-/// `building` is called once a build has passed its first sweep (every input checked).
-fn load_policy(opts: &FlyOptions, building: &mut dyn FnMut()) -> Result<(Library, Option<Policy>)> {
-    let lib = flight_library(opts)?;
+/// The hover table's policy of `lib` (the [`flight_library`] of `opts`: loaded, or built
+/// on first use and cached); `building` is called once a build has passed its first sweep
+/// (every input checked).
+fn load_policy(
+    opts: &FlyOptions,
+    lib: &Library,
+    building: &mut dyn FnMut(),
+) -> Result<Option<Policy>> {
     let Some(spec) = opts.policy.table() else {
-        return Ok((lib, None)); // a baseline: no table
+        return Ok(None); // a baseline: no table
     };
     let table = match &opts.table {
-        Some(p) => automaton::CostTable::load_for(p, &lib)?,
+        Some(p) => automaton::CostTable::load_for(p, lib)?,
         None => {
-            let grid = cost_tables::defaults::default_grid(&lib, opts.radius_m.min(0.5));
+            let grid = cost_tables::defaults::default_grid(lib, opts.radius_m.min(0.5));
             let settings = SolverSettings::default();
             let (t, path, built) =
-                cost_tables::cache::load_or_build(&lib, grid, spec, settings, || {
+                cost_tables::cache::load_or_build(lib, grid, spec, settings, || {
                     eprintln!(
                         "ma-agent: building the {} table (first use; cached afterwards)...",
                         opts.policy
                     );
-                    let (t, s) = cost_tables::bellman::solve(
-                        &lib,
-                        grid,
-                        spec,
-                        settings,
-                        &mut |sweep, _| {
+                    let (t, s) =
+                        cost_tables::bellman::solve(lib, grid, spec, settings, &mut |sweep, _| {
                             if sweep == 1 {
                                 building();
                             }
-                        },
-                    )?;
+                        })?;
                     eprintln!("ma-agent: built in {:.1} s", s.wall_s);
                     Ok(t)
                 })?;
@@ -64,8 +63,7 @@ fn load_policy(opts: &FlyOptions, building: &mut dyn FnMut()) -> Result<(Library
             t
         }
     };
-    let policy = Policy::new(table, &lib, 1.0 / opts.rate_hz)?;
-    Ok((lib, Some(policy)))
+    Ok(Some(Policy::new(table, lib, 1.0 / opts.rate_hz)?))
 }
 
 /// The library and policy of each speed limit a mission's DO_CHANGE_SPEED puts in force
@@ -79,14 +77,16 @@ pub(super) fn speed_classes(
         .map(|(v, line)| {
             let mut o = opts.clone();
             o.max_speed_m_s = Some(opts.max_speed_m_s.map_or(*v, |m| m.min(*v)));
-            let (lib, policy) = load_policy(&o, &mut || {})
-                .with_context(|| format!("{line}: DO_CHANGE_SPEED to {v} m/s"))?;
+            let context = || format!("{line}: DO_CHANGE_SPEED to {v} m/s");
+            let lib = flight_library(&o).with_context(context)?;
+            let policy = load_policy(&o, &lib, &mut || {}).with_context(context)?;
             Ok((*v, lib, policy))
         })
         .collect()
 }
 
-/// Builds (or loads from the cache) the tables of `o`'s library in the background: the
+/// Builds (or loads from the cache) the tables of `lib` (`o`'s [`flight_library`]) in the
+/// background: the
 /// hover table, then, for a file mission, the pass-through family members it needs, from
 /// the mission's own home (or first waypoint). With `members_first` (the bundled
 /// simulator, built before it starts) the handle returns once the members are built too;
@@ -98,6 +98,7 @@ pub(super) fn speed_classes(
 /// The legs from the vehicle's home are the same up to the first approach.
 pub(super) fn build_tables(
     o: FlyOptions,
+    lib: Library,
     file_mission: Option<&Mission>,
     members_first: bool,
 ) -> (TablesTask, tokio::sync::oneshot::Receiver<()>) {
@@ -107,7 +108,7 @@ pub(super) fn build_tables(
     let prelim_legs = prelim.map(|ml| ml.legs);
     let task = tokio::task::spawn_blocking(move || {
         let mut tx = Some(tx);
-        let (lib, policy) = load_policy(&o, &mut || {
+        let policy = load_policy(&o, &lib, &mut || {
             if let Some(tx) = tx.take() {
                 let _ = tx.send(());
             }
@@ -116,7 +117,7 @@ pub(super) fn build_tables(
         speed_classes(&o, &caps)?;
         if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
         {
-            let (lib, p) = (lib.clone(), p.clone());
+            let p = p.clone();
             let members = move || {
                 crate::pass_tables::Family::build_for_mission(&lib, &p, &legs, &mut |_, _| true)
             };
@@ -127,13 +128,13 @@ pub(super) fn build_tables(
                 std::thread::spawn(move || drop(members()));
             }
         }
-        Ok::<_, anyhow::Error>((lib, policy))
+        Ok::<_, anyhow::Error>(policy)
     });
     (task, building)
 }
 
-/// The hover table's build: the library and its policy.
-pub(super) type TablesTask = tokio::task::JoinHandle<Result<(Library, Option<Policy>)>>;
+/// The hover table's build: its policy (None: a baseline flies).
+pub(super) type TablesTask = tokio::task::JoinHandle<Result<Option<Policy>>>;
 
 /// The options with the library to fly (see [`crate::identity`]): `--library` as given,
 /// with a warning when it records another vehicle; else the built-in library whose

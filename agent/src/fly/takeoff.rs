@@ -23,7 +23,7 @@ pub(super) async fn finish_tables(
     timings: &mut SetupTimings,
     started: Instant,
 ) -> Result<(Option<Policy>, SpeedClasses, Option<PassLater>)> {
-    let (_, policy) = tables.await.context("building the tables")??;
+    let policy = tables.await.context("building the tables")??;
     timings.tables_ready_s = since(started);
     let classes = speed_classes(caps, opts).await?;
     let pass_later = match (&policy, opts.pass_tables) {
@@ -69,23 +69,18 @@ pub(super) async fn take_off_meanwhile<T>(
     } else {
         Some(finish_tables.as_mut().await)
     };
+    // Airborne in GUIDED by `deadline`: when, s from the start of `fly`.
+    let take_off = |deadline| async move {
+        prepare(link, takeoff_alt, landed, deadline)
+            .await
+            .map(|()| since(started))
+    };
     match head {
         Some(Err(e)) => (Err(e), Ok(None)),
-        Some(Ok(t)) => {
-            // The time spent on tables after the vehicle was ready is added to the
-            // deadline.
-            let ready_by = ready_by + tables_from.elapsed();
-            let a = prepare(link, takeoff_alt, landed, ready_by)
-                .await
-                .map(|()| since(started));
-            (Ok(t), a)
-        }
+        // The time spent on tables after the vehicle was ready is added to the deadline.
+        Some(Ok(t)) => (Ok(t), take_off(ready_by + tables_from.elapsed()).await),
         None => {
-            let take_off = async {
-                let r = prepare(link, takeoff_alt, landed, ready_by).await;
-                r.map(|()| since(started))
-            };
-            let (t, a) = tokio::join!(finish_tables, take_off);
+            let (t, a) = tokio::join!(finish_tables, take_off(ready_by));
             if let (Err(e), Ok(_)) = (&t, &a) {
                 land_after(link, e).await;
             }
