@@ -114,6 +114,7 @@ impl Sectors {
 mod tests {
     use super::*;
     use automaton::grid::GridSpec;
+    use rand::{Rng, SeedableRng};
 
     /// Every lookup's stencil columns lie in its sector's columns.
     #[test]
@@ -121,14 +122,10 @@ mod tests {
         for nb in [8usize, 36, 72, 73] {
             let g = GridSpec::new(10.0, 0.5, nb, 1, 0.5, 3.0);
             let sectors = Sectors::new(nb);
-            let mut seed = 7u64;
-            let mut next = || {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                ((seed >> 40) as f32 / (1u64 << 24) as f32) * 20.0 - 10.0
-            };
-            let mut probes: Vec<(f32, f32)> = (0..20000).map(|_| (next(), next())).collect();
+            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
+            let mut probes: Vec<(f32, f32)> = (0..20000)
+                .map(|_| (rng.random_range(-10.0..10.0), rng.random_range(-10.0..10.0)))
+                .collect();
             // Exactly on the axes, the diagonals and the grid's own bearings.
             for m in 0..nb {
                 let (s, c) = g.bearing(m).sin_cos();
