@@ -121,7 +121,7 @@ struct Met {
     link: Link,
     url: String,
     lib: Library,
-    /// The library and the hover table's policy, building since the vehicle was met
+    /// The hover table's policy for `lib`, building since the vehicle was met
     /// (built already for the bundled simulator).
     tables: TablesTask,
     /// Hears once a hover table build is under way (see `build_tables`).
