@@ -261,10 +261,13 @@ mod tests {
     fn no_non_finite_or_out_of_envelope_setpoint_leaves() {
         let lim = SetpointLimits::default();
         let mut n = 0;
-        for &a in &HOSTILE {
-            for &b in &HOSTILE {
-                for &c in &HOSTILE {
-                    for &d in &HOSTILE {
+        // black_box: without it LLVM unrolls the 9^4 constant iterations, with `bound`
+        // inlined in each, and the release test build spent over 3 min in ThinLTO here.
+        let hostile = std::hint::black_box(&HOSTILE);
+        for &a in hostile {
+            for &b in hostile {
+                for &c in hostile {
+                    for &d in hostile {
                         let ([vx, vy, vz, r], _) = lim.bound(a, b, c, d);
                         assert!([vx, vy, vz, r].iter().all(|v| v.is_finite()));
                         assert!(vx.abs() <= lim.u_m_s && vy.abs() <= lim.v_m_s);
