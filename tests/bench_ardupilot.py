@@ -2,7 +2,7 @@
 same vehicle, same run, same start (hovering 10 m above home).
 
     tests/.venv/bin/python tests/bench_ardupilot.py [--missions rectangle zigzag] [--random 20]
-        [--policy robust] [--no-pass-tables] [--wind SPEED] [--seed 1] [--json FILE]
+        [--policy robust] [--no-pass-tables] [--wind SPEED] [--seed 1] [--json FILE] [--agent BIN]
 
 For each mission: a fresh SITL (`run-sitl --speedup 4 --wipe`), take-off in GUIDED, AUTO flies
 the mission (pymavlink, as MAVProxy's `wp load` + `mode auto` would), GUIDED brings the
@@ -76,7 +76,7 @@ def back_over_home(v, alt=10.0):
 
 
 def fly_agent(v, mission, args, record):
-    cmd = [str(AGENT), "fly", str(mission), "--connect", f"tcp:127.0.0.1:{v.port + 2}", "--json", "--restart",
+    cmd = [str(args.agent), "fly", str(mission), "--connect", f"tcp:127.0.0.1:{v.port + 2}", "--json", "--restart",
            "--policy", args.policy, "--record", str(record)]
     if args.no_pass_tables:
         cmd.append("--no-pass-tables")
@@ -121,6 +121,8 @@ def main():
     ap.add_argument("--library", help="ma-agent fly --library (default: the one it picks for the vehicle)")
     ap.add_argument("--wind", type=float, default=0.0, help="SIM_WIND_SPD, m/s (SIM_WIND_TURB 1 with it)")
     ap.add_argument("--json", type=pathlib.Path)
+    ap.add_argument("--agent", type=pathlib.Path, default=AGENT,
+                    help="the ma-agent binary (default: target/release/ma-agent; a copy lets the tree rebuild meanwhile)")
     args = ap.parse_args()
     os.environ.setdefault("MA_TABLE_CACHE", str(ROOT / "target" / "cost-tables"))
     work = pathlib.Path(tempfile.mkdtemp(prefix="bench-ardupilot-"))

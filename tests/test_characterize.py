@@ -86,6 +86,13 @@ def test_chained_runs_agree_with_the_in_process_library_with_few_repositionings(
     summary = json.loads(proc.stdout)
     assert summary["complete"] and summary["runs_flown"] == (3 + 6) * RUNS, summary
     assert summary["repositions"] <= 3, summary
+    # Where the flight went: the phases account for the campaign's vehicle time (all but
+    # the take-off's last samples), and every maneuver run started one of three ways.
+    phases = summary["vehicle_time_by_phase_s"]
+    assert abs(sum(phases.values()) - summary["vehicle_time_s"]) < 0.05 * summary["vehicle_time_s"], summary
+    assert phases["maneuver"] > 0 and phases["trim_window"] >= 3 * 5 * RUNS, summary
+    starts = summary["maneuver_starts"]
+    assert sum(starts.values()) == 6 * RUNS + summary["runs_cut_for_room"], summary
     ours = tomllib.loads(out.read_text())
     assert ours["meta"]["protocol"].startswith("chained"), ours["meta"]
     agrees_with_the_in_process_library(ours)

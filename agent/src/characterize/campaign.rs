@@ -2,7 +2,7 @@
 //! rest, and the library written from them.
 
 use super::chain::{choose, trim_fits, Pose, Start, Todo};
-use super::flyer::{Flyer, Halt};
+use super::flyer::{Flyer, Halt, Lead, RunEnd};
 use super::journal::Entry;
 use super::report::{report_markdown, today_utc};
 use super::safety::{start_point, MANEUVER_PATH_S};
@@ -183,21 +183,25 @@ impl<'c> Campaign<'c> {
             let what = format!("maneuver {} ({}) run {}", m.id, m.description, run + 1);
             self.bar.set_message(what);
             let step_rad = m.course_step_deg.to_radians();
-            let (start, hold_s) = match how {
-                Start::Chained => (None, opts.dwell_s),
-                Start::FromHere => (None, opts.settle_s),
-                Start::Reposition => {
-                    let (settle, path) = (opts.settle_s, MANEUVER_PATH_S);
-                    let at = start_point(a, b, step_rad, settle, path, &opts.safety_box);
-                    (Some(at.expect("checked before take-off")), opts.settle_s)
+            let mut how = how;
+            let result = loop {
+                let lead = self.lead(how, (a, b), step_rad, trims);
+                match fl.maneuver_run((a, b), step_rad, band, lead, opts).await? {
+                    Err(h) => return Ok(Some(h)),
+                    Ok(RunEnd::Settled(r)) => break Some(r),
+                    Ok(RunEnd::NotSettled) => break None,
+                    Ok(RunEnd::NoRoom) if how != Start::Reposition => {
+                        self.summary.runs_cut_for_room += 1;
+                        eprintln!(
+                            "ma-agent: maneuver {} run {}: not settled when the box ran out of \
+                             room; flying it again from a start point that centres its path",
+                            m.id,
+                            run + 1
+                        );
+                        how = Start::Reposition;
+                    }
+                    Ok(RunEnd::NoRoom) => break None,
                 }
-            };
-            let run_result = fl
-                .maneuver_run((a, b), step_rad, band, start, hold_s, opts)
-                .await?;
-            let result = match run_result {
-                Ok(r) => r,
-                Err(h) => return Ok(Some(h)),
             };
             self.settled_in = result.is_some().then_some(m.to);
             if result.is_none() {
@@ -222,6 +226,48 @@ impl<'c> Campaign<'c> {
                 .insert(run, result);
         }
         Ok(None)
+    }
+
+    /// How a maneuver run from `a` to `b` starts, counted. Chained: `dwell_s` in the trim
+    /// the last run settled in, from its settling point. From here: the start trim until
+    /// settled in its measured band (as a chained run's is), then the same dwell, or
+    /// `settle_s` if it has not settled by then (the flight [`choose`] checked against the
+    /// box; a settling confirmed by then already holds the dwell).
+    /// Repositioned: the hover at the run's start point, then `settle_s` in the start trim.
+    fn lead(
+        &mut self,
+        how: Start,
+        (a, b): (&CatalogTrim, &CatalogTrim),
+        step_rad: f64,
+        trims: &[automaton::library::Trim],
+    ) -> Lead {
+        let opts = self.opts;
+        let starts = &mut self.summary.maneuver_starts;
+        let hold_from_settled = how != Start::Reposition;
+        let (reposition_to, settle_in, hold_s) = match how {
+            Start::Chained => {
+                starts.chained += 1;
+                (None, None, opts.dwell_s)
+            }
+            Start::FromHere => {
+                starts.from_here += 1;
+                let row = trims.iter().find(|t| t.id == a.id);
+                let band = Band::of(row.expect("rows of every trim"), &opts.rules());
+                (None, Some((band, opts.settle_s)), opts.dwell_s)
+            }
+            Start::Reposition => {
+                starts.repositioned += 1;
+                let (settle, path) = (opts.settle_s, MANEUVER_PATH_S);
+                let at = start_point(a, b, step_rad, settle, path, &opts.safety_box);
+                (Some(at.expect("checked before take-off")), None, settle)
+            }
+        };
+        Lead {
+            reposition_to,
+            settle_in,
+            hold_s,
+            hold_from_settled,
+        }
     }
 
     /// The catalogue's trim `id`.
@@ -337,9 +383,9 @@ async fn library_meta(
     extra.insert("runs".into(), toml::Value::Integer(opts.runs as i64));
     let protocol = if opts.chain {
         format!(
-            "chained: a maneuver steps from the trim the last settled in after {} s where the \
-             box has room, else from its start trim flown {} s from where the vehicle is, else \
-             from a repositioned hover",
+            "chained: a maneuver steps from the trim the last settled in {} s after its \
+             settling point where the box has room, else from its start trim flown from where \
+             the vehicle is until settled (at most {} s), else from a repositioned hover",
             opts.dwell_s, opts.settle_s
         )
     } else {

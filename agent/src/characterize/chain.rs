@@ -2,11 +2,12 @@
 //!
 //! Without chaining every run starts from a hover repositioned so that its nominal path is
 //! centred on home: most of a campaign's vehicle time is spent flying back to start points.
-//! Chained, a maneuver steps from the trim the last one settled in, after `dwell_s` in it,
-//! when the predicted path (the maneuver, then braking to a hover) stays in the box; else
-//! the start trim is flown for `settle_s` from wherever the vehicle is; only when neither
-//! fits does the vehicle reposition. The measurement is the same either way: from the step,
-//! in the heading frame at the step, until settled in the end trim's band.
+//! Chained, a maneuver steps from the trim the last one settled in, `dwell_s` after its
+//! settling point, when the predicted path (the maneuver, then braking to a hover) stays in
+//! the box; else the start trim is flown from wherever the vehicle is until settled in its
+//! band (at most `settle_s`); only when neither fits does the vehicle reposition. The
+//! measurement is the same either way: from the step, in the heading frame at the step,
+//! until settled in the end trim's band.
 
 use super::safety::{SafetyBox, BOX_MARGIN_M, MANEUVER_PATH_S};
 use crate::guidance::Estimate;

@@ -3,7 +3,7 @@
 
 use super::chain::{trim_fits, Pose};
 use super::safety::SafetyBox;
-use super::CharacterizeOptions;
+use super::{CharacterizeOptions, PhaseTimes};
 use crate::fly::{estimate, GIVE_UP_LINK};
 use crate::guidance::Estimate;
 use crate::link::Link;
@@ -34,6 +34,38 @@ pub(super) struct Flyer<'a> {
     pub(super) last_e: Option<Estimate>,
     /// Repositionings flown.
     pub(super) repositions: usize,
+    /// Where the vehicle time went.
+    pub(super) phases: PhaseTimes,
+    /// How long the vehicle has been in the band of the trim it last settled in, at the
+    /// last sample (0: not settled).
+    pub(super) settled_for_s: f64,
+}
+
+/// How a maneuver run ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum RunEnd {
+    /// Settled in the end trim's band: (T_p, dx, dy, dpsi).
+    Settled([f64; 4]),
+    /// Not settled within `max_maneuver_s`.
+    NotSettled,
+    /// Cut short, not settled yet: a moment more in the end trim, then braking, would
+    /// have left the box. Nothing was measured; the run can be flown again from a start
+    /// point that centres its path.
+    NoRoom,
+}
+
+/// How a maneuver run starts: from a hover repositioned at `reposition_to` (None: from
+/// here), in the start trim until settled in the band of `settle_in` or for its most
+/// seconds (None: not waited for; not settled by then: the step comes at once), then
+/// `hold_s` in it before the step: counted from the settling point if `hold_from_settled`
+/// (a settling is confirmed only after the rules' hold and half the averaging window,
+/// which count), else from here.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Lead {
+    pub(super) reposition_to: Option<(f64, f64)>,
+    pub(super) settle_in: Option<(Band, f64)>,
+    pub(super) hold_s: f64,
+    pub(super) hold_from_settled: bool,
 }
 
 /// Why a campaign stopped early.
@@ -83,6 +115,8 @@ impl<'a> Flyer<'a> {
             rules: LinkRules::default(),
             last_e: None,
             repositions: 0,
+            phases: PhaseTimes::default(),
+            settled_for_s: 0.0,
         }
     }
 
@@ -213,6 +247,8 @@ impl<'a> Flyer<'a> {
                 (true, Some(s)) if e.t_s - s >= 1.0 => {
                     // The run's frame: the course (if any) starts north, as the nose is.
                     self.commander.restart_course(0.0, e.t_s);
+                    self.phases.reposition += e.t_s - t0;
+                    self.settled_for_s = 0.0;
                     return Ok(Ok(()));
                 }
                 (false, _) => since = None,
@@ -224,12 +260,12 @@ impl<'a> Flyer<'a> {
         }
     }
 
-    /// Fly `c` for `secs` of vehicle time.
+    /// Fly `c` for `secs` of vehicle time; the last sample and the time flown.
     pub(super) async fn hold(
         &mut self,
         c: &CatalogTrim,
         secs: f64,
-    ) -> Result<Result<Estimate, Halt>> {
+    ) -> Result<Result<(Estimate, f64), Halt>> {
         let mut t0 = None;
         loop {
             let e = match self.next().await {
@@ -237,8 +273,40 @@ impl<'a> Flyer<'a> {
                 Err(h) => return Ok(Err(h)),
             };
             self.velocity(c, &e).await?;
-            if e.t_s - *t0.get_or_insert(e.t_s) >= secs {
-                return Ok(Ok(e));
+            let flown = e.t_s - *t0.get_or_insert(e.t_s);
+            if flown >= secs {
+                return Ok(Ok((e, flown)));
+            }
+        }
+    }
+
+    /// Fly `c` until the samples settle in `band` ([`Settle`]: the centred 1-s average in
+    /// it for the rules' hold), for at most `max_s`; the time flown, and whether it
+    /// settled (then `settled_for_s` says since when).
+    async fn settle_in(
+        &mut self,
+        c: &CatalogTrim,
+        (band, max_s): (Band, f64),
+        opts: &CharacterizeOptions,
+    ) -> Result<Result<(f64, bool), Halt>> {
+        let dt = self.dt_s(1.0 / opts.rate_hz);
+        let n_max = (max_s / dt).round() as usize;
+        let mut settle = Settle::new(band, dt, &opts.rules(), n_max + 400);
+        let mut times = Vec::with_capacity(n_max + 400);
+        loop {
+            let e = match self.next().await {
+                Ok(e) => e,
+                Err(h) => return Ok(Err(h)),
+            };
+            self.velocity(c, &e).await?;
+            times.push(e.t_s);
+            let flown = e.t_s - times[0];
+            if let Some(k) = settle.push(sample(&e)) {
+                self.settled_for_s = e.t_s - times[k];
+                return Ok(Ok((flown, true)));
+            }
+            if flown >= max_s {
+                return Ok(Ok((flown, false)));
             }
         }
     }
@@ -261,10 +329,15 @@ impl Flyer<'_> {
                 return Ok(Err(h));
             }
         }
+        self.settled_for_s = 0.0;
         let e = match self.hold(t, opts.settle_s).await? {
-            Ok(e) => e,
+            Ok((e, flown)) => {
+                self.phases.trim_settle += flown;
+                e
+            }
             Err(h) => return Ok(Err(h)),
         };
+        let t_window = e.t_s;
         let rules = opts.rules();
         let mut means = BlockMeans::new(self.dt_s(1.0 / opts.rate_hz));
         let mut t_end = e.t_s + opts.window_s;
@@ -283,6 +356,7 @@ impl Flyer<'_> {
                 let steady = rules.steady(last);
                 let room = trim_fits(&self.bx, Some(Pose::of(&e)), t, 1.0);
                 if steady || e.t_s > give_up || !room {
+                    self.phases.trim_window += e.t_s - t_window;
                     return Ok(Ok((last.to_vec(), steady)));
                 }
                 t_end += 1.0;
@@ -291,24 +365,60 @@ impl Flyer<'_> {
         }
     }
 
-    /// One maneuver run: from a hover at `start` (None: from here), `hold_s` in trim `a`,
-    /// then the step to `b` (the course stepping by `step_rad` first) until the samples
-    /// settle in `band` ([`Settle`]): (T_p, dx, dy, dpsi), or None after `max_maneuver_s`.
+    /// A maneuver run's start in trim `a`, as `lead` says: the sample the step answers.
+    async fn lead_in(
+        &mut self,
+        a: &CatalogTrim,
+        lead: Lead,
+        opts: &CharacterizeOptions,
+    ) -> Result<Result<Estimate, Halt>> {
+        if let Some((n, e)) = lead.reposition_to {
+            if let Err(h) = self.reposition(n, e).await? {
+                return Ok(Err(h));
+            }
+        }
+        let mut hold_s = if lead.hold_from_settled {
+            (lead.hold_s - self.settled_for_s).max(0.0)
+        } else {
+            lead.hold_s
+        };
+        if let Some(settle) = lead.settle_in {
+            match self.settle_in(a, settle, opts).await? {
+                Ok((flown, settled)) => {
+                    self.phases.start_settle += flown;
+                    // Not settled within its most: the step comes now, as after `--settle`
+                    // in the start trim without chaining.
+                    hold_s = if settled {
+                        (lead.hold_s - self.settled_for_s).max(0.0)
+                    } else {
+                        0.0
+                    };
+                }
+                Err(h) => return Ok(Err(h)),
+            }
+        }
+        self.settled_for_s = 0.0;
+        Ok(match self.hold(a, hold_s).await? {
+            Ok((e, flown)) => {
+                self.phases.start_hold += flown;
+                Ok(e)
+            }
+            Err(h) => Err(h),
+        })
+    }
+
+    /// One maneuver run: started in trim `a` as `lead` says, then the step to `b` (the
+    /// course stepping by `step_rad` first) until the samples settle in `band`
+    /// ([`Settle`]), for at most `max_maneuver_s` and while the box has room.
     pub(super) async fn maneuver_run(
         &mut self,
         (a, b): (&CatalogTrim, &CatalogTrim),
         step_rad: f64,
         band: Band,
-        start: Option<(f64, f64)>,
-        hold_s: f64,
+        lead: Lead,
         opts: &CharacterizeOptions,
-    ) -> Result<Result<Option<[f64; 4]>, Halt>> {
-        if let Some((n, e)) = start {
-            if let Err(h) = self.reposition(n, e).await? {
-                return Ok(Err(h));
-            }
-        }
-        let e0 = match self.hold(a, hold_s).await? {
+    ) -> Result<Result<RunEnd, Halt>> {
+        let e0 = match self.lead_in(a, lead, opts).await? {
             Ok(e) => e,
             Err(h) => return Ok(Err(h)),
         };
@@ -341,14 +451,26 @@ impl Flyer<'_> {
                 self.heading - psi0,
             ]);
             if let Some(k) = settle.push(sample(&e)) {
-                return Ok(Ok(Some(poses[k])));
+                self.phases.maneuver += poses[k][0];
+                self.settled_for_s = e.t_s - t0 - poses[k][0];
+                self.phases.confirm += self.settled_for_s;
+                return Ok(Ok(RunEnd::Settled(poses[k])));
             }
             if settle.gave_up(n_max) || poses.len() > n_max + settle.lookahead() + 10 {
-                return Ok(Ok(None));
+                self.phases.confirm += e.t_s - t0;
+                return Ok(Ok(RunEnd::NotSettled));
+            }
+            if !trim_fits(&self.bx, Some(Pose::of(&e)), b, ROOM_S) {
+                self.phases.confirm += e.t_s - t0;
+                return Ok(Ok(RunEnd::NoRoom));
             }
         }
     }
 }
+
+/// The flight in the end trim, then braking, that a maneuver run still unsettled keeps room
+/// for in the box, s (checked at every sample, with `chain`'s prediction).
+const ROOM_S: f64 = 0.5;
 
 /// (u, v, r) of a state sample.
 fn sample(e: &Estimate) -> [f64; 3] {

@@ -101,14 +101,55 @@ pub struct CharacterizeSummary {
     pub runs_flown: usize,
     pub runs_resumed: usize,
     pub runs_not_settled: usize,
+    /// Maneuver runs cut short before settling, where a moment more in the end trim and
+    /// braking would have left the box, and flown again from a repositioned start.
+    pub runs_cut_for_room: usize,
     /// Trim runs whose block means were still not steady when the window had to end.
     pub trims_not_steady: usize,
     /// Repositionings to a run's start point (every run's, unchained).
     pub repositions: usize,
     pub vehicle_time_s: f64,
+    /// Where the vehicle time went.
+    pub vehicle_time_by_phase_s: PhaseTimes,
+    /// How the maneuver runs started.
+    pub maneuver_starts: Starts,
     pub wall_time_s: f64,
     /// Mean interval between state samples, s (the rules' sample time).
     pub sample_interval_s: f64,
+}
+
+/// A campaign's vehicle time by what it was spent on, s (`--json`:
+/// `vehicle_time_by_phase_s`); the rest of `vehicle_time_s` is the take-off's last samples.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct PhaseTimes {
+    /// Flying to run start points.
+    pub reposition: f64,
+    /// Trim runs: in the trim before the window (`--settle`).
+    pub trim_settle: f64,
+    /// Trim runs: the window of block means (`--window`, slid on while not steady).
+    pub trim_window: f64,
+    /// Maneuver runs: in the start trim until settled in its band (runs started from here).
+    pub start_settle: f64,
+    /// Maneuver runs: in the start trim before the step (what `--dwell` asks beyond the
+    /// settling's confirmation, or `--settle` after a repositioning).
+    pub start_hold: f64,
+    /// Maneuver runs: from the step to the settling point (the maneuvers' T).
+    pub maneuver: f64,
+    /// Maneuver runs: from the settling point until it is confirmed (the averaging
+    /// window's half and the hold of `automaton::steady::Rules`; it counts towards the next
+    /// run's dwell), or the run given up or cut short for room.
+    pub confirm: f64,
+}
+
+/// How the maneuver runs started (`--json`: `maneuver_starts`).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Starts {
+    /// From the trim the last run settled in, after the dwell.
+    pub chained: usize,
+    /// From here: the start trim flown until settled in its band, then the dwell.
+    pub from_here: usize,
+    /// From a repositioned hover.
+    pub repositioned: usize,
 }
 
 impl CharacterizeSummary {
@@ -123,9 +164,12 @@ impl CharacterizeSummary {
             runs_flown: 0,
             runs_resumed,
             runs_not_settled: 0,
+            runs_cut_for_room: 0,
             trims_not_steady: 0,
             repositions: 0,
             vehicle_time_s: 0.0,
+            vehicle_time_by_phase_s: PhaseTimes::default(),
+            maneuver_starts: Starts::default(),
             wall_time_s: 0.0,
             sample_interval_s: 1.0 / opts.rate_hz,
         }
@@ -222,6 +266,7 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
     summary.vehicle_time_s = fl.last_t.map_or(0.0, |t| t - t_first);
     summary.sample_interval_s = fl.dt_s(1.0 / opts.rate_hz);
     summary.repositions = fl.repositions;
+    summary.vehicle_time_by_phase_s = fl.phases.clone();
     summary.wall_time_s = wall.elapsed().as_secs_f64();
     if !matches!(halt, Some(Halt::ModeChanged(_))) {
         let _ = link.velocity_body(0.0, 0.0, 0.0, 0.0).await;

@@ -72,11 +72,15 @@ pub struct CharacterizeArgs {
     pub band_uv: f64,
     /// Chain the runs: each maneuver steps from the trim the last one settled in (after
     /// `--dwell` in it) where the box has room for it and for braking, else flies its start
-    /// trim for `--settle` from where the vehicle is, and repositions only when neither fits.
+    /// trim from where the vehicle is until settled in its band (at most `--settle`), and
+    /// repositions only when neither fits. A run not settled when the box runs out of room
+    /// is flown again from a repositioned start.
     /// Without it every run starts from a hover repositioned to centre its path on home.
     #[arg(long)]
     pub chain: bool,
-    /// Chained, the flight in the settled start trim before the step, s.
+    /// Chained, the flight in the settled start trim before the step, s, counted from the
+    /// settling point (confirming a settling takes 1.5 s of it: the 1-s hold and half the
+    /// averaging window).
     #[arg(long, default_value_t = 1.0, value_name = "S")]
     pub dwell: f64,
     #[arg(long, default_value_t = 1)]
