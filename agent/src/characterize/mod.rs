@@ -11,7 +11,9 @@
 //! dpsi). Trims come first: a maneuver ends in its end trim's measured band.
 //!
 //! Safety: a primitive whose nominal path does not fit the box is refused before take-off;
-//! leaving the box (horizontally or in altitude) commands a hover and then RTL and ends
+//! a maneuver run still unsettled when a moment more and braking would leave the box is
+//! cut short (chained, it is flown again from a start point that centres its path); leaving
+//! the box (horizontally or in altitude) commands a hover and then RTL and ends
 //! the campaign; any mode change (the pilot taking over) ends it without another command;
 //! no state for 1 s commands a hover; SIGINT/SIGTERM hover and stop. The journal
 //! (`LIB.toml.journal`, one JSON line per finished run, flushed) lets `--resume` go on
