@@ -39,15 +39,12 @@ fn main() -> anyhow::Result<()> {
     }
     let unused: Vec<&automaton::library::Maneuver> =
         lib.maneuvers.iter().filter(|m| used[&m.id] == 0).collect();
-    let secs = |ms: &mut dyn Iterator<Item = &automaton::library::Maneuver>| -> f64 {
-        ms.map(|m| m.duration).sum()
-    };
     println!(
         "{} of {} maneuvers started by no node ({:.1} s of their {:.1} s of duration):",
         unused.len(),
         lib.maneuvers.len(),
-        secs(&mut unused.iter().copied()),
-        secs(&mut lib.maneuvers.iter())
+        unused.iter().map(|m| m.duration).sum::<f64>(),
+        lib.maneuvers.iter().map(|m| m.duration).sum::<f64>()
     );
     for m in &unused {
         println!("  {:>4} {}", m.id, m.description);

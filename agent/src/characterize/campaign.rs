@@ -175,11 +175,7 @@ impl<'c> Campaign<'c> {
         while let Some((i, how)) = self.next_maneuver(&todo, fl) {
             let (m, run) = todo.remove(i);
             let (a, b) = (self.trim_of(m.from), self.trim_of(m.to));
-            let end = trims
-                .iter()
-                .find(|t| t.id == m.to)
-                .expect("rows of every trim");
-            let band = Band::of(end, &rules);
+            let band = trim_band(trims, m.to, &rules);
             let what = format!("maneuver {} ({}) run {}", m.id, m.description, run + 1);
             self.bar.set_message(what);
             let step_rad = m.course_step_deg.to_radians();
@@ -243,7 +239,6 @@ impl<'c> Campaign<'c> {
     ) -> Lead {
         let opts = self.opts;
         let starts = &mut self.summary.maneuver_starts;
-        let hold_from_settled = how != Start::Reposition;
         let (reposition_to, settle_in, hold_s) = match how {
             Start::Chained => {
                 starts.chained += 1;
@@ -251,8 +246,7 @@ impl<'c> Campaign<'c> {
             }
             Start::FromHere => {
                 starts.from_here += 1;
-                let row = trims.iter().find(|t| t.id == a.id);
-                let band = Band::of(row.expect("rows of every trim"), &opts.rules());
+                let band = trim_band(trims, a.id, &opts.rules());
                 (None, Some((band, opts.settle_s)), opts.dwell_s)
             }
             Start::Reposition => {
@@ -266,7 +260,6 @@ impl<'c> Campaign<'c> {
             reposition_to,
             settle_in,
             hold_s,
-            hold_from_settled,
         }
     }
 
@@ -310,6 +303,21 @@ impl<'c> Campaign<'c> {
     }
 }
 
+/// Trim `id`'s measured row among `trims` (every trim is measured before any maneuver).
+fn row_of(trims: &[automaton::library::Trim], id: u32) -> &automaton::library::Trim {
+    let row = trims.iter().find(|t| t.id == id);
+    row.expect("rows of every trim")
+}
+
+/// The settling band of trim `id`, from its measured row among `trims`.
+fn trim_band(
+    trims: &[automaton::library::Trim],
+    id: u32,
+    rules: &automaton::steady::Rules,
+) -> Band {
+    Band::of(row_of(trims, id), rules)
+}
+
 /// Every run flown: the library (trims, and maneuvers from the runs that settled) with the
 /// vehicle's identity, and its report, written beside each other.
 pub(super) async fn write_library(
@@ -333,10 +341,7 @@ pub(super) async fn write_library(
             unsettled.push(format!("maneuver {} ({})", m.id, m.description));
             continue;
         }
-        let end = trims
-            .iter()
-            .find(|t| t.id == m.to)
-            .expect("rows of every trim");
+        let end = row_of(&trims, m.to);
         maneuvers.push(maneuver_row(m, &ok, end, summary.sample_interval_s));
     }
     if !unsettled.is_empty() {

@@ -57,15 +57,14 @@ pub(super) enum RunEnd {
 /// How a maneuver run starts: from a hover repositioned at `reposition_to` (None: from
 /// here), in the start trim until settled in the band of `settle_in` or for its most
 /// seconds (None: not waited for; not settled by then: the step comes at once), then
-/// `hold_s` in it before the step: counted from the settling point if `hold_from_settled`
-/// (a settling is confirmed only after the rules' hold and half the averaging window,
-/// which count), else from here.
+/// `hold_s` in it before the step, counted from the settling point (a settling is
+/// confirmed only after the rules' hold and half the averaging window, which count; after
+/// a repositioning or a trim run, from here).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Lead {
     pub(super) reposition_to: Option<(f64, f64)>,
     pub(super) settle_in: Option<(Band, f64)>,
     pub(super) hold_s: f64,
-    pub(super) hold_from_settled: bool,
 }
 
 /// Why a campaign stopped early.
@@ -377,26 +376,23 @@ impl Flyer<'_> {
                 return Ok(Err(h));
             }
         }
-        let mut hold_s = if lead.hold_from_settled {
-            (lead.hold_s - self.settled_for_s).max(0.0)
-        } else {
-            lead.hold_s
-        };
+        let mut settled = true;
         if let Some(settle) = lead.settle_in {
             match self.settle_in(a, settle, opts).await? {
-                Ok((flown, settled)) => {
+                Ok((flown, s)) => {
                     self.phases.start_settle += flown;
-                    // Not settled within its most: the step comes now, as after `--settle`
-                    // in the start trim without chaining.
-                    hold_s = if settled {
-                        (lead.hold_s - self.settled_for_s).max(0.0)
-                    } else {
-                        0.0
-                    };
+                    settled = s;
                 }
                 Err(h) => return Ok(Err(h)),
             }
         }
+        // Not settled within its most: the step comes now, as after `--settle` in the start
+        // trim without chaining.
+        let hold_s = if settled {
+            (lead.hold_s - self.settled_for_s).max(0.0)
+        } else {
+            0.0
+        };
         self.settled_for_s = 0.0;
         Ok(match self.hold(a, hold_s).await? {
             Ok((e, flown)) => {
