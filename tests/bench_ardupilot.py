@@ -82,6 +82,7 @@ def fly_agent(v, mission, args, record):
         cmd.append("--no-pass-tables")
     if args.library:
         cmd += ["--library", str(args.library)]
+    cmd += args.agent_arg
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
     if not proc.stdout.strip():
         raise AssertionError(f"ma-agent gave no summary:\n{proc.stderr[-3000:]}")
@@ -123,6 +124,8 @@ def main():
     ap.add_argument("--json", type=pathlib.Path)
     ap.add_argument("--agent", type=pathlib.Path, default=AGENT,
                     help="the ma-agent binary (default: target/release/ma-agent; a copy lets the tree rebuild meanwhile)")
+    ap.add_argument("--agent-arg", action="append", default=[], metavar="ARG",
+                    help="one more argument for `ma-agent fly` (repeat it: --agent-arg=--table --agent-arg=T.mat)")
     args = ap.parse_args()
     os.environ.setdefault("MA_TABLE_CACHE", str(ROOT / "target" / "cost-tables"))
     work = pathlib.Path(tempfile.mkdtemp(prefix="bench-ardupilot-"))

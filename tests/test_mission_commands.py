@@ -212,8 +212,13 @@ def test_spline_loiter_holds_turns_and_circles_where_the_mission_says(kind):
         # NAV_DELAY 2 s after the waypoint at (0 N, 10 E).
         stay, _ = longest_stay(track, (0.0, 10.0))
         assert stay >= 2.0 - 0.2, stay
-        # RTL: back over home.
-        assert math.hypot(track[-1][1], track[-1][2]) <= 1.0, track[-1]
+        # RTL: back over the vehicle's home (ArduPilot's SITL boots 0.6 m west of the
+        # mission's home, HOME), within the RTL leg's 0.5 m radius and 0.5 m of drift.
+        v.m.mav.command_long_send(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0)
+        home = v.recv("HOME_POSITION", 5.0)
+        assert home is not None, "no HOME_POSITION"
+        hn, he = ardupilot.ned_from_geo(*HOME, home.latitude / 1e7, home.longitude / 1e7)
+        assert math.hypot(track[-1][1] - hn, track[-1][2] - he) <= 1.0, (track[-1], (hn, he))
         print(f"\n{kind}: spline-loiter {s['flight_time_s']:.2f} s")
     finally:
         v.close()

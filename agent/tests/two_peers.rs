@@ -118,6 +118,7 @@ fn options(port: u16) -> FlyOptions {
         table: None,
         library: None,
         radius_m: 0.5,
+        goal_radius_m: None,
         speedup: None,
         max_range_m: 1000.0,
         timeout_s: 120.0,

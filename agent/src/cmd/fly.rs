@@ -39,6 +39,12 @@ pub struct FlyArgs {
     /// Acceptance radius when the mission gives none, m.
     #[arg(long, default_value_t = 0.5)]
     pub radius: f64,
+    /// Goal radius of the hover table, m: the circle it flies the last waypoint and every
+    /// hold into, and that values what follows a pass-through waypoint. Default: 0.8 of
+    /// the mission's smallest acceptance radius, rounded down to 0.1 m, but not below the
+    /// smaller of that radius and 0.5 m.
+    #[arg(long, value_name = "M")]
+    pub goal_radius: Option<f64>,
     /// Speed-up of the bundled simulator (default: the sidecar's, else 10).
     #[arg(long)]
     pub speedup: Option<f64>,
@@ -133,6 +139,11 @@ impl FlyArgs {
         if !(self.radius > 0.0 && self.radius.is_finite()) {
             bail!("--radius must be a positive number of metres");
         }
+        if let Some(r) = self.goal_radius {
+            if !(r > 0.0 && r.is_finite()) {
+                bail!("--goal-radius must be a positive number of metres");
+            }
+        }
         super::check_rate(self.rate)?;
         Ok(agent::fly::FlyOptions {
             mission: self.mission,
@@ -141,6 +152,7 @@ impl FlyArgs {
             table: self.table,
             library: self.library,
             radius_m: self.radius,
+            goal_radius_m: self.goal_radius,
             speedup: self.speedup,
             max_range_m: self.max_range,
             timeout_s: self.timeout,

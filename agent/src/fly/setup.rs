@@ -5,10 +5,11 @@
 //! result is a [`Flight`], ready for the control loop (`control`).
 
 use super::actions::Pending;
-use super::mission_legs::{legs_of, MissionLegs};
+use super::mission_legs::{file_home, legs_of, MissionLegs};
 use super::sim::{open_vehicle, BundledSim, SimSidecar};
 use super::tables::{
-    build_tables, choose_library, flight_library, PassLater, PassUpdate, TablesTask,
+    build_tables, choose_library, flight_library, with_goal_radius, PassLater, PassUpdate,
+    TablesTask,
 };
 use super::takeoff::{finish_tables, take_off_meanwhile};
 use super::{since, warn_skipped, FlyOptions, SetupTimings};
@@ -60,7 +61,9 @@ pub(super) async fn set_up(
     started: Instant,
 ) -> Result<Flight> {
     let met = meet_vehicle(opts, file_mission.as_ref(), side, timings, started).await?;
-    let (mission_legs, leg_seqs) = flight_mission(&met, file_mission, opts).await?;
+    // From here on, the options of the vehicle met: its library, the hover goal radius.
+    let opts = &met.opts.clone();
+    let (mission_legs, leg_seqs) = flight_mission(&met, file_mission, opts)?;
     let (speed_caps, caps) = speed_limits(&met.lib, &mission_legs);
     let Met {
         sim,
@@ -120,7 +123,12 @@ struct Met {
     sim: Option<BundledSim>,
     link: Link,
     url: String,
+    /// The options for the vehicle met: its library (`choose_library`), the hover table's
+    /// goal radius for the mission (`with_goal_radius`).
+    opts: FlyOptions,
     lib: Library,
+    /// `--from-vehicle`: the vehicle's mission items, downloaded once it was met.
+    vehicle_items: Option<Vec<missions::RawItem>>,
     /// The hover table's policy for `lib`, building since the vehicle was met
     /// (built already for the bundled simulator).
     tables: TablesTask,
@@ -145,6 +153,13 @@ async fn meet_vehicle(
 ) -> Result<Met> {
     // The bundled simulator starts in the sidecar's state (e.g. flying north at 3 m/s):
     // its tables are built first, so that the agent takes over in that state.
+    let prelim_legs =
+        |m: &Mission, o: &FlyOptions| legs_of(m, file_home(m), o).ok().map(|l| l.legs);
+    let file_opts = with_goal_radius(
+        opts,
+        file_mission.and_then(|m| prelim_legs(m, opts)).as_deref(),
+    );
+    let opts = &file_opts;
     let mut bundled_tables = match &opts.connect {
         None => {
             let lib = flight_library(opts)?;
@@ -176,21 +191,42 @@ async fn meet_vehicle(
     eprintln!("ma-agent: connected to system {} on {url}", link.target());
     // The library for the vehicle met (`identity`): --library, else the built-in one
     // characterized on it, else the envelope library with a warning.
-    let o = choose_library(&link, opts, &url).await;
+    let mut o = choose_library(&link, opts, &url).await;
+    // `--from-vehicle`: the mission is downloaded now, so that its tables build while the
+    // vehicle readies (home is the vehicle's item 0 until the vehicle reports its own).
+    let (vehicle_items, early) = match file_mission {
+        Some(_) => (None, None),
+        None => {
+            let items = link.download_mission().await?;
+            eprintln!(
+                "ma-agent: downloaded {} mission items from the vehicle",
+                items
+                    .len()
+                    .saturating_sub(usize::from(link.read(|s| s.is_ardupilot())))
+            );
+            let early = early_vehicle_mission(&link, &items, &url, &o)?;
+            o = with_goal_radius(&o, prelim_legs(&early, &o).as_deref());
+            (Some(items), Some(early))
+        }
+    };
     // The tables build while the vehicle boots and its EKF converges (the bundled
     // simulator's were built before it started, above).
     let (lib, (tables, building)) = match bundled_tables.take() {
         // Built: the handle ends at once, and the receiver never hears of a build.
-        Some((lib, policy)) => (
-            lib,
+        Some((lib, policy)) => {
+            o = opts.clone();
             (
-                tokio::task::spawn_blocking(move || Ok(policy)),
-                tokio::sync::oneshot::channel().1,
-            ),
-        ),
+                lib,
+                (
+                    tokio::task::spawn_blocking(move || Ok(policy)),
+                    tokio::sync::oneshot::channel().1,
+                ),
+            )
+        }
         None => {
             let lib = flight_library(&o)?;
-            (lib.clone(), build_tables(o, lib, file_mission, false))
+            let mission = file_mission.or(early.as_ref());
+            (lib.clone(), build_tables(o.clone(), lib, mission, false))
         }
     };
     link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s));
@@ -203,7 +239,9 @@ async fn meet_vehicle(
         sim,
         link,
         url,
+        opts: o,
         lib,
+        vehicle_items,
         tables,
         building,
         home,
@@ -214,16 +252,17 @@ async fn meet_vehicle(
 
 /// The mission to fly (the file's, or the vehicle's own downloaded) as legs in the
 /// vehicle's local frame, and for the vehicle's own, each leg's mission item.
-async fn flight_mission(
+fn flight_mission(
     met: &Met,
     file_mission: Option<Mission>,
     opts: &FlyOptions,
 ) -> Result<(MissionLegs, Option<Vec<u16>>)> {
     // The vehicle's own mission: its item numbers are the vehicle's (MISSION_CURRENT).
     let from_vehicle = file_mission.is_none();
-    let mission = match file_mission {
-        Some(m) => m,
-        None => vehicle_mission(&met.link, met.home, &met.url, opts).await?,
+    let mission = match (file_mission, &met.vehicle_items) {
+        (Some(m), _) => m,
+        (None, Some(items)) => vehicle_mission(&met.link, items, met.home, &met.url, opts)?,
+        (None, None) => anyhow::bail!("no mission: neither a file nor the vehicle's"),
     };
     let mut mission_legs = legs_of(&mission, met.home, opts)?;
     if from_vehicle {
@@ -247,24 +286,54 @@ async fn flight_mission(
     Ok((mission_legs, leg_seqs))
 }
 
-/// The vehicle's own mission (`--from-vehicle`), downloaded: ArduPilot's item 0 is home
-/// (PX4 has no home slot), so the flight's items start at 1 there.
-async fn vehicle_mission(
+/// The vehicle's own mission items after its home slot, and the first one's number:
+/// ArduPilot's item 0 is home (PX4 has no home slot), so the flight's items start at 1
+/// there.
+fn after_home<'i>(link: &Link, items: &'i [missions::RawItem]) -> (&'i [missions::RawItem], u32) {
+    if link.read(|s| s.is_ardupilot()) && !items.is_empty() {
+        (&items[1..], 1)
+    } else {
+        (items, 0)
+    }
+}
+
+/// The vehicle's own mission as known before it is ready, for its tables: home is its
+/// item 0 (ArduPilot's home slot) where that holds a position, else unknown (the first
+/// waypoint stands in, as for a file without home). Unsupported items are refused here,
+/// before any wait, unless `--skip-unsupported` (warned of later, once).
+fn early_vehicle_mission(
     link: &Link,
+    items: &[missions::RawItem],
+    url: &str,
+    opts: &FlyOptions,
+) -> Result<Mission> {
+    let (rest, first_seq) = after_home(link, items);
+    let home = (first_seq == 1)
+        .then(|| items[0].params)
+        .filter(|p| p[4] != 0.0 || p[5] != 0.0)
+        .map(|p| missions::GeoPoint {
+            lat_deg: p[4],
+            lon_deg: p[5],
+            alt_amsl_m: p[6],
+        });
+    let source = format!("vehicle {url}");
+    Ok(if opts.skip_unsupported {
+        missions::from_items_skipping(rest, first_seq, home, &source)?
+    } else {
+        missions::from_items(rest, first_seq, home, &source)?
+    })
+}
+
+/// The vehicle's own mission (`--from-vehicle`), from the items downloaded when it was
+/// met, with the home it reports.
+fn vehicle_mission(
+    link: &Link,
+    items: &[missions::RawItem],
     home: (f64, f64, f64),
     url: &str,
     opts: &FlyOptions,
 ) -> Result<Mission> {
-    let items = link.download_mission().await?;
-    let (items, first_seq) = if link.read(|s| s.is_ardupilot()) && !items.is_empty() {
-        (&items[1..], 1)
-    } else {
-        (&items[..], 0)
-    };
-    eprintln!(
-        "ma-agent: downloaded {} mission items from the vehicle",
-        items.len()
-    );
+    let (items, first_seq) = after_home(link, items);
     let home_geo = missions::GeoPoint {
         lat_deg: home.0,
         lon_deg: home.1,

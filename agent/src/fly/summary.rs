@@ -60,6 +60,9 @@ pub struct FlyOptions {
     /// The primitive library (`paper`, `envelope` or a file); None: the built-in envelope.
     pub library: Option<cost_tables::defaults::LibraryArg>,
     pub radius_m: f64,
+    /// The hover table's goal radius, m (None: from the mission's acceptance radii, see
+    /// `fly::tables::goal_radius_m`).
+    pub goal_radius_m: Option<f64>,
     pub speedup: Option<f64>,
     pub max_range_m: f64,
     pub timeout_s: f64,

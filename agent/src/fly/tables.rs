@@ -6,6 +6,7 @@ use super::mission_legs::{file_home, legs_of};
 use super::FlyOptions;
 use crate::guidance::Leg;
 use crate::link::Link;
+use crate::pass_tables::CIRCLE_OF_RADIUS;
 use anyhow::{Context, Result};
 use automaton::{Library, Policy, SolverSettings};
 use missions::Mission;
@@ -26,6 +27,34 @@ pub(super) fn flight_library(opts: &FlyOptions) -> Result<Library> {
     })
 }
 
+/// The hover table's goal radius for a mission whose smallest acceptance radius is
+/// `smallest_m`: the pass-through tables' share of it ([`CIRCLE_OF_RADIUS`], a margin for
+/// the flown path), rounded down to 0.1 m (a few tables serve many missions), but not
+/// below the smaller of that radius and 0.5 m (the paper's goal radius, and what a
+/// mission of 0.5 m radii has always been flown to). A hover goal much tighter than the
+/// mission's radius costs time for nothing: on ArduPilot's SITL a 0.5 m goal for 1 m
+/// radii made the last approach a 3 to 1 m/s step with course steps of 45-90 deg, 4 s
+/// within 3 m of the waypoint (docs/results.md, 2026-12-23).
+pub(super) fn goal_radius_m(smallest_m: f64) -> f64 {
+    let share = (CIRCLE_OF_RADIUS * smallest_m * 10.0 + 1e-9).floor() / 10.0;
+    share.max(smallest_m.min(0.5)).min(smallest_m)
+}
+
+/// `opts` with the hover table's goal radius for `legs` (`--goal-radius` if given, else
+/// [`goal_radius_m`] of their smallest acceptance radius; without legs, of `--radius`).
+pub(super) fn with_goal_radius(opts: &FlyOptions, legs: Option<&[Leg]>) -> FlyOptions {
+    let smallest = legs
+        .and_then(|l| l.iter().map(|l| l.radius_m).reduce(f64::min))
+        .unwrap_or(opts.radius_m);
+    FlyOptions {
+        goal_radius_m: Some(
+            opts.goal_radius_m
+                .unwrap_or_else(|| goal_radius_m(smallest)),
+        ),
+        ..opts.clone()
+    }
+}
+
 /// The hover table's policy of `lib` (the [`flight_library`] of `opts`: loaded, or built
 /// on first use and cached); `building` is called once a build has passed its first sweep
 /// (every input checked).
@@ -40,7 +69,10 @@ fn load_policy(
     let table = match &opts.table {
         Some(p) => automaton::CostTable::load_for(p, lib)?,
         None => {
-            let grid = cost_tables::defaults::default_grid(lib, opts.radius_m.min(0.5));
+            let grid = cost_tables::defaults::default_grid(
+                lib,
+                opts.goal_radius_m.unwrap_or(opts.radius_m.min(0.5)),
+            );
             let settings = SolverSettings::default();
             let (t, path, built) =
                 cost_tables::cache::load_or_build(lib, grid, spec, settings, || {
@@ -214,4 +246,23 @@ pub(super) fn spawn_pass_tables(
         }
     });
     rx
+}
+
+#[cfg(test)]
+mod tests {
+    use super::goal_radius_m;
+
+    #[test]
+    fn the_hover_goal_is_most_of_the_smallest_radius_and_never_outside_it() {
+        // 1 m radii: 0.8 m (not the paper's 0.5 m); 0.5 m radii: 0.5 m, as always.
+        assert_eq!(goal_radius_m(1.0), 0.8);
+        assert_eq!(goal_radius_m(0.5), 0.5);
+        assert_eq!(goal_radius_m(2.0), 1.6);
+        assert_eq!(goal_radius_m(0.3), 0.3);
+        assert_eq!(goal_radius_m(0.7), 0.5);
+        for r in [0.05, 0.2, 0.5, 0.64, 0.9, 1.25, 3.0, 10.0] {
+            let g = goal_radius_m(r);
+            assert!(g > 0.0 && g <= r, "{r} m radius: goal {g} m");
+        }
+    }
 }
