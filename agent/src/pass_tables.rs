@@ -207,6 +207,11 @@ impl Family {
         self.members.insert(key, Arc::new(policy));
     }
 
+    /// A member more, shared with another family.
+    pub fn insert_shared(&mut self, key: FamilyKey, policy: Arc<Policy>) {
+        self.members.insert(key, policy);
+    }
+
     /// How many members it holds.
     pub fn len(&self) -> usize {
         self.members.len()
@@ -218,14 +223,23 @@ impl Family {
 
     /// The members one mission needs, in the order it needs them ([`Family::keys_for`]),
     /// each handed to `got` as it is loaded or built (`fly`'s background builds), saying on
-    /// stderr which member it builds.
+    /// stderr which member it builds: those `have` holds first, as they are, then the
+    /// others.
     pub fn build_for_mission(
         lib: &Library,
         base: &Policy,
         legs: &[Leg],
-        got: &mut dyn FnMut(FamilyKey, Policy) -> bool,
+        have: &Family,
+        got: &mut dyn FnMut(FamilyKey, Arc<Policy>) -> bool,
     ) -> Result<()> {
-        let keys = Self::keys_for(legs);
+        let (held, keys): (Vec<FamilyKey>, Vec<FamilyKey>) = Self::keys_for(legs)
+            .into_iter()
+            .partition(|k| have.members.contains_key(k));
+        for key in held {
+            if !got(key, have.members[&key].clone()) {
+                return Ok(());
+            }
+        }
         let mut on_build = |k: usize, n: usize, bin: FamilyBin| {
             eprintln!(
                 "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
@@ -233,7 +247,9 @@ impl Family {
                 bin.turn_rad().to_degrees()
             )
         };
-        Self::build_each(lib, base, &keys, &mut on_build, got)
+        Self::build_each(lib, base, &keys, &mut on_build, &mut |k, p| {
+            got(k, Arc::new(p))
+        })
     }
 
     fn key(legs: &[Leg], i: usize) -> Option<FamilyKey> {

@@ -19,6 +19,7 @@ mod speed;
 mod summary;
 mod tables;
 mod takeoff;
+mod vehicle_mission;
 use mission_legs::{file_home, legs_of};
 use sim::load_sidecar;
 pub use sim::SimSidecar;

@@ -12,7 +12,8 @@ use super::tables::{
     TablesTask,
 };
 use super::takeoff::{finish_tables, take_off_meanwhile};
-use super::{since, warn_skipped, FlyOptions, SetupTimings};
+use super::vehicle_mission::{download_early, vehicle_mission};
+use super::{since, FlyOptions, SetupTimings};
 use crate::guidance::{HeadingGoal, Leg};
 use crate::journal::Journal;
 use crate::link::Link;
@@ -153,8 +154,6 @@ async fn meet_vehicle(
 ) -> Result<Met> {
     // The bundled simulator starts in the sidecar's state (e.g. flying north at 3 m/s):
     // its tables are built first, so that the agent takes over in that state.
-    let prelim_legs =
-        |m: &Mission, o: &FlyOptions| legs_of(m, file_home(m), o).ok().map(|l| l.legs);
     let file_opts = with_goal_radius(
         opts,
         file_mission.and_then(|m| prelim_legs(m, opts)).as_deref(),
@@ -168,17 +167,7 @@ async fn meet_vehicle(
         }
         Some(_) => None,
     };
-    // The bundled vehicle starts where the mission was planned, unless the sidecar says
-    // otherwise.
-    let home = side.home.clone().or_else(|| {
-        let h = file_mission?.home?;
-        Some(format!("{},{},{}", h.lat_deg, h.lon_deg, h.alt_amsl_m))
-    });
-    let side = SimSidecar {
-        signing: opts.signing.clone(),
-        home,
-        ..side
-    };
+    let side = bundled_sidecar(side, opts, file_mission);
     let speedup = opts.speedup.or(side.speedup).unwrap_or(10.0);
     let (sim, mut link, url) = open_vehicle(
         opts.connect.as_deref(),
@@ -197,38 +186,18 @@ async fn meet_vehicle(
     let (vehicle_items, early) = match file_mission {
         Some(_) => (None, None),
         None => {
-            let items = link.download_mission().await?;
-            eprintln!(
-                "ma-agent: downloaded {} mission items from the vehicle",
-                items
-                    .len()
-                    .saturating_sub(usize::from(link.read(|s| s.is_ardupilot())))
-            );
-            let early = early_vehicle_mission(&link, &items, &url, &o)?;
+            let (items, early) = download_early(&link, &url, &o).await?;
             o = with_goal_radius(&o, prelim_legs(&early, &o).as_deref());
             (Some(items), Some(early))
         }
     };
     // The tables build while the vehicle boots and its EKF converges (the bundled
-    // simulator's were built before it started, above).
-    let (lib, (tables, building)) = match bundled_tables.take() {
-        // Built: the handle ends at once, and the receiver never hears of a build.
-        Some((lib, policy)) => {
-            o = opts.clone();
-            (
-                lib,
-                (
-                    tokio::task::spawn_blocking(move || Ok(policy)),
-                    tokio::sync::oneshot::channel().1,
-                ),
-            )
-        }
-        None => {
-            let lib = flight_library(&o)?;
-            let mission = file_mission.or(early.as_ref());
-            (lib.clone(), build_tables(o.clone(), lib, mission, false))
-        }
-    };
+    // simulator's were built before it started, above, with `opts`).
+    if bundled_tables.is_some() {
+        o = opts.clone();
+    }
+    let (lib, (tables, building)) =
+        tables_for(bundled_tables.take(), &o, file_mission.or(early.as_ref()))?;
     link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s));
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
     // The ready deadline runs from here, when the agent starts waiting for the vehicle.
@@ -248,6 +217,54 @@ async fn meet_vehicle(
         period,
         ready_by,
     })
+}
+
+/// The library and its tables for the vehicle met: the bundled simulator's, built before
+/// it started (the handle ends at once, and the receiver never hears of a build), else
+/// building now for `mission` (see `build_tables`).
+fn tables_for(
+    bundled: Option<(Library, super::tables::Tables)>,
+    o: &FlyOptions,
+    mission: Option<&Mission>,
+) -> Result<(Library, (TablesTask, tokio::sync::oneshot::Receiver<()>))> {
+    Ok(match bundled {
+        Some((lib, tables)) => (
+            lib,
+            (
+                tokio::task::spawn_blocking(move || Ok(tables)),
+                tokio::sync::oneshot::channel().1,
+            ),
+        ),
+        None => {
+            let lib = flight_library(o)?;
+            (lib.clone(), build_tables(o.clone(), lib, mission, false))
+        }
+    })
+}
+
+/// A mission's legs from its own home (or first waypoint), as known before the vehicle's
+/// home is: for the tables built meanwhile (None: it does not make legs; the error comes
+/// again with the vehicle's home).
+fn prelim_legs(m: &Mission, o: &FlyOptions) -> Option<Vec<Leg>> {
+    legs_of(m, file_home(m), o).ok().map(|l| l.legs)
+}
+
+/// The bundled simulator's sidecar with the flight's signing, starting where the mission
+/// was planned unless the sidecar says otherwise.
+fn bundled_sidecar(
+    side: SimSidecar,
+    opts: &FlyOptions,
+    file_mission: Option<&Mission>,
+) -> SimSidecar {
+    let home = side.home.clone().or_else(|| {
+        let h = file_mission?.home?;
+        Some(format!("{},{},{}", h.lat_deg, h.lon_deg, h.alt_amsl_m))
+    });
+    SimSidecar {
+        signing: opts.signing.clone(),
+        home,
+        ..side
+    }
 }
 
 /// The mission to fly (the file's, or the vehicle's own downloaded) as legs in the
@@ -284,72 +301,6 @@ fn flight_mission(
             .collect()
     });
     Ok((mission_legs, leg_seqs))
-}
-
-/// The vehicle's own mission items after its home slot, and the first one's number:
-/// ArduPilot's item 0 is home (PX4 has no home slot), so the flight's items start at 1
-/// there.
-fn after_home<'i>(link: &Link, items: &'i [missions::RawItem]) -> (&'i [missions::RawItem], u32) {
-    if link.read(|s| s.is_ardupilot()) && !items.is_empty() {
-        (&items[1..], 1)
-    } else {
-        (items, 0)
-    }
-}
-
-/// The vehicle's own mission as known before it is ready, for its tables: home is its
-/// item 0 (ArduPilot's home slot) where that holds a position, else unknown (the first
-/// waypoint stands in, as for a file without home). Unsupported items are refused here,
-/// before any wait, unless `--skip-unsupported` (warned of later, once).
-fn early_vehicle_mission(
-    link: &Link,
-    items: &[missions::RawItem],
-    url: &str,
-    opts: &FlyOptions,
-) -> Result<Mission> {
-    let (rest, first_seq) = after_home(link, items);
-    let home = (first_seq == 1)
-        .then(|| items[0].params)
-        .filter(|p| p[4] != 0.0 || p[5] != 0.0)
-        .map(|p| missions::GeoPoint {
-            lat_deg: p[4],
-            lon_deg: p[5],
-            alt_amsl_m: p[6],
-        });
-    let source = format!("vehicle {url}");
-    Ok(if opts.skip_unsupported {
-        missions::from_items_skipping(rest, first_seq, home, &source)?
-    } else {
-        missions::from_items(rest, first_seq, home, &source)?
-    })
-}
-
-/// The vehicle's own mission (`--from-vehicle`), from the items downloaded when it was
-/// met, with the home it reports.
-fn vehicle_mission(
-    link: &Link,
-    items: &[missions::RawItem],
-    home: (f64, f64, f64),
-    url: &str,
-    opts: &FlyOptions,
-) -> Result<Mission> {
-    let (items, first_seq) = after_home(link, items);
-    let home_geo = missions::GeoPoint {
-        lat_deg: home.0,
-        lon_deg: home.1,
-        alt_amsl_m: home.2,
-    };
-    let source = format!("vehicle {url}");
-    Ok(if opts.skip_unsupported {
-        warn_skipped(missions::from_items_skipping(
-            items,
-            first_seq,
-            Some(home_geo),
-            &source,
-        )?)
-    } else {
-        missions::from_items(items, first_seq, Some(home_geo), &source)?
-    })
 }
 
 /// DO_CHANGE_SPEED: per leg the limit in force below the library's own top speed, and
@@ -449,7 +400,7 @@ async fn wait_pass_tables(
     let mut family = crate::pass_tables::Family::default();
     loop {
         match tokio::time::timeout_at(until, rx.recv()).await {
-            Ok(Some(Ok(PassUpdate::Member(key, policy)))) => family.insert(key, *policy),
+            Ok(Some(Ok(PassUpdate::Member(key, policy)))) => family.insert_shared(key, policy),
             Ok(Some(Ok(PassUpdate::Exact(tables)))) => {
                 *pass_later = None;
                 timings.pass_tables_ready_s = since(started);

@@ -6,7 +6,7 @@ use super::mission_legs::{file_home, legs_of};
 use super::FlyOptions;
 use crate::guidance::Leg;
 use crate::link::Link;
-use crate::pass_tables::CIRCLE_OF_RADIUS;
+use crate::pass_tables::{Family, CIRCLE_OF_RADIUS};
 use anyhow::{Context, Result};
 use automaton::{Library, Policy, SolverSettings};
 use missions::Mission;
@@ -147,26 +147,46 @@ pub(super) fn build_tables(
         })?;
         // The DO_CHANGE_SPEED libraries' tables, into the cache for the flight.
         speed_classes(&o, &caps)?;
+        let mut members = Family::default();
         if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
         {
             let p = p.clone();
-            let members = move || {
-                crate::pass_tables::Family::build_for_mission(&lib, &p, &legs, &mut |_, _| true)
-            };
+            let none = Family::default();
             if members_first {
-                members()?;
+                // Kept: the flight takes them as they are, without loading them again
+                // while the vehicle flies its start state.
+                Family::build_for_mission(&lib, &p, &legs, &none, &mut |k, m| {
+                    members.insert_shared(k, m);
+                    true
+                })?;
             } else {
-                // Errors show again when the flight asks for the members.
-                std::thread::spawn(move || drop(members()));
+                // Into the cache; errors show again when the flight asks for the members.
+                std::thread::spawn(move || {
+                    drop(Family::build_for_mission(
+                        &lib,
+                        &p,
+                        &legs,
+                        &none,
+                        &mut |_, _| true,
+                    ))
+                });
             }
         }
-        Ok::<_, anyhow::Error>(policy)
+        Ok::<_, anyhow::Error>(Tables { policy, members })
     });
     (task, building)
 }
 
-/// The hover table's build: its policy (None: a baseline flies).
-pub(super) type TablesTask = tokio::task::JoinHandle<Result<Option<Policy>>>;
+/// The tables built before the flight: the hover table's policy (None: a baseline flies)
+/// and the pass-through members already loaded (the bundled simulator's, built before it
+/// starts).
+pub(super) struct Tables {
+    pub policy: Option<Policy>,
+    pub members: Family,
+}
+
+/// The hover table's build.
+pub(super) type TablesTask = tokio::task::JoinHandle<Result<Tables>>;
 
 /// The options with the library to fly (see [`crate::identity`]): `--library` as given,
 /// with a warning when it records another vehicle; else the built-in library whose
@@ -215,7 +235,10 @@ pub(super) async fn choose_library(link: &Link, opts: &FlyOptions, url: &str) ->
 /// (in the order the flight needs them), or a mission's own tables all at once; the
 /// channel closes when every one is there.
 pub(super) enum PassUpdate {
-    Member(crate::pass_tables::FamilyKey, Box<automaton::Policy>),
+    Member(
+        crate::pass_tables::FamilyKey,
+        std::sync::Arc<automaton::Policy>,
+    ),
     Exact(Vec<Option<automaton::Policy>>),
 }
 
@@ -223,19 +246,19 @@ pub(super) enum PassUpdate {
 pub(super) type PassLater = tokio::sync::mpsc::UnboundedReceiver<Result<PassUpdate>>;
 
 /// Builds (or loads from the cache) the pass-through tables of `legs` on a thread of its
-/// own: the precomputed family's members, each sent as soon as it is ready, or with
-/// `family` false the mission's own.
+/// own: the precomputed family's members, each sent as soon as it is ready (those `have`
+/// holds at once), or with `family` false the mission's own.
 pub(super) fn spawn_pass_tables(
     lib: automaton::Library,
     base: automaton::Policy,
     legs: Vec<Leg>,
-    family: bool,
+    (family, have): (bool, Family),
 ) -> PassLater {
     let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
     std::thread::spawn(move || {
         let done = if family {
-            crate::pass_tables::Family::build_for_mission(&lib, &base, &legs, &mut |k, p| {
-                tx.send(Ok(PassUpdate::Member(k, Box::new(p)))).is_ok()
+            Family::build_for_mission(&lib, &base, &legs, &have, &mut |k, p| {
+                tx.send(Ok(PassUpdate::Member(k, p))).is_ok()
             })
         } else {
             crate::pass_tables::build(&lib, &base, &legs, true)

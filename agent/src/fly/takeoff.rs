@@ -23,7 +23,8 @@ pub(super) async fn finish_tables(
     timings: &mut SetupTimings,
     started: Instant,
 ) -> Result<(Option<Policy>, SpeedClasses, Option<PassLater>)> {
-    let policy = tables.await.context("building the tables")??;
+    let super::tables::Tables { policy, members } =
+        tables.await.context("building the tables")??;
     timings.tables_ready_s = since(started);
     let classes = speed_classes(caps, opts).await?;
     let pass_later = match (&policy, opts.pass_tables) {
@@ -31,7 +32,7 @@ pub(super) async fn finish_tables(
             lib.clone(),
             p.clone(),
             legs.to_vec(),
-            opts.pass_family,
+            (opts.pass_family, members),
         )),
         _ => None,
     };
