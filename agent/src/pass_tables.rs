@@ -168,38 +168,52 @@ impl Family {
         on_build: &mut dyn FnMut(usize, usize, FamilyBin),
         got: &mut dyn FnMut(FamilyKey, Policy) -> bool,
     ) -> Result<()> {
-        let h = &base.table.header;
         let n = keys.len();
         let mut built = 0;
-        for &key @ (bin, circle_mm) in keys {
-            let grid = cost_tables::passthrough::family_grid(&h.grid, f64::from(circle_mm) / 1e3);
-            let terminal =
-                cost_tables::passthrough::terminal_from(base, &grid, bin.next_m(), bin.turn_rad());
-            let (table, _, _) = cost_tables::cache::load_or_build_pass(
-                lib,
-                grid,
-                h.policy,
-                h.solver,
-                Some(&terminal),
-                || {
-                    built += 1;
-                    on_build(built, n, bin);
-                    let (t, _) = cost_tables::passthrough::build(
-                        lib,
-                        grid,
-                        h.policy,
-                        h.solver,
-                        terminal.clone(),
-                        Some(&base.table),
-                    )?;
-                    Ok(t)
-                },
-            )?;
-            if !got(key, Policy::new(table, lib, base.dt_s)?) {
+        for &key in keys {
+            let member = Self::member(lib, base, key, &mut || {
+                built += 1;
+                on_build(built, n, key.0);
+            })?;
+            if !got(key, member) {
                 break;
             }
         }
         Ok(())
+    }
+
+    /// The member `key` of the family of `base`, loaded from the cache or built into it
+    /// (`on_build` first).
+    fn member(
+        lib: &Library,
+        base: &Policy,
+        (bin, circle_mm): FamilyKey,
+        on_build: &mut dyn FnMut(),
+    ) -> Result<Policy> {
+        let h = &base.table.header;
+        let grid = cost_tables::passthrough::family_grid(&h.grid, f64::from(circle_mm) / 1e3);
+        let terminal =
+            cost_tables::passthrough::terminal_from(base, &grid, bin.next_m(), bin.turn_rad());
+        let (table, _, _) = cost_tables::cache::load_or_build_pass(
+            lib,
+            grid,
+            h.policy,
+            h.solver,
+            Some(&terminal),
+            || {
+                on_build();
+                let (t, _) = cost_tables::passthrough::build(
+                    lib,
+                    grid,
+                    h.policy,
+                    h.solver,
+                    terminal.clone(),
+                    Some(&base.table),
+                )?;
+                Ok(t)
+            },
+        )?;
+        Ok(Policy::new(table, lib, base.dt_s)?)
     }
 
     /// A member more.
@@ -223,33 +237,40 @@ impl Family {
 
     /// The members one mission needs, in the order it needs them ([`Family::keys_for`]),
     /// each handed to `got` as it is loaded or built (`fly`'s background builds), saying on
-    /// stderr which member it builds: those `have` holds first, as they are, then the
-    /// others.
+    /// stderr which member it builds; a member `have` holds when its turn comes (another
+    /// thread's, loaded already) is handed as it is.
     pub fn build_for_mission(
         lib: &Library,
         base: &Policy,
         legs: &[Leg],
-        have: &Family,
+        have: &dyn Fn(&FamilyKey) -> Option<Arc<Policy>>,
         got: &mut dyn FnMut(FamilyKey, Arc<Policy>) -> bool,
     ) -> Result<()> {
-        let (held, keys): (Vec<FamilyKey>, Vec<FamilyKey>) = Self::keys_for(legs)
-            .into_iter()
-            .partition(|k| have.members.contains_key(k));
-        for key in held {
-            if !got(key, have.members[&key].clone()) {
-                return Ok(());
+        let keys = Self::keys_for(legs);
+        let n = keys.len();
+        let mut built = 0;
+        for key in keys {
+            let member = match have(&key) {
+                Some(m) => m,
+                None => Arc::new(Self::member(lib, base, key, &mut || {
+                    built += 1;
+                    eprintln!(
+                        "ma-agent: building pass-through family member {built} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
+                        key.0.next_m(),
+                        key.0.turn_rad().to_degrees()
+                    )
+                })?),
+            };
+            if !got(key, member) {
+                break;
             }
         }
-        let mut on_build = |k: usize, n: usize, bin: FamilyBin| {
-            eprintln!(
-                "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
-                bin.next_m(),
-                bin.turn_rad().to_degrees()
-            )
-        };
-        Self::build_each(lib, base, &keys, &mut on_build, &mut |k, p| {
-            got(k, Arc::new(p))
-        })
+        Ok(())
+    }
+
+    /// The member `key`, if this family holds it.
+    pub fn get(&self, key: &FamilyKey) -> Option<Arc<Policy>> {
+        self.members.get(key).cloned()
     }
 
     fn key(legs: &[Leg], i: usize) -> Option<FamilyKey> {

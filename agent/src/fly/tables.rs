@@ -147,29 +147,23 @@ pub(super) fn build_tables(
         })?;
         // The DO_CHANGE_SPEED libraries' tables, into the cache for the flight.
         speed_classes(&o, &caps)?;
-        let mut members = Family::default();
+        // Kept as they come: the flight takes them as they are, without loading them
+        // again (for the bundled simulator, while it flies its start state).
+        let members = SharedFamily::default();
         if let (Some(p), Some(legs), true) = (&policy, prelim_legs, o.pass_tables && o.pass_family)
         {
-            let p = p.clone();
-            let none = Family::default();
-            if members_first {
-                // Kept: the flight takes them as they are, without loading them again
-                // while the vehicle flies its start state.
-                Family::build_for_mission(&lib, &p, &legs, &none, &mut |k, m| {
-                    members.insert_shared(k, m);
+            let (p, into) = (p.clone(), members.clone());
+            let build = move || {
+                Family::build_for_mission(&lib, &p, &legs, &|_| None, &mut |k, m| {
+                    into.lock().expect("members lock").insert_shared(k, m);
                     true
-                })?;
+                })
+            };
+            if members_first {
+                build()?;
             } else {
-                // Into the cache; errors show again when the flight asks for the members.
-                std::thread::spawn(move || {
-                    drop(Family::build_for_mission(
-                        &lib,
-                        &p,
-                        &legs,
-                        &none,
-                        &mut |_, _| true,
-                    ))
-                });
+                // Errors show again when the flight asks for the members.
+                std::thread::spawn(move || drop(build()));
             }
         }
         Ok::<_, anyhow::Error>(Tables { policy, members })
@@ -178,12 +172,15 @@ pub(super) fn build_tables(
 }
 
 /// The tables built before the flight: the hover table's policy (None: a baseline flies)
-/// and the pass-through members already loaded (the bundled simulator's, built before it
-/// starts).
+/// and the pass-through members loaded so far (all of them for the bundled simulator,
+/// built before it starts; else growing on their own thread while the vehicle readies).
 pub(super) struct Tables {
     pub policy: Option<Policy>,
-    pub members: Family,
+    pub members: SharedFamily,
 }
+
+/// Pass-through members shared between the thread that loads them and the flight.
+pub(super) type SharedFamily = std::sync::Arc<std::sync::Mutex<Family>>;
 
 /// The hover table's build.
 pub(super) type TablesTask = tokio::task::JoinHandle<Result<Tables>>;
@@ -247,17 +244,18 @@ pub(super) type PassLater = tokio::sync::mpsc::UnboundedReceiver<Result<PassUpda
 
 /// Builds (or loads from the cache) the pass-through tables of `legs` on a thread of its
 /// own: the precomputed family's members, each sent as soon as it is ready (those `have`
-/// holds at once), or with `family` false the mission's own.
+/// holds by then, as they are), or with `family` false the mission's own.
 pub(super) fn spawn_pass_tables(
     lib: automaton::Library,
     base: automaton::Policy,
     legs: Vec<Leg>,
-    (family, have): (bool, Family),
+    (family, have): (bool, SharedFamily),
 ) -> PassLater {
     let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
     std::thread::spawn(move || {
+        let held = |k: &crate::pass_tables::FamilyKey| have.lock().expect("members lock").get(k);
         let done = if family {
-            Family::build_for_mission(&lib, &base, &legs, &have, &mut |k, p| {
+            Family::build_for_mission(&lib, &base, &legs, &held, &mut |k, p| {
                 tx.send(Ok(PassUpdate::Member(k, p))).is_ok()
             })
         } else {
