@@ -47,6 +47,25 @@ fn passes(legs: &[Leg], i: usize) -> bool {
     i + 1 < legs.len() && legs[i].pass_through && legs[i].hold_s <= 0.0
 }
 
+/// The pass-through table of `grid` and `terminal`, solved with the hover table `base`'s
+/// policy and settings (and its values as the first bound).
+fn solve_from_hover(
+    lib: &Library,
+    base: &Policy,
+    grid: automaton::GridSpec,
+    terminal: &automaton::table::Terminal,
+) -> Result<(automaton::CostTable, cost_tables::bellman::Stats)> {
+    let h = &base.table.header;
+    Ok(cost_tables::passthrough::build(
+        lib,
+        grid,
+        h.policy,
+        h.solver,
+        terminal.clone(),
+        Some(&base.table),
+    )?)
+}
+
 /// Pass-through tables for the intermediate waypoints without a hold, built backward from
 /// the last (`cost_tables::passthrough`): each table's circle is 0.8 of the waypoint's
 /// acceptance radius (margin for the flown path), its terminal cost the next leg's table
@@ -76,14 +95,7 @@ pub fn build(
         grid.radius_m = CIRCLE_OF_RADIUS * leg.radius_m;
         let terminal = passthrough::terminal_from(next_policy, &grid, next_m, turn);
         let solve = || -> Result<automaton::CostTable> {
-            let (t, s) = passthrough::build(
-                lib,
-                grid,
-                h.policy,
-                h.solver,
-                terminal.clone(),
-                Some(&base.table),
-            )?;
+            let (t, s) = solve_from_hover(lib, base, grid, &terminal)?;
             if cache {
                 eprintln!("ma-agent: built in {:.1} s", s.wall_s);
             }
@@ -202,15 +214,7 @@ impl Family {
             Some(&terminal),
             || {
                 on_build();
-                let (t, _) = cost_tables::passthrough::build(
-                    lib,
-                    grid,
-                    h.policy,
-                    h.solver,
-                    terminal.clone(),
-                    Some(&base.table),
-                )?;
-                Ok(t)
+                Ok(solve_from_hover(lib, base, grid, &terminal)?.0)
             },
         )?;
         Ok(Policy::new(table, lib, base.dt_s)?)
