@@ -25,6 +25,10 @@ def test_paper_example_ends_in_hover_within_half_a_metre(policy, tmp_path):
     out = json.loads(proc.stdout)
     assert out["reached"] is True and out["policy"] == policy
     assert out["final_error_m"] <= 0.5
+    if policy == "pursuit":
+        assert out["goal_radius_m"] is None  # a baseline flies without a table
+    else:
+        assert abs(out["goal_radius_m"] - 0.5) < 1e-6, out["goal_radius_m"]
     (wp,) = out["waypoints"]
     assert wp["reached"] and wp["error_m"] <= 0.5
     assert 5.0 < wp["flown_time_s"] < 120.0
@@ -46,6 +50,7 @@ def test_survey_takes_off_from_the_ground_and_lands():
     out = json.loads(proc.stdout)
     assert out["reached"] and len(out["waypoints"]) == 4
     assert all(w["reached"] and w["error_m"] <= 1.0 for w in out["waypoints"])
+    assert abs(out["goal_radius_m"] - 0.8) < 1e-6, out["goal_radius_m"]  # of 1 m radii
     assert "on the ground" in proc.stderr and "interlock" in proc.stderr
     assert "landing (MAV_RESULT_ACCEPTED)" in proc.stderr
 
@@ -175,6 +180,8 @@ def test_from_vehicle_downloads_the_uploaded_mission_and_flies_it():
         out = json.loads(proc.stdout)
         assert out["reached"] and len(out["waypoints"]) == 1, out
         assert "downloaded 2 mission items" in proc.stderr
+        # The hover goal is the downloaded mission's: 0.8 of its 1 m radius.
+        assert abs(out["goal_radius_m"] - 0.8) < 1e-6, out["goal_radius_m"]
         # The ground station saw the vehicle reach the waypoint: ~11 m north, ~9 m east.
         while sim.m.recv_match(blocking=False) is not None:
             pass  # drain what queued up during the flight

@@ -494,6 +494,7 @@ impl<'f> Control<'f> {
             timings: self.timings,
             actions: action_reports,
             laps: results.last().map_or(0, |r| self.lap_of(r.index)),
+            goal_radius_m: self.cores.policy.map(|p| p.table.header.grid.radius_m),
         }
     }
 }

@@ -154,10 +154,11 @@ async fn meet_vehicle(
 ) -> Result<Met> {
     // The bundled simulator starts in the sidecar's state (e.g. flying north at 3 m/s):
     // its tables are built first, so that the agent takes over in that state.
-    let file_opts = with_goal_radius(
-        opts,
-        file_mission.and_then(|m| prelim_legs(m, opts)).as_deref(),
-    );
+    // The hover goal of a file mission is known now; the vehicle's own, once downloaded.
+    let file_opts = match file_mission {
+        Some(m) => with_goal_radius(opts, prelim_legs(m, opts).as_deref()),
+        None => opts.clone(),
+    };
     let opts = &file_opts;
     let mut bundled_tables = match &opts.connect {
         None => {

@@ -137,6 +137,9 @@ pub struct FlightSummary {
     pub actions: Vec<actions::ActionReport>,
     /// The last lap flown (1 without DO_JUMP).
     pub laps: u32,
+    /// The hover table's goal radius, m (the last waypoint and holds are flown into it;
+    /// None: a baseline flew, without a table).
+    pub goal_radius_m: Option<f64>,
 }
 
 /// Wall-clock seconds from the start of `fly` (None: not reached): when the vehicle was
@@ -172,6 +175,7 @@ impl FlightSummary {
             timings,
             actions: Vec::new(),
             laps: 0,
+            goal_radius_m: None,
         }
     }
 }
