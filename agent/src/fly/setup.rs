@@ -12,7 +12,7 @@ use super::tables::{
     TablesTask,
 };
 use super::takeoff::{finish_tables, take_off_meanwhile};
-use super::vehicle_mission::{download_early, vehicle_mission};
+use super::vehicle_mission;
 use super::{since, FlyOptions, SetupTimings};
 use crate::guidance::{HeadingGoal, Leg};
 use crate::journal::Journal;
@@ -123,13 +123,13 @@ pub(super) async fn set_up(
 struct Met {
     sim: Option<BundledSim>,
     link: Link,
-    url: String,
     /// The options for the vehicle met: its library (`choose_library`), the hover table's
     /// goal radius for the mission (`with_goal_radius`).
     opts: FlyOptions,
     lib: Library,
-    /// `--from-vehicle`: the vehicle's mission items, downloaded once it was met.
-    vehicle_items: Option<Vec<missions::RawItem>>,
+    /// `--from-vehicle`: the vehicle's mission, downloaded once it was met (home: its
+    /// item 0).
+    vehicle_mission: Option<Mission>,
     /// The hover table's policy for `lib`, building since the vehicle was met
     /// (built already for the bundled simulator).
     tables: TablesTask,
@@ -152,18 +152,19 @@ async fn meet_vehicle(
     timings: &mut SetupTimings,
     started: Instant,
 ) -> Result<Met> {
-    // The bundled simulator starts in the sidecar's state (e.g. flying north at 3 m/s):
-    // its tables are built first, so that the agent takes over in that state.
     // The hover goal of a file mission is known now; the vehicle's own, once downloaded.
+    let mut file_legs = file_mission.and_then(|m| prelim_legs(m, opts));
     let file_opts = match file_mission {
-        Some(m) => with_goal_radius(opts, prelim_legs(m, opts).as_deref()),
+        Some(_) => with_goal_radius(opts, file_legs.as_ref()),
         None => opts.clone(),
     };
     let opts = &file_opts;
+    // The bundled simulator starts in the sidecar's state (e.g. flying north at 3 m/s):
+    // its tables are built first, so that the agent takes over in that state.
     let mut bundled_tables = match &opts.connect {
         None => {
             let lib = flight_library(opts)?;
-            let (task, _) = build_tables(opts.clone(), lib.clone(), file_mission, true);
+            let (task, _) = build_tables(opts.clone(), lib.clone(), file_legs.take(), true);
             Some((lib, task.await.context("building the tables")??))
         }
         Some(_) => None,
@@ -184,12 +185,13 @@ async fn meet_vehicle(
     let mut o = choose_library(&link, opts, &url).await;
     // `--from-vehicle`: the mission is downloaded now, so that its tables build while the
     // vehicle readies (home is the vehicle's item 0 until the vehicle reports its own).
-    let (vehicle_items, early) = match file_mission {
-        Some(_) => (None, None),
+    let (vehicle_mission, legs) = match file_mission {
+        Some(_) => (None, file_legs),
         None => {
-            let (items, early) = download_early(&link, &url, &o).await?;
-            o = with_goal_radius(&o, prelim_legs(&early, &o).as_deref());
-            (Some(items), Some(early))
+            let m = vehicle_mission::download(&link, &url, &o).await?;
+            let legs = prelim_legs(&m, &o);
+            o = with_goal_radius(&o, legs.as_ref());
+            (Some(m), legs)
         }
     };
     // The tables build while the vehicle boots and its EKF converges (the bundled
@@ -197,8 +199,7 @@ async fn meet_vehicle(
     if bundled_tables.is_some() {
         o = opts.clone();
     }
-    let (lib, (tables, building)) =
-        tables_for(bundled_tables.take(), &o, file_mission.or(early.as_ref()))?;
+    let (lib, (tables, building)) = tables_for(bundled_tables.take(), &o, legs)?;
     link.set_limits(crate::telemetry::SetpointLimits::of_library(&lib).capped(opts.max_speed_m_s));
     let period = Duration::from_secs_f64(1.0 / opts.rate_hz);
     // The ready deadline runs from here, when the agent starts waiting for the vehicle.
@@ -208,10 +209,9 @@ async fn meet_vehicle(
     Ok(Met {
         sim,
         link,
-        url,
         opts: o,
         lib,
-        vehicle_items,
+        vehicle_mission,
         tables,
         building,
         home,
@@ -222,11 +222,11 @@ async fn meet_vehicle(
 
 /// The library and its tables for the vehicle met: the bundled simulator's, built before
 /// it started (the handle ends at once, and the receiver never hears of a build), else
-/// building now for `mission` (see `build_tables`).
+/// building now for the mission's `legs` (see `build_tables`).
 fn tables_for(
     bundled: Option<(Library, super::tables::Tables)>,
     o: &FlyOptions,
-    mission: Option<&Mission>,
+    legs: Option<MissionLegs>,
 ) -> Result<(Library, (TablesTask, tokio::sync::oneshot::Receiver<()>))> {
     Ok(match bundled {
         Some((lib, tables)) => (
@@ -238,16 +238,17 @@ fn tables_for(
         ),
         None => {
             let lib = flight_library(o)?;
-            (lib.clone(), build_tables(o.clone(), lib, mission, false))
+            (lib.clone(), build_tables(o.clone(), lib, legs, false))
         }
     })
 }
 
 /// A mission's legs from its own home (or first waypoint), as known before the vehicle's
 /// home is: for the tables built meanwhile (None: it does not make legs; the error comes
-/// again with the vehicle's home).
-fn prelim_legs(m: &Mission, o: &FlyOptions) -> Option<Vec<Leg>> {
-    legs_of(m, file_home(m), o).ok().map(|l| l.legs)
+/// again with the vehicle's home). The legs from the vehicle's home are the same up to
+/// the first approach.
+fn prelim_legs(m: &Mission, o: &FlyOptions) -> Option<MissionLegs> {
+    legs_of(m, file_home(m), o).ok()
 }
 
 /// The bundled simulator's sidecar with the flight's signing, starting where the mission
@@ -277,9 +278,9 @@ fn flight_mission(
 ) -> Result<(MissionLegs, Option<Vec<u16>>)> {
     // The vehicle's own mission: its item numbers are the vehicle's (MISSION_CURRENT).
     let from_vehicle = file_mission.is_none();
-    let mission = match (file_mission, &met.vehicle_items) {
+    let mission = match (file_mission, &met.vehicle_mission) {
         (Some(m), _) => m,
-        (None, Some(items)) => vehicle_mission(&met.link, items, met.home, &met.url, opts)?,
+        (None, Some(m)) => vehicle_mission::with_home(m.clone(), met.home),
         (None, None) => anyhow::bail!("no mission: neither a file nor the vehicle's"),
     };
     let mut mission_legs = legs_of(&mission, met.home, opts)?;

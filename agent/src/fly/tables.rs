@@ -2,14 +2,13 @@
 //! libraries' and the pass-through family members, built in the background while the
 //! vehicle boots.
 
-use super::mission_legs::{file_home, legs_of};
+use super::mission_legs::MissionLegs;
 use super::FlyOptions;
 use crate::guidance::Leg;
 use crate::link::Link;
 use crate::pass_tables::{Family, CIRCLE_OF_RADIUS};
 use anyhow::{Context, Result};
 use automaton::{Library, Policy, SolverSettings};
-use missions::Mission;
 use std::time::Duration;
 
 /// The library `opts` fly: `--library` (the envelope library without it), below
@@ -42,9 +41,9 @@ pub(super) fn goal_radius_m(smallest_m: f64) -> f64 {
 
 /// `opts` with the hover table's goal radius for `legs` (`--goal-radius` if given, else
 /// [`goal_radius_m`] of their smallest acceptance radius; without legs, of `--radius`).
-pub(super) fn with_goal_radius(opts: &FlyOptions, legs: Option<&[Leg]>) -> FlyOptions {
+pub(super) fn with_goal_radius(opts: &FlyOptions, legs: Option<&MissionLegs>) -> FlyOptions {
     let smallest = legs
-        .and_then(|l| l.iter().map(|l| l.radius_m).reduce(f64::min))
+        .and_then(|ml| ml.legs.iter().map(|l| l.radius_m).reduce(f64::min))
         .unwrap_or(opts.radius_m);
     FlyOptions {
         goal_radius_m: Some(
@@ -118,24 +117,21 @@ pub(super) fn speed_classes(
 }
 
 /// Builds (or loads from the cache) the tables of `lib` (`o`'s [`flight_library`]) in the
-/// background: the
-/// hover table, then, for a file mission, the pass-through family members it needs, from
-/// the mission's own home (or first waypoint). With `members_first` (the bundled
+/// background: the hover table, then the DO_CHANGE_SPEED libraries' and the pass-through
+/// family members that the mission's legs from its own home (`prelim`) need. With `members_first` (the bundled
 /// simulator, built before it starts) the handle returns once the members are built too;
 /// otherwise it returns with the hover table and the members go on building on a thread of
 /// their own, into the cache, while the vehicle boots (the flight's own request for them,
 /// `spawn_pass_tables`, loads them or waits on the cache's lock for the one in progress).
 /// The receiver hears once a hover table build is under way, past its first sweep (a
 /// table loaded from the cache, or refused, is never heard of: the handle ends first).
-/// The legs from the vehicle's home are the same up to the first approach.
 pub(super) fn build_tables(
     o: FlyOptions,
     lib: Library,
-    file_mission: Option<&Mission>,
+    prelim: Option<MissionLegs>,
     members_first: bool,
 ) -> (TablesTask, tokio::sync::oneshot::Receiver<()>) {
     let (tx, building) = tokio::sync::oneshot::channel();
-    let prelim = file_mission.and_then(|m| legs_of(m, file_home(m), &o).ok());
     let caps = prelim.as_ref().map_or(Vec::new(), |ml| ml.distinct_caps());
     let prelim_legs = prelim.map(|ml| ml.legs);
     let task = tokio::task::spawn_blocking(move || {
