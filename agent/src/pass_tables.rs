@@ -146,7 +146,7 @@ impl Family {
         keys.sort();
         keys.dedup();
         let mut family = Family::default();
-        Self::build_each(lib, base, &keys, on_build, &mut |key, p| {
+        Self::build_each(lib, base, &keys, &|_| None, on_build, &mut |key, p| {
             family.insert(key, p);
             true
         })?;
@@ -171,22 +171,27 @@ impl Family {
     }
 
     /// Loads or builds (into the cache) each member of `keys` in order, handing each to
-    /// `got` as it comes (`got` returns false to stop); `on_build(k, n, bin)` before
-    /// building the k-th missing one of n.
+    /// `got` as it comes (`got` returns false to stop); a member `have` holds when its turn
+    /// comes (another thread's, loaded already) is handed as it is; `on_build(k, n, bin)`
+    /// before building the k-th missing one of n.
     pub fn build_each(
         lib: &Library,
         base: &Policy,
         keys: &[FamilyKey],
+        have: &dyn Fn(&FamilyKey) -> Option<Arc<Policy>>,
         on_build: &mut dyn FnMut(usize, usize, FamilyBin),
-        got: &mut dyn FnMut(FamilyKey, Policy) -> bool,
+        got: &mut dyn FnMut(FamilyKey, Arc<Policy>) -> bool,
     ) -> Result<()> {
         let n = keys.len();
         let mut built = 0;
         for &key in keys {
-            let member = Self::member(lib, base, key, &mut || {
-                built += 1;
-                on_build(built, n, key.0);
-            })?;
+            let member = match have(&key) {
+                Some(m) => m,
+                None => Arc::new(Self::member(lib, base, key, &mut || {
+                    built += 1;
+                    on_build(built, n, key.0);
+                })?),
+            };
             if !got(key, member) {
                 break;
             }
@@ -220,13 +225,8 @@ impl Family {
         Ok(Policy::new(table, lib, base.dt_s)?)
     }
 
-    /// A member more.
-    pub fn insert(&mut self, key: FamilyKey, policy: Policy) {
-        self.members.insert(key, Arc::new(policy));
-    }
-
-    /// A member more, shared with another family.
-    pub fn insert_shared(&mut self, key: FamilyKey, policy: Arc<Policy>) {
+    /// A member more (shared, not copied).
+    pub fn insert(&mut self, key: FamilyKey, policy: Arc<Policy>) {
         self.members.insert(key, policy);
     }
 
@@ -241,8 +241,8 @@ impl Family {
 
     /// The members one mission needs, in the order it needs them ([`Family::keys_for`]),
     /// each handed to `got` as it is loaded or built (`fly`'s background builds), saying on
-    /// stderr which member it builds; a member `have` holds when its turn comes (another
-    /// thread's, loaded already) is handed as it is.
+    /// stderr which member it builds; those `have` holds are handed as they are (see
+    /// [`Family::build_each`]).
     pub fn build_for_mission(
         lib: &Library,
         base: &Policy,
@@ -250,26 +250,14 @@ impl Family {
         have: &dyn Fn(&FamilyKey) -> Option<Arc<Policy>>,
         got: &mut dyn FnMut(FamilyKey, Arc<Policy>) -> bool,
     ) -> Result<()> {
-        let keys = Self::keys_for(legs);
-        let n = keys.len();
-        let mut built = 0;
-        for key in keys {
-            let member = match have(&key) {
-                Some(m) => m,
-                None => Arc::new(Self::member(lib, base, key, &mut || {
-                    built += 1;
-                    eprintln!(
-                        "ma-agent: building pass-through family member {built} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
-                        key.0.next_m(),
-                        key.0.turn_rad().to_degrees()
-                    )
-                })?),
-            };
-            if !got(key, member) {
-                break;
-            }
-        }
-        Ok(())
+        let mut on_build = |k: usize, n: usize, bin: FamilyBin| {
+            eprintln!(
+                "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} this mission uses (first use, cached)...",
+                bin.next_m(),
+                bin.turn_rad().to_degrees()
+            )
+        };
+        Self::build_each(lib, base, &Self::keys_for(legs), have, &mut on_build, got)
     }
 
     /// The member `key`, if this family holds it.

@@ -226,7 +226,7 @@ impl<'f> Control<'f> {
                     PassTables::Family(f) => f.clone(),
                     PassTables::Exact(_) => crate::pass_tables::Family::default(),
                 };
-                family.insert_shared(key, policy);
+                family.insert(key, policy);
                 eprintln!(
                     "ma-agent: pass-through family member ready (next {:.0} m, turn {:.0} deg): {} in use",
                     key.0.next_m(),

@@ -402,7 +402,7 @@ async fn wait_pass_tables(
     let mut family = crate::pass_tables::Family::default();
     loop {
         match tokio::time::timeout_at(until, rx.recv()).await {
-            Ok(Some(Ok(PassUpdate::Member(key, policy)))) => family.insert_shared(key, policy),
+            Ok(Some(Ok(PassUpdate::Member(key, policy)))) => family.insert(key, policy),
             Ok(Some(Ok(PassUpdate::Exact(tables)))) => {
                 *pass_later = None;
                 timings.pass_tables_ready_s = since(started);

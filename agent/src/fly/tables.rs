@@ -151,7 +151,7 @@ pub(super) fn build_tables(
             let (p, into) = (p.clone(), members.clone());
             let build = move || {
                 Family::build_for_mission(&lib, &p, &legs, &|_| None, &mut |k, m| {
-                    into.lock().expect("members lock").insert_shared(k, m);
+                    into.lock().expect("members lock").insert(k, m);
                     true
                 })
             };
