@@ -58,3 +58,28 @@ def test_cache_clear_removes_the_tables_and_a_corrupt_one_is_listed_as_unreadabl
                              text=True, check=True, env=env).stdout
     assert "removed 1 files" in cleared, cleared
     assert list(cache.iterdir()) == []
+
+
+def test_cache_fill_builds_every_table_fly_uses_so_a_first_flight_builds_none(tmp_path):
+    """`ma-agent cache fill` (issue 26): the hover table and the 48 family members of a
+    library and policy, with the keys `fly` computes, so a first flight of a mission none
+    of whose tables were cached builds nothing; a second fill finds them all."""
+    cache = tmp_path / "tables"
+    env = {**os.environ, "MA_TABLE_CACHE": str(cache)}
+    fill = [str(binary("ma-agent")), "cache", "fill", "--library", "paper", "--policy", "nominal"]
+    first = subprocess.run(fill, capture_output=True, text=True, env=env, timeout=900)
+    assert first.returncode == 0, first.stderr
+    assert "48 pass-through members ready" in first.stdout and "(48 built, 0 from the cache)" in first.stdout, first.stdout
+    assert len(list(cache.glob("*.mat"))) == 49
+    flown = subprocess.run(
+        [str(binary("ma-agent")), "fly", str(ROOT / "missions" / "zigzag.waypoints"), "--library", "paper",
+         "--policy", "nominal", "--json"], capture_output=True, text=True, env=env, timeout=600)
+    assert flown.returncode == 0, flown.stderr
+    assert json.loads(flown.stdout)["reached"], flown.stderr
+    assert "building" not in flown.stderr, flown.stderr
+    assert len(list(cache.glob("*.mat"))) == 49
+    again = subprocess.run(fill, capture_output=True, text=True, env=env, timeout=300)
+    assert again.returncode == 0 and "(0 built, 48 from the cache)" in again.stdout, again.stdout + again.stderr
+    refused = subprocess.run([str(binary("ma-agent")), "cache", "fill", "--policy", "wpnav"], capture_output=True,
+                             text=True, env=env)
+    assert refused.returncode == 1 and "--policy wpnav has no tables" in refused.stderr, refused.stderr

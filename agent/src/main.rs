@@ -51,25 +51,11 @@ enum Command {
         connect: String,
     },
     /// The table cache ($MA_TABLE_CACHE, else ~/.cache/ma-guidance/tables): what is there
-    /// and how big, or clear it.
+    /// and how big, clear it, or fill it ahead of the flights.
     Cache {
         #[command(subcommand)]
-        action: CacheAction,
+        action: cmd::cache::CacheAction,
     },
-}
-
-#[derive(Subcommand, Debug)]
-enum CacheAction {
-    /// Every cached table: file, size, library and kind (hover or pass-through), and the
-    /// total.
-    List {
-        /// One JSON object: `dir`, `tables` (`path`, `bytes`, `library`, `kind`,
-        /// `modified_s`), `total_bytes`.
-        #[arg(long)]
-        json: bool,
-    },
-    /// Remove every cached table (except one another process is building now).
-    Clear,
 }
 
 /// Errors print as one line with their cause chain (`{:#}`), whatever RUST_BACKTRACE says:
@@ -109,7 +95,7 @@ fn real_main() -> Result<()> {
         Command::Characterize(args) => cmd::characterize::run(args),
         Command::Eval { args } => run_eval(&args),
         Command::Identity { connect } => cmd::runtime()?.block_on(identity(&connect)),
-        Command::Cache { action } => cache_command(&action),
+        Command::Cache { action } => cmd::cache::run(&action),
         Command::Bench { samples, rate } => {
             cmd::check_rate(rate)?;
             cmd::runtime()?.block_on(agent::bench::run(samples.max(10), 1.0 / rate))
@@ -161,58 +147,4 @@ fn run_eval(args: &[std::ffi::OsString]) -> Result<()> {
             )
         })?;
     std::process::exit(status.code().unwrap_or(1));
-}
-
-/// `ma-agent cache list|clear`. Output closed early (`| head`) is not an error.
-fn cache_command(action: &CacheAction) -> Result<()> {
-    use std::io::Write;
-    match write_cache(action, &mut std::io::stdout().lock()) {
-        Err(e)
-            if e.downcast_ref::<std::io::Error>()
-                .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) =>
-        {
-            Ok(())
-        }
-        r => r.and_then(|()| Ok(std::io::stdout().flush()?)),
-    }
-}
-
-fn write_cache(action: &CacheAction, out: &mut impl std::io::Write) -> Result<()> {
-    use cost_tables::cache;
-    let dir = cache::cache_dir();
-    match action {
-        CacheAction::List { json } => {
-            let tables = cache::entries()
-                .map_err(|e| anyhow::anyhow!("reading the table cache {}: {e}", dir.display()))?;
-            let total: u64 = tables.iter().map(|t| t.bytes).sum();
-            if *json {
-                let v = serde_json::json!({"dir": dir, "tables": tables, "total_bytes": total});
-                writeln!(out, "{v}")?;
-                return Ok(());
-            }
-            writeln!(out, "{}", dir.display())?;
-            for t in &tables {
-                writeln!(
-                    out,
-                    "{:>9.1} MB  {:<16} {:<13} {}",
-                    t.bytes as f64 / 1e6,
-                    t.library.as_deref().unwrap_or("?"),
-                    t.kind.as_deref().unwrap_or("unreadable"),
-                    t.path.file_name().unwrap_or_default().to_string_lossy()
-                )?;
-            }
-            writeln!(out, "{} tables, {:.1} MB", tables.len(), total as f64 / 1e6)?;
-        }
-        CacheAction::Clear => {
-            let (n, bytes) = cache::clear()
-                .map_err(|e| anyhow::anyhow!("clearing the table cache {}: {e}", dir.display()))?;
-            writeln!(
-                out,
-                "removed {n} files, {:.1} MB, from {}",
-                bytes as f64 / 1e6,
-                dir.display()
-            )?;
-        }
-    }
-    Ok(())
 }

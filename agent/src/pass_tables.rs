@@ -48,12 +48,14 @@ fn passes(legs: &[Leg], i: usize) -> bool {
 }
 
 /// The pass-through table of `grid` and `terminal`, solved with the hover table `base`'s
-/// policy and settings (and its values as the first bound).
+/// policy and settings (its values as the first bound, tightened by the tables of
+/// `solved` that share the grid: `cost_tables::passthrough::build`).
 fn solve_from_hover(
     lib: &Library,
     base: &Policy,
     grid: automaton::GridSpec,
     terminal: &automaton::table::Terminal,
+    solved: &[&automaton::CostTable],
 ) -> Result<(automaton::CostTable, cost_tables::bellman::Stats)> {
     let h = &base.table.header;
     Ok(cost_tables::passthrough::build(
@@ -63,6 +65,7 @@ fn solve_from_hover(
         h.solver,
         terminal.clone(),
         Some(&base.table),
+        solved,
     )?)
 }
 
@@ -95,7 +98,7 @@ pub fn build(
         grid.radius_m = CIRCLE_OF_RADIUS * leg.radius_m;
         let terminal = passthrough::terminal_from(next_policy, &grid, next_m, turn);
         let solve = || -> Result<automaton::CostTable> {
-            let (t, s) = solve_from_hover(lib, base, grid, &terminal)?;
+            let (t, s) = solve_from_hover(lib, base, grid, &terminal, &[])?;
             if cache {
                 eprintln!("ma-agent: built in {:.1} s", s.wall_s);
             }
@@ -184,14 +187,21 @@ impl Family {
     ) -> Result<()> {
         let n = keys.len();
         let mut built = 0;
+        // The members so far: the warm start of the next one to build.
+        let mut so_far: Vec<Arc<Policy>> = Vec::new();
         for &key in keys {
             let member = match have(&key) {
                 Some(m) => m,
-                None => Arc::new(Self::member(lib, base, key, &mut || {
-                    built += 1;
-                    on_build(built, n, key.0);
-                })?),
+                None => {
+                    let solved: Vec<&automaton::CostTable> =
+                        so_far.iter().map(|p| &p.table).collect();
+                    Arc::new(Self::member(lib, base, key, &solved, &mut || {
+                        built += 1;
+                        on_build(built, n, key.0);
+                    })?)
+                }
             };
+            so_far.push(member.clone());
             if !got(key, member) {
                 break;
             }
@@ -200,18 +210,31 @@ impl Family {
     }
 
     /// The member `key` of the family of `base`, loaded from the cache or built into it
-    /// (`on_build` first).
+    /// (`on_build` first; warm-started from `solved`, members of the same family).
     fn member(
         lib: &Library,
         base: &Policy,
-        (bin, circle_mm): FamilyKey,
+        key: FamilyKey,
+        solved: &[&automaton::CostTable],
         on_build: &mut dyn FnMut(),
     ) -> Result<Policy> {
+        let table = Self::member_table(lib, base, key, solved, on_build)?.0;
+        Ok(Policy::new(table, lib, base.dt_s)?)
+    }
+
+    /// [`Family::member`]'s table, and whether it was built (false: from the cache).
+    fn member_table(
+        lib: &Library,
+        base: &Policy,
+        (bin, circle_mm): FamilyKey,
+        solved: &[&automaton::CostTable],
+        on_build: &mut dyn FnMut(),
+    ) -> Result<(automaton::CostTable, bool)> {
         let h = &base.table.header;
         let grid = cost_tables::passthrough::family_grid(&h.grid, f64::from(circle_mm) / 1e3);
         let terminal =
             cost_tables::passthrough::terminal_from(base, &grid, bin.next_m(), bin.turn_rad());
-        let (table, _, _) = cost_tables::cache::load_or_build_pass(
+        let (table, _, built) = cost_tables::cache::load_or_build_pass(
             lib,
             grid,
             h.policy,
@@ -219,10 +242,44 @@ impl Family {
             Some(&terminal),
             || {
                 on_build();
-                Ok(solve_from_hover(lib, base, grid, &terminal)?.0)
+                Ok(solve_from_hover(lib, base, grid, &terminal, solved)?.0)
             },
         )?;
-        Ok(Policy::new(table, lib, base.dt_s)?)
+        Ok((table, built))
+    }
+
+    /// Every member of the family of `base` with a circle of `circle_mm`, into the table
+    /// cache (`ma-agent cache fill`): those cached are checked and kept, the others built,
+    /// each warm-started from all before it, in the order of [`Family::all_keys`] (every
+    /// one has a neighbour before it). `on_member(k, n, bin, built)` after the k-th of n.
+    pub fn fill(
+        lib: &Library,
+        base: &Policy,
+        circle_mm: u32,
+        on_member: &mut dyn FnMut(usize, usize, FamilyBin, bool),
+    ) -> Result<()> {
+        let keys = Self::all_keys(circle_mm);
+        let mut so_far: Vec<automaton::CostTable> = Vec::with_capacity(keys.len());
+        for (k, &key) in keys.iter().enumerate() {
+            let solved: Vec<&automaton::CostTable> = so_far.iter().collect();
+            let (table, built) = Self::member_table(lib, base, key, &solved, &mut || {})?;
+            so_far.push(table);
+            on_member(k + 1, keys.len(), key.0, built);
+        }
+        Ok(())
+    }
+
+    /// The whole family with a circle of `circle_mm`: for each next distance, nearest
+    /// first, the turns from straight on outward (0, 30, -30, 60, ... 180 deg), so that a
+    /// member's neighbours (the same turn at the distance before, the turn before) come
+    /// before it.
+    pub fn all_keys(circle_mm: u32) -> Vec<FamilyKey> {
+        let mut keys: Vec<FamilyKey> = Vec::new();
+        for bin in FamilyBin::all() {
+            keys.push((bin, circle_mm));
+        }
+        keys.sort_by_key(|(b, _)| (b.next, b.turn.abs(), b.turn < 0));
+        keys
     }
 
     /// A member more (shared, not copied).
@@ -325,6 +382,38 @@ impl PassTables {
         match self {
             PassTables::Family(f) => f.choices_for(legs),
             PassTables::Exact(_) => Vec::new(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `cache fill`'s order: the whole family once, and every member after the first has a
+    /// neighbour before it (the same turn one distance nearer, or the turn one step nearer
+    /// straight on at its distance): its warm start.
+    #[test]
+    fn the_fill_order_builds_each_member_after_a_neighbour() {
+        let keys = Family::all_keys(800);
+        assert_eq!(keys.len(), 48);
+        let mut sorted = keys.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), 48);
+        assert!(keys.iter().all(|&(_, c)| c == 800));
+        for (k, (bin, _)) in keys.iter().enumerate().skip(1) {
+            let before = &keys[..k];
+            let has = |b: FamilyBin| before.iter().any(|(x, _)| *x == b);
+            let nearer_turn = bin.turned(-bin.turn.signum());
+            let nearer_distance = FamilyBin {
+                next: bin.next.wrapping_sub(1),
+                ..*bin
+            };
+            assert!(
+                has(nearer_turn) || has(nearer_distance),
+                "{bin:?} has no neighbour before it"
+            );
         }
     }
 }

@@ -73,7 +73,9 @@ pub fn grid_for_leg(flight: &GridSpec, leg_m: f64) -> GridSpec {
 }
 
 /// Builds the pass-through table of one leg; with `hover` (the hover table of the same
-/// library and policy), from the warm start [`upper_bound_from_hover`].
+/// library and policy), from the warm start [`upper_bound_from_hover`], tightened by every
+/// table of `solved` (pass-through tables of the same library, policy and grid, other
+/// terminals) with [`upper_bound_from_member`]: the pointwise least of the bounds.
 pub fn build(
     lib: &Library,
     grid: GridSpec,
@@ -81,8 +83,18 @@ pub fn build(
     settings: SolverSettings,
     terminal: Terminal,
     hover: Option<&CostTable>,
+    solved: &[&CostTable],
 ) -> Result<(CostTable, Stats), SolveError> {
-    let upper = hover.and_then(|h| upper_bound_from_hover(h, &grid, &terminal));
+    let mut upper = hover.and_then(|h| upper_bound_from_hover(h, &grid, &terminal));
+    for other in solved {
+        let Some(u) = upper_bound_from_member(other, &grid, &terminal) else {
+            continue;
+        };
+        match upper.as_mut() {
+            Some(best) => best.iter_mut().zip(&u).for_each(|(b, v)| *b = b.min(*v)),
+            None => upper = Some(u),
+        }
+    }
     solve_from(
         lib,
         grid,
@@ -92,6 +104,40 @@ pub fn build(
         upper.as_deref(),
         &mut |_, _| {},
     )
+}
+
+/// A warm start for a pass-through table from another one solved on the same grid with
+/// the terminal cost `T_o`: `U(s, q) = J_o(s, q) + max (T - T_o)`, over every entry trim
+/// and bearing. Flying the other table's policy enters the circle in some (q, b) and pays
+/// T there instead of T_o, at most the largest difference more; the robust value alike
+/// (the aggregations are monotone and a constant passes through them). `J_o` is a value
+/// iteration's last iterate from above, so `U` is again a value that the Bellman operator
+/// does not raise, and the iteration decreases from it to the same fixed point. Neighbours
+/// of the family (the same turn at the next distance, the next turn) differ by a few
+/// seconds where the hover bound [`upper_bound_from_hover`] is off by the largest
+/// terminal. None unless `other` is a pass-through table of the same grid (every node,
+/// the same circle) and trims.
+pub fn upper_bound_from_member(
+    other: &CostTable,
+    grid: &GridSpec,
+    terminal: &Terminal,
+) -> Option<Vec<f32>> {
+    let t_other = other.header.terminal.as_ref()?;
+    if other.header.grid != *grid
+        || t_other.values_s.len() != terminal.values_s.len()
+        || other.values.len() != grid.len()
+    {
+        return None;
+    }
+    let lift = terminal
+        .values_s
+        .iter()
+        .zip(&t_other.values_s)
+        .map(|(t, o)| t - o)
+        .fold(f32::NEG_INFINITY, f32::max);
+    // Above the f32 roundings of the sums (the bound only has to hold, not to be tight).
+    let lift = lift + 1e-4 + lift.abs() * 1e-5;
+    Some(other.values.iter().map(|v| (v + lift).max(0.0)).collect())
 }
 
 /// A warm start for a pass-through table: the hover table's time plus the largest

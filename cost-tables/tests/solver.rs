@@ -356,6 +356,7 @@ fn pass_through_goal_is_entered_sooner_than_hover_is_reached() {
         SolverSettings::default(),
         terminal,
         None,
+        &[],
     )
     .unwrap();
     assert!(stats.converged, "{stats:?}");
@@ -453,9 +454,11 @@ fn an_entry_grazing_the_inside_of_a_turn_still_has_the_turn_to_fly() {
 }
 
 /// A pass-through table warm-started from the hover table (`passthrough::build` with the
-/// hover table: J_hover + max T, an upper bound) is the table solved from +inf: the same
+/// hover table: J_hover + max T, an upper bound), or from it and another member of the
+/// same grid (J_other + max (T - T_other)), is the table solved from +inf: the same
 /// values within the tolerance and the same best actions, on the full grid and on a grid
-/// cut to a leg; a warm start of the wrong size is refused.
+/// cut to a leg (where the other member's grid differs and is not used); a warm start of
+/// the wrong size is refused.
 #[test]
 fn pass_through_tables_from_the_hover_table_equal_those_from_scratch() {
     let lib = default_lib();
@@ -467,6 +470,7 @@ fn pass_through_tables_from_the_hover_table_equal_those_from_scratch() {
     let full = cost_tables::passthrough::family_grid(&grid, 0.8);
     let cut = cost_tables::passthrough::grid_for_leg(&full, 4.0);
     assert!(cut.n_d < full.n_d);
+    let mut previous: Option<CostTable> = None;
     for (g, next_m, turn_deg) in [(full, 6.0, 90.0f64), (full, 10.0, 180.0), (cut, 8.0, -60.0)] {
         let terminal = cost_tables::passthrough::terminal_from(
             &hover_policy,
@@ -474,35 +478,50 @@ fn pass_through_tables_from_the_hover_table_equal_those_from_scratch() {
             next_m,
             turn_deg.to_radians(),
         );
-        let solve = |warm: Option<&CostTable>| {
-            let (t, s) =
-                cost_tables::passthrough::build(&lib, g, spec, settings, terminal.clone(), warm)
-                    .unwrap();
+        let solve = |warm: Option<&CostTable>, solved: &[&CostTable]| {
+            let (t, s) = cost_tables::passthrough::build(
+                &lib,
+                g,
+                spec,
+                settings,
+                terminal.clone(),
+                warm,
+                solved,
+            )
+            .unwrap();
             assert!(s.converged, "{s:?}");
             t
         };
-        let (cold, warm) = (solve(None), solve(Some(&hover)));
-        let worst = cold
-            .values
-            .iter()
-            .zip(&warm.values)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max);
-        assert!(
-            worst < 2e-3,
-            "next {next_m} m, turn {turn_deg} deg: |dJ| up to {worst} s"
-        );
-        let same = cold
-            .actions
-            .iter()
-            .zip(&warm.actions)
-            .filter(|(a, b)| a == b)
-            .count();
-        assert!(
-            same as f64 >= 0.99 * cold.actions.len() as f64,
-            "next {next_m} m, turn {turn_deg} deg: {same} of {} actions the same",
-            cold.actions.len()
-        );
+        let cold = solve(None, &[]);
+        let mut warm = vec![solve(Some(&hover), &[])];
+        if let Some(other) = &previous {
+            warm.push(solve(Some(&hover), &[other]));
+            warm.push(solve(None, &[other]));
+        }
+        for w in &warm {
+            let worst = cold
+                .values
+                .iter()
+                .zip(&w.values)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            assert!(
+                worst < 2e-3,
+                "next {next_m} m, turn {turn_deg} deg: |dJ| up to {worst} s"
+            );
+            let same = cold
+                .actions
+                .iter()
+                .zip(&w.actions)
+                .filter(|(a, b)| a == b)
+                .count();
+            assert!(
+                same as f64 >= 0.99 * cold.actions.len() as f64,
+                "next {next_m} m, turn {turn_deg} deg: {same} of {} actions the same",
+                cold.actions.len()
+            );
+        }
+        previous = Some(cold);
     }
     let err = cost_tables::solve_from(
         &lib,

@@ -2,6 +2,7 @@
 //! The library crate does the work; these turn arguments into its options and its
 //! results into lines or JSON.
 
+pub mod cache;
 pub mod characterize;
 pub mod fly;
 

@@ -25,6 +25,7 @@ use sim::load_sidecar;
 pub use sim::SimSidecar;
 pub(crate) use sim::{open_vehicle, BundledSim};
 pub use summary::{estimate, FlightSummary, FlyOptions, FlyPolicy, SetupTimings, WaypointSummary};
+pub use tables::fill_cache;
 
 pub use crate::supervisor::{GIVE_UP_LINK, HEARTBEAT_LOST, STALE_STATE};
 

@@ -3,7 +3,7 @@
 //! vehicle boots.
 
 use super::mission_legs::MissionLegs;
-use super::FlyOptions;
+use super::{FlyOptions, FlyPolicy};
 use crate::guidance::Leg;
 use crate::link::Link;
 use crate::pass_tables::{Family, CIRCLE_OF_RADIUS};
@@ -68,33 +68,64 @@ fn load_policy(
     let table = match &opts.table {
         Some(p) => automaton::CostTable::load_for(p, lib)?,
         None => {
-            let grid = cost_tables::defaults::default_grid(
-                lib,
-                opts.goal_radius_m.unwrap_or(opts.radius_m.min(0.5)),
-            );
-            let settings = SolverSettings::default();
-            let (t, path, built) =
-                cost_tables::cache::load_or_build(lib, grid, spec, settings, || {
-                    eprintln!(
-                        "ma-agent: building the {} table (first use; cached afterwards)...",
-                        opts.policy
-                    );
-                    let (t, s) =
-                        cost_tables::bellman::solve(lib, grid, spec, settings, &mut |sweep, _| {
-                            if sweep == 1 {
-                                building();
-                            }
-                        })?;
-                    eprintln!("ma-agent: built in {:.1} s", s.wall_s);
-                    Ok(t)
-                })?;
-            if built {
-                eprintln!("ma-agent: cached {}", path.display());
-            }
-            t
+            let goal_m = opts.goal_radius_m.unwrap_or(opts.radius_m.min(0.5));
+            hover_table(lib, spec, opts.policy, goal_m, building)?
         }
     };
     Ok(Some(Policy::new(table, lib, 1.0 / opts.rate_hz)?))
+}
+
+/// The hover table of `lib` for `spec` (`policy`, its name in the messages) with a goal
+/// of `goal_m`, from the table cache or built on first use and cached; `building` is
+/// called once a build has passed its first sweep.
+fn hover_table(
+    lib: &Library,
+    spec: automaton::PolicySpec,
+    policy: FlyPolicy,
+    goal_m: f64,
+    building: &mut dyn FnMut(),
+) -> Result<automaton::CostTable> {
+    let grid = cost_tables::defaults::default_grid(lib, goal_m);
+    let settings = SolverSettings::default();
+    let (t, path, built) = cost_tables::cache::load_or_build(lib, grid, spec, settings, || {
+        eprintln!("ma-agent: building the {policy} table (first use; cached afterwards)...");
+        let (t, s) = cost_tables::bellman::solve(lib, grid, spec, settings, &mut |sweep, _| {
+            if sweep == 1 {
+                building();
+            }
+        })?;
+        eprintln!("ma-agent: built in {:.1} s", s.wall_s);
+        Ok(t)
+    })?;
+    if built {
+        eprintln!("ma-agent: cached {}", path.display());
+    }
+    Ok(t)
+}
+
+/// `ma-agent cache fill`: every table `fly` would use with `lib` and `policy` for
+/// missions of acceptance radius `radius_m` (and a hover goal of `goal_m`, default
+/// [`goal_radius_m`] of it), into the table cache ahead of the flights: the hover table
+/// and the pass-through family's 48 members (`Family::fill`). `on_member(k, n, bin,
+/// built)` after each member. The members' keys are those `fly` computes at `rate_hz`.
+pub fn fill_cache(
+    lib: &Library,
+    policy: FlyPolicy,
+    (radius_m, goal_m): (f64, Option<f64>),
+    rate_hz: f64,
+    on_member: &mut dyn FnMut(usize, usize, cost_tables::passthrough::FamilyBin, bool),
+) -> Result<()> {
+    let Some(spec) = policy.table() else {
+        anyhow::bail!("--policy {policy} has no tables (a baseline)");
+    };
+    if !(radius_m > 0.0 && radius_m.is_finite()) {
+        anyhow::bail!("--radius {radius_m}: want a positive acceptance radius, m");
+    }
+    let goal_m = goal_m.unwrap_or_else(|| goal_radius_m(radius_m));
+    let table = hover_table(lib, spec, policy, goal_m, &mut || {})?;
+    let base = Policy::new(table, lib, 1.0 / rate_hz)?;
+    let circle_mm = (CIRCLE_OF_RADIUS * radius_m * 1e3).round() as u32;
+    Family::fill(lib, &base, circle_mm, on_member)
 }
 
 /// The library and policy of each speed limit a mission's DO_CHANGE_SPEED puts in force
