@@ -431,6 +431,26 @@ def test_do_change_speed_limits_the_legs_it_runs_on(tmp_path):
     assert max(math.hypot(float(c[u]), float(c[v])) for c in fast) > 3.0
 
 
+def test_do_change_speed_legs_pass_through_with_the_reduced_librarys_own_members(tmp_path):
+    """Issue 25: the legs under a DO_CHANGE_SPEED limit are passed through with pass-through
+    family members of the reduced library (built from its own hover table), as the legs at
+    the library's own speeds are with its members: every intermediate waypoint of
+    `missions/speed-changes.waypoints` is entered with a pass-through table, the slow legs
+    still commanded at most 2 m/s, every waypoint within its radius."""
+    proc = fly("speed-changes.waypoints", "--record", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["reached"] and len(out["waypoints"]) == 4, out
+    assert all(w["error_m"] <= 1.0 for w in out["waypoints"]), out
+    assert [w["pass_table"] for w in out["waypoints"]] == [True, True, True, False], out["waypoints"]
+    rows = [r.split(",") for r in (tmp_path / "flight.csv").read_text().splitlines()]
+    head, cells = rows[0], rows[1:]
+    wp, cu, cv = (head.index(k) for k in ("waypoint", "cmd_u_m_s", "cmd_v_m_s"))
+    legs = sorted({int(c[wp]) for c in cells})
+    slow = [c for c in cells if int(c[wp]) in legs[1:3]]
+    assert max(math.hypot(float(c[cu]), float(c[cv])) for c in slow[1:]) <= 2.0 + 1e-6
+
+
 def test_bench_measures_a_guidance_at_the_rate_asked_and_refuses_a_bad_rate():
     """`ma-agent bench --rate`: the guidance it times is built for that control period (as
     `fly --rate`), and the loopback stand-in's states are answered."""

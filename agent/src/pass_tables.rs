@@ -148,8 +148,18 @@ impl Family {
         let mut keys: Vec<FamilyKey> = missions.into_iter().flat_map(Self::keys_for).collect();
         keys.sort();
         keys.dedup();
+        Self::for_keys(lib, base, &keys, on_build)
+    }
+
+    /// The members `keys`, loaded or built in order (see [`Family::build_each`]).
+    pub fn for_keys(
+        lib: &Library,
+        base: &Policy,
+        keys: &[FamilyKey],
+        on_build: &mut dyn FnMut(usize, usize, FamilyBin),
+    ) -> Result<Family> {
         let mut family = Family::default();
-        Self::build_each(lib, base, &keys, &|_| None, on_build, &mut |key, p| {
+        Self::build_each(lib, base, keys, &|_| None, on_build, &mut |key, p| {
             family.insert(key, p);
             true
         })?;
@@ -159,7 +169,15 @@ impl Family {
     /// The keys of the members `legs` need, in the order the flight needs them: each
     /// waypoint's own member, first waypoint first, then the approach turns beside them.
     pub fn keys_for(legs: &[Leg]) -> Vec<FamilyKey> {
-        let own: Vec<FamilyKey> = (0..legs.len()).filter_map(|i| Self::key(legs, i)).collect();
+        Self::keys_for_where(legs, &|_| true)
+    }
+
+    /// [`Family::keys_for`] of the legs `which` takes (by index).
+    pub fn keys_for_where(legs: &[Leg], which: &dyn Fn(usize) -> bool) -> Vec<FamilyKey> {
+        let own: Vec<FamilyKey> = (0..legs.len())
+            .filter(|&i| which(i))
+            .filter_map(|i| Self::key(legs, i))
+            .collect();
         let beside = own.iter().flat_map(|&(bin, circle)| {
             (1..=APPROACH_TURN_BINS)
                 .flat_map(move |k| [(bin.turned(-k), circle), (bin.turned(k), circle)])

@@ -479,6 +479,7 @@ impl<'f> Control<'f> {
                     time_to_go_at_start_s: r.map(|r| r.time_to_go_at_start_s),
                     error_m: r.map(|r| r.error_m),
                     captured: r.is_some_and(|r| r.captured),
+                    pass_table: r.map(|r| r.pass_table),
                 }
             })
             .collect();

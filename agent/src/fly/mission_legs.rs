@@ -202,13 +202,39 @@ impl MissionLegs {
 
     /// The distinct speed limits the legs fly under (DO_CHANGE_SPEED), each with the
     /// line that first sets it.
-    pub(super) fn distinct_caps(&self) -> Vec<(f64, String)> {
+    fn distinct_caps(&self) -> Vec<(f64, String)> {
         self.cap_lines
             .iter()
             .filter(|(v, _)| self.speed_caps.contains(&Some(*v)))
             .cloned()
             .collect()
     }
+
+    /// The DO_CHANGE_SPEED limits that slow `lib` (below its top speed): per leg, the one in
+    /// force, m/s, and the distinct ones with the line that first sets each.
+    pub(super) fn speed_limits(&self, lib: &automaton::Library) -> SpeedLimits {
+        let top = lib.max_speed_m_s();
+        let per_leg = self
+            .speed_caps
+            .iter()
+            .map(|c| c.filter(|&v| v < top - 1e-9))
+            .collect();
+        let distinct = self
+            .distinct_caps()
+            .into_iter()
+            .filter(|(v, _)| *v < top - 1e-9)
+            .collect();
+        SpeedLimits { per_leg, distinct }
+    }
+}
+
+/// A mission's speed limits for one library ([`MissionLegs::speed_limits`]).
+#[derive(Clone, Debug, Default)]
+pub(super) struct SpeedLimits {
+    /// Per leg, the limit in force, m/s (None: the library's own speeds).
+    pub per_leg: Vec<Option<f64>>,
+    /// The distinct limits, each with the line that first sets it.
+    pub distinct: Vec<(f64, String)>,
 }
 
 /// Where a navigation item is flown from: its own position (None: "here") and altitude

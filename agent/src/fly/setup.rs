@@ -7,6 +7,7 @@
 use super::actions::Pending;
 use super::mission_legs::{file_home, legs_of, MissionLegs};
 use super::sim::{open_vehicle, BundledSim, SimSidecar};
+use super::speed::SpeedClasses;
 use super::tables::{
     build_tables, choose_library, flight_library, with_goal_radius, PassLater, PassUpdate,
     TablesTask,
@@ -50,7 +51,7 @@ pub(super) struct Flight {
     /// Per leg: the DO_CHANGE_SPEED limit in force (below the library's top speed), m/s,
     /// and each limit's reduced library and policy.
     pub speed_caps: Vec<Option<f64>>,
-    pub classes: Vec<(f64, Library, Option<Policy>)>,
+    pub classes: SpeedClasses,
 }
 
 /// Sets the flight up (see the module's doc), noting in `timings` when each stage was done.
@@ -65,7 +66,7 @@ pub(super) async fn set_up(
     // From here on, the options of the vehicle met: its library, the hover goal radius.
     let opts = &met.opts.clone();
     let (mission_legs, leg_seqs) = flight_mission(&met, file_mission, opts)?;
-    let (speed_caps, caps) = speed_limits(&met.lib, &mission_legs);
+    let limits = mission_legs.speed_limits(&met.lib);
     let Met {
         sim,
         link,
@@ -87,7 +88,8 @@ pub(super) async fn set_up(
     } = mission_legs;
     let journal = resume(&link, &legs, leg_seqs.as_deref(), opts.restart).await?;
     let takeoff_alt = takeoff_alt.unwrap_or(legs[0].alt_m);
-    let finish = finish_tables(tables, (&lib, &legs, caps), opts, timings, started);
+    let speed_caps = limits.per_leg.clone();
+    let finish = finish_tables(tables, (&lib, &legs, limits), opts, timings, started);
     let (tables, airborne) =
         take_off_meanwhile(&link, (finish, building), takeoff_alt, ready_by, started).await;
     timings.airborne_s = airborne?;
@@ -303,26 +305,6 @@ fn flight_mission(
             .collect()
     });
     Ok((mission_legs, leg_seqs))
-}
-
-/// DO_CHANGE_SPEED: per leg the limit in force below the library's own top speed, and
-/// the distinct limits (with the line that sets each).
-fn speed_limits(
-    lib: &Library,
-    mission_legs: &MissionLegs,
-) -> (Vec<Option<f64>>, Vec<(f64, String)>) {
-    let top = lib.max_speed_m_s();
-    let speed_caps: Vec<Option<f64>> = mission_legs
-        .speed_caps
-        .iter()
-        .map(|c| c.filter(|&v| v < top - 1e-9))
-        .collect();
-    let caps: Vec<(f64, String)> = mission_legs
-        .distinct_caps()
-        .into_iter()
-        .filter(|(v, _)| *v < top - 1e-9)
-        .collect();
-    (speed_caps, caps)
 }
 
 /// The legs moved into the estimate's local frame, whose origin is the EKF's, not home

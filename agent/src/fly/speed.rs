@@ -1,7 +1,7 @@
 //! The guidance core for a stretch of the mission flown under one speed limit
 //! (DO_CHANGE_SPEED): the library's own core with its pass-through tables, or a reduced
-//! library's (`Library::with_max_speed`, its own hover table and the look-ahead), or the
-//! baselines capped to the limit. A speed change hands the flight to the next core at the
+//! library's (`Library::with_max_speed`, its own hover table and the pass-through family
+//! members of the legs it flies), or the baselines capped to the limit. A speed change hands the flight to the next core at the
 //! leg it runs on (`Supervisor::replace_guidance`), as AP_Mission runs DO_CHANGE_SPEED at
 //! the start of the leg after the waypoint before it.
 
@@ -9,13 +9,25 @@ use crate::guidance::{Guidance, HeadingGoal, Leg};
 use crate::pass_tables::PassTables;
 use automaton::{Library, Policy};
 
+/// One DO_CHANGE_SPEED limit's core: the reduced library, its hover table's policy (None:
+/// a baseline flies) and the pass-through members of the legs flown under it.
+pub(crate) struct SpeedClass {
+    pub cap_m_s: f64,
+    pub lib: Library,
+    pub policy: Option<Policy>,
+    pub pass: PassTables,
+}
+
+/// Per DO_CHANGE_SPEED limit, its core.
+pub(crate) type SpeedClasses = Vec<SpeedClass>;
+
 /// What the cores of a flight are made of.
 pub(super) struct Cores<'a, 'b> {
     /// The library's own, and its policy (None for the baselines).
     pub lib: &'a Library,
     pub policy: Option<&'a Policy>,
-    /// Per speed limit, m/s: the reduced library and its policy.
-    pub classes: &'a [(f64, Library, Option<Policy>)],
+    /// Per speed limit: the reduced library, its policy and pass-through members.
+    pub classes: &'a [SpeedClass],
     /// The mission's legs and hold headings, and the legs an earlier run reached.
     pub legs: &'b [Leg],
     pub skip: usize,
@@ -28,30 +40,28 @@ pub(super) struct Cores<'a, 'b> {
 
 impl<'a> Cores<'a, '_> {
     /// The core of speed limit `cap` (None: the library's own, with the pass-through
-    /// tables `pass`) at the first leg not flown before (`skip`), and its library;
-    /// `Guidance::starting_at_leg` moves it on.
+    /// tables `pass`; else the limit's class, with its own) at the first leg not flown
+    /// before (`skip`), and its library; `Guidance::starting_at_leg` moves it on.
     pub(super) fn core(
         &self,
         cap: Option<f64>,
         pass: &'a PassTables,
     ) -> (Guidance<'a>, &'a Library) {
-        let (lib, policy, pass) = match cap.and_then(|v| self.classes.iter().find(|c| c.0 == v)) {
-            Some((_, l, p)) => (l, p.as_ref(), None),
-            None => (self.lib, self.policy, Some(pass)),
+        let class = cap.and_then(|v| self.classes.iter().find(|c| c.cap_m_s == v));
+        let (lib, policy, pass) = match class {
+            Some(c) => (&c.lib, c.policy.as_ref(), &c.pass),
+            None => (self.lib, self.policy, pass),
         };
         let legs = self.legs[self.skip..].to_vec();
         let g = match policy {
-            Some(p) => {
-                let g = Guidance::new(p, lib, legs, self.dt_s);
-                match pass {
-                    Some(t) => g
-                        .with_pass_tables(t.tables(self.legs).into_iter().skip(self.skip).collect())
-                        .with_pass_choices(
-                            t.choices(self.legs).into_iter().skip(self.skip).collect(),
-                        ),
-                    None => g,
-                }
-            }
+            Some(p) => Guidance::new(p, lib, legs, self.dt_s)
+                .with_pass_tables(pass.tables(self.legs).into_iter().skip(self.skip).collect())
+                .with_pass_choices(
+                    pass.choices(self.legs)
+                        .into_iter()
+                        .skip(self.skip)
+                        .collect(),
+                ),
             None if self.policy_name == super::summary::FlyPolicy::Wpnav => Guidance::wpnav(
                 lib,
                 legs,

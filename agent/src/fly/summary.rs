@@ -115,6 +115,9 @@ pub struct WaypointSummary {
     /// Reached under the capture fallback: the autopilot's position controller took it
     /// after no progress near it (`guidance::capture`).
     pub captured: bool,
+    /// Passed through with a pass-through table in use at the entry into its radius
+    /// (`guidance::LegResult::pass_table`); false for a hover-table leg, None if not flown.
+    pub pass_table: Option<bool>,
 }
 
 /// What `--json` prints.

@@ -2,11 +2,12 @@
 //! libraries' and the pass-through family members, built in the background while the
 //! vehicle boots.
 
-use super::mission_legs::MissionLegs;
+use super::mission_legs::{MissionLegs, SpeedLimits};
+use super::speed::{SpeedClass, SpeedClasses};
 use super::{FlyOptions, FlyPolicy};
 use crate::guidance::Leg;
 use crate::link::Link;
-use crate::pass_tables::{Family, CIRCLE_OF_RADIUS};
+use crate::pass_tables::{Family, PassTables, CIRCLE_OF_RADIUS};
 use anyhow::{Context, Result};
 use automaton::{Library, Policy, SolverSettings};
 use std::time::Duration;
@@ -128,21 +129,45 @@ pub fn fill_cache(
     Family::fill(lib, &base, circle_mm, on_member)
 }
 
-/// The library and policy of each speed limit a mission's DO_CHANGE_SPEED puts in force
-/// (`caps`, m/s): the library without its faster trims and its own tables, as
-/// `--max-speed` makes them (built on first use, cached).
+/// The core of each speed limit a mission's DO_CHANGE_SPEED puts in force (`limits`):
+/// the library without its faster trims and its own tables, as `--max-speed` makes them,
+/// and the pass-through family members of the `legs` flown under it (all built on first
+/// use, cached).
 pub(super) fn speed_classes(
     opts: &FlyOptions,
-    caps: &[(f64, String)],
-) -> Result<Vec<(f64, Library, Option<Policy>)>> {
-    caps.iter()
+    limits: &SpeedLimits,
+    legs: &[Leg],
+) -> Result<SpeedClasses> {
+    limits
+        .distinct
+        .iter()
         .map(|(v, line)| {
             let mut o = opts.clone();
             o.max_speed_m_s = Some(opts.max_speed_m_s.map_or(*v, |m| m.min(*v)));
             let context = || format!("{line}: DO_CHANGE_SPEED to {v} m/s");
             let lib = flight_library(&o).with_context(context)?;
             let policy = load_policy(&o, &lib, &mut || {}).with_context(context)?;
-            Ok((*v, lib, policy))
+            let family = match (&policy, o.pass_tables && o.pass_family) {
+                (Some(p), true) => {
+                    let under = |i: usize| limits.per_leg.get(i).copied().flatten() == Some(*v);
+                    let keys = Family::keys_for_where(legs, &under);
+                    Family::for_keys(&lib, p, &keys, &mut |k, n, bin| {
+                        eprintln!(
+                            "ma-agent: building pass-through family member {k} (next {:.0} m, turn {:.0} deg) of the {n} the legs at {v} m/s use (first use, cached)...",
+                            bin.next_m(),
+                            bin.turn_rad().to_degrees()
+                        )
+                    })
+                    .with_context(context)?
+                }
+                _ => Family::default(),
+            };
+            Ok(SpeedClass {
+                cap_m_s: *v,
+                lib,
+                policy,
+                pass: PassTables::Family(family),
+            })
         })
         .collect()
 }
@@ -163,7 +188,9 @@ pub(super) fn build_tables(
     members_first: bool,
 ) -> (TablesTask, tokio::sync::oneshot::Receiver<()>) {
     let (tx, building) = tokio::sync::oneshot::channel();
-    let caps = prelim.as_ref().map_or(Vec::new(), |ml| ml.distinct_caps());
+    let limits = prelim
+        .as_ref()
+        .map_or_else(SpeedLimits::default, |ml| ml.speed_limits(&lib));
     let prelim_legs = prelim.map(|ml| ml.legs);
     let task = tokio::task::spawn_blocking(move || {
         let mut tx = Some(tx);
@@ -173,7 +200,7 @@ pub(super) fn build_tables(
             }
         })?;
         // The DO_CHANGE_SPEED libraries' tables, into the cache for the flight.
-        speed_classes(&o, &caps)?;
+        speed_classes(&o, &limits, prelim_legs.as_deref().unwrap_or_default())?;
         // Kept as they come: the flight takes them as they are, without loading them
         // again (for the bundled simulator, while it flies its start state).
         let members = SharedFamily::default();

@@ -2,6 +2,8 @@
 //! ground the vehicle takes off while the hover table builds; in the air the agent takes
 //! over once it is ready.
 
+use super::mission_legs::SpeedLimits;
+use super::speed::SpeedClasses;
 use super::tables::{spawn_pass_tables, PassLater, TablesTask};
 use super::{since, FlyOptions, SetupTimings};
 use crate::guidance::Leg;
@@ -12,13 +14,13 @@ use automaton::{Library, Policy};
 use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
 use std::time::Instant;
 
-/// The tables, then the DO_CHANGE_SPEED libraries' (`caps`) and the pass-through tables
+/// The tables, then the DO_CHANGE_SPEED libraries' (`limits`) and the pass-through tables
 /// (those on a thread of their own, while the vehicle arms and takes off; the flight waits
 /// for them at most --pass-wait after that): the policy, each speed limit's library and
 /// policy, and the pass-through tables still building.
 pub(super) async fn finish_tables(
     tables: TablesTask,
-    (lib, legs, caps): (&Library, &[Leg], Vec<(f64, String)>),
+    (lib, legs, limits): (&Library, &[Leg], SpeedLimits),
     opts: &FlyOptions,
     timings: &mut SetupTimings,
     started: Instant,
@@ -26,7 +28,7 @@ pub(super) async fn finish_tables(
     let super::tables::Tables { policy, members } =
         tables.await.context("building the tables")??;
     timings.tables_ready_s = since(started);
-    let classes = speed_classes(caps, opts).await?;
+    let classes = speed_classes(limits, legs, opts).await?;
     let pass_later = match (&policy, opts.pass_tables) {
         (Some(p), true) => Some(spawn_pass_tables(
             lib.clone(),
@@ -38,9 +40,6 @@ pub(super) async fn finish_tables(
     };
     Ok((policy, classes, pass_later))
 }
-
-/// Per DO_CHANGE_SPEED limit, m/s: its reduced library and policy.
-pub(super) type SpeedClasses = Vec<(f64, Library, Option<Policy>)>;
 
 /// The take-off and the tables' end (`finish_tables`), in the order the vehicle's state
 /// allows. On the ground, once a hover table build is under way (`building`, past its
@@ -104,12 +103,16 @@ async fn land_after(link: &Link, e: &anyhow::Error) {
 
 /// A reduced library with its tables per DO_CHANGE_SPEED limit (cached by the table build
 /// for a file mission).
-async fn speed_classes(caps: Vec<(f64, String)>, opts: &FlyOptions) -> Result<SpeedClasses> {
-    if caps.is_empty() {
+async fn speed_classes(
+    limits: SpeedLimits,
+    legs: &[Leg],
+    opts: &FlyOptions,
+) -> Result<SpeedClasses> {
+    if limits.distinct.is_empty() {
         return Ok(Vec::new());
     }
-    let o = opts.clone();
-    tokio::task::spawn_blocking(move || super::tables::speed_classes(&o, &caps))
+    let (o, legs) = (opts.clone(), legs.to_vec());
+    tokio::task::spawn_blocking(move || super::tables::speed_classes(&o, &limits, &legs))
         .await
         .context("building the DO_CHANGE_SPEED tables")?
 }

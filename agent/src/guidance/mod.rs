@@ -163,6 +163,7 @@ impl<'a> Guidance<'a> {
     fn reach(&mut self, est: &Estimate, d: f64, t0: f64, predicted: (f64, f64)) -> Output {
         let leg = self.legs[self.leg];
         let captured = self.capture.fallen_back();
+        let pass_table = self.passes() && self.pass_table().is_some();
         self.captures += captured as usize;
         self.capture = capture::CaptureWatch::default();
         let result = LegResult {
@@ -172,6 +173,7 @@ impl<'a> Guidance<'a> {
             time_to_go_at_start_s: predicted.1,
             error_m: d,
             captured,
+            pass_table,
         };
         let heading = self.hold_headings.get(self.leg).copied().flatten();
         if leg.hold_s > 0.0 || heading.is_some() {

@@ -81,6 +81,9 @@ pub struct LegResult {
     pub error_m: f64,
     /// Reached under the capture fallback ([`capture`]), not by the table.
     pub captured: bool,
+    /// Passed through with a pass-through table (a family member or the mission's own) in
+    /// use at the entry; false: the hover table (a stop, or its look-ahead).
+    pub pass_table: bool,
 }
 
 /// A GUIDED position set-point: where the autopilot's own position controller should
