@@ -80,8 +80,7 @@ pub(super) async fn run(
     let (guidance, core_lib) = cores.core(active_cap, pass);
     let mut supervisor =
         Supervisor::new(guidance, core_lib, skip, n_legs, opts.timeout_s).with_laps(laps.clone());
-    // Moved out: the journal, the tables still building and the DO commands; the rest is
-    // borrowed by the loop.
+    // Moved out: the journal, the tables building, the DO commands; the rest is borrowed.
     let (journal, mut pass_later) = (flight.journal, flight.pass_later);
     // The DO commands of the legs still to fly, run at their place (`actions`).
     let runner = Actions::new(
