@@ -91,8 +91,9 @@ def fly_agent(v, mission, args, record):
 
 def leg_fit(waypoints):
     """Sum over legs of abs(predicted - flown) over the sum flown; a leg's prediction is the
-    table's share (`predicted_time_s`: for a pass-through leg its time-to-go at the leg's
-    start less its terminal value at the entry into the radius)."""
+    table's (`predicted_time_s`, made at the leg's first decision: for a pass-through leg
+    its table's open-loop plan to the waypoint's circle, since stop 40; before, its
+    time-to-go at the leg's start less its value at the entry flown)."""
     legs = [w for w in waypoints if w["flown_time_s"]]
     err = sum(abs(w["predicted_time_s"] - w["flown_time_s"]) for w in legs)
     return err / max(1e-9, sum(w["flown_time_s"] for w in legs))

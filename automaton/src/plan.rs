@@ -82,6 +82,67 @@ pub fn passes_via(
     passes
 }
 
+/// When the policy's open-loop plan from `start` (trim position `trim`) first enters the
+/// circle of `goal` (its `radius_m`), in any trim, s of planned time: a pass-through
+/// table's own prediction of its leg (its goal is that entry). Path segments as in
+/// [`plan`], the entry interpolated along the segment that crosses the circle; None when
+/// the plan does not enter it within `max_time_s`.
+pub fn time_to_enter(
+    policy: &Policy,
+    lib: &Library,
+    start: Pose,
+    trim: usize,
+    goal: Goal,
+    max_time_s: f64,
+) -> Option<f64> {
+    let centre = (goal.north_m, goal.east_m);
+    if (start.north_m - centre.0).hypot(start.east_m - centre.1) <= goal.radius_m {
+        return Some(0.0);
+    }
+    let (mut last_t, mut last) = (0.0, (start.north_m, start.east_m));
+    let mut entry = None;
+    rollout(
+        policy,
+        lib,
+        start,
+        trim,
+        goal,
+        max_time_s,
+        &mut |t, pose| {
+            let here = (pose.north_m, pose.east_m);
+            if let Some(s) = segment_entry(centre, goal.radius_m, last, here) {
+                entry = Some(last_t + s * (t - last_t));
+                return false;
+            }
+            (last_t, last) = (t, here);
+            true
+        },
+    );
+    entry
+}
+
+/// The first fraction s in [0, 1] of the segment a-b inside the circle of radius `r`
+/// about `p` (a outside it), None if the segment stays outside.
+fn segment_entry(p: (f64, f64), r: f64, a: (f64, f64), b: (f64, f64)) -> Option<f64> {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (fx, fy) = (a.0 - p.0, a.1 - p.1);
+    let aa = dx * dx + dy * dy;
+    let c = fx * fx + fy * fy - r * r;
+    if c <= 0.0 {
+        return Some(0.0);
+    }
+    if aa == 0.0 {
+        return None;
+    }
+    let bb = 2.0 * (fx * dx + fy * dy);
+    let disc = bb * bb - 4.0 * aa * c;
+    if disc < 0.0 {
+        return None;
+    }
+    let s = (-bb - disc.sqrt()) / (2.0 * aa);
+    (0.0..=1.0).contains(&s).then_some(s)
+}
+
 /// Distance from `p` to the segment a-b.
 pub fn segment_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
@@ -239,5 +300,36 @@ fn rollout(
         pose,
         trim: q,
         reached,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::segment_entry;
+
+    #[test]
+    fn a_segment_enters_a_circle_where_it_first_crosses_it() {
+        // Along the x axis through a unit circle at (5, 0): in at x = 4, 40 % along.
+        let s = segment_entry((5.0, 0.0), 1.0, (0.0, 0.0), (10.0, 0.0)).unwrap();
+        assert!((s - 0.4).abs() < 1e-12, "{s}");
+        // Grazing 0.5 off the centre: in where x = 5 - sqrt(0.75).
+        let s = segment_entry((5.0, 0.5), 1.0, (0.0, 0.0), (10.0, 0.0)).unwrap();
+        assert!((s * 10.0 - (5.0 - 0.75f64.sqrt())).abs() < 1e-9, "{s}");
+        // Passing 1.5 off, stopping short, pointing away, or standing still: never in.
+        assert_eq!(
+            segment_entry((5.0, 1.5), 1.0, (0.0, 0.0), (10.0, 0.0)),
+            None
+        );
+        assert_eq!(segment_entry((5.0, 0.0), 1.0, (0.0, 0.0), (3.0, 0.0)), None);
+        assert_eq!(
+            segment_entry((5.0, 0.0), 1.0, (0.0, 0.0), (-3.0, 0.0)),
+            None
+        );
+        assert_eq!(segment_entry((5.0, 0.0), 1.0, (0.0, 0.0), (0.0, 0.0)), None);
+        // Starting inside: at once.
+        assert_eq!(
+            segment_entry((0.5, 0.0), 1.0, (0.0, 0.0), (9.0, 0.0)),
+            Some(0.0)
+        );
     }
 }

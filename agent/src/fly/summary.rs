@@ -108,6 +108,7 @@ pub struct WaypointSummary {
     /// Reached by an earlier run of the same mission (journal), not flown this time.
     pub earlier_run: bool,
     pub flown_time_s: Option<f64>,
+    /// The table's prediction of the leg (`guidance::LegResult::predicted_time_s`).
     pub predicted_time_s: Option<f64>,
     /// The table's time-to-go when the leg started ([`crate::guidance::LegResult`]).
     pub time_to_go_at_start_s: Option<f64>,

@@ -120,7 +120,10 @@ pub fn fill_cache(
         anyhow::bail!("--policy {policy} has no tables (a baseline)");
     };
     if !(radius_m > 0.0 && radius_m.is_finite()) {
-        anyhow::bail!("--radius {radius_m}: want a positive acceptance radius, m");
+        anyhow::bail!("--radius {radius_m}: must be a positive number of metres");
+    }
+    if let Some(g) = goal_m.filter(|g| !(*g > 0.0 && g.is_finite())) {
+        anyhow::bail!("--goal-radius {g}: must be a positive number of metres");
     }
     let goal_m = goal_m.unwrap_or_else(|| goal_radius_m(radius_m));
     let table = hover_table(lib, spec, policy, goal_m, &mut || {})?;

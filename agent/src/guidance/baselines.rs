@@ -64,7 +64,10 @@ impl<'a> Guidance<'a> {
         *last_t = est.t_s;
         let done = track.leg_done(k);
         let remaining_s = track.remaining_s(k);
-        let (t0, predicted, _) = *self.leg_start.get_or_insert((est.t_s, remaining_s, None));
+        let start = *self
+            .leg_start
+            .get_or_insert(LegStart::baseline(est.t_s, remaining_s));
+        let (t0, predicted) = (start.t_s, start.time_to_go_s);
         let speed = est.u_m_s.hypot(est.v_m_s);
         let reached = if self.passes() {
             done
@@ -99,7 +102,10 @@ impl<'a> Guidance<'a> {
         let speed = est.u_m_s.hypot(est.v_m_s);
         let v_max = self.lib.max_speed_m_s().min(3.0);
         let eta = d / v_max + b.abs() / PURSUIT_RATE_RAD_S;
-        let (t0, predicted, _) = *self.leg_start.get_or_insert((est.t_s, eta, None));
+        let start = *self
+            .leg_start
+            .get_or_insert(LegStart::baseline(est.t_s, eta));
+        let (t0, predicted) = (start.t_s, start.time_to_go_s);
         if let Phase::Holding { until_s } = self.phase {
             return self.hold(est, d, until_s);
         }

@@ -47,6 +47,47 @@ pub struct Estimate {
     pub r_rad_s: f64,
 }
 
+/// The active leg's start, and the table's prediction of it.
+#[derive(Clone, Copy)]
+struct LegStart<'a> {
+    t_s: f64,
+    /// The table's time-to-go then (a pass-through table's includes its terminal cost).
+    time_to_go_s: f64,
+    /// The pass-through table that value came from (None: the policy's own).
+    pass_table: Option<&'a Policy>,
+    /// The leg's predicted time, made at its first decision (None until then; NaN: a
+    /// pass-through plan that does not enter the circle): see [`Guidance::leg_start`].
+    predicted_s: Option<f64>,
+}
+
+impl<'a> LegStart<'a> {
+    /// A baseline's leg: its own estimate is its prediction.
+    fn baseline(t_s: f64, time_to_go_s: f64) -> Self {
+        LegStart {
+            t_s,
+            time_to_go_s,
+            pass_table: None,
+            predicted_s: Some(time_to_go_s),
+        }
+    }
+
+    /// The leg's prediction and its table's time-to-go at the start, for
+    /// [`LegResult`]: with `entry`, a pass-through leg entered at (d, b, q), whose start
+    /// value less its table's value at the entry stands in for a plan that did not enter.
+    fn prediction(&self, entry: Option<(f64, f64, usize)>) -> (f64, f64) {
+        let p = match (
+            self.predicted_s.filter(|p| p.is_finite()),
+            self.pass_table,
+            entry,
+        ) {
+            (Some(p), _, _) => p,
+            (None, Some(t), Some((d, b, q))) => self.time_to_go_s - t.time_to_go(d, b, q),
+            _ => self.time_to_go_s,
+        };
+        (p, self.time_to_go_s)
+    }
+}
+
 enum Phase {
     Coast,
     /// `after_s`: the table's time-to-go from the maneuver's expected end state (the
@@ -76,9 +117,8 @@ pub struct Guidance<'a> {
     trim: Option<usize>,
     phase: Phase,
     dt_s: f64,
-    /// The active leg's start: vehicle time, the table's time-to-go then, and the
-    /// pass-through table that value came from (None: the policy's own).
-    leg_start: Option<(f64, f64, Option<&'a Policy>)>,
+    /// The active leg's start and prediction.
+    leg_start: Option<LegStart<'a>>,
     guard: RoundTripGuard,
     /// Deciding for the next waypoint while passing through the active one (see
     /// [`Guidance::aim_through`]).
@@ -323,9 +363,8 @@ impl<'a> Guidance<'a> {
             .get_or_insert_with(|| Self::nearest_trim(self.lib, est.u_m_s, est.v_m_s, est.r_rad_s));
         let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
         let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
-        let ttg_now = policy.time_to_go(d, b, q);
-        let (t0, predicted, start_table) =
-            *self.leg_start.get_or_insert((est.t_s, ttg_now, pass_table));
+        let start = self.leg_start(est, (policy, pass_table), pose, q, &leg);
+        let t0 = start.t_s;
 
         // Pass-through waypoint: reached on entering the radius, whatever the trim, also
         // between two estimates.
@@ -335,21 +374,14 @@ impl<'a> Guidance<'a> {
             && !matches!(self.phase, Phase::Holding { .. })
             && !self.reached_this_step
         {
-            // A pass-through table's value includes the rest of the mission (its terminal
-            // cost): this leg's share is the start value less that same table's value at
-            // entry (the member may have changed since, by the approach, or arrived).
-            let share = match start_table {
-                Some(t) => predicted - t.time_to_go(d, b, q),
-                None => predicted,
-            };
-            return self.reach(est, d_path, t0, (share, predicted));
+            return self.reach(est, d_path, t0, start.prediction(Some((d, b, q))));
         }
         // No progress near a waypoint gives it to the autopilot (pass-through ones too: on
         // ArduPilot's SITL the envelope table circled one 1.7-2.2 m away for minutes).
         if !matches!(self.phase, Phase::Holding { .. }) {
             self.capture.update(est.t_s, d);
             if self.capture.fallen_back() {
-                return self.capture_step(est, d, t0, (predicted, predicted));
+                return self.capture_step(est, d, t0, start.prediction(None));
             }
         }
         // A running maneuver goes on until T_p.
@@ -372,12 +404,47 @@ impl<'a> Guidance<'a> {
         // Reached: in hover inside the radius.
         if q == hover && d <= leg.radius_m {
             if !self.reached_this_step {
-                return self.reach(est, d, t0, (predicted, predicted));
+                return self.reach(est, d, t0, start.prediction(None));
             }
             // Reached on the next step: hover until then.
             return self.coast_output(hover, hover, d, 0.0);
         }
         self.decide(est, policy, pass_table.is_some(), q, d)
+    }
+
+    /// The active leg's start (set on its first step) and prediction, made at its first
+    /// decision: the time until then (a maneuver begun on the leg before may still run)
+    /// plus, from there, the pass-through table's plan to its circle ([`planned_entry_s`]:
+    /// its value also holds the rest of the mission) or the hover table's time-to-go.
+    /// `tables`: the table deciding now and the pass-through table among them.
+    fn leg_start(
+        &mut self,
+        est: &Estimate,
+        (policy, pass_table): (&'a Policy, Option<&'a Policy>),
+        pose: Pose,
+        q: usize,
+        leg: &Leg,
+    ) -> LegStart<'a> {
+        let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
+        let start = *self.leg_start.get_or_insert(LegStart {
+            t_s: est.t_s,
+            time_to_go_s: policy.time_to_go(d, b, q),
+            pass_table,
+            predicted_s: None,
+        });
+        if start.predicted_s.is_some() || !matches!(self.phase, Phase::Coast) {
+            return start;
+        }
+        let ahead = match start.pass_table {
+            Some(t) => planned_entry_s(t, self.lib, pose, q, leg).unwrap_or(f64::NAN),
+            None => policy.time_to_go(d, b, q),
+        };
+        let planned = LegStart {
+            predicted_s: Some(est.t_s - start.t_s + ahead),
+            ..start
+        };
+        self.leg_start = Some(planned);
+        planned
     }
 
     /// The decision of the table `policy` (a pass-through table when `with_pass_table`,
@@ -488,3 +555,19 @@ impl<'a> Guidance<'a> {
 mod course_step_tests;
 #[cfg(test)]
 mod tests;
+
+/// Longest plan a pass-through leg's prediction rolls out, s of planned time.
+const PLAN_HORIZON_S: f64 = 120.0;
+
+/// A pass-through table's prediction of its leg from `pose` in trim `q` (coasting, at a
+/// decision): when its open-loop plan enters the table's circle around the leg's waypoint
+/// (None: it does not within [`PLAN_HORIZON_S`]). The table's value at the start also holds the rest of the
+/// mission (its terminal cost at the entry), so it is not the leg's time.
+fn planned_entry_s(table: &Policy, lib: &Library, pose: Pose, q: usize, leg: &Leg) -> Option<f64> {
+    let goal = automaton::plan::Goal {
+        north_m: leg.north_m,
+        east_m: leg.east_m,
+        radius_m: table.table.header.grid.radius_m,
+    };
+    automaton::plan::time_to_enter(table, lib, pose, q, goal, PLAN_HORIZON_S)
+}

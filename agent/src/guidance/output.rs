@@ -72,8 +72,12 @@ impl Activity {
 pub struct LegResult {
     pub index: usize,
     pub flown_time_s: f64,
-    /// The table's prediction for this leg: its time-to-go when the leg started (for a
-    /// pass-through leg, less its terminal value at the entry into the radius).
+    /// The table's prediction for this leg, made at its first decision (a maneuver begun
+    /// on the leg before may run until then): the time to that decision, plus the hover
+    /// table's time-to-go there or, for a pass-through leg, the time its table's open-loop
+    /// plan takes to enter the waypoint's circle (its value also holds the rest of the
+    /// mission); a plan that does not enter: the start value less that table's value at
+    /// the entry flown. A baseline's own estimate at the start.
     pub predicted_time_s: f64,
     /// The table's time-to-go when the leg started (a pass-through table's includes its
     /// terminal value: the time on from the entry into the radius to the next waypoint).

@@ -365,12 +365,13 @@ fn the_pass_through_table_is_chosen_by_the_approach_to_the_waypoint() {
     assert_eq!(chosen(&g), (true, false), "kept near the waypoint");
 }
 
-/// A pass-through leg's predicted time is the share of the table it started with: that
-/// table's value at the start less its own value at the entry into the radius, even when
-/// the approach has changed the member since (the new member's value at entry made
-/// predictions of -2.6 s on ArduPilot's SITL).
+/// A pass-through leg's predicted time is the plan of the table it started with: when that
+/// table's open-loop plan from the leg's start enters the waypoint's circle, even when the
+/// approach has changed the member since. (The table's value at the start less a member's
+/// value at the flown entry made predictions of -2.6 s on ArduPilot's SITL, and its own
+/// value there of -0.7 to 1.1 s for legs flown in 4.4-6.7 s.)
 #[test]
-fn a_pass_through_prediction_is_the_share_of_the_table_it_started_with() {
+fn a_pass_through_prediction_is_the_plan_of_the_table_it_started_with() {
     let lib = lib();
     let (right, straight) = (robust(&lib), nominal(&lib));
     let choices = right_turn_choices(&straight, &right);
@@ -388,9 +389,20 @@ fn a_pass_through_prediction_is_the_share_of_the_table_it_started_with() {
     let out = g.step(&fast(0.1, 9.5, 0.0));
     let got = out.reached.expect("entered the radius").predicted_time_s;
     assert_eq!(g.trim, Some(q), "no maneuver ended in 0.1 s");
-    let want = right.time_to_go(10.0, 0.0, q) - right.time_to_go(0.5, 0.0, q);
-    let with_new_member = right.time_to_go(10.0, 0.0, q) - straight.time_to_go(0.5, 0.0, q);
+    let goal = automaton::plan::Goal {
+        north_m: 10.0,
+        east_m: 0.0,
+        radius_m: right.table.header.grid.radius_m,
+    };
+    let start = automaton::frame::Pose::new(0.0, 0.0, 0.0);
+    let want = automaton::plan::time_to_enter(&right, &lib, start, q, goal, 120.0)
+        .expect("the plan enters the circle");
     assert!((got - want).abs() < 1e-9, "{got} against {want}");
+    assert!(
+        want >= (10.0 - goal.radius_m) / lib.max_speed_m_s(),
+        "{want} s: faster than the top speed"
+    );
+    let with_new_member = right.time_to_go(10.0, 0.0, q) - straight.time_to_go(0.5, 0.0, q);
     assert!(
         (want - with_new_member).abs() > 0.01,
         "{want} {with_new_member}"
