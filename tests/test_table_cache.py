@@ -83,7 +83,7 @@ def test_cache_fill_builds_every_table_fly_uses_so_a_first_flight_builds_none(tm
     refused = subprocess.run([str(binary("ma-agent")), "cache", "fill", "--policy", "wpnav"], capture_output=True,
                              text=True, env=env)
     assert refused.returncode == 1 and "--policy wpnav has no tables" in refused.stderr, refused.stderr
-    for bad in (["--radius", "0"], ["--goal-radius", "-1"]):
+    for bad in (["--radius", "0"], ["--goal-radius=-1"]):
         refused = subprocess.run([str(binary("ma-agent")), "cache", "fill", "--library", "paper", *bad],
                                  capture_output=True, text=True, env=env)
         assert refused.returncode == 1 and "must be a positive number of metres" in refused.stderr, refused.stderr

@@ -24,12 +24,14 @@ pub mod capture;
 mod hold;
 mod output;
 mod pass;
+mod prediction;
 mod round_trip;
 pub use crate::legs::Leg;
 pub use baselines::{PURSUIT_ALIGN_RAD, PURSUIT_DECEL_M_S2, PURSUIT_RATE_RAD_S, PURSUIT_YAW_GAIN};
 pub use hold::{heading_hold, HeadingGoal, HEADING_REACHED_RAD, HOLD_TURN_RATE_MAX};
 pub use output::{Activity, LegResult, Output, PositionTarget, Setpoint};
 pub use pass::{APPROACH_FREEZE_M, PASS_HORIZON_S, PASS_KEEP, PASS_SWITCH};
+use prediction::LegStart;
 use round_trip::RoundTripGuard;
 
 /// A state estimate in vehicle time.
@@ -45,47 +47,6 @@ pub struct Estimate {
     pub u_m_s: f64,
     pub v_m_s: f64,
     pub r_rad_s: f64,
-}
-
-/// The active leg's start, and the table's prediction of it.
-#[derive(Clone, Copy)]
-struct LegStart<'a> {
-    t_s: f64,
-    /// The table's time-to-go then (a pass-through table's includes its terminal cost).
-    time_to_go_s: f64,
-    /// The pass-through table that value came from (None: the policy's own).
-    pass_table: Option<&'a Policy>,
-    /// The leg's predicted time, made at its first decision (None until then; NaN: a
-    /// pass-through plan that does not enter the circle): see [`Guidance::leg_start`].
-    predicted_s: Option<f64>,
-}
-
-impl<'a> LegStart<'a> {
-    /// A baseline's leg: its own estimate is its prediction.
-    fn baseline(t_s: f64, time_to_go_s: f64) -> Self {
-        LegStart {
-            t_s,
-            time_to_go_s,
-            pass_table: None,
-            predicted_s: Some(time_to_go_s),
-        }
-    }
-
-    /// The leg's prediction and its table's time-to-go at the start, for
-    /// [`LegResult`]: with `entry`, a pass-through leg entered at (d, b, q), whose start
-    /// value less its table's value at the entry stands in for a plan that did not enter.
-    fn prediction(&self, entry: Option<(f64, f64, usize)>) -> (f64, f64) {
-        let p = match (
-            self.predicted_s.filter(|p| p.is_finite()),
-            self.pass_table,
-            entry,
-        ) {
-            (Some(p), _, _) => p,
-            (None, Some(t), Some((d, b, q))) => self.time_to_go_s - t.time_to_go(d, b, q),
-            _ => self.time_to_go_s,
-        };
-        (p, self.time_to_go_s)
-    }
 }
 
 enum Phase {
@@ -412,41 +373,6 @@ impl<'a> Guidance<'a> {
         self.decide(est, policy, pass_table.is_some(), q, d)
     }
 
-    /// The active leg's start (set on its first step) and prediction, made at its first
-    /// decision: the time until then (a maneuver begun on the leg before may still run)
-    /// plus, from there, the pass-through table's plan to its circle ([`planned_entry_s`]:
-    /// its value also holds the rest of the mission) or the hover table's time-to-go.
-    /// `tables`: the table deciding now and the pass-through table among them.
-    fn leg_start(
-        &mut self,
-        est: &Estimate,
-        (policy, pass_table): (&'a Policy, Option<&'a Policy>),
-        pose: Pose,
-        q: usize,
-        leg: &Leg,
-    ) -> LegStart<'a> {
-        let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
-        let start = *self.leg_start.get_or_insert(LegStart {
-            t_s: est.t_s,
-            time_to_go_s: policy.time_to_go(d, b, q),
-            pass_table,
-            predicted_s: None,
-        });
-        if start.predicted_s.is_some() || !matches!(self.phase, Phase::Coast) {
-            return start;
-        }
-        let ahead = match start.pass_table {
-            Some(t) => planned_entry_s(t, self.lib, pose, q, leg).unwrap_or(f64::NAN),
-            None => policy.time_to_go(d, b, q),
-        };
-        let planned = LegStart {
-            predicted_s: Some(est.t_s - start.t_s + ahead),
-            ..start
-        };
-        self.leg_start = Some(planned);
-        planned
-    }
-
     /// The decision of the table `policy` (a pass-through table when `with_pass_table`,
     /// else the hover table, looking ahead to the next waypoint once its plan flies
     /// through this one) in trim `q` at distance `d` from the leg's waypoint: coast, or
@@ -555,19 +481,3 @@ impl<'a> Guidance<'a> {
 mod course_step_tests;
 #[cfg(test)]
 mod tests;
-
-/// Longest plan a pass-through leg's prediction rolls out, s of planned time.
-const PLAN_HORIZON_S: f64 = 120.0;
-
-/// A pass-through table's prediction of its leg from `pose` in trim `q` (coasting, at a
-/// decision): when its open-loop plan enters the table's circle around the leg's waypoint
-/// (None: it does not within [`PLAN_HORIZON_S`]). The table's value at the start also holds the rest of the
-/// mission (its terminal cost at the entry), so it is not the leg's time.
-fn planned_entry_s(table: &Policy, lib: &Library, pose: Pose, q: usize, leg: &Leg) -> Option<f64> {
-    let goal = automaton::plan::Goal {
-        north_m: leg.north_m,
-        east_m: leg.east_m,
-        radius_m: table.table.header.grid.radius_m,
-    };
-    automaton::plan::time_to_enter(table, lib, pose, q, goal, PLAN_HORIZON_S)
-}
