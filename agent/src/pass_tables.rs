@@ -292,10 +292,7 @@ impl Family {
     /// member's neighbours (the same turn at the distance before, the turn before) come
     /// before it.
     pub fn all_keys(circle_mm: u32) -> Vec<FamilyKey> {
-        let mut keys: Vec<FamilyKey> = Vec::new();
-        for bin in FamilyBin::all() {
-            keys.push((bin, circle_mm));
-        }
+        let mut keys: Vec<FamilyKey> = FamilyBin::all().map(|bin| (bin, circle_mm)).collect();
         keys.sort_by_key(|(b, _)| (b.next, b.turn.abs(), b.turn < 0));
         keys
     }

@@ -87,12 +87,16 @@ pub fn build(
 ) -> Result<(CostTable, Stats), SolveError> {
     let mut upper = hover.and_then(|h| upper_bound_from_hover(h, &grid, &terminal));
     for other in solved {
-        let Some(u) = upper_bound_from_member(other, &grid, &terminal) else {
+        let Some(lift) = member_lift_s(other, &grid, &terminal) else {
             continue;
         };
+        // In place: one full-grid vector however many members came before.
         match upper.as_mut() {
-            Some(best) => best.iter_mut().zip(&u).for_each(|(b, v)| *b = b.min(*v)),
-            None => upper = Some(u),
+            Some(best) => best
+                .iter_mut()
+                .zip(&other.values)
+                .for_each(|(b, v)| *b = b.min((v + lift).max(0.0))),
+            None => upper = upper_bound_from_member(other, &grid, &terminal),
         }
     }
     solve_from(
@@ -122,6 +126,13 @@ pub fn upper_bound_from_member(
     grid: &GridSpec,
     terminal: &Terminal,
 ) -> Option<Vec<f32>> {
+    let lift = member_lift_s(other, grid, terminal)?;
+    Some(other.values.iter().map(|v| (v + lift).max(0.0)).collect())
+}
+
+/// [`upper_bound_from_member`]'s lift, `max (T - T_other)` and a margin, s; None unless
+/// `other` shares the grid and trims.
+fn member_lift_s(other: &CostTable, grid: &GridSpec, terminal: &Terminal) -> Option<f32> {
     let t_other = other.header.terminal.as_ref()?;
     if other.header.grid != *grid
         || t_other.values_s.len() != terminal.values_s.len()
@@ -136,8 +147,7 @@ pub fn upper_bound_from_member(
         .map(|(t, o)| t - o)
         .fold(f32::NEG_INFINITY, f32::max);
     // Above the f32 roundings of the sums (the bound only has to hold, not to be tight).
-    let lift = lift + 1e-4 + lift.abs() * 1e-5;
-    Some(other.values.iter().map(|v| (v + lift).max(0.0)).collect())
+    Some(lift + 1e-4 + lift.abs() * 1e-5)
 }
 
 /// A warm start for a pass-through table: the hover table's time plus the largest
