@@ -138,7 +138,8 @@ def main():
         missions.append((p.stem, p))
     rows = []
     print(f"{'mission':<18} {'agent s':>8} {'AUTO s':>8} {'agent-AUTO':>10} {'captures':>8} "
-          f"{'agent worst m':>13} {'AUTO worst m':>12} {'|pred-flown|/flown':>18} {'s within 3 m of last':>20}", flush=True)
+          f"{'agent worst m':>13} {'AUTO worst m':>12} {'|pred-flown|/flown':>18} {'s within 3 m of last':>20} "
+          f"{'table wait s':>12}", flush=True)
     for name, path in missions:
         params = {}
         if args.wind:
@@ -158,12 +159,14 @@ def main():
         fit = leg_fit(summary["waypoints"])
         worst = max((w["error_m"] or math.inf) for w in summary["waypoints"])
         near = near_final_s(work / f"{name}.record", len(summary["waypoints"]))
+        wait = summary.get("timings", {}).get("pass_wait_s") or 0.0
         row = dict(mission=name, agent_s=summary["flight_time_s"], reached=summary["reached"], auto_s=auto_s, near_final_s=near,
+                   table_wait_s=wait,
                    captures=summary["captures"], agent_worst_m=worst, auto_worst_m=max(auto_miss), fit=fit,
                    waypoints=summary["waypoints"], auto_closest_m=auto_miss)
         rows.append(row)
         print(f"{name:<18} {row['agent_s']:>8.2f} {auto_s:>8.2f} {row['agent_s'] - auto_s:>+10.2f} "
-              f"{row['captures']:>8} {worst:>13.2f} {max(auto_miss):>12.2f} {fit:>18.2f} {near:>20.2f}"
+              f"{row['captures']:>8} {worst:>13.2f} {max(auto_miss):>12.2f} {fit:>18.2f} {near:>20.2f} {wait:>12.1f}"
               f"{'' if summary['reached'] else '  NOT REACHED'}", flush=True)
     diffs = [r["agent_s"] - r["auto_s"] for r in rows]
     if len(diffs) > 1:

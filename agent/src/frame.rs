@@ -31,6 +31,7 @@ pub struct Commander {
     frame: CommandFrame,
     course: Option<CourseHeading>,
     last_t_s: f64,
+    feedforward: bool,
 }
 
 impl Commander {
@@ -39,7 +40,20 @@ impl Commander {
             frame,
             course: None,
             last_t_s: 0.0,
+            feedforward: false,
         }
+    }
+
+    /// The commander a library is flown with: its frame, and its feed-forward.
+    pub fn of_library(meta: &automaton::library::Meta) -> Self {
+        Commander::new(meta.command_frame).with_feedforward(meta.accel_feedforward)
+    }
+
+    /// Course frame: each set-point also carries the commanded velocity's acceleration
+    /// (`Meta::accel_feedforward`); no effect in the body frame.
+    pub fn with_feedforward(mut self, on: bool) -> Self {
+        self.feedforward = on && self.frame == CommandFrame::Course;
+        self
     }
 
     pub fn frame(&self) -> CommandFrame {
@@ -79,7 +93,8 @@ impl Commander {
                 };
                 let psi = c.at(self.last_t_s);
                 c.command(r);
-                link.velocity_course(psi, u, v, vz, c.rate()).await
+                link.velocity_course(psi, [u, v, vz], c.rate(), self.feedforward)
+                    .await
             }
         }
     }

@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 /// The circle of a pass-through table, as a fraction of the waypoint's acceptance radius
 /// (a margin for the flown path).
-pub const CIRCLE_OF_RADIUS: f64 = 0.8;
+pub const PASS_CIRCLE_OF_RADIUS: f64 = 0.8;
 
 /// Family members loaded beside each waypoint's own, in turn steps on either side: the
 /// vehicle's approach (from where it is, not from the previous waypoint) may turn the
@@ -95,7 +95,7 @@ pub fn build(
         } = geometry(legs, i);
         let next_policy = out[i + 1].as_ref().unwrap_or(base);
         let mut grid = passthrough::grid_for_leg(&h.grid, leg_m);
-        grid.radius_m = CIRCLE_OF_RADIUS * leg.radius_m;
+        grid.radius_m = PASS_CIRCLE_OF_RADIUS * leg.radius_m;
         let terminal = passthrough::terminal_from(next_policy, &grid, next_m, turn);
         let solve = || -> Result<automaton::CostTable> {
             let (t, s) = solve_from_hover(lib, base, grid, &terminal, &[])?;
@@ -340,7 +340,7 @@ impl Family {
     fn key(legs: &[Leg], i: usize) -> Option<FamilyKey> {
         passes(legs, i).then(|| {
             let g = geometry(legs, i);
-            let circle_mm = (CIRCLE_OF_RADIUS * legs[i].radius_m * 1e3).round() as u32;
+            let circle_mm = (PASS_CIRCLE_OF_RADIUS * legs[i].radius_m * 1e3).round() as u32;
             (FamilyBin::of(g.next_m, g.turn), circle_mm)
         })
     }

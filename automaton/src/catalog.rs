@@ -171,6 +171,10 @@ pub const COURSE_CORNERS_M_S: [(f64, f64); 12] = [
 /// ArduPilot's default WPNAV_ACCEL (2.5 m/s^2), the limit its GUIDED velocity input is
 /// shaped with, so a turn is flown as commanded rather than sliding outwards.
 pub const COURSE_LATERAL_M_S2: f64 = 2.0;
+/// Lateral acceleration of [`Catalog::course_fast`]'s turns, m/s^2: 80 % of ArduPilot's
+/// default corner acceleration in AUTO (WPNAV_ACCEL_C, twice WPNAV_ACCEL: 5 m/s^2), a lean
+/// of 22 deg.
+pub const COURSE_FAST_LATERAL_M_S2: f64 = 4.0;
 
 /// Forward speeds of the full-envelope catalogue, m/s: creep for the last metre, the
 /// paper's 0.5-3 m/s, and the fast range up to the 10 m/s of ArduPilot's WPNAV_SPEED.
@@ -376,8 +380,20 @@ impl Catalog {
     /// at 1-5 m/s to the same speed with the 45 and 90 deg ones; last, the corners
     /// ([`COURSE_CORNERS_M_S`]) with the 45 and 90 deg steps.
     pub fn course() -> Catalog {
+        Catalog::course_with("course", COURSE_LATERAL_M_S2)
+    }
+
+    /// [`Catalog::course`] with coordinated turns at [`COURSE_FAST_LATERAL_M_S2`], for a
+    /// vehicle flown with the turn's acceleration as feed-forward (`ma-agent characterize
+    /// --accel-feedforward`): ArduPilot adds it to the correction it shapes with
+    /// WPNAV_ACCEL, so a turn is no longer held to that limit.
+    pub fn course_fast() -> Catalog {
+        Catalog::course_with("course-fast", COURSE_FAST_LATERAL_M_S2)
+    }
+
+    fn course_with(name: &str, lateral_m_s2: f64) -> Catalog {
         let mut c = Catalog {
-            name: "course".into(),
+            name: name.into(),
             trims: Vec::new(),
             maneuvers: Vec::new(),
             frame: crate::frame::CommandFrame::Course,
@@ -410,7 +426,7 @@ impl Catalog {
             if u < 1.0 {
                 continue;
             }
-            let r = (COURSE_LATERAL_M_S2 / u * 100.0).floor().min(100.0) / 100.0;
+            let r = (lateral_m_s2 / u * 100.0).floor().min(100.0) / 100.0;
             for (side, sign) in [("right", 1.0), ("left", -1.0)] {
                 turns.push((
                     add(
@@ -583,15 +599,23 @@ impl Catalog {
     }
 
     /// The names [`Catalog::by_name`] knows.
-    pub const NAMES: [&'static str; 4] = ["paper", "envelope", "envelope-corners", "course"];
+    pub const NAMES: [&'static str; 5] = [
+        "paper",
+        "envelope",
+        "envelope-corners",
+        "course",
+        "course-fast",
+    ];
 
-    /// A catalogue by name: `paper`, `envelope`, `envelope-corners` (candidates) or `course`.
+    /// A catalogue by name: `paper`, `envelope`, `envelope-corners` (candidates), `course`
+    /// or `course-fast`.
     pub fn by_name(name: &str) -> Option<Catalog> {
         match name {
             "paper" => Some(Catalog::paper()),
             "envelope" => Some(Catalog::envelope()),
             "envelope-corners" => Some(Catalog::envelope_corners()),
             "course" => Some(Catalog::course()),
+            "course-fast" => Some(Catalog::course_fast()),
             _ => None,
         }
     }
@@ -663,6 +687,34 @@ mod tests {
                 "{t:?}"
             );
         }
+        // The fast one: the same primitives, turns at up to 4 m/s^2 (twice as fast at speed).
+        let f = Catalog::course_fast();
+        assert_eq!(Catalog::by_name("course-fast"), Some(f.clone()));
+        assert_eq!(f.trims.len(), c.trims.len());
+        let links = |c: &Catalog| -> Vec<(u32, u32, u32, f64)> {
+            c.maneuvers
+                .iter()
+                .map(|m| (m.id, m.from, m.to, m.course_step_deg))
+                .collect()
+        };
+        assert_eq!(links(&f), links(&c));
+        for (a, b) in f.trims.iter().zip(&c.trims) {
+            assert!(
+                a.u_cmd * a.r_cmd.abs() <= COURSE_FAST_LATERAL_M_S2 + 1e-9,
+                "{a:?}"
+            );
+            assert!(
+                a.r_cmd.abs() >= b.r_cmd.abs() && a.u_cmd == b.u_cmd,
+                "{a:?} {b:?}"
+            );
+        }
+        let turn = |c: &Catalog, u: f64| {
+            c.trims
+                .iter()
+                .find(|t| t.u_cmd == u && t.r_cmd > 0.0)
+                .map(|t| t.r_cmd)
+        };
+        assert_eq!((turn(&c, 5.0), turn(&f, 5.0)), (Some(0.4), Some(0.8)));
         // Every trim is entered and left, and every maneuver links trims of the catalogue.
         for t in &c.trims {
             assert!(

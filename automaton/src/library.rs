@@ -68,6 +68,12 @@ pub struct Meta {
     /// The frame the trims were characterized in and are flown in (absent: `body`).
     #[serde(default, skip_serializing_if = "CommandFrame::is_body")]
     pub command_frame: CommandFrame,
+    /// Course frame only: each velocity set-point also carries the acceleration of the
+    /// commanded velocity, the turn's `r x v` (ArduPilot GUIDED's velocity-acceleration
+    /// input, whose feed-forward is not held to WPNAV_ACCEL). The library was
+    /// characterized so and must be flown so (absent: velocity only).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub accel_feedforward: bool,
     /// Any other keys (generator, seed, notes...) are kept and written back.
     #[serde(flatten)]
     pub extra: BTreeMap<String, toml::Value>,
@@ -196,6 +202,13 @@ impl Library {
                 field,
                 reason,
             })?;
+        }
+        if meta.accel_feedforward && meta.command_frame != CommandFrame::Course {
+            return Err(LibraryError::Entry {
+                file: f(),
+                entry: "meta".into(),
+                reason: "accel_feedforward needs command_frame = \"course\"".into(),
+            });
         }
         let mut maneuver_pos = HashMap::new();
         let mut from_index = Vec::with_capacity(maneuvers.len());

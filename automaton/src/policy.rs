@@ -23,6 +23,7 @@ use crate::grid::UNREACHABLE_ABOVE;
 use crate::library::Library;
 use crate::model::Model;
 use crate::table::{CostTable, NodeAction, TableError};
+use rayon::prelude::*;
 
 /// What to do next.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -100,6 +101,47 @@ pub const CANDIDATES: usize = 3;
 /// `Policy::decide_stored`).
 pub const STORED_WINDOW: usize = 2;
 
+/// Trim q's M table, every maneuver leaving it valued at every node from `values`
+/// (node-major, maneuvers interleaved), and each node's least.
+fn m_table(
+    model: &Model,
+    grid: &crate::grid::GridSpec,
+    terminal: Option<&crate::table::Terminal>,
+    values: &[f32],
+    q: usize,
+) -> (Vec<f32>, Vec<f32>) {
+    let out = &model.outgoing[q];
+    let nb = grid.n_bearing;
+    // Rows in parallel (the trims' maneuver counts differ too much to share them out).
+    let rows: Vec<(Vec<f32>, Vec<f32>)> = (0..grid.n_d)
+        .into_par_iter()
+        .map(|k| {
+            let mut vals = Vec::with_capacity(nb * out.len());
+            let mut mins = Vec::with_capacity(nb);
+            for b in 0..nb {
+                let (sb, cb) = grid.bearing(b).sin_cos();
+                let d = grid.distance(k);
+                let (gx, gy) = ((d * cb) as f32, (d * sb) as f32);
+                let mut mn = f32::INFINITY;
+                for &p in out {
+                    let v = model.maneuver_value(grid, terminal, values, gx, gy, p);
+                    vals.push(v);
+                    mn = mn.min(v);
+                }
+                mins.push(mn);
+            }
+            (vals, mins)
+        })
+        .collect();
+    let mut vals = Vec::with_capacity(grid.slab() * out.len());
+    let mut mins = Vec::with_capacity(grid.slab());
+    for (v, m) in rows {
+        vals.extend(v);
+        mins.extend(m);
+    }
+    (vals, mins)
+}
+
 impl Policy {
     /// Pairs a table with its library (refusing a table built from another library) for
     /// decisions every `dt_s` seconds.
@@ -153,36 +195,22 @@ impl Policy {
                 }
             }
         }
-        let (mut m_values, mut m_mins, mut min_cost_s) = (Vec::new(), Vec::new(), Vec::new());
-        let nb = grid.n_bearing;
-        for q in 0..lib.trims.len() {
-            let out = &model.outgoing[q];
-            let mut vals = Vec::with_capacity(grid.slab() * out.len());
-            let mut mins = Vec::with_capacity(grid.slab());
-            for k in 0..grid.n_d {
-                for b in 0..nb {
-                    let (sb, cb) = grid.bearing(b).sin_cos();
-                    let d = grid.distance(k);
-                    let (gx, gy) = ((d * cb) as f32, (d * sb) as f32);
-                    let mut mn = f32::INFINITY;
-                    for &p in out {
-                        let v = model.maneuver_value(
-                            &grid,
-                            table.header.terminal.as_ref(),
-                            &table.values,
-                            gx,
-                            gy,
-                            p,
-                        );
-                        vals.push(v);
-                        mn = mn.min(v);
-                    }
-                    mins.push(mn);
-                }
-            }
+        // Every maneuver's value at every node, per trim: the bulk of a load (200-330 ms a
+        // pass-through member of `ardupilot-heli` on one core), each trim's rows in parallel.
+        let terminal = table.header.terminal.as_ref();
+        let per_trim: Vec<(Vec<f32>, Vec<f32>, f32)> = (0..lib.trims.len())
+            .map(|q| {
+                let (vals, mins) = m_table(&model, &grid, terminal, &table.values, q);
+                (vals, mins, model.min_cost_s(&grid, terminal, q))
+            })
+            .collect();
+        let mut m_values = Vec::with_capacity(per_trim.len());
+        let mut m_mins = Vec::with_capacity(per_trim.len());
+        let mut min_cost_s = Vec::with_capacity(per_trim.len());
+        for (vals, mins, c) in per_trim {
             m_values.push(vals);
             m_mins.push(mins);
-            min_cost_s.push(model.min_cost_s(&grid, table.header.terminal.as_ref(), q));
+            min_cost_s.push(c);
         }
         Ok(Policy {
             table,

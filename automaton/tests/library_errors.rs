@@ -208,3 +208,22 @@ fn a_course_step_needs_the_course_frame_and_a_half_turn_at_most() {
         &["maneuver 3", "`to`", "from == to"],
     );
 }
+
+#[test]
+fn acceleration_feed_forward_is_a_course_frame_library_s_and_survives_the_writer() {
+    let ff = |frame: &str| {
+        GOOD.replacen(
+            "complete = true",
+            &format!("complete = true\ncommand_frame = \"{frame}\"\naccel_feedforward = true"),
+            1,
+        )
+    };
+    let lib = Library::parse(&ff("course"), Path::new("ff.toml")).unwrap();
+    assert!(lib.meta.accel_feedforward);
+    let again = Library::parse(&lib.to_toml(), Path::new("again.toml")).unwrap();
+    assert!(again.meta.accel_feedforward);
+    // Without it (the default) the key is not written.
+    let plain = Library::parse(GOOD, Path::new("t.toml")).unwrap();
+    assert!(!plain.meta.accel_feedforward && !plain.to_toml().contains("accel_feedforward"));
+    check(&ff("body"), &["meta", "accel_feedforward", "course"]);
+}

@@ -153,6 +153,7 @@ pub fn provisional_library() -> Result<Library, LibraryError> {
     );
     let meta = Meta {
         command_frame: Default::default(),
+        accel_feedforward: false,
         name: "xcell-provisional".into(),
         vehicle: "X-Cell 60 (provisional kinematic model, not characterized)".into(),
         complete: true,

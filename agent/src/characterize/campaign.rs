@@ -421,6 +421,7 @@ async fn library_meta(
         complete: true,
         provisional: false,
         command_frame: frame,
+        accel_feedforward: opts.accel_feedforward,
         extra,
     }
 }

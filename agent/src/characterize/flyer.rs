@@ -98,7 +98,7 @@ impl<'a> Flyer<'a> {
         bx: SafetyBox,
         alt_m: f64,
         stop: tokio::sync::watch::Receiver<bool>,
-        frame: automaton::frame::CommandFrame,
+        (frame, feedforward): (automaton::frame::CommandFrame, bool),
     ) -> Self {
         Flyer {
             link,
@@ -110,7 +110,7 @@ impl<'a> Flyer<'a> {
             last_yaw: None,
             intervals: (0.0, 0),
             last_t: None,
-            commander: crate::frame::Commander::new(frame),
+            commander: crate::frame::Commander::new(frame).with_feedforward(feedforward),
             rules: LinkRules::default(),
             last_e: None,
             repositions: 0,

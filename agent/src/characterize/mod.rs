@@ -80,6 +80,9 @@ pub struct CharacterizeOptions {
     pub ready_timeout: Duration,
     /// MAVLink 2 signing (the bundled simulator gets the same key).
     pub signing: Option<crate::link::SigningArg>,
+    /// Course frame: the set-points carry the turn's acceleration as feed-forward
+    /// (`Meta::accel_feedforward`, written into the library).
+    pub accel_feedforward: bool,
 }
 
 impl CharacterizeOptions {
@@ -250,7 +253,8 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
 
     let (_sim, link, url) = take_off(&opts, &catalog).await?;
     let alt_m = opts.safety_box.altitude_m();
-    let mut fl = Flyer::new(&link, opts.safety_box, alt_m, shutdown_signal(), frame);
+    let ff = (frame, opts.accel_feedforward);
+    let mut fl = Flyer::new(&link, opts.safety_box, alt_m, shutdown_signal(), ff);
     let bar = progress_bar(total, runs_resumed);
     let t_first = estimate(&link).map_or(0.0, |e| e.t_s);
     let mut campaign = Campaign {

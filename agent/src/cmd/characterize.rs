@@ -23,6 +23,11 @@ pub struct CharacterizeArgs {
     /// catalogue, a library file's own, else `body`.
     #[arg(long)]
     pub frame: Option<automaton::frame::CommandFrame>,
+    /// Course frame: every velocity set-point also carries the commanded velocity's
+    /// acceleration (a turn's r x v) as feed-forward; the library records it and `fly`
+    /// flies it so (ArduPilot GUIDED's velocity-acceleration input).
+    #[arg(long)]
+    pub accel_feedforward: bool,
     /// Only these trim ids (comma-separated) and the maneuvers between them.
     #[arg(long, value_delimiter = ',', value_name = "IDS")]
     pub only: Vec<u32>,
@@ -145,6 +150,7 @@ impl CharacterizeArgs {
             component_id: self.compid,
             ready_timeout: super::ready_timeout(self.ready_timeout)?,
             signing: agent::link::SigningArg::from_options(self.signing_key, self.passphrase),
+            accel_feedforward: self.accel_feedforward,
         })
     }
 }

@@ -100,13 +100,14 @@ pub struct FlyArgs {
     #[arg(long, conflicts_with = "no_pass_tables")]
     pub exact_pass_tables: bool,
     /// With --connect, pass-through tables that are not cached build in the background,
-    /// from when the mission is known, while the vehicle arms and takes off. If they
-    /// are not all there this long after the take-off, s, the mission starts with the
-    /// members ready (the hover table's look-ahead elsewhere) and takes each of the others
-    /// as it comes, in the order the flight needs them (the vehicle is never kept waiting
-    /// longer); at the end the agent finishes them, for the next flight, unless
-    /// interrupted. The bundled simulator started by `fly` waits for them.
-    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    /// from when the mission is known, while the vehicle arms and takes off. Not all
+    /// there after the take-off, the vehicle holds its position (a GUIDED position target
+    /// where it is, with progress on stderr and as STATUSTEXT) for at most this long, s;
+    /// then the mission starts with the members ready (the hover table's look-ahead
+    /// elsewhere) and takes each of the others as it comes, in the order the flight needs
+    /// them; at the end the agent finishes them, for the next flight, unless interrupted.
+    /// 0: start at once. The bundled simulator started by `fly` waits for them all.
+    #[arg(long, value_name = "S", default_value_t = 20.0)]
     pub pass_wait: f64,
     /// Fly a mission that has items the agent does not fly (the error lists them by
     /// line; DO_CHANGE_SPEED among them), leaving them out with a warning each.

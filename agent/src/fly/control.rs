@@ -63,7 +63,7 @@ pub(super) async fn run(
     // Waypoints an earlier run reached (journal): not flown again.
     let skip = flight.journal.reached();
     let n_legs = legs.len();
-    let mut commander = Commander::new(lib.meta.command_frame);
+    let mut commander = Commander::of_library(&lib.meta);
     let first_plan = first_plan(&flight, skip, &mut commander);
     let cores = Cores {
         lib,

@@ -94,7 +94,11 @@ pub(super) async fn set_up(
         take_off_meanwhile(&link, (finish, building), takeoff_alt, ready_by, started).await;
     timings.airborne_s = airborne?;
     let (policy, classes, mut pass_later) = tables?;
-    let pass = wait_pass_tables(opts, &mut pass_later, timings, started).await?;
+    let expected = match opts.pass_family {
+        true => crate::pass_tables::Family::keys_for(&legs).len(),
+        false => 1,
+    };
+    let pass = wait_pass_tables(opts, (&link, expected), &mut pass_later, timings, started).await?;
     link.statustext(&format!(
         "ma-agent: flying {} waypoints ({})",
         legs.len(),
@@ -365,10 +369,14 @@ async fn resume(
 /// The pass-through tables at take-off: all of them if they are there within
 /// `--pass-wait` past the take-off, else the family members ready by then (the flight
 /// takes the others as they come, and uses the hover table's look-ahead where it has none
-/// yet). The bundled simulator that `fly` started is ours: its flight waits for them all,
-/// as the tests that compare pass-through flights expect.
+/// yet). While it waits the vehicle holds its position under a GUIDED position target
+/// where it is (a hover set-point, sent once the wait outlasts a second), and the operator
+/// hears how many of the `expected` tables are ready, every few seconds (stderr and
+/// STATUSTEXT). The bundled simulator that `fly` started is ours: its flight waits for them
+/// all, as the tests that compare pass-through flights expect.
 async fn wait_pass_tables(
     opts: &FlyOptions,
+    (link, expected): (&Link, usize),
     pass_later: &mut Option<PassLater>,
     timings: &mut SetupTimings,
     started: Instant,
@@ -380,23 +388,48 @@ async fn wait_pass_tables(
     let Some(rx) = pass_later.as_mut() else {
         return Ok(PassTables::Exact(Vec::new()));
     };
-    let until = tokio::time::Instant::now() + pass_wait;
+    let t0 = tokio::time::Instant::now();
+    let until = t0 + pass_wait;
+    let mut next_word = t0 + HOLD_AFTER;
     let mut family = crate::pass_tables::Family::default();
+    let mut held = false;
+    let done = |timings: &mut SetupTimings| {
+        timings.pass_tables_ready_s = since(started);
+        timings.pass_wait_s = Some(t0.elapsed().as_secs_f64());
+    };
     loop {
-        match tokio::time::timeout_at(until, rx.recv()).await {
+        match tokio::time::timeout_at(until.min(next_word), rx.recv()).await {
             Ok(Some(Ok(PassUpdate::Member(key, policy)))) => family.insert(key, policy),
             Ok(Some(Ok(PassUpdate::Exact(tables)))) => {
                 *pass_later = None;
-                timings.pass_tables_ready_s = since(started);
+                done(timings);
                 return Ok(PassTables::Exact(tables));
             }
             Ok(Some(Err(e))) => return Err(e.context("building the pass-through tables")),
             Ok(None) => {
                 *pass_later = None;
-                timings.pass_tables_ready_s = since(started);
+                done(timings);
                 return Ok(PassTables::Family(family));
             }
+            Err(_) if tokio::time::Instant::now() < until => {
+                if opts.connect.is_some() && !held {
+                    held = hold_here(link).await?;
+                    if held && timings.first_setpoint_s.is_none() {
+                        timings.first_setpoint_s = since(started);
+                    }
+                }
+                let word = format!(
+                    "ma-agent: holding position for the pass-through tables: {} of {expected} ready, {:.0} s of --pass-wait {:.0} s",
+                    family.len(),
+                    t0.elapsed().as_secs_f64(),
+                    pass_wait.as_secs_f64()
+                );
+                eprintln!("{word}");
+                let _ = link.statustext(&word).await;
+                next_word = tokio::time::Instant::now() + WORD_EVERY;
+            }
             Err(_) => {
+                timings.pass_wait_s = Some(t0.elapsed().as_secs_f64());
                 eprintln!(
                     "ma-agent: the pass-through tables are still building {:.0} s after the take-off (--pass-wait): flying with the {} members ready, the hover table's look-ahead elsewhere, and each member from when it is ready",
                     opts.pass_wait.as_secs_f64(),
@@ -406,4 +439,25 @@ async fn wait_pass_tables(
             }
         }
     }
+}
+
+/// How long [`wait_pass_tables`] waits before it holds the vehicle where it is and says so.
+const HOLD_AFTER: Duration = Duration::from_secs(1);
+/// How often it says how far the tables are.
+const WORD_EVERY: Duration = Duration::from_secs(5);
+
+/// Holds the vehicle where it is: a GUIDED position target at its position, altitude and
+/// heading (true once sent; false without a position estimate).
+async fn hold_here(link: &Link) -> Result<bool> {
+    let Some(e) = link.estimate() else {
+        return Ok(false);
+    };
+    link.position_target(crate::guidance::PositionTarget {
+        north_m: e.north_m,
+        east_m: e.east_m,
+        alt_m: e.alt_m,
+        heading_rad: e.heading_rad,
+    })
+    .await?;
+    Ok(true)
 }

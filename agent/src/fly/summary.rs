@@ -158,6 +158,10 @@ pub struct SetupTimings {
     pub airborne_s: Option<f64>,
     pub first_setpoint_s: Option<f64>,
     pub pass_tables_ready_s: Option<f64>,
+    /// How long the vehicle waited for its pass-through tables after the take-off
+    /// (holding its position once the wait outlasts a second), s of wall time; the
+    /// mission's `flight_time_s` starts after it.
+    pub pass_wait_s: Option<f64>,
 }
 
 pub fn estimate(link: &Link) -> Option<Estimate> {

@@ -7,7 +7,7 @@ use super::speed::{SpeedClass, SpeedClasses};
 use super::{FlyOptions, FlyPolicy};
 use crate::guidance::Leg;
 use crate::link::Link;
-use crate::pass_tables::{Family, PassTables, CIRCLE_OF_RADIUS};
+use crate::pass_tables::{Family, PassTables, PASS_CIRCLE_OF_RADIUS};
 use anyhow::{Context, Result};
 use automaton::{Library, Policy, SolverSettings};
 use std::time::Duration;
@@ -27,16 +27,19 @@ pub(super) fn flight_library(opts: &FlyOptions) -> Result<Library> {
     })
 }
 
+/// The hover goal's share of a waypoint's acceptance radius (a margin for the flown path).
+pub const HOVER_GOAL_OF_RADIUS: f64 = 0.8;
+
 /// The hover table's goal radius for a mission whose smallest acceptance radius is
-/// `smallest_m`: the pass-through tables' share of it ([`CIRCLE_OF_RADIUS`], a margin for
-/// the flown path), rounded down to 0.1 m (a few tables serve many missions), but not
+/// `smallest_m`: its share of it ([`HOVER_GOAL_OF_RADIUS`], a margin for the flown path),
+/// rounded down to 0.1 m (a few tables serve many missions), but not
 /// below the smaller of that radius and 0.5 m (the paper's goal radius, and what a
 /// mission of 0.5 m radii has always been flown to). A hover goal much tighter than the
 /// mission's radius costs time for nothing: on ArduPilot's SITL a 0.5 m goal for 1 m
 /// radii made the last approach a 3 to 1 m/s step with course steps of 45-90 deg, 4 s
 /// within 3 m of the waypoint (docs/results.md, 2026-12-23).
 pub(super) fn goal_radius_m(smallest_m: f64) -> f64 {
-    let share = (CIRCLE_OF_RADIUS * smallest_m * 10.0 + 1e-9).floor() / 10.0;
+    let share = (HOVER_GOAL_OF_RADIUS * smallest_m * 10.0 + 1e-9).floor() / 10.0;
     share.max(smallest_m.min(0.5)).min(smallest_m)
 }
 
@@ -128,7 +131,7 @@ pub fn fill_cache(
     let goal_m = goal_m.unwrap_or_else(|| goal_radius_m(radius_m));
     let table = hover_table(lib, spec, policy, goal_m, &mut || {})?;
     let base = Policy::new(table, lib, 1.0 / rate_hz)?;
-    let circle_mm = (CIRCLE_OF_RADIUS * radius_m * 1e3).round() as u32;
+    let circle_mm = (PASS_CIRCLE_OF_RADIUS * radius_m * 1e3).round() as u32;
     Family::fill(lib, &base, circle_mm, on_member)
 }
 

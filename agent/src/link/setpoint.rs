@@ -44,6 +44,14 @@ fn velocity_mask(with_yaw: bool) -> PositionTargetTypemask {
     }
 }
 
+/// The acceleration of a course-frame velocity command, NED (north, east), m/s^2: the
+/// command (u, v) about a course heading `course_rad` turning at `r_rad_s` is the NED
+/// velocity R(psi) (u, v), whose derivative is r R(psi) (-v, u) (a coordinated turn's
+/// centripetal r x v). Straight trims have none.
+pub fn turn_acceleration_ned(course_rad: f64, u: f64, v: f64, r_rad_s: f64) -> (f64, f64) {
+    automaton::frame::ned_from_heading_frame(course_rad, -r_rad_s * v, r_rad_s * u)
+}
+
 impl Link {
     /// Body-frame velocity and yaw rate, the way ArduCopter takes them (frame 9, mask
     /// velocity + yaw rate). Bounded first.
@@ -53,8 +61,8 @@ impl Link {
         self.send_velocity(
             MavFrame::MAV_FRAME_BODY_OFFSET_NED,
             [vx, vy, vz],
+            (None, yaw_rate),
             None,
-            yaw_rate,
         )
         .await
     }
@@ -64,14 +72,16 @@ impl Link {
     /// velocity + yaw + yaw rate), the course heading as the yaw target and `r` as its
     /// rate feed-forward (ArduCopter's `set_yaw_angle_rate`). Bounded like
     /// [`Link::velocity_body`], in the course frame, before the rotation; a non-finite
-    /// course is a hover.
+    /// course is a hover. With `accel_ff`, the acceleration fields carry the commanded
+    /// velocity's own derivative, [`turn_acceleration_ned`] (ArduCopter then flies
+    /// `set_velaccel`: the feed-forward is added to its shaped correction, which alone is
+    /// held to WPNAV_ACCEL; the lean-angle limit still holds).
     pub async fn velocity_course(
         &self,
         course_rad: f64,
-        u: f64,
-        v: f64,
-        vz: f64,
+        [u, v, vz]: [f64; 3],
         r: f64,
+        accel_ff: bool,
     ) -> Result<()> {
         if !course_rad.is_finite() {
             tracing::warn!("a non-finite course was replaced by a hover");
@@ -80,8 +90,14 @@ impl Link {
         let [u, v, vz, r] = self.bounded(u, v, vz, r);
         let (vn, ve) = automaton::frame::ned_from_heading_frame(course_rad, u, v);
         let yaw = automaton::frame::wrap_pi(course_rad);
-        self.send_velocity(MavFrame::MAV_FRAME_LOCAL_NED, [vn, ve, vz], Some(yaw), r)
-            .await
+        let accel = accel_ff.then(|| turn_acceleration_ned(course_rad, u, v, r));
+        self.send_velocity(
+            MavFrame::MAV_FRAME_LOCAL_NED,
+            [vn, ve, vz],
+            (Some(yaw), r),
+            accel,
+        )
+        .await
     }
 
     /// The velocity set-point through the envelope ([`SetpointLimits::bound`]).
@@ -102,19 +118,30 @@ impl Link {
         &self,
         frame: MavFrame,
         v: [f64; 3],
-        yaw_rad: Option<f64>,
-        yaw_rate: f64,
+        (yaw_rad, yaw_rate): (Option<f64>, f64),
+        accel_ned: Option<(f64, f64)>,
     ) -> Result<()> {
+        use PositionTargetTypemask as M;
+        let mut type_mask = velocity_mask(yaw_rad.is_some());
+        if accel_ned.is_some() {
+            // ArduCopter reads all three acceleration fields once any is not ignored.
+            type_mask &= !(M::POSITION_TARGET_TYPEMASK_AX_IGNORE
+                | M::POSITION_TARGET_TYPEMASK_AY_IGNORE
+                | M::POSITION_TARGET_TYPEMASK_AZ_IGNORE);
+        }
+        let (afx, afy) = accel_ned.unwrap_or((0.0, 0.0));
         let time_boot_ms = self.read(|s| s.time_boot_ms()).unwrap_or(0);
         let msg = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
             time_boot_ms,
             target_system: self.target(),
             target_component: 1,
             coordinate_frame: frame,
-            type_mask: velocity_mask(yaw_rad.is_some()),
+            type_mask,
             vx: v[0] as f32,
             vy: v[1] as f32,
             vz: v[2] as f32,
+            afx: afx as f32,
+            afy: afy as f32,
             yaw: yaw_rad.unwrap_or(0.0) as f32,
             yaw_rate: yaw_rate as f32,
             ..Default::default()
@@ -162,5 +189,28 @@ impl Link {
             ..Default::default()
         });
         self.send(&msg).await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::turn_acceleration_ned;
+
+    #[test]
+    fn a_turns_feed_forward_is_its_centripetal_acceleration_toward_the_inside() {
+        // Course north, 4 m/s forward, turning right (clockwise) at 0.5 rad/s: 2 m/s^2 east.
+        let (an, ae) = turn_acceleration_ned(0.0, 4.0, 0.0, 0.5);
+        assert!(an.abs() < 1e-12 && (ae - 2.0).abs() < 1e-12, "{an} {ae}");
+        // Course east, turning left: toward the north.
+        let (an, ae) = turn_acceleration_ned(std::f64::consts::FRAC_PI_2, 4.0, 0.0, -0.5);
+        assert!((an - 2.0).abs() < 1e-12 && ae.abs() < 1e-12, "{an} {ae}");
+        // It is the derivative of the commanded NED velocity along the turn.
+        let (psi, u, v, r, dt) = (0.7, 3.0, -0.5, 0.4, 1e-6);
+        let vel = |p: f64| automaton::frame::ned_from_heading_frame(p, u, v);
+        let (a, b) = (vel(psi), vel(psi + r * dt));
+        let (an, ae) = turn_acceleration_ned(psi, u, v, r);
+        assert!(((b.0 - a.0) / dt - an).abs() < 1e-5 && ((b.1 - a.1) / dt - ae).abs() < 1e-5);
+        // Straight or hovering: none.
+        assert_eq!(turn_acceleration_ned(1.0, 5.0, 0.0, 0.0), (0.0, 0.0));
     }
 }
