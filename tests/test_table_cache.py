@@ -88,3 +88,31 @@ def test_cache_fill_builds_every_table_fly_uses_so_a_first_flight_builds_none(tm
                                  capture_output=True, text=True, env=env)
         assert refused.returncode == 1 and "must be a positive number of metres" in refused.stderr, refused.stderr
         assert "panicked" not in refused.stderr
+
+
+def test_a_first_flight_on_a_cold_cache_holds_until_each_waypoint_has_its_member(tmp_path):
+    """Issues 24 and 26: a mission flown for the first time (nothing cached) on a vehicle the
+    agent connects to flies every intermediate waypoint through with its pass-through table,
+    as a cached one does: after the take-off the vehicle holds its position (saying so) until
+    each waypoint's own family member is built, instead of flying the first legs with the
+    hover table's look-ahead."""
+    from groundstation import Sim
+    sim = Sim(binary("xcell-sim"), speedup=10.0)
+    try:
+        proc = subprocess.run(
+            [str(binary("ma-agent")), "fly", str(ROOT / "missions" / "rectangle.waypoints"),
+             "--connect", f"tcp:127.0.0.1:{sim.port}", "--json"],
+            capture_output=True, text=True, timeout=900,
+            env={**os.environ, "MA_TABLE_CACHE": str(tmp_path / "tables")})
+    finally:
+        sim.close()
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["reached"], out["message"]
+    assert "building pass-through family member" in proc.stderr, proc.stderr
+    intermediate = out["waypoints"][:-1]
+    assert intermediate and all(w["pass_table"] for w in intermediate), out["waypoints"]
+    waited = out["timings"]["pass_wait_s"]
+    assert waited is not None and 0.0 <= waited < 20.0, out["timings"]
+    if waited > 1.5:
+        assert "holding position for the pass-through tables" in proc.stderr, proc.stderr

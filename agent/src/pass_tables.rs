@@ -172,6 +172,19 @@ impl Family {
         Self::keys_for_where(legs, &|_| true)
     }
 
+    /// Each pass-through waypoint's own member (its geometry's bin; without the approach
+    /// turns beside it), first waypoint first, each once: what a flight needs to fly every
+    /// waypoint through as planned.
+    pub fn own_keys(legs: &[Leg]) -> Vec<FamilyKey> {
+        let mut keys: Vec<FamilyKey> = Vec::new();
+        for key in (0..legs.len()).filter_map(|i| Self::key(legs, i)) {
+            if !keys.contains(&key) {
+                keys.push(key);
+            }
+        }
+        keys
+    }
+
     /// [`Family::keys_for`] of the legs `which` takes (by index).
     pub fn keys_for_where(legs: &[Leg], which: &dyn Fn(usize) -> bool) -> Vec<FamilyKey> {
         let own: Vec<FamilyKey> = (0..legs.len())
@@ -270,6 +283,8 @@ impl Family {
     /// cache (`ma-agent cache fill`): those cached are checked and kept, the others built,
     /// each warm-started from all before it, in the order of [`Family::all_keys`] (every
     /// one has a neighbour before it). `on_member(k, n, bin, built)` after the k-th of n.
+    /// Its own loop, not [`Family::build_each`]'s: it keeps the tables only, and makes no
+    /// `Policy` (140-160 ms a member of `ardupilot-heli`) that nothing would use.
     pub fn fill(
         lib: &Library,
         base: &Policy,

@@ -94,11 +94,11 @@ pub(super) async fn set_up(
         take_off_meanwhile(&link, (finish, building), takeoff_alt, ready_by, started).await;
     timings.airborne_s = airborne?;
     let (policy, classes, mut pass_later) = tables?;
-    let expected = match opts.pass_family {
-        true => crate::pass_tables::Family::keys_for(&legs).len(),
-        false => 1,
+    let own = match opts.pass_family {
+        true => crate::pass_tables::Family::own_keys(&legs),
+        false => Vec::new(),
     };
-    let pass = wait_pass_tables(opts, (&link, expected), &mut pass_later, timings, started).await?;
+    let pass = wait_pass_tables(opts, (&link, &own), &mut pass_later, timings, started).await?;
     link.statustext(&format!(
         "ma-agent: flying {} waypoints ({})",
         legs.len(),
@@ -366,17 +366,19 @@ async fn resume(
     Ok(journal)
 }
 
-/// The pass-through tables at take-off: all of them if they are there within
-/// `--pass-wait` past the take-off, else the family members ready by then (the flight
-/// takes the others as they come, and uses the hover table's look-ahead where it has none
-/// yet). While it waits the vehicle holds its position under a GUIDED position target
-/// where it is (a hover set-point, sent once the wait outlasts a second), and the operator
-/// hears how many of the `expected` tables are ready, every few seconds (stderr and
-/// STATUSTEXT). The bundled simulator that `fly` started is ours: its flight waits for them
-/// all, as the tests that compare pass-through flights expect.
+/// The pass-through tables at take-off: with the family, once every waypoint's `own`
+/// member is in (the approach turns beside them come during the flight), or all of them
+/// if that is sooner; a mission's own tables, once there. At most `--pass-wait` past the
+/// take-off; then the members ready by then (the flight takes the others as they come,
+/// and uses the hover table's look-ahead where it has none yet). While it waits the
+/// vehicle holds its position under a GUIDED position target where it is (a hover
+/// set-point, sent once the wait outlasts a second), and the operator hears how many of
+/// the waypoints' members are ready, every few seconds (stderr and STATUSTEXT). The
+/// bundled simulator that `fly` started is ours: its flight waits for them all, as the
+/// tests that compare pass-through flights expect.
 async fn wait_pass_tables(
     opts: &FlyOptions,
-    (link, expected): (&Link, usize),
+    (link, own): (&Link, &[crate::pass_tables::FamilyKey]),
     pass_later: &mut Option<PassLater>,
     timings: &mut SetupTimings,
     started: Instant,
@@ -399,7 +401,14 @@ async fn wait_pass_tables(
     };
     loop {
         match tokio::time::timeout_at(until.min(next_word), rx.recv()).await {
-            Ok(Some(Ok(PassUpdate::Member(key, policy)))) => family.insert(key, policy),
+            Ok(Some(Ok(PassUpdate::Member(key, policy)))) => {
+                family.insert(key, policy);
+                let flyable = !own.is_empty() && own.iter().all(|k| family.get(k).is_some());
+                if flyable && opts.connect.is_some() {
+                    done(timings);
+                    return Ok(PassTables::Family(family));
+                }
+            }
             Ok(Some(Ok(PassUpdate::Exact(tables)))) => {
                 *pass_later = None;
                 done(timings);
@@ -418,9 +427,10 @@ async fn wait_pass_tables(
                         timings.first_setpoint_s = since(started);
                     }
                 }
+                let ready = own.iter().filter(|k| family.get(k).is_some()).count();
                 let word = format!(
-                    "ma-agent: holding position for the pass-through tables: {} of {expected} ready, {:.0} s of --pass-wait {:.0} s",
-                    family.len(),
+                    "ma-agent: holding position for the pass-through tables: {ready} of the {} the waypoints use ready, {:.0} s of --pass-wait {:.0} s",
+                    own.len(),
                     t0.elapsed().as_secs_f64(),
                     pass_wait.as_secs_f64()
                 );
