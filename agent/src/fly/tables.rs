@@ -214,8 +214,10 @@ pub(super) fn build_tables(
         {
             let (p, into) = (p.clone(), members.clone());
             let build = move || {
+                // Done however it ends (a panic too): the flight builds what is missing.
+                let _done = FinishOnDrop(into.clone());
                 Family::build_for_mission(&lib, &p, &legs, &|_| None, &mut |k, m| {
-                    into.lock().expect("members lock").insert(k, m);
+                    into.insert(k, m);
                     true
                 })
             };
@@ -225,6 +227,8 @@ pub(super) fn build_tables(
                 // Errors show again when the flight asks for the members.
                 std::thread::spawn(move || drop(build()));
             }
+        } else {
+            members.finish();
         }
         Ok::<_, anyhow::Error>(Tables { policy, members })
     });
@@ -239,8 +243,64 @@ pub(super) struct Tables {
     pub members: SharedFamily,
 }
 
-/// Pass-through members shared between the thread that loads them and the flight.
-pub(super) type SharedFamily = std::sync::Arc<std::sync::Mutex<Family>>;
+/// Pass-through members shared between the thread that builds them before the flight and
+/// the flight's own builder ([`spawn_pass_tables`]), which takes each from it as it comes
+/// instead of building it a second time beside it.
+pub(super) type SharedFamily = std::sync::Arc<EarlyMembers>;
+
+/// Marks the thread before the flight done when dropped.
+struct FinishOnDrop(SharedFamily);
+
+impl Drop for FinishOnDrop {
+    fn drop(&mut self) {
+        self.0.finish();
+    }
+}
+
+/// The members the thread before the flight has built so far, and whether it is done.
+#[derive(Default)]
+pub(super) struct EarlyMembers {
+    state: std::sync::Mutex<(Family, bool)>,
+    changed: std::sync::Condvar,
+}
+
+impl EarlyMembers {
+    fn lock(&self) -> std::sync::MutexGuard<'_, (Family, bool)> {
+        // A builder that panicked left the members it had: they are still whole.
+        self.state
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn insert(&self, key: crate::pass_tables::FamilyKey, member: std::sync::Arc<Policy>) {
+        self.lock().0.insert(key, member);
+        self.changed.notify_all();
+    }
+
+    /// The thread is done: nothing more will come.
+    fn finish(&self) {
+        self.lock().1 = true;
+        self.changed.notify_all();
+    }
+
+    /// The member `key` once the thread has it, or None once it is done without it (a
+    /// blocking wait: for the flight's builder thread).
+    fn wait_for(&self, key: &crate::pass_tables::FamilyKey) -> Option<std::sync::Arc<Policy>> {
+        let mut g = self.lock();
+        loop {
+            if let Some(m) = g.0.get(key) {
+                return Some(m);
+            }
+            if g.1 {
+                return None;
+            }
+            g = self
+                .changed
+                .wait(g)
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+        }
+    }
+}
 
 /// The hover table's build.
 pub(super) type TablesTask = tokio::task::JoinHandle<Result<Tables>>;
@@ -303,8 +363,10 @@ pub(super) enum PassUpdate {
 pub(super) type PassLater = tokio::sync::mpsc::UnboundedReceiver<Result<PassUpdate>>;
 
 /// Builds (or loads from the cache) the pass-through tables of `legs` on a thread of its
-/// own: the precomputed family's members, each sent as soon as it is ready (those `have`
-/// holds by then, as they are), or with `family` false the mission's own.
+/// own: the precomputed family's members in the order the flight needs them, each sent as
+/// soon as it is ready (one the thread before the flight, `have`, builds or has built is
+/// waited for and taken from it, as it is; only those it does not build are built here),
+/// or with `family` false the mission's own.
 pub(super) fn spawn_pass_tables(
     lib: automaton::Library,
     base: automaton::Policy,
@@ -313,7 +375,7 @@ pub(super) fn spawn_pass_tables(
 ) -> PassLater {
     let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
     std::thread::spawn(move || {
-        let held = |k: &crate::pass_tables::FamilyKey| have.lock().expect("members lock").get(k);
+        let held = |k: &crate::pass_tables::FamilyKey| have.wait_for(k);
         let done = if family {
             Family::build_for_mission(&lib, &base, &legs, &held, &mut |k, p| {
                 tx.send(Ok(PassUpdate::Member(k, p))).is_ok()
