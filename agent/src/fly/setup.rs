@@ -405,7 +405,8 @@ async fn wait_pass_tables(
                 family.insert(key, policy);
                 let flyable = !own.is_empty() && own.iter().all(|k| family.get(k).is_some());
                 if flyable && opts.connect.is_some() {
-                    done(timings);
+                    // Not all ready yet: `pass_tables_ready_s` waits for the last (`control`).
+                    timings.pass_wait_s = Some(t0.elapsed().as_secs_f64());
                     return Ok(PassTables::Family(family));
                 }
             }
