@@ -176,32 +176,25 @@ impl Family {
     /// turns beside it), first waypoint first, each once: what a flight needs to fly every
     /// waypoint through as planned.
     pub fn own_keys(legs: &[Leg]) -> Vec<FamilyKey> {
-        let mut keys: Vec<FamilyKey> = Vec::new();
-        for key in (0..legs.len()).filter_map(|i| Self::key(legs, i)) {
-            if !keys.contains(&key) {
-                keys.push(key);
-            }
-        }
-        keys
+        Self::own_keys_where(legs, &|_| true)
+    }
+
+    /// [`Family::own_keys`] of the legs `which` takes (by index).
+    fn own_keys_where(legs: &[Leg], which: &dyn Fn(usize) -> bool) -> Vec<FamilyKey> {
+        let own = (0..legs.len())
+            .filter(|&i| which(i))
+            .filter_map(|i| Self::key(legs, i));
+        first_of_each(own)
     }
 
     /// [`Family::keys_for`] of the legs `which` takes (by index).
     pub fn keys_for_where(legs: &[Leg], which: &dyn Fn(usize) -> bool) -> Vec<FamilyKey> {
-        let own: Vec<FamilyKey> = (0..legs.len())
-            .filter(|&i| which(i))
-            .filter_map(|i| Self::key(legs, i))
-            .collect();
+        let own = Self::own_keys_where(legs, which);
         let beside = own.iter().flat_map(|&(bin, circle)| {
             (1..=APPROACH_TURN_BINS)
                 .flat_map(move |k| [(bin.turned(-k), circle), (bin.turned(k), circle)])
         });
-        let mut keys: Vec<FamilyKey> = Vec::new();
-        for key in own.iter().copied().chain(beside) {
-            if !keys.contains(&key) {
-                keys.push(key);
-            }
-        }
-        keys
+        first_of_each(own.iter().copied().chain(beside))
     }
 
     /// Loads or builds (into the cache) each member of `keys` in order, handing each to
@@ -388,6 +381,17 @@ impl Family {
             })
             .collect()
     }
+}
+
+/// `keys` in order, each at its first place only.
+fn first_of_each(keys: impl Iterator<Item = FamilyKey>) -> Vec<FamilyKey> {
+    let mut out: Vec<FamilyKey> = Vec::new();
+    for key in keys {
+        if !out.contains(&key) {
+            out.push(key);
+        }
+    }
+    out
 }
 
 /// A flight's pass-through tables: the precomputed family's members (chosen per leg, and

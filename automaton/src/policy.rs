@@ -198,19 +198,14 @@ impl Policy {
         // Every maneuver's value at every node, per trim: the bulk of a load (200-330 ms a
         // pass-through member of `ardupilot-heli` on one core), each trim's rows in parallel.
         let terminal = table.header.terminal.as_ref();
-        let per_trim: Vec<(Vec<f32>, Vec<f32>, f32)> = (0..lib.trims.len())
-            .map(|q| {
-                let (vals, mins) = m_table(&model, &grid, terminal, &table.values, q);
-                (vals, mins, model.min_cost_s(&grid, terminal, q))
-            })
-            .collect();
-        let mut m_values = Vec::with_capacity(per_trim.len());
-        let mut m_mins = Vec::with_capacity(per_trim.len());
-        let mut min_cost_s = Vec::with_capacity(per_trim.len());
-        for (vals, mins, c) in per_trim {
+        let nq = lib.trims.len();
+        let (mut m_values, mut m_mins) = (Vec::with_capacity(nq), Vec::with_capacity(nq));
+        let mut min_cost_s = Vec::with_capacity(nq);
+        for q in 0..nq {
+            let (vals, mins) = m_table(&model, &grid, terminal, &table.values, q);
             m_values.push(vals);
             m_mins.push(mins);
-            min_cost_s.push(c);
+            min_cost_s.push(model.min_cost_s(&grid, terminal, q));
         }
         Ok(Policy {
             table,
