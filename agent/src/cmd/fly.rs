@@ -109,6 +109,11 @@ pub struct FlyArgs {
     /// 0: start at once. The bundled simulator started by `fly` waits for them all.
     #[arg(long, value_name = "S", default_value_t = 20.0)]
     pub pass_wait: f64,
+    /// Fly the tables' approaches to pass-through waypoints as planned, without the
+    /// sideways push that aims the last seconds of a straight approach into the circle
+    /// from the measured track (`guidance::aim`; on by default).
+    #[arg(long)]
+    pub no_aim: bool,
     /// Fly a mission that has items the agent does not fly (the error lists them by
     /// line; DO_CHANGE_SPEED among them), leaving them out with a warning each.
     #[arg(long)]
@@ -169,6 +174,7 @@ impl FlyArgs {
             pass_wait: std::time::Duration::try_from_secs_f64(self.pass_wait)
                 .map_err(|_| anyhow::anyhow!("--pass-wait must be a number of seconds >= 0"))?,
             skip_unsupported: self.skip_unsupported,
+            aim: !self.no_aim,
             max_laps: self.max_laps,
             max_speed_m_s: self.max_speed,
             signing: agent::link::SigningArg::from_options(self.signing_key, self.passphrase),

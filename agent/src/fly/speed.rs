@@ -36,6 +36,8 @@ pub(super) struct Cores<'a, 'b> {
     pub policy_name: super::summary::FlyPolicy,
     pub max_speed_m_s: Option<f64>,
     pub dt_s: f64,
+    /// Aim into pass-through waypoints' circles (`guidance::aim`).
+    pub aim: bool,
 }
 
 impl<'a> Cores<'a, '_> {
@@ -71,7 +73,8 @@ impl<'a> Cores<'a, '_> {
             None => Guidance::pursuit(lib, legs, self.dt_s),
         };
         (
-            g.with_hold_headings(self.headings[self.skip..].to_vec()),
+            g.with_hold_headings(self.headings[self.skip..].to_vec())
+                .with_aim(self.aim),
             lib,
         )
     }

@@ -91,6 +91,9 @@ pub struct FlyOptions {
     /// Fly a mission with items of commands the agent does not fly, leaving them out
     /// with a warning each (else the mission is refused, listing them).
     pub skip_unsupported: bool,
+    /// Aim the last seconds of straight approaches into pass-through waypoints' circles
+    /// from the measured track (`guidance::aim`).
+    pub aim: bool,
     /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
     /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
     pub max_speed_m_s: Option<f64>,

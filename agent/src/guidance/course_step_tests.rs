@@ -17,7 +17,7 @@ fn at(t_s: f64, north_m: f64, east_m: f64) -> Estimate {
 
 /// A course-frame library of hover, forward at 2 m/s and the start towards the right
 /// with a +90 deg course step.
-fn course_lib() -> Library {
+pub(super) fn course_lib() -> Library {
     let row = |id: u32, from: u32, to: u32, dx: f64, dy: f64, dpsi: f64, step: f64| {
         format!(
             "[[maneuver]]\nid = {id}\nfrom = {from}\nto = {to}\nduration = 1.0\ndx = {dx}\n\

@@ -19,6 +19,7 @@ use crate::wpnav::WpnavParams;
 use automaton::frame::Pose;
 use automaton::{Library, Policy};
 
+pub mod aim;
 mod baselines;
 pub mod capture;
 mod hold;
@@ -105,6 +106,8 @@ pub struct Guidance<'a> {
     hold_headings: Vec<Option<HeadingGoal>>,
     /// The hold's heading target, rad, and turn rate, rad/s, once resolved at the waypoint.
     hold_heading: Option<(f64, f64)>,
+    /// Aim into pass-through waypoints' circles on the approach ([`aim`]).
+    aim: bool,
 }
 
 /// Longest gap between two estimates over which the path is taken as straight, s (20 Hz
@@ -145,6 +148,7 @@ impl<'a> Guidance<'a> {
             captures: 0,
             hold_headings: Vec::new(),
             hold_heading: None,
+            aim: true,
         }
     }
 
@@ -299,7 +303,8 @@ impl<'a> Guidance<'a> {
     /// One control step.
     pub fn step(&mut self, est: &Estimate) -> Output {
         self.reached_this_step = false;
-        let out = self.step_inner(est);
+        let mut out = self.step_inner(est);
+        self.aim_into_pass(est, &mut out);
         self.last_pos = Some((est.t_s, est.north_m, est.east_m));
         out
     }
@@ -477,6 +482,8 @@ impl<'a> Guidance<'a> {
     }
 }
 
+#[cfg(test)]
+mod aim_tests;
 #[cfg(test)]
 mod course_step_tests;
 #[cfg(test)]

@@ -1,0 +1,85 @@
+//! Tests of where the core aims into a pass-through waypoint's circle ([`super::aim`]).
+
+use super::course_step_tests::course_lib;
+use super::*;
+
+fn leg(north_m: f64, east_m: f64) -> Leg {
+    Leg {
+        north_m,
+        east_m,
+        alt_m: 10.0,
+        radius_m: 1.0,
+        hold_s: 0.0,
+        pass_through: true,
+    }
+}
+
+/// Flying north at 5 m/s, 10 m short of a waypoint 1.3 m to the east.
+fn approaching() -> Estimate {
+    Estimate {
+        t_s: 0.0,
+        north_m: 0.0,
+        east_m: 0.0,
+        alt_m: 10.0,
+        heading_rad: 0.0,
+        u_m_s: 5.0,
+        v_m_s: 0.0,
+        r_rad_s: 0.0,
+    }
+}
+
+fn coasting(leg: usize, r_rad_s: f64) -> Output {
+    Output {
+        setpoint: Setpoint {
+            u_m_s: 5.0,
+            v_m_s: 0.0,
+            alt_m: 10.0,
+            r_rad_s,
+        },
+        activity: Activity::Coast { trim_id: 2 },
+        leg,
+        distance_m: 10.0,
+        time_to_go_s: 2.0,
+        reached: None,
+        position_target: None,
+        course_step_rad: 0.0,
+    }
+}
+
+#[test]
+fn only_a_straight_table_approach_to_a_pass_through_waypoint_is_pushed() {
+    let lib = course_lib();
+    let grid =
+        automaton::grid::GridSpec::new(20.0, 0.25, 72, lib.trims.len(), 0.5, lib.max_speed_m_s());
+    let t = cost_tables::cache::load_or_solve(
+        &lib,
+        grid,
+        automaton::PolicySpec::nominal(),
+        automaton::SolverSettings::default(),
+        || {},
+    )
+    .unwrap();
+    let policy = Policy::new(t, &lib, 0.05).unwrap();
+    let legs = vec![leg(10.0, 1.3), leg(30.0, 1.3)];
+    let pushed = |g: &Guidance, out: Output| {
+        let mut out = out;
+        g.aim_into_pass(&approaching(), &mut out);
+        out.setpoint.v_m_s
+    };
+    let g = Guidance::new(&policy, &lib, legs.clone(), 0.05);
+    // The pass-through waypoint: pushed right (0.8 m to close in 2 s).
+    assert!((pushed(&g, coasting(0, 0.0)) - 0.4).abs() < 1e-9);
+    // Not in a turn, not on the last leg (it ends in hover), not a baseline, not when off.
+    assert_eq!(pushed(&g, coasting(0, 0.3)), 0.0, "turning");
+    assert_eq!(pushed(&g, coasting(1, 0.0)), 0.0, "the last waypoint");
+    let off = Guidance::new(&policy, &lib, legs.clone(), 0.05).with_aim(false);
+    assert_eq!(pushed(&off, coasting(0, 0.0)), 0.0, "--no-aim");
+    let baseline = Guidance::pursuit(&lib, legs.clone(), 0.05);
+    assert_eq!(pushed(&baseline, coasting(0, 0.0)), 0.0, "a baseline");
+    // Under the capture fallback the autopilot has the waypoint.
+    let captured = Output {
+        activity: Activity::Capture,
+        ..coasting(0, 0.0)
+    };
+    assert_eq!(pushed(&g, captured), 0.0, "captured");
+}
