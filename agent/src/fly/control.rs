@@ -480,6 +480,7 @@ impl<'f> Control<'f> {
                     error_m: r.map(|r| r.error_m),
                     captured: r.is_some_and(|r| r.captured),
                     pass_table: r.map(|r| r.pass_table),
+                    aim_peak_m_s: r.map(|r| r.aim_peak_m_s),
                 }
             })
             .collect();

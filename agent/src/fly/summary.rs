@@ -122,6 +122,9 @@ pub struct WaypointSummary {
     /// Passed through with a pass-through table in use at the entry into its radius
     /// (`guidance::LegResult::pass_table`); false for a hover-table leg, None if not flown.
     pub pass_table: Option<bool>,
+    /// The largest sideways push of the aim into a pass-through waypoint's circle on
+    /// this leg, m/s (`guidance::LegResult::aim_peak_m_s`); None if not flown.
+    pub aim_peak_m_s: Option<f64>,
 }
 
 /// What `--json` prints.

@@ -71,7 +71,7 @@ impl<'a> Guidance<'a> {
     /// On a pass-through leg flown by a table, while the command is straight: the
     /// sideways push of [`aim_velocity`] added to the set-point (not on the step a
     /// course step starts, whose frame turns before the set-point goes out).
-    pub(super) fn aim_into_pass(&self, est: &Estimate, out: &mut Output) {
+    pub(super) fn aim_into_pass(&mut self, est: &Estimate, out: &mut Output) {
         let flown_by_table = matches!(
             out.activity,
             Activity::Coast { .. } | Activity::Maneuver { .. }
@@ -88,6 +88,7 @@ impl<'a> Guidance<'a> {
         let (du, dv) = aim_velocity(est, leg.north_m, leg.east_m, leg.radius_m);
         out.setpoint.u_m_s += du;
         out.setpoint.v_m_s += dv;
+        self.aim_peak_m_s = self.aim_peak_m_s.max(du.hypot(dv));
     }
 }
 

@@ -61,25 +61,25 @@ fn only_a_straight_table_approach_to_a_pass_through_waypoint_is_pushed() {
     .unwrap();
     let policy = Policy::new(t, &lib, 0.05).unwrap();
     let legs = vec![leg(10.0, 1.3), leg(30.0, 1.3)];
-    let pushed = |g: &Guidance, out: Output| {
+    let pushed = |g: &mut Guidance, out: Output| {
         let mut out = out;
         g.aim_into_pass(&approaching(), &mut out);
         out.setpoint.v_m_s
     };
-    let g = Guidance::new(&policy, &lib, legs.clone(), 0.05);
+    let mut g = Guidance::new(&policy, &lib, legs.clone(), 0.05);
     // The pass-through waypoint: pushed right (0.8 m to close in 2 s).
-    assert!((pushed(&g, coasting(0, 0.0)) - 0.4).abs() < 1e-9);
+    assert!((pushed(&mut g, coasting(0, 0.0)) - 0.4).abs() < 1e-9);
     // Not in a turn, not on the last leg (it ends in hover), not a baseline, not when off.
-    assert_eq!(pushed(&g, coasting(0, 0.3)), 0.0, "turning");
-    assert_eq!(pushed(&g, coasting(1, 0.0)), 0.0, "the last waypoint");
-    let off = Guidance::new(&policy, &lib, legs.clone(), 0.05).with_aim(false);
-    assert_eq!(pushed(&off, coasting(0, 0.0)), 0.0, "--no-aim");
-    let baseline = Guidance::pursuit(&lib, legs.clone(), 0.05);
-    assert_eq!(pushed(&baseline, coasting(0, 0.0)), 0.0, "a baseline");
+    assert_eq!(pushed(&mut g, coasting(0, 0.3)), 0.0, "turning");
+    assert_eq!(pushed(&mut g, coasting(1, 0.0)), 0.0, "the last waypoint");
+    let mut off = Guidance::new(&policy, &lib, legs.clone(), 0.05).with_aim(false);
+    assert_eq!(pushed(&mut off, coasting(0, 0.0)), 0.0, "--no-aim");
+    let mut baseline = Guidance::pursuit(&lib, legs.clone(), 0.05);
+    assert_eq!(pushed(&mut baseline, coasting(0, 0.0)), 0.0, "a baseline");
     // Under the capture fallback the autopilot has the waypoint.
     let captured = Output {
         activity: Activity::Capture,
         ..coasting(0, 0.0)
     };
-    assert_eq!(pushed(&g, captured), 0.0, "captured");
+    assert_eq!(pushed(&mut g, captured), 0.0, "captured");
 }

@@ -108,6 +108,8 @@ pub struct Guidance<'a> {
     hold_heading: Option<(f64, f64)>,
     /// Aim into pass-through waypoints' circles on the approach ([`aim`]).
     aim: bool,
+    /// The active leg's largest push so far, m/s.
+    aim_peak_m_s: f64,
 }
 
 /// Longest gap between two estimates over which the path is taken as straight, s (20 Hz
@@ -149,6 +151,7 @@ impl<'a> Guidance<'a> {
             hold_headings: Vec::new(),
             hold_heading: None,
             aim: true,
+            aim_peak_m_s: 0.0,
         }
     }
 
@@ -179,6 +182,7 @@ impl<'a> Guidance<'a> {
             error_m: d,
             captured,
             pass_table,
+            aim_peak_m_s: std::mem::take(&mut self.aim_peak_m_s),
         };
         let heading = self.hold_headings.get(self.leg).copied().flatten();
         if leg.hold_s > 0.0 || heading.is_some() {

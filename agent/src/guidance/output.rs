@@ -88,6 +88,9 @@ pub struct LegResult {
     /// Passed through with a pass-through table (a family member or the mission's own) in
     /// use at the entry; false: the hover table (a stop, or its look-ahead).
     pub pass_table: bool,
+    /// The largest sideways push the aim into the circle added on this leg, m/s
+    /// (`guidance::aim`; 0: none).
+    pub aim_peak_m_s: f64,
 }
 
 /// A GUIDED position set-point: where the autopilot's own position controller should
