@@ -158,6 +158,71 @@ def test_an_unlimited_loiter_holds_until_the_ground_station_sets_the_next_item(k
         v.close()
 
 
+@pytest.mark.parametrize("kind", VEHICLES)
+def test_a_ground_station_jump_in_flight_goes_on_from_the_item_set_current(kind):
+    """Issue 25: while the agent flies a mission downloaded from the vehicle, the ground
+    station sets a later item current (MISSION_SET_CURRENT, QGroundControl's "go to this
+    item"): as AUTO would, the vehicle leaves the leg it is on and flies to that item; the
+    waypoints in between are not flown and are reported skipped, and the vehicle's
+    MISSION_CURRENT moves on with it."""
+    v, port_offset = vehicle(kind)
+    try:
+        if kind == "xcell-sim":
+            v.wait_sim(1.0)
+        else:
+            v.takeoff(10.0)
+        v.m.mav.command_long_send(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0)
+        home = v.recv("HOME_POSITION", 5.0)
+        assert home is not None
+        lat0, lon0 = home.latitude / 1e7, home.longitude / 1e7
+        r = 6378137.0
+
+        def at(n, e):
+            return (int(round((lat0 + math.degrees(n / r)) * 1e7)),
+                    int(round((lon0 + math.degrees(e / (r * math.cos(math.radians(lat0))))) * 1e7)))
+
+        points = [(60.0, 0.0), (60.0, 20.0), (0.0, 20.0)]
+        items = [dict(frame=0, command=16, x=home.latitude, y=home.longitude, z=home.altitude / 1000.0)]
+        for (n, e) in points:
+            x, y = at(n, e)
+            items.append(dict(frame=3, command=16, p2=1.0, x=x, y=y, z=10.0))
+        assert v.upload(items) == M.MAV_MISSION_ACCEPTED
+        proc = subprocess.Popen([str(binary("ma-agent")), "fly", "--from-vehicle", "--connect",
+                                 f"tcp:127.0.0.1:{v.port + port_offset}", "--json", "--restart",
+                                 "--no-pass-tables"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        jumped_at, closest, currents = None, [math.inf] * 3, []
+        deadline = time.time() + 600
+        while proc.poll() is None and time.time() < deadline:
+            msg = v.m.recv_match(type=["LOCAL_POSITION_NED", "MISSION_CURRENT"], blocking=True, timeout=0.5)
+            if msg is None:
+                continue
+            if msg.get_type() == "MISSION_CURRENT":
+                if not currents or currents[-1] != msg.seq:
+                    currents.append(msg.seq)
+                continue
+            n, e = msg.x - home.x, msg.y - home.y
+            for k, (pn, pe) in enumerate(points):
+                closest[k] = min(closest[k], math.hypot(n - pn, e - pe))
+            if jumped_at is None and n > 4.0:
+                # On its way to item 1: the ground station sends it to item 3.
+                v.m.mav.mission_set_current_send(1, 1, 3)
+                jumped_at = (n, e)
+        out, err = proc.communicate(timeout=60)
+        assert jumped_at is not None, f"never left home:\n{err[-3000:]}"
+        s = json.loads(out)
+        assert s["reached"], (s, err[-3000:])
+        assert "the mission goes on at item 3" in err, err[-3000:]
+        assert [w["skipped"] for w in s["waypoints"]] == [True, True, False], s["waypoints"]
+        assert s["waypoints"][2]["reached"] and s["waypoints"][2]["error_m"] <= 1.0, s["waypoints"]
+        # Items 1 and 2 were never flown to: the vehicle turned for item 3 well short of them.
+        assert closest[0] > 10.0 and closest[1] > 10.0, (closest, jumped_at, err[-3000:])
+        assert closest[2] <= 1.0, closest
+        assert 3 in currents and 2 not in currents[currents.index(3):], currents
+    finally:
+        v.close()
+
+
 SPLINE_LOITER = ROOT / "missions" / "spline-loiter.waypoints"
 
 

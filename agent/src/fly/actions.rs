@@ -202,6 +202,20 @@ impl Actions {
         }
     }
 
+    /// A ground station's jump to leg `leg` of the flight (`current::jump_target`): what
+    /// the active leg still had waiting is dropped, as at a leg's end; the legs passed
+    /// over run nothing (`AP_Mission::set_current_cmd` starts the DO commands from the
+    /// item set current); leg `leg`'s run from its start, again after a jump back.
+    pub fn jump_to(&mut self, leg: usize, t_s: f64) {
+        if leg == self.leg {
+            return;
+        }
+        self.end_leg(t_s);
+        self.leg = leg.min(self.legs.len());
+        self.head = 0;
+        self.head_since_s = None;
+    }
+
     /// The mission's end: the leg past the last; the DO command after it starts.
     pub fn finish(&mut self, t_s: f64) {
         while self.leg < self.legs.len() {

@@ -4,13 +4,14 @@
 
 use super::actions::{self, Actions};
 use super::current::{self, CurrentWatch};
+use super::setup::first_plan;
 use super::setup::Flight;
 use super::speed::Cores;
 use super::summary::{FlightSummary, FlyOptions, SetupTimings, WaypointSummary};
-use super::tables::{PassLater, PassUpdate};
+use super::tables::{finish_building, PassLater, PassUpdate};
 use super::{estimate, since};
 use crate::frame::Commander;
-use crate::guidance::{Guidance, LegResult, Output};
+use crate::guidance::{LegResult, Output};
 use crate::link::Link;
 use crate::pass_tables::PassTables;
 use crate::ready::{StateRate, COMMAND_TIMEOUT};
@@ -118,50 +119,17 @@ pub(super) async fn run(
     supervisor.start_at(t_start);
     c.fly_until_done(&mut supervisor, &mut pass_later, stop, flight.period)
         .await?;
+    let reached = supervisor.all_reached();
     let results = std::mem::take(&mut supervisor.results);
+    let skipped = std::mem::take(&mut supervisor.skipped);
     let t_end = estimate(link).map_or(t_start, |e| e.t_s);
-    let reached = skip + results.len() == n_legs;
     c.end(reached, t_end, flight.land_at_end, first_plan.as_ref())
         .await?;
     // After the flight (its time is taken above): tables still building finish, for the
     // next flight.
     finish_building(pass_later, stop).await;
     link.shutdown();
-    Ok(c.summary(results, t_end - t_start))
-}
-
-/// The open-loop plan to the first waypoint from where the vehicle is, for the record's
-/// figure.
-fn first_plan(
-    flight: &Flight,
-    skip: usize,
-    commander: &mut Commander,
-) -> Option<automaton::plan::Plan> {
-    let (p, leg) = (flight.policy.as_ref()?, flight.legs.get(skip)?);
-    let e = commander.estimate_opt(estimate(&flight.link))?;
-    let lib = &flight.lib;
-    let q = Guidance::nearest_trim(lib, e.u_m_s, e.v_m_s, e.r_rad_s);
-    let goal = automaton::plan::Goal {
-        north_m: leg.north_m,
-        east_m: leg.east_m,
-        radius_m: leg.radius_m,
-    };
-    let pose = automaton::Pose::new(e.north_m, e.east_m, e.heading_rad);
-    Some(automaton::plan::plan(p, lib, pose, q, goal, 120.0))
-}
-
-/// Pass-through tables still building when the flight ended finish for the next flight
-/// (Ctrl-C skips).
-async fn finish_building(pass_later: Option<PassLater>, stop: &mut watch::Receiver<bool>) {
-    if let Some(mut rx) = pass_later {
-        eprintln!(
-            "ma-agent: finishing the pass-through tables for the next flight (Ctrl-C skips)..."
-        );
-        tokio::select! {
-            _ = async { while rx.recv().await.is_some() {} } => {}
-            _ = stop.wait_for(|&s| s) => {}
-        }
-    }
+    Ok(c.summary(results, &skipped, reached, t_end - t_start))
 }
 
 impl<'f> Control<'f> {
@@ -269,8 +237,13 @@ impl<'f> Control<'f> {
         let reported = self.link.read(|s| s.mission_current());
         if let Some((at, seq)) = reported.filter(|&(at, _)| Some(at) != self.watched_at) {
             self.watched_at = Some(at);
-            if let Some(seq) = self.watch.reported(seq) {
-                current::on_ground_station_current(supervisor, seqs, self.skip, seq);
+            let jump = self.watch.reported(seq).and_then(|seq| {
+                current::ground_station_jump(supervisor.guidance_mut(), seqs, self.skip, seq)
+            });
+            if let Some(to) = jump {
+                supervisor.jump(to);
+                let t_s = estimate(self.link).map_or(0.0, |e| e.t_s);
+                self.runner.jump_to(to - self.skip, t_s);
             }
         }
     }
@@ -446,7 +419,15 @@ impl<'f> Control<'f> {
     }
 
     /// The summary of the flight: per waypoint its result, and the DO commands' reports.
-    fn summary(mut self, results: Vec<LegResult>, flight_time_s: f64) -> FlightSummary {
+    /// `reached`: every waypoint reached or jumped over (`Supervisor::all_reached`); a
+    /// waypoint flown twice (a jump back) shows its last flight.
+    fn summary(
+        mut self,
+        results: Vec<LegResult>,
+        skipped: &[usize],
+        reached: bool,
+        flight_time_s: f64,
+    ) -> FlightSummary {
         let (skip, n_legs) = (self.skip, self.n_legs);
         let rejected_samples = self.link.read(|s| s.rejected());
         if rejected_samples.total() > 0 {
@@ -461,7 +442,6 @@ impl<'f> Control<'f> {
                 r.leg += skip;
             }
         }
-        let reached = skip + results.len() == n_legs;
         let message = match std::mem::take(&mut self.message) {
             m if !m.is_empty() => m,
             _ if reached => "all waypoints reached".into(),
@@ -469,11 +449,12 @@ impl<'f> Control<'f> {
         };
         let waypoints = (0..n_legs)
             .map(|i| {
-                let r = results.iter().find(|r| r.index == i);
+                let r = results.iter().rfind(|r| r.index == i);
                 WaypointSummary {
                     index: i,
                     reached: r.is_some() || i < skip,
                     earlier_run: i < skip,
+                    skipped: r.is_none() && skipped.contains(&i),
                     flown_time_s: r.map(|r| r.flown_time_s),
                     predicted_time_s: r.map(|r| r.predicted_time_s),
                     time_to_go_at_start_s: r.map(|r| r.time_to_go_at_start_s),

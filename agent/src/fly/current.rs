@@ -2,8 +2,9 @@
 //! MAV_CMD_DO_SET_MISSION_CURRENT on the vehicle while the agent flies a mission
 //! downloaded from it): ArduPilot reports it in MISSION_CURRENT. The agent keeps the
 //! vehicle's current item in step with its own legs, so a change it did not make is the
-//! ground station's. One such change is flown: a later item set current while the active
-//! leg is a NAV_LOITER_UNLIM ends the loiter, as it would in AUTO.
+//! ground station's, and the flight goes on from that item as it would in AUTO
+//! (`jump_target`): forward over the legs in between (their waypoints reported
+//! `skipped`), back to fly legs again, or out of a NAV_LOITER_UNLIM.
 
 /// Tells the agent's own MISSION_CURRENT changes from a ground station's.
 #[derive(Debug, Default)]
@@ -38,24 +39,69 @@ impl CurrentWatch {
     }
 }
 
-/// A ground station set mission item `seq` current on the vehicle: a later item ends the
-/// active leg's unlimited loiter; anything else is said and left (the agent flies its own
-/// sequence and sets the vehicle's current item at the next waypoint).
-pub(super) fn on_ground_station_current(
-    supervisor: &mut crate::supervisor::Supervisor<'_>,
+/// The leg (over the whole mission, 0-based) a ground station's current item `seq` sends
+/// the flight to from leg `here`, as `AP_Mission::set_current_cmd` does: the first
+/// navigation item at or after `seq`. Later than the active leg's item: its next
+/// occurrence after `here`; not later: its last occurrence before `here` (with DO_JUMP the
+/// legs repeat per lap, and the lap goes on as AUTO's jump counters say). None: the
+/// active leg's own item, or no navigation item at or after `seq`.
+pub fn jump_target(seqs: &[u16], here: usize, seq: u16) -> Option<usize> {
+    let target = seqs.iter().copied().filter(|&s| s >= seq).min()?;
+    let active = *seqs.get(here)?;
+    if target > active {
+        (here + 1..seqs.len()).find(|&j| seqs[j] == target)
+    } else if target < active {
+        (0..here).rev().find(|&j| seqs[j] == target)
+    } else {
+        None
+    }
+}
+
+/// A ground station set mission item `seq` current: the leg the flight jumps to, over the
+/// whole mission (`jump_target`), said on stderr; None (also said) when there is nothing
+/// to jump to, or the leg was reached by an earlier run (before `skip`).
+pub(super) fn ground_station_jump(
+    guidance: &crate::guidance::Guidance<'_>,
     seqs: &[u16],
     skip: usize,
     seq: u16,
-) {
-    let guidance = supervisor.guidance_mut();
-    let here = seqs.get(skip + guidance.leg()).copied();
-    match here {
-        Some(h) if seq > h && guidance.end_unlimited_hold() => eprintln!(
-            "ma-agent: the ground station set mission item {seq} current: the unlimited loiter at item {h} ends, the mission goes on"
-        ),
-        _ => eprintln!(
-            "ma-agent: warning: the ground station set mission item {seq} current; the agent flies its own sequence (a later item only ends an unlimited loiter)"
-        ),
+) -> Option<usize> {
+    let here = skip + guidance.leg();
+    let h = seqs.get(here).copied();
+    let looping = guidance
+        .legs()
+        .get(guidance.leg())
+        .is_some_and(|l| l.hold_s.is_infinite());
+    match jump_target(seqs, here, seq) {
+        Some(j) if j >= skip => {
+            let to = seqs[j];
+            match h {
+                Some(h) if looping && to > h => eprintln!(
+                    "ma-agent: the ground station set mission item {seq} current: the unlimited loiter at item {h} ends, the mission goes on at item {to} (waypoint {})",
+                    j + 1
+                ),
+                _ => eprintln!(
+                    "ma-agent: the ground station set mission item {seq} current: the mission goes on at item {to} (waypoint {})",
+                    j + 1
+                ),
+            }
+            Some(j)
+        }
+        Some(j) => {
+            eprintln!(
+                "ma-agent: warning: the ground station set mission item {seq} current, before where this run resumed (waypoint {}); the agent flies on (restart with --restart to fly it again)",
+                j + 1
+            );
+            None
+        }
+        None => {
+            if h != Some(seq) {
+                eprintln!(
+                    "ma-agent: warning: the ground station set mission item {seq} current; no waypoint at or after it to go to, the agent flies on"
+                );
+            }
+            None
+        }
     }
 }
 
@@ -81,5 +127,83 @@ mod tests {
         assert_eq!(w.reported(6), None);
         assert_eq!(w.reported(9), Some(9), "the ground station's");
         assert_eq!(w.reported(9), None, "reported once");
+    }
+
+    #[test]
+    fn a_jump_goes_to_the_first_waypoint_at_or_after_the_item_in_this_lap() {
+        // Items 1, 2, 4 are waypoints (3 is a DO command); a DO_JUMP repeats them: laps 1
+        // and 2.
+        let seqs = [1, 2, 4, 1, 2, 4];
+        assert_eq!(jump_target(&seqs, 0, 4), Some(2), "forward");
+        assert_eq!(
+            jump_target(&seqs, 0, 3),
+            Some(2),
+            "a DO item: the next waypoint"
+        );
+        assert_eq!(jump_target(&seqs, 2, 1), Some(0), "back, in the same lap");
+        assert_eq!(jump_target(&seqs, 4, 1), Some(3), "back, in lap 2");
+        assert_eq!(jump_target(&seqs, 3, 4), Some(5), "forward, in lap 2");
+        assert_eq!(jump_target(&seqs, 1, 2), None, "the active item");
+        assert_eq!(jump_target(&seqs, 1, 5), None, "after the last waypoint");
+        assert_eq!(
+            jump_target(&seqs, 0, 0),
+            None,
+            "home: the active leg's item 1"
+        );
+        assert_eq!(jump_target(&seqs, 1, 0), Some(0), "home: back to item 1");
+    }
+
+    #[test]
+    fn legs_jumped_over_are_skipped_and_the_mission_still_completes() {
+        use crate::guidance::{Estimate, Guidance, Leg};
+        use crate::supervisor::{Action, Event, Supervisor};
+        let lib = cost_tables::defaults::load_library(None, cost_tables::defaults::Builtin::Paper)
+            .unwrap();
+        let leg = |north_m: f64| Leg {
+            north_m,
+            east_m: 0.0,
+            alt_m: 10.0,
+            radius_m: 1.0,
+            hold_s: 0.0,
+            pass_through: false,
+        };
+        let legs = vec![leg(20.0), leg(40.0), leg(0.0)];
+        let mut s = Supervisor::new(Guidance::pursuit(&lib, legs, 0.05), &lib, 0, 3, 300.0);
+        // Sent to the third and back to the first: nothing skipped; then on to the third.
+        s.jump(2);
+        assert_eq!(s.skipped, vec![0, 1]);
+        s.jump(0);
+        assert!(s.skipped.is_empty(), "{:?}", s.skipped);
+        s.jump(2);
+        assert!(!s.all_reached());
+        // Hovering on the third waypoint (home): reached, and the mission is done.
+        let mut reached = Vec::new();
+        for k in 0..60 {
+            let est = Estimate {
+                t_s: 10.0 + 0.05 * k as f64,
+                north_m: 0.0,
+                east_m: 0.0,
+                alt_m: 10.0,
+                heading_rad: 0.0,
+                u_m_s: 0.0,
+                v_m_s: 0.0,
+                r_rad_s: 0.0,
+            };
+            let event = Event::State {
+                estimate: Some(est),
+                mode: Some(crate::link::MODE_GUIDED),
+                heartbeat_age: std::time::Duration::from_millis(200),
+            };
+            for a in s.on(event) {
+                if let Action::Reached(r) = a {
+                    reached.push(r.index);
+                }
+            }
+            if s.finished() {
+                break;
+            }
+        }
+        assert_eq!(reached, vec![2]);
+        assert!(s.finished() && s.all_reached());
     }
 }

@@ -229,7 +229,7 @@ impl MissionLegs {
 }
 
 /// A mission's speed limits for one library ([`MissionLegs::speed_limits`]).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub(super) struct SpeedLimits {
     /// Per leg, the limit in force, m/s (None: the library's own speeds).
     pub per_leg: Vec<Option<f64>>,

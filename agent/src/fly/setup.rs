@@ -472,3 +472,23 @@ async fn hold_here(link: &Link) -> Result<bool> {
     .await?;
     Ok(true)
 }
+
+/// The open-loop plan to the first waypoint from where the vehicle is, for the record's
+/// figure.
+pub(super) fn first_plan(
+    flight: &Flight,
+    skip: usize,
+    commander: &mut crate::frame::Commander,
+) -> Option<automaton::plan::Plan> {
+    let (p, leg) = (flight.policy.as_ref()?, flight.legs.get(skip)?);
+    let e = commander.estimate_opt(super::estimate(&flight.link))?;
+    let lib = &flight.lib;
+    let q = crate::guidance::Guidance::nearest_trim(lib, e.u_m_s, e.v_m_s, e.r_rad_s);
+    let goal = automaton::plan::Goal {
+        north_m: leg.north_m,
+        east_m: leg.east_m,
+        radius_m: leg.radius_m,
+    };
+    let pose = automaton::Pose::new(e.north_m, e.east_m, e.heading_rad);
+    Some(automaton::plan::plan(p, lib, pose, q, goal, 120.0))
+}

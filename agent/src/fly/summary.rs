@@ -110,6 +110,9 @@ pub struct WaypointSummary {
     pub reached: bool,
     /// Reached by an earlier run of the same mission (journal), not flown this time.
     pub earlier_run: bool,
+    /// Jumped over: a ground station set a later mission item current before it was
+    /// reached (MISSION_SET_CURRENT, `fly::current`).
+    pub skipped: bool,
     pub flown_time_s: Option<f64>,
     /// The table's prediction of the leg (`guidance::LegResult::predicted_time_s`).
     pub predicted_time_s: Option<f64>,

@@ -205,8 +205,15 @@ pub(super) fn build_tables(
                 let _ = tx.send(());
             }
         })?;
-        // The DO_CHANGE_SPEED libraries' tables, into the cache for the flight.
-        speed_classes(&o, &limits, prelim_legs.as_deref().unwrap_or_default())?;
+        // The DO_CHANGE_SPEED libraries' tables, kept for the flight.
+        let classes = match &prelim_legs {
+            Some(legs) if !limits.distinct.is_empty() => Some((
+                legs.clone(),
+                limits.clone(),
+                speed_classes(&o, &limits, legs)?,
+            )),
+            _ => None,
+        };
         // Kept as they come: the flight takes them as they are, without loading them
         // again (for the bundled simulator, while it flies its start state).
         let members = SharedFamily::default();
@@ -230,7 +237,11 @@ pub(super) fn build_tables(
         } else {
             members.finish();
         }
-        Ok::<_, anyhow::Error>(Tables { policy, members })
+        Ok::<_, anyhow::Error>(Tables {
+            policy,
+            members,
+            classes,
+        })
     });
     (task, building)
 }
@@ -241,6 +252,9 @@ pub(super) fn build_tables(
 pub(super) struct Tables {
     pub policy: Option<Policy>,
     pub members: SharedFamily,
+    /// The DO_CHANGE_SPEED cores built for the legs and limits of the mission's own home:
+    /// the flight takes them as they are if its legs are the same.
+    pub classes: Option<(Vec<Leg>, SpeedLimits, SpeedClasses)>,
 }
 
 /// Pass-through members shared between the thread that builds them before the flight and
@@ -389,6 +403,23 @@ pub(super) fn spawn_pass_tables(
         }
     });
     rx
+}
+
+/// Pass-through tables still building when the flight ended finish for the next flight
+/// (Ctrl-C skips).
+pub(super) async fn finish_building(
+    pass_later: Option<PassLater>,
+    stop: &mut tokio::sync::watch::Receiver<bool>,
+) {
+    if let Some(mut rx) = pass_later {
+        eprintln!(
+            "ma-agent: finishing the pass-through tables for the next flight (Ctrl-C skips)..."
+        );
+        tokio::select! {
+            _ = async { while rx.recv().await.is_some() {} } => {}
+            _ = stop.wait_for(|&s| s) => {}
+        }
+    }
 }
 
 #[cfg(test)]

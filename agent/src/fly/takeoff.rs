@@ -25,10 +25,17 @@ pub(super) async fn finish_tables(
     timings: &mut SetupTimings,
     started: Instant,
 ) -> Result<(Option<Policy>, SpeedClasses, Option<PassLater>)> {
-    let super::tables::Tables { policy, members } =
-        tables.await.context("building the tables")??;
+    let super::tables::Tables {
+        policy,
+        members,
+        classes,
+    } = tables.await.context("building the tables")??;
     timings.tables_ready_s = since(started);
-    let classes = speed_classes(limits, legs, opts).await?;
+    // Built before the flight for the same legs: taken as they are, not loaded again.
+    let classes = match classes {
+        Some((l, s, c)) if l == legs && s == limits => c,
+        _ => speed_classes(limits, legs, opts).await?,
+    };
     let pass_later = match (&policy, opts.pass_tables) {
         (Some(p), true) => Some(spawn_pass_tables(
             lib.clone(),

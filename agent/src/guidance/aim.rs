@@ -6,18 +6,25 @@
 //! 1.03-1.5 m, then a stop and a return, 5-10 s) were already on the straight line of the
 //! vehicle's velocity 1-2 s before: a track displaced sideways, in straight flight.
 //!
-//! So, on a pass-through leg, while the command is straight (no turn rate), the core
-//! extrapolates the measured velocity to the closest approach. If that passes outside
-//! [`AIM_TARGET`] of the radius within [`AIM_HORIZON_S`], it adds a sideways velocity
-//! toward the waypoint that closes the gap by then (at most [`AIM_MAX_M_S`]). Recomputed
-//! every step from the measured state, it fades as the track comes in. The table's
-//! maneuvers are otherwise flown as planned; the next decision sees the state flown.
+//! So, on a pass-through leg, while the command is straight (no turn rate) and the vehicle
+//! flies along it (its velocity within [`AIM_ALIGN_RAD`] of the command's direction: not
+//! in the transient of a course step), the core extrapolates the measured velocity to the
+//! closest approach. If that misses [`AIM_TARGET`] of the radius, but by less than
+//! [`AIM_MAX_MISS`] radii (a near miss, not a waypoint off to the side, which is the
+//! table's), within [`AIM_HORIZON_S`], it adds a sideways velocity toward the waypoint
+//! that closes the gap by then (at most [`AIM_MAX_M_S`]). Recomputed every step from the
+//! measured state, it fades as the track comes in. The table's maneuvers are otherwise
+//! flown as planned; the next decision sees the state flown.
 
 use super::{Activity, Estimate, Guidance, Output};
 use automaton::frame::{heading_frame_from_ned, ned_from_heading_frame};
 
 /// The closest approach aimed at, as a share of the radius (inside the table's 0.8).
 pub const AIM_TARGET: f64 = 0.5;
+/// A closest approach farther than this many radii is not a near miss: no push.
+pub const AIM_MAX_MISS: f64 = 2.0;
+/// Largest angle between the measured velocity and the commanded one for a push, rad.
+pub const AIM_ALIGN_RAD: f64 = 0.2;
 /// How far ahead of the closest approach the aim acts, s.
 pub const AIM_HORIZON_S: f64 = 2.5;
 /// Below this speed the approach is the table's own (a slow one turns onto the waypoint),
@@ -45,15 +52,26 @@ pub fn closest_approach(est: &Estimate, north_m: f64, east_m: f64) -> Option<(f6
 }
 
 /// The sideways velocity to add, in the estimate's heading frame (forward, right), m/s,
-/// for a waypoint at (north, east) with `radius_m`: zero unless the closest approach
-/// within [`AIM_HORIZON_S`] passes outside [`AIM_TARGET`] of the radius.
-pub fn aim_velocity(est: &Estimate, north_m: f64, east_m: f64, radius_m: f64) -> (f64, f64) {
+/// for a waypoint at (north, east) with `radius_m`, while the command is `cmd` (forward,
+/// right, m/s, the same frame): zero unless the vehicle flies along the command and the
+/// closest approach within [`AIM_HORIZON_S`] is a near miss (outside [`AIM_TARGET`] of
+/// the radius, inside [`AIM_MAX_MISS`] radii).
+pub fn aim_velocity(
+    est: &Estimate,
+    cmd: (f64, f64),
+    (north_m, east_m): (f64, f64),
+    radius_m: f64,
+) -> (f64, f64) {
+    let off_command = automaton::frame::wrap_pi(cmd.1.atan2(cmd.0) - est.v_m_s.atan2(est.u_m_s));
+    if cmd.0.hypot(cmd.1) < 0.5 * AIM_MIN_SPEED_M_S || off_command.abs() > AIM_ALIGN_RAD {
+        return (0.0, 0.0);
+    }
     let Some((t, (mn, me))) = closest_approach(est, north_m, east_m) else {
         return (0.0, 0.0);
     };
     let miss = mn.hypot(me);
     let gap = miss - AIM_TARGET * radius_m;
-    if t > AIM_HORIZON_S || gap <= 0.0 {
+    if t > AIM_HORIZON_S || gap <= 0.0 || miss > AIM_MAX_MISS * radius_m {
         return (0.0, 0.0);
     }
     let speed = (gap / t.max(AIM_MIN_TIME_S)).min(AIM_MAX_M_S);
@@ -85,7 +103,8 @@ impl<'a> Guidance<'a> {
             return;
         }
         let leg = self.legs[k];
-        let (du, dv) = aim_velocity(est, leg.north_m, leg.east_m, leg.radius_m);
+        let cmd = (out.setpoint.u_m_s, out.setpoint.v_m_s);
+        let (du, dv) = aim_velocity(est, cmd, (leg.north_m, leg.east_m), leg.radius_m);
         out.setpoint.u_m_s += du;
         out.setpoint.v_m_s += dv;
         self.aim_peak_m_s = self.aim_peak_m_s.max(du.hypot(dv));
@@ -117,12 +136,12 @@ mod tests {
         let e = flying(0.0, 0.0, 0.0, 5.0, 0.0);
         let (t, (mn, me)) = closest_approach(&e, 10.0, 1.3).unwrap();
         assert!((t - 2.0).abs() < 1e-12 && mn.abs() < 1e-12 && (me - 1.3).abs() < 1e-12);
-        let (du, dv) = aim_velocity(&e, 10.0, 1.3, 1.0);
+        let (du, dv) = aim_velocity(&e, (5.0, 0.0), (10.0, 1.3), 1.0);
         assert!(du.abs() < 1e-12 && (dv - 0.4).abs() < 1e-12, "{du} {dv}");
         // The same seen from a vehicle facing east whose velocity is north (course and
         // nose differ): the push is east, which is its forward.
         let e = flying(0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0, -5.0);
-        let (du, dv) = aim_velocity(&e, 10.0, 1.3, 1.0);
+        let (du, dv) = aim_velocity(&e, (0.0, -5.0), (10.0, 1.3), 1.0);
         assert!((du - 0.4).abs() < 1e-9 && dv.abs() < 1e-9, "{du} {dv}");
     }
 
@@ -130,24 +149,56 @@ mod tests {
     fn on_target_far_slow_or_past_there_is_no_push() {
         let e = flying(0.0, 0.0, 0.0, 5.0, 0.0);
         assert_eq!(
-            aim_velocity(&e, 10.0, 0.4, 1.0),
+            aim_velocity(&e, (5.0, 0.0), (10.0, 0.4), 1.0),
             (0.0, 0.0),
             "inside the target"
         );
-        assert_eq!(aim_velocity(&e, 20.0, 1.3, 1.0), (0.0, 0.0), "4 s away");
-        assert_eq!(aim_velocity(&e, -3.0, 1.3, 1.0), (0.0, 0.0), "behind");
+        assert_eq!(
+            aim_velocity(&e, (5.0, 0.0), (20.0, 1.3), 1.0),
+            (0.0, 0.0),
+            "4 s away"
+        );
+        assert_eq!(
+            aim_velocity(&e, (5.0, 0.0), (-3.0, 1.3), 1.0),
+            (0.0, 0.0),
+            "behind"
+        );
+        // A waypoint off to the side (the next of a corner, 18 m to the right) is the
+        // table's to turn to, not a near miss.
+        assert_eq!(
+            aim_velocity(&e, (5.0, 0.0), (1.7, 18.0), 1.0),
+            (0.0, 0.0),
+            "aside"
+        );
+        // In a course step's transient the velocity is still the old course's: the line
+        // says nothing about where the vehicle goes.
+        let stepping = flying(0.0, 0.0, 0.0, 3.8, 3.7);
+        assert_eq!(
+            aim_velocity(&stepping, (2.1, -0.1), (6.0, 5.0), 1.0),
+            (0.0, 0.0),
+            "step"
+        );
+        assert_eq!(
+            aim_velocity(&e, (0.3, 0.0), (10.0, 1.3), 1.0),
+            (0.0, 0.0),
+            "to hover"
+        );
         let slow = flying(0.0, 0.0, 0.0, 1.5, 0.0);
-        assert_eq!(aim_velocity(&slow, 3.0, 1.3, 1.0), (0.0, 0.0), "slow");
+        assert_eq!(
+            aim_velocity(&slow, (5.0, 0.0), (3.0, 1.3), 1.0),
+            (0.0, 0.0),
+            "slow"
+        );
     }
 
     #[test]
     fn the_push_is_bounded_close_in() {
-        // 0.5 s away and 3 m off: at most the limit.
+        // 0.3 s away and 1.9 m off: at most the limit.
         let e = flying(0.0, 0.0, 0.0, 6.0, 0.0);
-        let (_, dv) = aim_velocity(&e, 3.0, 3.0, 1.0);
+        let (_, dv) = aim_velocity(&e, (5.0, 0.0), (1.8, 1.9), 1.0);
         assert_eq!(dv, AIM_MAX_M_S);
         // 0.1 s away, 0.9 m off: closes over AIM_MIN_TIME_S, not 0.1 s.
-        let (_, dv) = aim_velocity(&e, 0.6, 0.9, 1.0);
+        let (_, dv) = aim_velocity(&e, (5.0, 0.0), (0.6, 0.9), 1.0);
         assert!((dv - 0.4 / AIM_MIN_TIME_S).abs() < 1e-9, "{dv}");
     }
 }

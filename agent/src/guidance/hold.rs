@@ -1,5 +1,6 @@
 //! Holds at a waypoint: the hover for the leg's hold time, the heading a mission's
-//! CONDITION_YAW turns the nose to there, and the end of an unlimited loiter.
+//! CONDITION_YAW turns the nose to there, and a ground station's jump to another leg,
+//! which also ends an unlimited loiter.
 
 use super::{Activity, Estimate, Guidance, Output, Phase, Setpoint};
 
@@ -69,21 +70,22 @@ impl Guidance<'_> {
         self.step_inner(est)
     }
 
-    /// Ends the active leg's unlimited hold (NAV_LOITER_UNLIM, `hold_s` infinite), as
-    /// ArduPilot does when the ground station sets a later mission item current: at once
-    /// when the vehicle is holding there, else on arrival. False when the active leg has
-    /// no unlimited hold.
-    pub fn end_unlimited_hold(&mut self) -> bool {
-        let Some(leg) = self.legs.get_mut(self.leg) else {
-            return false;
-        };
-        if leg.hold_s.is_finite() {
-            return false;
-        }
-        leg.hold_s = 0.0;
-        if let Phase::Holding { until_s } = &mut self.phase {
-            *until_s = f64::NEG_INFINITY;
-        }
-        true
+    /// The flight goes on at leg `k` (0-based over this core's legs) from where the
+    /// vehicle is, as AUTO does when a ground station sets another mission item current
+    /// (`AP_Mission::set_current_cmd`): a hold, an unlimited loiter's too, ends at once, and
+    /// leg `k` starts afresh, as a flight does, from the trim nearest to the measured
+    /// motion (its prediction, the round-trip guard, the capture watch too). A running
+    /// maneuver is given up: a jump is the operator's, and the hover-to-10 m/s one alone
+    /// runs 5 s, 40 m on the way to the old waypoint. The legs in between are not flown.
+    pub fn jump_to_leg(&mut self, k: usize) {
+        self.leg = k.min(self.legs.len());
+        self.phase = Phase::Coast;
+        self.trim = None;
+        self.hold_heading = None;
+        self.leg_start = None;
+        self.guard.clear();
+        self.aiming_next = false;
+        self.capture = super::capture::CaptureWatch::default();
+        self.aim_peak_m_s = 0.0;
     }
 }

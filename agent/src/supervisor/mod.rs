@@ -114,6 +114,8 @@ pub struct Supervisor<'a> {
     laps: Vec<u32>,
     /// Waypoints reached in this flight.
     pub results: Vec<LegResult>,
+    /// Waypoints a ground station's jump went past, not reached (over the mission).
+    pub skipped: Vec<usize>,
 }
 
 impl<'a> Supervisor<'a> {
@@ -138,6 +140,7 @@ impl<'a> Supervisor<'a> {
             finished: false,
             laps: Vec::new(),
             results: Vec::new(),
+            skipped: Vec::new(),
         }
     }
 
@@ -179,9 +182,25 @@ impl<'a> Supervisor<'a> {
         self.finished
     }
 
-    /// Whether every leg of the mission is reached (in this flight or an earlier one).
+    /// Whether every leg of the mission is reached (in this flight or an earlier one), or
+    /// was jumped over by the ground station.
     pub fn all_reached(&self) -> bool {
-        self.skip + self.results.len() == self.n_legs
+        (self.skip..self.n_legs)
+            .all(|i| self.skipped.contains(&i) || self.results.iter().any(|r| r.index == i))
+    }
+
+    /// A ground station's jump to leg `to` of the mission (at least `skip`,
+    /// `current::jump_target`): the legs passed over forward are skipped unless reached;
+    /// the legs gone back over are flown again.
+    pub fn jump(&mut self, to: usize) {
+        let from = self.skip + self.guidance.leg();
+        let reached = |i: usize| self.results.iter().any(|r| r.index == i);
+        let passed: Vec<usize> = (from..to).filter(|&i| !reached(i)).collect();
+        self.skipped
+            .retain(|&i| i < to.min(from) || i >= from.max(to));
+        self.skipped.extend(passed);
+        self.capturing = false;
+        self.guidance.jump_to_leg(to - self.skip);
     }
 
     fn finish(&mut self, out: &mut Vec<Action>, hover: bool, message: String) {
