@@ -1,10 +1,10 @@
 //! Aiming into a pass-through waypoint's circle on the last seconds of the approach (issue
 //! 24). The table plans the entry at the edge of its circle (0.8 of the radius: it is
 //! time-optimal to graze it), from the library's nominal maneuvers. The vehicle flown is
-//! not nominal: on ArduPilot's SITL the entries of pass-through waypoints at 5-6 m/s were
-//! 0.93-0.98 m from the waypoint for a 1 m radius, and the near misses (closest approach
-//! 1.03-1.5 m, then a stop and a return, 5-10 s) were already on the straight line of the
-//! vehicle's velocity 1-2 s before: a track displaced sideways, in straight flight.
+//! not nominal: on ArduPilot's SITL the near misses of pass-through waypoints at 4.7-6.3
+//! m/s (closest approach 1.03-1.5 m of a 1 m radius, then a stop and a return, 5-10 s)
+//! were already on the straight line of the measured velocity 1-2 s before (1.06-1.52 m
+//! off), in straight flight: a track displaced sideways from the plan.
 //!
 //! So, on a pass-through leg, while the command is straight (no turn rate) and the vehicle
 //! flies along it (its velocity within [`AIM_ALIGN_RAD`] of the command's direction: not
