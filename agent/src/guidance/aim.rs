@@ -48,7 +48,7 @@ pub fn closest_approach(est: &Estimate, north_m: f64, east_m: f64) -> Option<(f6
     }
     let (pn, pe) = (north_m - est.north_m, east_m - est.east_m);
     let t = (pn * vn + pe * ve) / speed2;
-    (t > 0.0).then(|| (t, (pn - vn * t, pe - ve * t)))
+    (t > 0.0).then_some((t, (pn - vn * t, pe - ve * t)))
 }
 
 /// The sideways velocity to add, in the estimate's heading frame (forward, right), m/s,
