@@ -135,7 +135,9 @@ def test_max_speed_is_never_exceeded_and_costs_time(tmp_path):
     cells = [r.split(",") for r in rows[1:]]
     flown = max(math.hypot(float(c[u]), float(c[v])) for c in cells)
     commanded = max(math.hypot(float(c[cu]), float(c[cv])) for c in cells)
-    assert commanded <= 3.0 + 1e-6 and flown <= 3.3, (commanded, flown)
+    # The record prints 3 decimals: a set-point turned off the axes (the aim into a
+    # circle keeps the speed) reads up to 1e-3 m/s over.
+    assert commanded <= 3.0 + 1e-3 and flown <= 3.3, (commanded, flown)
     fast = json.loads(fly("rectangle.waypoints").stdout)
     assert fast["flight_time_s"] < out["flight_time_s"], (fast, out)
     bad = fly("rectangle.waypoints", "--max-speed", "0.1")
@@ -427,7 +429,8 @@ def test_do_change_speed_limits_the_legs_it_runs_on(tmp_path):
     slow_from = float(slow[0][t]) + 3.0
     commanded = max(math.hypot(float(c[cu]), float(c[cv])) for c in slow[1:])
     flown = max(math.hypot(float(c[u]), float(c[v])) for c in slow if float(c[t]) >= slow_from)
-    assert commanded <= 2.0 + 1e-6 and flown <= 2.3, (commanded, flown)
+    # To the record's 3 decimals (see test_max_speed_is_never_exceeded_and_costs_time).
+    assert commanded <= 2.0 + 1e-3 and flown <= 2.3, (commanded, flown)
     assert max(math.hypot(float(c[u]), float(c[v])) for c in fast) > 3.0
 
 

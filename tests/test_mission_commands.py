@@ -99,6 +99,26 @@ def test_do_commands_reach_the_autopilot_between_the_right_waypoints(kind):
         v.close()
 
 
+def airborne_with_home(v, kind):
+    """The vehicle in the air over home (the bundled one starts there; ArduPilot takes off),
+    its HOME_POSITION, and `at(north_m, east_m)`: that offset from home in degE7."""
+    if kind == "xcell-sim":
+        v.wait_sim(1.0)
+    else:
+        v.takeoff(10.0)
+    v.m.mav.command_long_send(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0)
+    home = v.recv("HOME_POSITION", 5.0)
+    assert home is not None
+    lat0, lon0 = home.latitude / 1e7, home.longitude / 1e7
+    r = 6378137.0
+
+    def at(n, e):
+        return (int(round((lat0 + math.degrees(n / r)) * 1e7)),
+                int(round((lon0 + math.degrees(e / (r * math.cos(math.radians(lat0))))) * 1e7)))
+
+    return home, at
+
+
 @pytest.mark.parametrize("kind", VEHICLES)
 def test_an_unlimited_loiter_holds_until_the_ground_station_sets_the_next_item(kind):
     """NAV_LOITER_UNLIM in a mission a ground station uploaded: the agent (`--from-vehicle`)
@@ -106,20 +126,7 @@ def test_an_unlimited_loiter_holds_until_the_ground_station_sets_the_next_item(k
     as QGroundControl's "continue from here"), then flies the rest, as AUTO would."""
     v, port_offset = vehicle(kind)
     try:
-        if kind == "xcell-sim":
-            v.wait_sim(1.0)
-        else:
-            v.takeoff(10.0)
-        v.m.mav.command_long_send(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0)
-        home = v.recv("HOME_POSITION", 5.0)
-        assert home is not None
-        lat0, lon0 = home.latitude / 1e7, home.longitude / 1e7
-        r = 6378137.0
-
-        def at(n, e):
-            return (int(round((lat0 + math.degrees(n / r)) * 1e7)),
-                    int(round((lon0 + math.degrees(e / (r * math.cos(math.radians(lat0))))) * 1e7)))
-
+        home, at = airborne_with_home(v, kind)
         loiter = (12.0, 12.0)
         items = [dict(frame=0, command=16, x=home.latitude, y=home.longitude, z=home.altitude / 1000.0)]
         for cmd, (n, e) in ((16, (12.0, 0.0)), (17, loiter), (16, (0.0, 12.0))):
@@ -167,20 +174,7 @@ def test_a_ground_station_jump_in_flight_goes_on_from_the_item_set_current(kind)
     MISSION_CURRENT moves on with it."""
     v, port_offset = vehicle(kind)
     try:
-        if kind == "xcell-sim":
-            v.wait_sim(1.0)
-        else:
-            v.takeoff(10.0)
-        v.m.mav.command_long_send(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0)
-        home = v.recv("HOME_POSITION", 5.0)
-        assert home is not None
-        lat0, lon0 = home.latitude / 1e7, home.longitude / 1e7
-        r = 6378137.0
-
-        def at(n, e):
-            return (int(round((lat0 + math.degrees(n / r)) * 1e7)),
-                    int(round((lon0 + math.degrees(e / (r * math.cos(math.radians(lat0))))) * 1e7)))
-
+        home, at = airborne_with_home(v, kind)
         points = [(60.0, 0.0), (60.0, 20.0), (0.0, 20.0)]
         items = [dict(frame=0, command=16, x=home.latitude, y=home.longitude, z=home.altitude / 1000.0)]
         for (n, e) in points:

@@ -134,7 +134,7 @@ fn options(port: u16) -> FlyOptions {
         pass_family: false,
         pass_wait: Duration::from_secs(600),
         skip_unsupported: false,
-        aim: true,
+        aim: false,
         max_laps: 100,
         max_speed_m_s: None,
         signing: None,

@@ -109,11 +109,13 @@ pub struct FlyArgs {
     /// 0: start at once. The bundled simulator started by `fly` waits for them all.
     #[arg(long, value_name = "S", default_value_t = 20.0)]
     pub pass_wait: f64,
-    /// Fly the tables' approaches to pass-through waypoints as planned, without the
-    /// sideways push that aims the last seconds of a straight approach into the circle
-    /// from the measured track (`guidance::aim`; on by default).
+    /// Aim the last seconds of a straight approach to a pass-through waypoint into its
+    /// circle from the measured track: the set-point turned, at its speed, by up to 1 m/s
+    /// sideways when the velocity line passes 0.5-2 radii off (`guidance::aim`). Off by
+    /// default: on ArduPilot's SITL it changed the mean mission time by -0.13 s [-1.24,
+    /// +0.89] over 24 missions, and slowed the legs after some pushed entries.
     #[arg(long)]
-    pub no_aim: bool,
+    pub aim: bool,
     /// Fly a mission that has items the agent does not fly (the error lists them by
     /// line; DO_CHANGE_SPEED among them), leaving them out with a warning each.
     #[arg(long)]
@@ -174,7 +176,7 @@ impl FlyArgs {
             pass_wait: std::time::Duration::try_from_secs_f64(self.pass_wait)
                 .map_err(|_| anyhow::anyhow!("--pass-wait must be a number of seconds >= 0"))?,
             skip_unsupported: self.skip_unsupported,
-            aim: !self.no_aim,
+            aim: self.aim,
             max_laps: self.max_laps,
             max_speed_m_s: self.max_speed,
             signing: agent::link::SigningArg::from_options(self.signing_key, self.passphrase),

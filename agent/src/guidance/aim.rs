@@ -12,7 +12,8 @@
 //! closest approach. If that misses [`AIM_TARGET`] of the radius, but by less than
 //! [`AIM_MAX_MISS`] radii (a near miss, not a waypoint off to the side, which is the
 //! table's), within [`AIM_HORIZON_S`], it adds a sideways velocity toward the waypoint
-//! that closes the gap by then (at most [`AIM_MAX_M_S`]). Recomputed every step from the
+//! that closes the gap by then (at most [`AIM_MAX_M_S`]), by turning the set-point toward
+//! it at the same speed (so no speed limit is exceeded). Recomputed every step from the
 //! measured state, it fades as the track comes in. The table's maneuvers are otherwise
 //! flown as planned; the next decision sees the state flown.
 
@@ -80,15 +81,16 @@ pub fn aim_velocity(
 
 impl<'a> Guidance<'a> {
     /// Whether to aim into pass-through waypoints' circles on the last seconds of the
-    /// approach (this module; on by default, tables only).
+    /// approach (this module; off by default, tables only).
     pub fn with_aim(mut self, on: bool) -> Self {
         self.aim = on;
         self
     }
 
     /// On a pass-through leg flown by a table, while the command is straight: the
-    /// sideways push of [`aim_velocity`] added to the set-point (not on the step a
-    /// course step starts, whose frame turns before the set-point goes out).
+    /// set-point turned toward the sideways push of [`aim_velocity`], its speed kept (the
+    /// trim's, within `--max-speed` and DO_CHANGE_SPEED limits); not on the step a course
+    /// step starts, whose frame turns before the set-point goes out.
     pub(super) fn aim_into_pass(&mut self, est: &Estimate, out: &mut Output) {
         let flown_by_table = matches!(
             out.activity,
@@ -105,9 +107,15 @@ impl<'a> Guidance<'a> {
         let leg = self.legs[k];
         let cmd = (out.setpoint.u_m_s, out.setpoint.v_m_s);
         let (du, dv) = aim_velocity(est, cmd, (leg.north_m, leg.east_m), leg.radius_m);
-        out.setpoint.u_m_s += du;
-        out.setpoint.v_m_s += dv;
-        self.aim_peak_m_s = self.aim_peak_m_s.max(du.hypot(dv));
+        let (u, v) = (cmd.0 + du, cmd.1 + dv);
+        let scale = cmd.0.hypot(cmd.1) / u.hypot(v);
+        if !scale.is_finite() {
+            return;
+        }
+        out.setpoint.u_m_s = u * scale;
+        out.setpoint.v_m_s = v * scale;
+        let change = (out.setpoint.u_m_s - cmd.0).hypot(out.setpoint.v_m_s - cmd.1);
+        self.aim_peak_m_s = self.aim_peak_m_s.max(change);
     }
 }
 

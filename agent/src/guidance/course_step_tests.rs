@@ -42,22 +42,27 @@ pub(super) fn course_lib() -> Library {
     Library::parse(&text, std::path::Path::new("course-step-test.toml")).unwrap()
 }
 
-/// A maneuver with a course step says so on the step it starts, once: the command frame
-/// steps the course then, and the rest of the maneuver flies about the new course.
-#[test]
-fn a_course_step_is_output_once_when_its_maneuver_starts() {
-    let lib = course_lib();
+/// The nominal table of [`course_lib`] over 20 m (cached).
+pub(super) fn course_policy(lib: &Library) -> Policy {
     let grid =
         automaton::grid::GridSpec::new(20.0, 0.25, 72, lib.trims.len(), 0.5, lib.max_speed_m_s());
     let t = cost_tables::cache::load_or_solve(
-        &lib,
+        lib,
         grid,
         automaton::PolicySpec::nominal(),
         automaton::SolverSettings::default(),
         || {},
     )
     .unwrap();
-    let policy = Policy::new(t, &lib, 0.05).unwrap();
+    Policy::new(t, lib, 0.05).unwrap()
+}
+
+/// A maneuver with a course step says so on the step it starts, once: the command frame
+/// steps the course then, and the rest of the maneuver flies about the new course.
+#[test]
+fn a_course_step_is_output_once_when_its_maneuver_starts() {
+    let lib = course_lib();
+    let policy = course_policy(&lib);
     let legs = vec![Leg {
         north_m: 0.0,
         east_m: 10.0,

@@ -150,7 +150,7 @@ impl<'a> Guidance<'a> {
             captures: 0,
             hold_headings: Vec::new(),
             hold_heading: None,
-            aim: true,
+            aim: false,
             aim_peak_m_s: 0.0,
         }
     }
