@@ -17,6 +17,20 @@ pub struct Leg {
     pub pass_through: bool,
 }
 
+/// Whether two missions' legs are the same to 1 cm in position and altitude (the same
+/// mission placed from a home given twice, once as read from the file and once as the
+/// vehicle reports it back in 1e-7 deg), radii, holds and pass-through rules exactly.
+pub fn same_legs(a: &[Leg], b: &[Leg]) -> bool {
+    let close = |x: f64, y: f64| (x - y).abs() < 0.01;
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(a, b)| {
+            close(a.north_m, b.north_m)
+                && close(a.east_m, b.east_m)
+                && close(a.alt_m, b.alt_m)
+                && (a.radius_m, a.hold_s, a.pass_through) == (b.radius_m, b.hold_s, b.pass_through)
+        })
+}
+
 /// The turn at waypoint `at` (rad, clockwise) of a path arriving from `from` (north, east)
 /// and going on to `next`: the geometry a pass-through table is built for, from the
 /// previous waypoint (`pass_tables::Family::for_missions`) or from the vehicle

@@ -33,19 +33,8 @@ pub(super) async fn finish_tables(
     timings.tables_ready_s = since(started);
     // Built before the flight for the same legs (from the mission's home, which the
     // vehicle reports back to 1e-7 deg): taken as they are, not loaded again.
-    let same = |a: &[Leg], b: &[Leg]| {
-        let close = |x: f64, y: f64| (x - y).abs() < 0.01;
-        a.len() == b.len()
-            && a.iter().zip(b).all(|(a, b)| {
-                close(a.north_m, b.north_m)
-                    && close(a.east_m, b.east_m)
-                    && close(a.alt_m, b.alt_m)
-                    && (a.radius_m, a.hold_s, a.pass_through)
-                        == (b.radius_m, b.hold_s, b.pass_through)
-            })
-    };
     let classes = match classes {
-        Some((l, s, c)) if same(&l, legs) && s == limits => c,
+        Some((l, s, c)) if crate::legs::same_legs(&l, legs) && s == limits => c,
         _ => speed_classes(limits, legs, opts).await?,
     };
     let pass_later = match (&policy, opts.pass_tables) {

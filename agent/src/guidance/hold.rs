@@ -64,10 +64,20 @@ impl Guidance<'_> {
         }
         self.phase = Phase::Coast;
         self.hold_heading = None;
-        self.leg += 1;
+        self.start_leg(self.leg + 1);
+        self.step_inner(est)
+    }
+
+    /// Leg `k` becomes the active one, afresh: its prediction, the round-trip guard, the
+    /// look-ahead, the capture watch and the aim's peak start again (after a waypoint, a
+    /// hold, or a ground station's jump).
+    pub(super) fn start_leg(&mut self, k: usize) {
+        self.leg = k;
         self.leg_start = None;
         self.guard.clear();
-        self.step_inner(est)
+        self.aiming_next = false;
+        self.capture = super::capture::CaptureWatch::default();
+        self.aim_peak_m_s = 0.0;
     }
 
     /// The flight goes on at leg `k` (0-based over this core's legs) from where the
@@ -78,14 +88,9 @@ impl Guidance<'_> {
     /// maneuver is given up: a jump is the operator's, and the hover-to-10 m/s one alone
     /// runs 5 s, 40 m on the way to the old waypoint. The legs in between are not flown.
     pub fn jump_to_leg(&mut self, k: usize) {
-        self.leg = k.min(self.legs.len());
         self.phase = Phase::Coast;
         self.trim = None;
         self.hold_heading = None;
-        self.leg_start = None;
-        self.guard.clear();
-        self.aiming_next = false;
-        self.capture = super::capture::CaptureWatch::default();
-        self.aim_peak_m_s = 0.0;
+        self.start_leg(k.min(self.legs.len()));
     }
 }

@@ -200,10 +200,7 @@ impl<'a> Guidance<'a> {
                 until_s: est.t_s + leg.hold_s,
             };
         } else {
-            self.leg += 1;
-            self.leg_start = None;
-            self.guard.clear();
-            self.aiming_next = false;
+            self.start_leg(self.leg + 1);
         }
         self.reached_this_step = true;
         let mut out = self.step_inner(est);
