@@ -165,6 +165,37 @@ def test_an_unlimited_loiter_holds_until_the_ground_station_sets_the_next_item(k
         v.close()
 
 
+def fly_setting_current(v, port_offset, home, points, set_seq):
+    """Flies the vehicle's own mission (`--from-vehicle`, uploaded before) and, once the
+    vehicle is 4 m north of home on its way to the first waypoint, sets item `set_seq`
+    current as a ground station does (MISSION_SET_CURRENT). Returns the summary, stderr,
+    the closest approach to each of `points` (m from home) and the MISSION_CURRENT values
+    seen, in order."""
+    proc = subprocess.Popen([str(binary("ma-agent")), "fly", "--from-vehicle", "--connect",
+                             f"tcp:127.0.0.1:{v.port + port_offset}", "--json", "--restart",
+                             "--no-pass-tables"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    jumped, closest, currents = False, [math.inf] * len(points), []
+    deadline = time.time() + 600
+    while proc.poll() is None and time.time() < deadline:
+        msg = v.m.recv_match(type=["LOCAL_POSITION_NED", "MISSION_CURRENT"], blocking=True, timeout=0.5)
+        if msg is None:
+            continue
+        if msg.get_type() == "MISSION_CURRENT":
+            if not currents or currents[-1] != msg.seq:
+                currents.append(msg.seq)
+            continue
+        n, e = msg.x - home.x, msg.y - home.y
+        for k, (pn, pe) in enumerate(points):
+            closest[k] = min(closest[k], math.hypot(n - pn, e - pe))
+        if not jumped and n > 4.0:
+            v.m.mav.mission_set_current_send(1, 1, set_seq)
+            jumped = True
+    out, err = proc.communicate(timeout=60)
+    assert jumped, f"never left home:\n{err[-3000:]}"
+    return json.loads(out), err, closest, currents
+
+
 @pytest.mark.parametrize("kind", VEHICLES)
 def test_a_ground_station_jump_in_flight_goes_on_from_the_item_set_current(kind):
     """Issue 25: while the agent flies a mission downloaded from the vehicle, the ground
@@ -181,38 +212,51 @@ def test_a_ground_station_jump_in_flight_goes_on_from_the_item_set_current(kind)
             x, y = at(n, e)
             items.append(dict(frame=3, command=16, p2=1.0, x=x, y=y, z=10.0))
         assert v.upload(items) == M.MAV_MISSION_ACCEPTED
-        proc = subprocess.Popen([str(binary("ma-agent")), "fly", "--from-vehicle", "--connect",
-                                 f"tcp:127.0.0.1:{v.port + port_offset}", "--json", "--restart",
-                                 "--no-pass-tables"],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        jumped_at, closest, currents = None, [math.inf] * 3, []
-        deadline = time.time() + 600
-        while proc.poll() is None and time.time() < deadline:
-            msg = v.m.recv_match(type=["LOCAL_POSITION_NED", "MISSION_CURRENT"], blocking=True, timeout=0.5)
-            if msg is None:
-                continue
-            if msg.get_type() == "MISSION_CURRENT":
-                if not currents or currents[-1] != msg.seq:
-                    currents.append(msg.seq)
-                continue
-            n, e = msg.x - home.x, msg.y - home.y
-            for k, (pn, pe) in enumerate(points):
-                closest[k] = min(closest[k], math.hypot(n - pn, e - pe))
-            if jumped_at is None and n > 4.0:
-                # On its way to item 1: the ground station sends it to item 3.
-                v.m.mav.mission_set_current_send(1, 1, 3)
-                jumped_at = (n, e)
-        out, err = proc.communicate(timeout=60)
-        assert jumped_at is not None, f"never left home:\n{err[-3000:]}"
-        s = json.loads(out)
+        # On its way to item 1, the ground station sends it to item 3.
+        s, err, closest, currents = fly_setting_current(v, port_offset, home, points, 3)
         assert s["reached"], (s, err[-3000:])
         assert "the mission goes on at item 3" in err, err[-3000:]
         assert [w["skipped"] for w in s["waypoints"]] == [True, True, False], s["waypoints"]
         assert s["waypoints"][2]["reached"] and s["waypoints"][2]["error_m"] <= 1.0, s["waypoints"]
         # Items 1 and 2 were never flown to: the vehicle turned for item 3 well short of them.
-        assert closest[0] > 10.0 and closest[1] > 10.0, (closest, jumped_at, err[-3000:])
+        assert closest[0] > 10.0 and closest[1] > 10.0, (closest, err[-3000:])
         assert closest[2] <= 1.0, closest
         assert 3 in currents and 2 not in currents[currents.index(3):], currents
+    finally:
+        v.close()
+
+
+@pytest.mark.parametrize("kind", VEHICLES)
+def test_a_do_jump_set_current_in_flight_is_held_as_its_target(kind):
+    """Issue 25: the ground station sets a DO_JUMP item current. ArduPilot starts the
+    mission from it (`AP_Mission::set_current_cmd`, then `get_next_cmd` through the jump,
+    counting one repeat), answers the ground station's link with the DO_JUMP's own seq and
+    then reports the jump's target as its current item on every link; the bundled vehicle
+    does the same. Mission: 1 and 2 waypoints, 3 a DO_JUMP to 1 repeated once, 4 a
+    waypoint: flown 1, 2, 1, 2, 4. Set on the way to the first 1, the agent (on its own
+    link, seeing only item 1 reported) flies on to it: nothing skipped, and never toward
+    item 4 (the waypoint after the jump) before its turn. (Behind a router that forwards
+    the vehicle's answer to every output, as MAVProxy does, the agent sees the DO_JUMP's
+    seq and takes the jump itself: `fly::current::jump_target`.)"""
+    v, port_offset = vehicle(kind)
+    try:
+        home, at = airborne_with_home(v, kind)
+        points = [(20.0, 0.0), (20.0, 20.0), (0.0, 20.0)]
+        items = [dict(frame=0, command=16, x=home.latitude, y=home.longitude, z=home.altitude / 1000.0)]
+        for k, (n, e) in enumerate(points):
+            if k == 2:
+                items.append(dict(frame=2, command=177, p1=1.0, p2=1.0, x=0, y=0, z=0.0))
+            x, y = at(n, e)
+            items.append(dict(frame=3, command=16, p2=1.0, x=x, y=y, z=10.0))
+        assert v.upload(items) == M.MAV_MISSION_ACCEPTED
+        s, err, closest, currents = fly_setting_current(v, port_offset, home, points, 3)
+        assert s["reached"], (s, err[-3000:])
+        # The ground station's link: the answer (3), then the item held (1).
+        assert 3 in currents and currents[currents.index(3) + 1] == 1, currents
+        assert [w["skipped"] for w in s["waypoints"]] == [False] * 5, s["waypoints"]
+        assert all(w["reached"] for w in s["waypoints"]), s["waypoints"]
+        assert not any("ground station" in line for line in err.splitlines()), err[-3000:]
+        assert closest[2] <= 1.0, closest
     finally:
         v.close()
 

@@ -76,7 +76,14 @@ pub struct Missions {
     pub request_int: bool,
     /// Bumped on every change of the mission (reported as MISSION_CURRENT.mission_id).
     pub mission_id: u32,
+    /// Per DO_JUMP item, the times its jump was taken (`AP_Mission`'s jump tracking):
+    /// cleared with the mission and when item 0 is set current.
+    jumps_taken: std::collections::BTreeMap<u16, u16>,
 }
+
+/// MAV_CMD_NAV_LAST: commands numbered up to it are navigation commands
+/// (`AP_Mission::is_nav_cmd`).
+const NAV_LAST: u32 = 95;
 
 fn ack(peer: Peer, kind: MavMissionType, result: MavMissionResult) -> Outgoing {
     Outgoing::to(
@@ -288,6 +295,7 @@ impl Missions {
                     self.lists[kind.index()].clear();
                     self.current = 0;
                     self.mission_id = self.mission_id.wrapping_add(1);
+                    self.jumps_taken.clear();
                     out.push(ack(
                         peer,
                         m.mission_type,
@@ -383,6 +391,7 @@ impl Missions {
                     if k == ListKind::Mission {
                         self.current = 0;
                         self.mission_id = self.mission_id.wrapping_add(1);
+                        self.jumps_taken.clear();
                     }
                 }
                 out.push(ack(
@@ -400,14 +409,46 @@ impl Missions {
         out
     }
 
-    /// Set the current item; false if out of range (ArduPilot only says so in STATUSTEXT).
+    /// Set the current item as `AP_Mission::set_current_cmd` does for a mission that is not
+    /// running (this vehicle flies no AUTO): the current item becomes the first navigation
+    /// item from `seq` on, passing over DO commands and taking a DO_JUMP while its repeats
+    /// last (`get_next_cmd`, which counts the jump); item 0 restarts the jump counts and
+    /// means item 1. False, and nothing changed, if `seq` is out of range or no navigation
+    /// item follows (ArduPilot only says so in STATUSTEXT).
     pub fn set_current(&mut self, seq: u16) -> bool {
-        if (seq as usize) < self.count(ListKind::Mission) {
-            self.current = seq;
-            true
-        } else {
-            false
+        let items = &self.lists[ListKind::Mission.index()];
+        if (seq as usize) >= self.count(ListKind::Mission) || items.len() <= 1 {
+            return false;
         }
+        let mut taken = match seq {
+            0 => Default::default(),
+            _ => self.jumps_taken.clone(),
+        };
+        let mut k = seq.max(1) as usize;
+        // A mission of DO_JUMPs to each other, repeating for ever, has no navigation item:
+        // bounded as ArduPilot bounds its search.
+        for _ in 0..items.len() * 4 + 64 {
+            let Some(it) = items.get(k) else {
+                return false;
+            };
+            if it.command == MavCmd::MAV_CMD_DO_JUMP {
+                let (target, repeat) = (it.param1 as usize, it.param2 as i32);
+                let n = taken.entry(k as u16).or_insert(0);
+                if repeat < 0 || i32::from(*n) < repeat {
+                    *n = n.saturating_add(1);
+                    k = target.max(1);
+                } else {
+                    k += 1;
+                }
+            } else if (it.command as u32) <= NAV_LAST {
+                self.current = k as u16;
+                self.jumps_taken = taken;
+                return true;
+            } else {
+                k += 1;
+            }
+        }
+        false
     }
 
     /// Number of mission items, home included.
@@ -510,6 +551,7 @@ impl Missions {
             if up.kind == ListKind::Mission {
                 self.current = if up.count > 1 { 1 } else { 0 };
                 self.mission_id = self.mission_id.wrapping_add(1);
+                self.jumps_taken.clear();
             }
             out.push(ack(
                 peer,
@@ -548,5 +590,62 @@ impl Missions {
     /// The link an upload talks to, if any (so a closed link can cancel it).
     pub fn upload_link(&self) -> Option<LinkId> {
         self.upload.as_ref().map(|u| u.peer.link)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn item(seq: u16, command: MavCmd, p1: f32, p2: f32) -> MISSION_ITEM_INT_DATA {
+        MISSION_ITEM_INT_DATA {
+            seq,
+            command,
+            param1: p1,
+            param2: p2,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn setting_a_do_item_current_holds_the_navigation_item_after_it_taking_jumps_as_ardupilot() {
+        use MavCmd::*;
+        let mut m = Missions::default();
+        // 1, 2 waypoints; 3 DO_JUMP to 1 once; 4 DO_CHANGE_SPEED; 5 a waypoint.
+        m.lists[0] = vec![
+            item(0, MAV_CMD_NAV_WAYPOINT, 0.0, 0.0),
+            item(1, MAV_CMD_NAV_WAYPOINT, 0.0, 0.0),
+            item(2, MAV_CMD_NAV_WAYPOINT, 0.0, 0.0),
+            item(3, MAV_CMD_DO_JUMP, 1.0, 1.0),
+            item(4, MAV_CMD_DO_CHANGE_SPEED, 1.0, 3.0),
+            item(5, MAV_CMD_NAV_WAYPOINT, 0.0, 0.0),
+        ];
+        assert!(m.set_current(2));
+        assert_eq!(m.current, 2, "a navigation item is held as it is");
+        assert!(m.set_current(3));
+        assert_eq!(m.current, 1, "the jump, taken once");
+        assert!(m.set_current(3));
+        assert_eq!(
+            m.current, 5,
+            "its repeat used: on after it, past the DO command"
+        );
+        assert!(m.set_current(4));
+        assert_eq!(m.current, 5);
+        assert!(m.set_current(0));
+        assert_eq!(m.current, 1, "item 0 means 1, and restarts the counts");
+        assert!(m.set_current(3));
+        assert_eq!(m.current, 1);
+        assert!(!m.set_current(6), "out of range");
+        assert_eq!(m.current, 1, "unchanged");
+        // A jump that repeats for ever is always taken.
+        m.lists[0][3].param2 = -1.0;
+        for _ in 0..3 {
+            assert!(m.set_current(3));
+            assert_eq!(m.current, 1);
+        }
+        // Only DO commands after it: refused, nothing changed.
+        m.lists[0].truncate(5);
+        assert!(!m.set_current(4));
+        assert_eq!(m.current, 1);
     }
 }

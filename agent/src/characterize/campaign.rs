@@ -404,9 +404,9 @@ async fn library_meta(
         "rules".into(),
         s(format!(
             "automaton::steady: trims from 1-s block means, maneuvers from command steps until \
-             the centred 1-s average stays in the end trim's band (at least +/-{} m/s) for 1 s; \
+             the centred 1-s average stays in the end trim's band (at least +/-{} m/s) for {} s; \
              from telemetry (LOCAL_POSITION_NED, ATTITUDE)",
-            opts.band_uv_m_s
+            opts.band_uv_m_s, opts.hold_s
         )),
     );
     let identity = crate::identity::read(link, Duration::from_secs(5)).await;

@@ -70,6 +70,8 @@ pub struct CharacterizeOptions {
     pub max_maneuver_s: f64,
     /// The settling band's smallest half-width for u and v, m/s (`Rules::tol_uv_m_s`).
     pub band_uv_m_s: f64,
+    /// How long a settling must hold, s (`Rules::hold_s`).
+    pub hold_s: f64,
     /// Chained runs (see `chain`): a maneuver steps from the trim the last one settled in
     /// where the box has room, instead of from a repositioned hover.
     pub chain: bool,
@@ -86,10 +88,11 @@ pub struct CharacterizeOptions {
 }
 
 impl CharacterizeOptions {
-    /// The steady-state rules of this campaign: the defaults with its band.
+    /// The steady-state rules of this campaign: the defaults with its band and hold.
     pub fn rules(&self) -> Rules {
         Rules {
             tol_uv_m_s: self.band_uv_m_s,
+            hold_s: self.hold_s,
             ..Rules::default()
         }
     }

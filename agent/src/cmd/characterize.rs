@@ -75,6 +75,12 @@ pub struct CharacterizeArgs {
     /// maneuver lasts as long as the ringing.
     #[arg(long, default_value_t = 0.1, value_name = "M_S")]
     pub band_uv: f64,
+    /// How long a maneuver's centred 1-s average must stay in the end trim's band for it to
+    /// count as settled, s (`automaton::steady::Rules::hold_s`). A settling is confirmed
+    /// half a second (the average's half) plus this after its settling point, so the hold
+    /// is part of every run's flight.
+    #[arg(long, default_value_t = 1.0, value_name = "S")]
+    pub hold: f64,
     /// Chain the runs: each maneuver steps from the trim the last one settled in (after
     /// `--dwell` in it) where the box has room for it and for braking, else flies its start
     /// trim from where the vehicle is until settled in its band (at most `--settle`), and
@@ -84,8 +90,8 @@ pub struct CharacterizeArgs {
     #[arg(long)]
     pub chain: bool,
     /// Chained, the flight in the settled start trim before the step, s, counted from the
-    /// settling point (confirming a settling takes 1.5 s of it: the 1-s hold and half the
-    /// averaging window).
+    /// settling point (confirming a settling takes 1.5 s of it with the default `--hold`:
+    /// the 1-s hold and half the averaging window).
     #[arg(long, default_value_t = 1.0, value_name = "S")]
     pub dwell: f64,
     #[arg(long, default_value_t = 1)]
@@ -128,6 +134,9 @@ impl CharacterizeArgs {
         if !(self.band_uv.is_finite() && (0.01..=2.0).contains(&self.band_uv)) {
             bail!("--band-uv must be within 0.01..2 m/s");
         }
+        if !(self.hold.is_finite() && (0.1..=10.0).contains(&self.hold)) {
+            bail!("--hold must be within 0.1..10 s");
+        }
         Ok(agent::characterize::CharacterizeOptions {
             connect: self.connect,
             out: self.out,
@@ -144,6 +153,7 @@ impl CharacterizeArgs {
             window_s: self.window,
             max_maneuver_s: self.max_maneuver,
             band_uv_m_s: self.band_uv,
+            hold_s: self.hold,
             chain: self.chain,
             dwell_s: self.dwell,
             system_id: self.sysid,

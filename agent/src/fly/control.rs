@@ -38,6 +38,7 @@ struct Control<'f> {
     n_legs: usize,
     laps: Vec<u32>,
     leg_seqs: Option<&'f [u16]>,
+    jump_items: &'f [u16],
     speed_caps: &'f [Option<f64>],
     /// The DO_CHANGE_SPEED limit whose core flies now.
     active_cap: Option<f64>,
@@ -105,6 +106,7 @@ pub(super) async fn run(
         n_legs,
         laps,
         leg_seqs: flight.leg_seqs.as_deref(),
+        jump_items: &flight.jump_items,
         speed_caps: &flight.speed_caps,
         active_cap,
         main_pass: pass,
@@ -238,7 +240,8 @@ impl<'f> Control<'f> {
         if let Some((at, seq)) = reported.filter(|&(at, _)| Some(at) != self.watched_at) {
             self.watched_at = Some(at);
             let jump = self.watch.reported(seq).and_then(|seq| {
-                current::ground_station_jump(supervisor.guidance_mut(), seqs, self.skip, seq)
+                let items = (seqs, self.jump_items);
+                current::ground_station_jump(supervisor.guidance_mut(), items, self.skip, seq)
             });
             if let Some(to) = jump {
                 supervisor.jump(to);

@@ -43,9 +43,15 @@ impl CurrentWatch {
 /// the flight to from leg `here`, as `AP_Mission::set_current_cmd` does: the first
 /// navigation item at or after `seq`. Later than the active leg's item: its next
 /// occurrence after `here`; not later: its last occurrence before `here` (with DO_JUMP the
-/// legs repeat per lap, and the lap goes on as AUTO's jump counters say). None: the
-/// active leg's own item, or no navigation item at or after `seq`.
-pub fn jump_target(seqs: &[u16], here: usize, seq: u16) -> Option<usize> {
+/// legs repeat per lap, and the lap goes on as AUTO's jump counters say). A DO_JUMP item
+/// (`jumps`) is run, see [`through_jump`]. None: the active leg's own item, or no
+/// navigation item at or after `seq`.
+pub fn jump_target(seqs: &[u16], jumps: &[u16], here: usize, seq: u16) -> Option<usize> {
+    if jumps.contains(&seq) {
+        if let Some(j) = through_jump(seqs, here, seq) {
+            return Some(j);
+        }
+    }
     let target = seqs.iter().copied().filter(|&s| s >= seq).min()?;
     let active = *seqs.get(here)?;
     if target > active {
@@ -57,12 +63,28 @@ pub fn jump_target(seqs: &[u16], here: usize, seq: u16) -> Option<usize> {
     }
 }
 
+/// A DO_JUMP item `jump` set current: `AP_Mission::set_current_cmd` starts the mission
+/// from it (`advance_current_nav_cmd` through `get_next_cmd`), which takes the jump if its
+/// counter has repeats left and goes on after it if not. In the legs as flown (the jumps
+/// unrolled, `missions::sequence`) both are the leg after the next place, from the active
+/// leg on, where the mission passes that item: the first leg `j > here` whose previous
+/// leg's item is before `jump` and whose next navigation item is after it. None when the
+/// flight does not pass it again (then `jump_target` treats it as any other item: the
+/// first waypoint after it).
+fn through_jump(seqs: &[u16], here: usize, jump: u16) -> Option<usize> {
+    let next_nav = |a: u16| seqs.iter().copied().filter(|&s| s > a).min();
+    (here + 1..seqs.len()).find(|&j| {
+        let a = seqs[j - 1];
+        a < jump && next_nav(a).is_none_or(|n| jump < n)
+    })
+}
+
 /// A ground station set mission item `seq` current: the leg the flight jumps to, over the
 /// whole mission (`jump_target`), said on stderr; None (also said) when there is nothing
 /// to jump to, or the leg was reached by an earlier run (before `skip`).
 pub(super) fn ground_station_jump(
     guidance: &crate::guidance::Guidance<'_>,
-    seqs: &[u16],
+    (seqs, jumps): (&[u16], &[u16]),
     skip: usize,
     seq: u16,
 ) -> Option<usize> {
@@ -72,7 +94,7 @@ pub(super) fn ground_station_jump(
         .legs()
         .get(guidance.leg())
         .is_some_and(|l| l.hold_s.is_infinite());
-    match jump_target(seqs, here, seq) {
+    match jump_target(seqs, jumps, here, seq) {
         Some(j) if j >= skip => {
             let to = seqs[j];
             match h {
@@ -134,23 +156,72 @@ mod tests {
         // Items 1, 2, 4 are waypoints (3 is a DO command); a DO_JUMP repeats them: laps 1
         // and 2.
         let seqs = [1, 2, 4, 1, 2, 4];
-        assert_eq!(jump_target(&seqs, 0, 4), Some(2), "forward");
+        assert_eq!(jump_target(&seqs, &[], 0, 4), Some(2), "forward");
         assert_eq!(
-            jump_target(&seqs, 0, 3),
+            jump_target(&seqs, &[], 0, 3),
             Some(2),
             "a DO item: the next waypoint"
         );
-        assert_eq!(jump_target(&seqs, 2, 1), Some(0), "back, in the same lap");
-        assert_eq!(jump_target(&seqs, 4, 1), Some(3), "back, in lap 2");
-        assert_eq!(jump_target(&seqs, 3, 4), Some(5), "forward, in lap 2");
-        assert_eq!(jump_target(&seqs, 1, 2), None, "the active item");
-        assert_eq!(jump_target(&seqs, 1, 5), None, "after the last waypoint");
         assert_eq!(
-            jump_target(&seqs, 0, 0),
+            jump_target(&seqs, &[], 2, 1),
+            Some(0),
+            "back, in the same lap"
+        );
+        assert_eq!(jump_target(&seqs, &[], 4, 1), Some(3), "back, in lap 2");
+        assert_eq!(jump_target(&seqs, &[], 3, 4), Some(5), "forward, in lap 2");
+        assert_eq!(jump_target(&seqs, &[], 1, 2), None, "the active item");
+        assert_eq!(
+            jump_target(&seqs, &[], 1, 5),
+            None,
+            "after the last waypoint"
+        );
+        assert_eq!(
+            jump_target(&seqs, &[], 0, 0),
             None,
             "home: the active leg's item 1"
         );
-        assert_eq!(jump_target(&seqs, 1, 0), Some(0), "home: back to item 1");
+        assert_eq!(
+            jump_target(&seqs, &[], 1, 0),
+            Some(0),
+            "home: back to item 1"
+        );
+    }
+
+    #[test]
+    fn a_do_jump_item_set_current_takes_the_jump_or_goes_on_after_it() {
+        // Items 1, 2, 4, 6 are waypoints, 5 a DO_JUMP to 1 repeated once: as flown, laps 1
+        // and 2 of 1, 2, 4, then 6.
+        let seqs = [1, 2, 4, 1, 2, 4, 6];
+        let jumps = [5];
+        assert_eq!(jump_target(&seqs, &jumps, 0, 5), Some(3), "lap 1: the jump");
+        assert_eq!(
+            jump_target(&seqs, &jumps, 2, 5),
+            Some(3),
+            "from the item before it"
+        );
+        assert_eq!(
+            jump_target(&seqs, &jumps, 4, 5),
+            Some(6),
+            "the last lap: on after it"
+        );
+        assert_eq!(
+            jump_target(&seqs, &jumps, 6, 5),
+            None,
+            "past it: the active item"
+        );
+        // Not a DO_JUMP: the first waypoint at or after it, as before.
+        assert_eq!(jump_target(&seqs, &[], 0, 5), Some(6));
+        // Two jumps in a row (items 3 and 5, to 1, once each): 1, 2, 1, 2, 4, 1, 2, 4.
+        let seqs = [1, 2, 1, 2, 4, 1, 2, 4];
+        let jumps = [3, 5];
+        assert_eq!(jump_target(&seqs, &jumps, 0, 3), Some(2));
+        assert_eq!(
+            jump_target(&seqs, &jumps, 2, 3),
+            Some(4),
+            "its repeat is used"
+        );
+        assert_eq!(jump_target(&seqs, &jumps, 2, 5), Some(5));
+        assert_eq!(jump_target(&seqs, &jumps, 5, 3), Some(7));
     }
 
     #[test]

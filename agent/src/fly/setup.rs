@@ -44,6 +44,9 @@ pub(super) struct Flight {
     pub journal: Journal,
     /// Per leg, its mission item on the vehicle (a `--from-vehicle` mission).
     pub leg_seqs: Option<Vec<u16>>,
+    /// The vehicle's DO_JUMP items (a `--from-vehicle` mission), which a ground station
+    /// may set current (`current::jump_target`).
+    pub jump_items: Vec<u16>,
     /// Per leg: its DO commands and lap; the command after the last leg; its hold heading.
     pub leg_actions: Vec<(Vec<Pending>, u32)>,
     pub after: Option<Pending>,
@@ -65,7 +68,7 @@ pub(super) async fn set_up(
     let met = meet_vehicle(opts, file_mission.as_ref(), side, timings, started).await?;
     // From here on, the options of the vehicle met: its library, the hover goal radius.
     let opts = &met.opts.clone();
-    let (mission_legs, leg_seqs) = flight_mission(&met, file_mission, opts)?;
+    let (mission_legs, leg_seqs, jump_items) = flight_mission(&met, file_mission, opts)?;
     let limits = mission_legs.speed_limits(&met.lib);
     let Met {
         sim,
@@ -117,6 +120,7 @@ pub(super) async fn set_up(
         period,
         journal,
         leg_seqs,
+        jump_items,
         leg_actions,
         after,
         headings,
@@ -281,7 +285,7 @@ fn flight_mission(
     met: &Met,
     file_mission: Option<Mission>,
     opts: &FlyOptions,
-) -> Result<(MissionLegs, Option<Vec<u16>>)> {
+) -> Result<(MissionLegs, Option<Vec<u16>>, Vec<u16>)> {
     // The vehicle's own mission: its item numbers are the vehicle's (MISSION_CURRENT).
     let from_vehicle = file_mission.is_none();
     let mission = match (file_mission, &met.vehicle_mission) {
@@ -308,7 +312,14 @@ fn flight_mission(
             .map(|&s| s.min(u16::MAX as u32) as u16)
             .collect()
     });
-    Ok((mission_legs, leg_seqs))
+    let jump_items = match from_vehicle {
+        true => (mission.items.iter())
+            .filter(|it| matches!(it.command, missions::Command::Jump { .. }))
+            .filter_map(|it| u16::try_from(it.seq).ok())
+            .collect(),
+        false => Vec::new(),
+    };
+    Ok((mission_legs, leg_seqs, jump_items))
 }
 
 /// The legs moved into the estimate's local frame, whose origin is the EKF's, not home
