@@ -37,8 +37,8 @@ struct Control<'f> {
     skip: usize,
     n_legs: usize,
     laps: Vec<u32>,
-    leg_seqs: Option<&'f [u16]>,
-    jump_items: &'f [u16],
+    /// A `--from-vehicle` mission: per leg its item on the vehicle, and its DO_JUMP items.
+    items: Option<(&'f [u16], &'f [u16])>,
     speed_caps: &'f [Option<f64>],
     /// The DO_CHANGE_SPEED limit whose core flies now.
     active_cap: Option<f64>,
@@ -105,8 +105,7 @@ pub(super) async fn run(
         skip,
         n_legs,
         laps,
-        leg_seqs: flight.leg_seqs.as_deref(),
-        jump_items: &flight.jump_items,
+        items: (flight.leg_seqs.as_deref()).map(|s| (s, &flight.jump_items[..])),
         speed_caps: &flight.speed_caps,
         active_cap,
         main_pass: pass,
@@ -233,14 +232,13 @@ impl<'f> Control<'f> {
 
     /// A ground station set the vehicle's current item (MISSION_CURRENT): see `current`.
     fn follow_ground_station(&mut self, supervisor: &mut Supervisor<'f>) {
-        let Some(seqs) = self.leg_seqs else {
+        let Some(items) = self.items else {
             return;
         };
         let reported = self.link.read(|s| s.mission_current());
         if let Some((at, seq)) = reported.filter(|&(at, _)| Some(at) != self.watched_at) {
             self.watched_at = Some(at);
             let jump = self.watch.reported(seq).and_then(|seq| {
-                let items = (seqs, self.jump_items);
                 current::ground_station_jump(supervisor.guidance_mut(), items, self.skip, seq)
             });
             if let Some(to) = jump {
@@ -291,7 +289,7 @@ impl<'f> Control<'f> {
             Action::Say(line) => eprintln!("ma-agent: {line}"),
             Action::Reached(r) => {
                 self.journal.record(r.index + 1)?;
-                if let Some(&seq) = self.leg_seqs.and_then(|s| s.get(r.index)) {
+                if let Some(&seq) = self.items.and_then(|(s, _)| s.get(r.index)) {
                     link.mission_item_reached(seq).await?;
                 }
                 let lap = self.lap_of(r.index);
@@ -353,7 +351,7 @@ impl<'f> Control<'f> {
         }
         // The vehicle's current item follows the leg being flown: a waypoint with a hold
         // stays current through the hold, as in AUTO.
-        if let Some(&seq) = self.leg_seqs.and_then(|s| s.get(leg)) {
+        if let Some(&seq) = self.items.and_then(|(s, _)| s.get(leg)) {
             if self.current_leg != Some(out.leg) {
                 self.current_leg = Some(out.leg);
                 self.watch.agent_set(seq);
@@ -407,7 +405,7 @@ impl<'f> Control<'f> {
             return Ok(());
         }
         actions::finish(link, &mut self.runner, self.n_legs - self.skip, t_end).await?;
-        if let Some(seqs) = self.leg_seqs {
+        if let Some((seqs, _)) = self.items {
             // Done: the vehicle's record goes back to the start, as the journal is removed.
             crate::journal::set_mission_current(link, seqs[0]).await;
         }

@@ -79,6 +79,14 @@ fn through_jump(seqs: &[u16], here: usize, jump: u16) -> Option<usize> {
     })
 }
 
+/// The mission's DO_JUMP items, by their numbers on the vehicle.
+pub(super) fn jump_items(mission: &missions::Mission) -> Vec<u16> {
+    (mission.items.iter())
+        .filter(|it| matches!(it.command, missions::Command::Jump { .. }))
+        .filter_map(|it| u16::try_from(it.seq).ok())
+        .collect()
+}
+
 /// A ground station set mission item `seq` current: the leg the flight jumps to, over the
 /// whole mission (`jump_target`), said on stderr; None (also said) when there is nothing
 /// to jump to, or the leg was reached by an earlier run (before `skip`).

@@ -44,8 +44,7 @@ pub(super) struct Flight {
     pub journal: Journal,
     /// Per leg, its mission item on the vehicle (a `--from-vehicle` mission).
     pub leg_seqs: Option<Vec<u16>>,
-    /// The vehicle's DO_JUMP items (a `--from-vehicle` mission), which a ground station
-    /// may set current (`current::jump_target`).
+    /// The vehicle's DO_JUMP items (`--from-vehicle`; `current::jump_target`).
     pub jump_items: Vec<u16>,
     /// Per leg: its DO commands and lap; the command after the last leg; its hold heading.
     pub leg_actions: Vec<(Vec<Pending>, u32)>,
@@ -312,13 +311,8 @@ fn flight_mission(
             .map(|&s| s.min(u16::MAX as u32) as u16)
             .collect()
     });
-    let jump_items = match from_vehicle {
-        true => (mission.items.iter())
-            .filter(|it| matches!(it.command, missions::Command::Jump { .. }))
-            .filter_map(|it| u16::try_from(it.seq).ok())
-            .collect(),
-        false => Vec::new(),
-    };
+    let jump_items = from_vehicle.then(|| super::current::jump_items(&mission));
+    let jump_items = jump_items.unwrap_or_default();
     Ok((mission_legs, leg_seqs, jump_items))
 }
 
