@@ -9,7 +9,10 @@ servo 9 must change between the right waypoints, on both laps, on the bundled si
 and on ArduPilot's SITL alike, and every command must be acknowledged."""
 import json
 import math
+import pathlib
+import socket
 import subprocess
+import sys
 import time
 
 import pytest
@@ -17,6 +20,7 @@ import pytest
 import ardupilot
 from conftest import ROOT, binary
 from groundstation import M, Sim
+from pymavlink import mavutil
 from vehicles import VEHICLES, require_sitl
 
 CIRCUIT = ROOT / "missions" / "circuit.waypoints"
@@ -165,15 +169,16 @@ def test_an_unlimited_loiter_holds_until_the_ground_station_sets_the_next_item(k
         v.close()
 
 
-def fly_setting_current(v, port_offset, home, points, set_seq):
-    """Flies the vehicle's own mission (`--from-vehicle`, uploaded before) and, once the
-    vehicle is 4 m north of home on its way to the first waypoint, sets item `set_seq`
-    current as a ground station does (MISSION_SET_CURRENT). Returns the summary, stderr,
-    the closest approach to each of `points` (m from home) and the MISSION_CURRENT values
-    seen, in order."""
-    proc = subprocess.Popen([str(binary("ma-agent")), "fly", "--from-vehicle", "--connect",
-                             f"tcp:127.0.0.1:{v.port + port_offset}", "--json", "--restart",
-                             "--no-pass-tables"],
+def fly_setting_current(v, port_offset, home, points, set_seq, connect=None, gs=None):
+    """Flies the vehicle's own mission (`--from-vehicle`, uploaded before; the agent on
+    `connect`, default its own link to the vehicle) and, once the vehicle is 4 m north of
+    home on its way to the first waypoint, sets item `set_seq` current as a ground station
+    does (MISSION_SET_CURRENT, on `gs`, default the test's own link). Returns the summary,
+    stderr, the closest approach to each of `points` (m from home) and the MISSION_CURRENT
+    values seen on the test's link, in order."""
+    connect = connect or f"tcp:127.0.0.1:{v.port + port_offset}"
+    proc = subprocess.Popen([str(binary("ma-agent")), "fly", "--from-vehicle", "--connect", connect,
+                             "--json", "--restart", "--no-pass-tables"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     jumped, closest, currents = False, [math.inf] * len(points), []
     deadline = time.time() + 600
@@ -189,7 +194,7 @@ def fly_setting_current(v, port_offset, home, points, set_seq):
         for k, (pn, pe) in enumerate(points):
             closest[k] = min(closest[k], math.hypot(n - pn, e - pe))
         if not jumped and n > 4.0:
-            v.m.mav.mission_set_current_send(1, 1, set_seq)
+            (gs or v.m).mav.mission_set_current_send(1, 1, set_seq)
             jumped = True
     out, err = proc.communicate(timeout=60)
     assert jumped, f"never left home:\n{err[-3000:]}"
@@ -226,38 +231,66 @@ def test_a_ground_station_jump_in_flight_goes_on_from_the_item_set_current(kind)
         v.close()
 
 
+def free_udp_port():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def do_jump_mission(v, kind):
+    """Airborne over home, with this mission uploaded: 1 and 2 waypoints, 3 a DO_JUMP to 1
+    repeated once, 4 a waypoint (flown 1, 2, 1, 2, 4). Returns home and the waypoints (m
+    north, east of home)."""
+    home, at = airborne_with_home(v, kind)
+    points = [(20.0, 0.0), (20.0, 20.0), (0.0, 20.0)]
+    items = [dict(frame=0, command=16, x=home.latitude, y=home.longitude, z=home.altitude / 1000.0)]
+    for k, (n, e) in enumerate(points):
+        if k == 2:
+            items.append(dict(frame=2, command=177, p1=1.0, p2=1.0, x=0, y=0, z=0.0))
+        x, y = at(n, e)
+        items.append(dict(frame=3, command=16, p2=1.0, x=x, y=y, z=10.0))
+    assert v.upload(items) == M.MAV_MISSION_ACCEPTED
+    return home, points
+
+
 @pytest.mark.parametrize("kind", VEHICLES)
-def test_a_do_jump_set_current_in_flight_is_held_as_its_target(kind):
+def test_a_do_jump_set_current_in_flight_takes_the_jump(kind, tmp_path):
     """Issue 25: the ground station sets a DO_JUMP item current. ArduPilot starts the
     mission from it (`AP_Mission::set_current_cmd`, then `get_next_cmd` through the jump,
-    counting one repeat), answers the ground station's link with the DO_JUMP's own seq and
-    then reports the jump's target as its current item on every link; the bundled vehicle
-    does the same. Mission: 1 and 2 waypoints, 3 a DO_JUMP to 1 repeated once, 4 a
-    waypoint: flown 1, 2, 1, 2, 4. Set on the way to the first 1, the agent (on its own
-    link, seeing only item 1 reported) flies on to it: nothing skipped, and never toward
-    item 4 (the waypoint after the jump) before its turn. (Behind a router that forwards
-    the vehicle's answer to every output, as MAVProxy does, the agent sees the DO_JUMP's
-    seq and takes the jump itself: `fly::current::jump_target`.)"""
+    counting one repeat), answers the requesting link with the DO_JUMP's own seq, then
+    reports the jump's target as its current item on every link; the bundled vehicle does
+    the same. Behind MAVProxy, which forwards the vehicle's answer to every output, the
+    agent sees the DO_JUMP's seq and takes the jump as AUTO would: set on the way to the
+    first lap's item 1, the flight goes on at the second lap's item 1 (the first lap's two
+    legs skipped), then 2 and 4."""
     v, port_offset = vehicle(kind)
+    mavproxy = None
     try:
-        home, at = airborne_with_home(v, kind)
-        points = [(20.0, 0.0), (20.0, 20.0), (0.0, 20.0)]
-        items = [dict(frame=0, command=16, x=home.latitude, y=home.longitude, z=home.altitude / 1000.0)]
-        for k, (n, e) in enumerate(points):
-            if k == 2:
-                items.append(dict(frame=2, command=177, p1=1.0, p2=1.0, x=0, y=0, z=0.0))
-            x, y = at(n, e)
-            items.append(dict(frame=3, command=16, p2=1.0, x=x, y=y, z=10.0))
-        assert v.upload(items) == M.MAV_MISSION_ACCEPTED
-        s, err, closest, currents = fly_setting_current(v, port_offset, home, points, 3)
+        home, points = do_jump_mission(v, kind)
+        agent_port, gs_port = free_udp_port(), free_udp_port()
+        mavproxy = subprocess.Popen(
+            [str(pathlib.Path(sys.executable).parent / "mavproxy.py"), "--master",
+             f"tcp:127.0.0.1:{v.port + port_offset}", "--out", f"udp:127.0.0.1:{agent_port}",
+             "--out", f"udp:127.0.0.1:{gs_port}", "--daemon", "--non-interactive", "--streamrate", "-1",
+             "--state-basedir", str(tmp_path), "--default-modules", "link"],
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
+        gs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{gs_port}", source_system=255, source_component=190,
+                                        dialect="ardupilotmega")
+        assert gs.wait_heartbeat(timeout=20) is not None, "no HEARTBEAT through MAVProxy"
+        s, err, closest, currents = fly_setting_current(
+            v, port_offset, home, points, 3, connect=f"udpin:127.0.0.1:{agent_port}", gs=gs)
+        said = [line for line in err.splitlines() if "ground station" in line]
+        assert any("the mission goes on at item 1 (waypoint 3)" in line for line in said), (said, currents)
         assert s["reached"], (s, err[-3000:])
-        # The ground station's link: the answer (3), then the item held (1).
-        assert 3 in currents and currents[currents.index(3) + 1] == 1, currents
-        assert [w["skipped"] for w in s["waypoints"]] == [False] * 5, s["waypoints"]
-        assert all(w["reached"] for w in s["waypoints"]), s["waypoints"]
-        assert not any("ground station" in line for line in err.splitlines()), err[-3000:]
-        assert closest[2] <= 1.0, closest
+        assert [w["skipped"] for w in s["waypoints"]] == [True, True, False, False, False], s["waypoints"]
+        assert all(w["reached"] for w in s["waypoints"][2:]), s["waypoints"]
+        assert closest[1] <= 1.0 and closest[2] <= 1.0, closest
+        # The test's own link, direct: only the item held (1), never the DO_JUMP's 3.
+        assert 3 not in currents, currents
     finally:
+        if mavproxy is not None:
+            mavproxy.terminate()
+            mavproxy.wait(timeout=10)
         v.close()
 
 
