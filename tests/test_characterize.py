@@ -22,7 +22,9 @@ def characterize(out, *args):
 def test_over_the_link_agrees_with_the_in_process_library_and_resumes_after_sigint(tmp_path):
     out = tmp_path / "lib.toml"
     journal = tmp_path / "lib.toml.journal"
-    proc = subprocess.Popen(characterize(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # The chained test's settle and window (the defaults, 8 and 10 s, fly twice as long).
+    short = ("--settle", "4", "--window", "5")
+    proc = subprocess.Popen(characterize(out, *short), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
         if journal.exists() and len(journal.read_text().splitlines()) >= 4:
@@ -38,7 +40,7 @@ def test_over_the_link_agrees_with_the_in_process_library_and_resumes_after_sigi
     done_before = len(journal.read_text().splitlines())
     assert done_before >= 4
 
-    proc = subprocess.run(characterize(out, "--resume"), capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(characterize(out, "--resume", *short), capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     second = json.loads(proc.stdout)
     assert second["complete"], second
