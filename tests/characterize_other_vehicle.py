@@ -18,15 +18,11 @@ import sys
 import tempfile
 import time
 
+from groundstation import free_port
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 BIN = ROOT / "target" / "release"
 SLOW = '{"ref_accel_m_s2":2.0,"ref_jerk_m_s3":6.0,"k_col2yaw":0.0}'
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def sim(*args):

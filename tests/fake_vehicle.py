@@ -2,7 +2,6 @@
 what a client sends it. It hovers still at 10 m in GUIDED, answers commands with ACCEPTED,
 and can be told to change mode, stop streaming state, or go silent."""
 import os
-import socket
 import threading
 import time
 
@@ -10,13 +9,9 @@ os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil  # noqa: E402
 
+from groundstation import free_port  # noqa: E402
+
 M = mavutil.mavlink
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class FakeVehicle:

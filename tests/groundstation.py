@@ -5,6 +5,7 @@ the wall clock (`--speedup`), so waits are expressed in simulated seconds and me
 the vehicle's own time_boot_ms."""
 import math
 import os
+import socket
 import subprocess
 import time
 
@@ -13,6 +14,13 @@ os.environ["MAVLINK20"] = "1"  # before pymavlink loads its dialect
 from pymavlink import mavutil  # noqa: E402
 
 M = mavutil.mavlink
+
+
+def free_port(kind=socket.SOCK_STREAM):
+    """A loopback port free for a TCP (or, with SOCK_DGRAM, UDP) socket at this moment."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 # SET_POSITION_TARGET_LOCAL_NED: velocity + yaw rate (ignore position, accel, yaw).
 MASK_VEL_YAWRATE = 0b0000_0101_1100_0111  # 1479

@@ -19,7 +19,7 @@ import pytest
 
 import ardupilot
 from conftest import ROOT, binary
-from groundstation import M, Sim
+from groundstation import M, Sim, free_port
 from pymavlink import mavutil
 from vehicles import VEHICLES, require_sitl
 
@@ -231,12 +231,6 @@ def test_a_ground_station_jump_in_flight_goes_on_from_the_item_set_current(kind)
         v.close()
 
 
-def free_udp_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def do_jump_mission(v, kind):
     """Airborne over home, with this mission uploaded: 1 and 2 waypoints, 3 a DO_JUMP to 1
     repeated once, 4 a waypoint (flown 1, 2, 1, 2, 4). Returns home and the waypoints (m
@@ -267,7 +261,7 @@ def test_a_do_jump_set_current_in_flight_takes_the_jump(kind, tmp_path):
     mavproxy = None
     try:
         home, points = do_jump_mission(v, kind)
-        agent_port, gs_port = free_udp_port(), free_udp_port()
+        agent_port, gs_port = free_port(socket.SOCK_DGRAM), free_port(socket.SOCK_DGRAM)
         mavproxy = subprocess.Popen(
             [str(pathlib.Path(sys.executable).parent / "mavproxy.py"), "--master",
              f"tcp:127.0.0.1:{v.port + port_offset}", "--out", f"udp:127.0.0.1:{agent_port}",

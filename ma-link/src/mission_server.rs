@@ -401,12 +401,40 @@ impl Missions {
                 ));
             }
 
-            MavMessage::MISSION_SET_CURRENT(m) => {
-                self.set_current(m.seq);
+            // ArduPilot answers on the requesting link with exactly the seq asked for (some
+            // ground stations take it as the acknowledgement), even where it holds another
+            // (for a DO command, the navigation item after it); the periodic
+            // MISSION_CURRENT ([`Self::mission_current`]) reports the item it holds.
+            MavMessage::MISSION_SET_CURRENT(m) if self.set_current(m.seq) => {
+                out.push(Outgoing::to(peer.link, self.mission_current_as(m.seq)));
             }
             _ => {}
         }
         out
+    }
+
+    /// MISSION_CURRENT as the vehicle reports it: the current item, the count without home,
+    /// the mission's id; the mission is never running (no AUTO).
+    pub fn mission_current(&self) -> MavMessage {
+        self.mission_current_as(self.current)
+    }
+
+    /// [`Self::mission_current`] with `seq` in place of the current item.
+    fn mission_current_as(&self, seq: u16) -> MavMessage {
+        let count = self.mission_count();
+        MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+            seq,
+            total: count.saturating_sub(1),
+            mission_state: if count <= 1 {
+                MissionState::MISSION_STATE_NO_MISSION
+            } else {
+                MissionState::MISSION_STATE_NOT_STARTED
+            },
+            mission_mode: 0,
+            mission_id: self.mission_id,
+            fence_id: 0,
+            rally_points_id: 0,
+        })
     }
 
     /// Set the current item as `AP_Mission::set_current_cmd` does for a mission that is not
@@ -647,5 +675,26 @@ mod tests {
         m.lists[0].truncate(5);
         assert!(!m.set_current(4));
         assert_eq!(m.current, 1);
+        // Over the protocol: the requesting link alone is answered, with the seq asked for.
+        let peer = Peer {
+            link: 7,
+            system: 255,
+            component: 190,
+        };
+        let set = MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
+            seq: 3,
+            target_system: 1,
+            target_component: 1,
+        });
+        let home = HomeItem {
+            lat_e7: 0,
+            lon_e7: 0,
+            alt_amsl_m: 0.0,
+        };
+        let out = m.handle(peer, &set, 0.0, home);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].link, Some(7));
+        assert!(matches!(&out[0].msg, MavMessage::MISSION_CURRENT(c) if c.seq == 3));
+        assert!(matches!(m.mission_current(), MavMessage::MISSION_CURRENT(c) if c.seq == 1));
     }
 }

@@ -226,21 +226,11 @@ impl Vehicle {
             | MavMessage::MISSION_REQUEST_LIST(_)
             | MavMessage::MISSION_REQUEST_INT(_)
             | MavMessage::MISSION_REQUEST(_)
-            | MavMessage::MISSION_CLEAR_ALL(_) => {
+            | MavMessage::MISSION_CLEAR_ALL(_)
+            | MavMessage::MISSION_SET_CURRENT(_) => {
                 let home = self.home_item();
                 let out = self.missions.handle(peer, msg, now, home);
                 self.outbox.extend(out);
-            }
-            // ArduPilot answers on the requesting link with exactly the seq asked for (some
-            // ground stations take it as the acknowledgement), even where it holds another
-            // (for a DO command, the navigation item after it); the periodic
-            // MISSION_CURRENT reports the item it holds.
-            MavMessage::MISSION_SET_CURRENT(m) if self.missions.set_current(m.seq) => {
-                if let MavMessage::MISSION_CURRENT(mut mc) = self.mission_current() {
-                    mc.seq = m.seq;
-                    let reply = MavMessage::MISSION_CURRENT(mc);
-                    self.outbox.push(Outgoing::to(peer.link, reply));
-                }
             }
             _ => {}
         }

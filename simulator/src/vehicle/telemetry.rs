@@ -218,20 +218,7 @@ impl Vehicle {
     }
 
     pub fn mission_current(&self) -> MavMessage {
-        let count = self.missions.mission_count();
-        MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
-            seq: self.missions.current,
-            total: count.saturating_sub(1),
-            mission_state: if count <= 1 {
-                MissionState::MISSION_STATE_NO_MISSION
-            } else {
-                MissionState::MISSION_STATE_NOT_STARTED
-            },
-            mission_mode: 0,
-            mission_id: self.missions.mission_id,
-            fence_id: 0,
-            rally_points_id: 0,
-        })
+        self.missions.mission_current()
     }
 
     pub fn home_position(&self) -> MavMessage {
