@@ -203,7 +203,7 @@ def fly_auto(v, path, sim_timeout=300.0):
     """ArduPilot's AUTO flies the mission file `path` from a hover (call `takeoff` first),
     as a user would with MAVProxy (`wp load`, `mode auto`). Returns the mission time in
     vehicle seconds (AUTO engaged to the last waypoint reached with the vehicle in hover,
-    under 0.3 m/s) and, per waypoint, its closest approach, m."""
+    0.3 m/s or less, as the agent's own stop is timed) and, per waypoint, its closest approach, m."""
     import math
     items = wpl_items(path)
     assert v.upload(items) == M.MAV_MISSION_ACCEPTED, "AUTO mission upload refused"
@@ -218,6 +218,11 @@ def fly_auto(v, path, sim_timeout=300.0):
     wps = [(i, (n + home.x, e + home.y)) for i, (n, e) in wps]  # local frame (EKF origin)
     closest = {i: math.inf for i, _ in wps}
     last = wps[-1][0]
+    # The position at 20 Hz while AUTO flies, as the agent's own estimate comes: at the
+    # link's 4 Hz the mission time came 0.25 s apart, up to 0.25 s late, and the closest
+    # approaches 1.25 m apart at 5 m/s.
+    local = M.MAVLINK_MSG_ID_LOCAL_POSITION_NED
+    assert v.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, local, 50_000) == M.MAV_RESULT_ACCEPTED
     assert v.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
     t0 = v.now_ms()
     reached_last_at = None
@@ -232,6 +237,7 @@ def fly_auto(v, path, sim_timeout=300.0):
             continue
         for i, (n, e) in wps:
             closest[i] = min(closest[i], math.hypot(msg.x - n, msg.y - e))
-        if reached_last_at and math.hypot(msg.vx, msg.vy) < 0.3:
+        if reached_last_at and math.hypot(msg.vx, msg.vy) <= 0.3:
+            v.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, local, 0)  # 0: back to the stream rates
             return (msg.time_boot_ms - t0) / 1000.0, [closest[i] for i, _ in wps]
     raise AssertionError(f"AUTO did not finish within {sim_timeout} s of vehicle time")

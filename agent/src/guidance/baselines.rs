@@ -17,7 +17,8 @@ impl<'a> Guidance<'a> {
     /// The conventional baseline the paper's method is compared with: turn toward the goal
     /// (on the spot while it is more than [`PURSUIT_ALIGN_RAD`] off the nose), fly at it at the
     /// fastest forward trim speed, slow down so as to stop at it (deceleration
-    /// [`PURSUIT_DECEL_M_S2`]), hover. Reached inside the radius at under 0.2 m/s.
+    /// [`PURSUIT_DECEL_M_S2`]), hover. Reached inside the radius at 0.3 m/s or less
+    /// ([`capture::CAPTURE_SETTLED_M_S`], as the core and AUTO are timed).
     pub fn pursuit(lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
         Self::with_policy(None, lib, legs, dt_s)
     }
@@ -72,7 +73,7 @@ impl<'a> Guidance<'a> {
         let reached = if self.passes() {
             done
         } else {
-            d <= leg.radius_m && speed < 0.2
+            d <= leg.radius_m && speed <= capture::CAPTURE_SETTLED_M_S
         };
         if reached && !self.reached_this_step {
             return self.reach(est, d, t0, (predicted, predicted));
@@ -109,7 +110,8 @@ impl<'a> Guidance<'a> {
         if let Phase::Holding { until_s } = self.phase {
             return self.hold(est, d, until_s);
         }
-        if d <= leg.radius_m && (speed < 0.2 || self.passes()) && !self.reached_this_step {
+        let settled = speed <= capture::CAPTURE_SETTLED_M_S;
+        if d <= leg.radius_m && (settled || self.passes()) && !self.reached_this_step {
             return self.reach(est, d, t0, (predicted, predicted));
         }
         let r = (PURSUIT_YAW_GAIN * b).clamp(-PURSUIT_RATE_RAD_S, PURSUIT_RATE_RAD_S);

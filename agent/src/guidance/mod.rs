@@ -5,7 +5,8 @@
 //! Per control step, for the active waypoint (a "leg"):
 //! - while a maneuver runs, command its end trim until T_p has passed (a maneuver is not
 //!   aborted), then the current trim is to(p);
-//! - in hover within the leg's radius the waypoint is reached (hold, then the next leg);
+//! - a waypoint that ends in hover is reached once the vehicle hovers within the leg's
+//!   radius (hold, then the next leg; see [`reach`]);
 //! - otherwise decide the action (tau, p) from the table (`automaton::Policy::decide`:
 //!   Eq. 15 for a robust table, Eq. 7 for a nominal one): coast (command the current trim)
 //!   while tau is at least one control period, else start maneuver p.
@@ -26,6 +27,7 @@ mod hold;
 mod output;
 mod pass;
 mod prediction;
+mod reach;
 mod round_trip;
 pub use crate::legs::Leg;
 pub use baselines::{PURSUIT_ALIGN_RAD, PURSUIT_DECEL_M_S2, PURSUIT_RATE_RAD_S, PURSUIT_YAW_GAIN};
@@ -33,6 +35,7 @@ pub use hold::{heading_hold, HeadingGoal, HEADING_REACHED_RAD, HOLD_TURN_RATE_MA
 pub use output::{Activity, LegResult, Output, PositionTarget, Setpoint};
 pub use pass::{APPROACH_FREEZE_M, PASS_HORIZON_S, PASS_KEEP, PASS_SWITCH};
 use prediction::LegStart;
+pub use reach::{nudge_speed_m_s, settled, NUDGE_GAP_M, SETTLED_R_RAD_S};
 use round_trip::RoundTripGuard;
 
 /// A state estimate in vehicle time.
@@ -110,6 +113,8 @@ pub struct Guidance<'a> {
     aim: bool,
     /// The active leg's largest push so far, m/s.
     aim_peak_m_s: f64,
+    /// Nudging into the active leg's radius ([`reach`]).
+    nudging: bool,
 }
 
 /// Longest gap between two estimates over which the path is taken as straight, s (20 Hz
@@ -152,6 +157,7 @@ impl<'a> Guidance<'a> {
             hold_heading: None,
             aim: false,
             aim_peak_m_s: 0.0,
+            nudging: false,
         }
     }
 
@@ -165,47 +171,6 @@ impl<'a> Guidance<'a> {
     /// How many waypoints the capture fallback ([`capture`]) has taken so far.
     pub fn captures(&self) -> usize {
         self.captures
-    }
-
-    /// The leg is reached: record it, then hold or go on to the next leg.
-    fn reach(&mut self, est: &Estimate, d: f64, t0: f64, predicted: (f64, f64)) -> Output {
-        let leg = self.legs[self.leg];
-        let captured = self.capture.fallen_back();
-        let pass_table = self.passes() && self.pass_table().is_some();
-        self.captures += captured as usize;
-        self.capture = capture::CaptureWatch::default();
-        let result = LegResult {
-            index: self.leg,
-            flown_time_s: est.t_s - t0,
-            predicted_time_s: predicted.0,
-            time_to_go_at_start_s: predicted.1,
-            error_m: d,
-            captured,
-            pass_table,
-            aim_peak_m_s: std::mem::take(&mut self.aim_peak_m_s),
-        };
-        let heading = self.hold_headings.get(self.leg).copied().flatten();
-        if leg.hold_s > 0.0 || heading.is_some() {
-            self.hold_heading = heading.map(|g| {
-                let target = if g.relative {
-                    est.heading_rad + g.angle_rad
-                } else {
-                    g.angle_rad
-                };
-                let fastest = self.lib.trims.iter().map(|t| t.r.abs()).fold(0.0, f64::max);
-                let rate = g.rate_rad_s.unwrap_or(HOLD_TURN_RATE_MAX.min(fastest));
-                (target, if rate > 0.0 { rate } else { HOLD_TURN_RATE_MAX })
-            });
-            self.phase = Phase::Holding {
-                until_s: est.t_s + leg.hold_s,
-            };
-        } else {
-            self.start_leg(self.leg + 1);
-        }
-        self.reached_this_step = true;
-        let mut out = self.step_inner(est);
-        out.reached = Some(result);
-        out
     }
 
     /// The library trim (position) nearest to a measured motion; turn rate weighted so
@@ -262,45 +227,6 @@ impl<'a> Guidance<'a> {
         self.leg
     }
 
-    /// Under the capture fallback: the position set-point at the waypoint, reached inside
-    /// its radius, once settled ([`capture::CAPTURE_SETTLED_M_S`]) unless it is passed
-    /// through; the table's trim is hover from then on.
-    fn capture_step(&mut self, est: &Estimate, d: f64, t0: f64, predicted: (f64, f64)) -> Output {
-        let leg = self.legs[self.leg];
-        self.phase = Phase::Coast;
-        self.trim = Some(self.lib.hover);
-        let speed = est.u_m_s.hypot(est.v_m_s);
-        let settled = self.passes() || speed <= capture::CAPTURE_SETTLED_M_S;
-        if d <= leg.radius_m && settled && !self.reached_this_step {
-            return self.reach(est, d, t0, predicted);
-        }
-        let (u, v) = capture::stand_in_velocity(
-            leg.north_m - est.north_m,
-            leg.east_m - est.east_m,
-            est.heading_rad,
-        );
-        Output {
-            setpoint: Setpoint {
-                u_m_s: u,
-                v_m_s: v,
-                alt_m: leg.alt_m,
-                r_rad_s: 0.0,
-            },
-            activity: Activity::Capture,
-            leg: self.leg,
-            distance_m: d,
-            time_to_go_s: f64::NAN,
-            reached: None,
-            course_step_rad: 0.0,
-            position_target: Some(PositionTarget {
-                north_m: leg.north_m,
-                east_m: leg.east_m,
-                alt_m: leg.alt_m,
-                heading_rad: est.heading_rad,
-            }),
-        }
-    }
-
     /// One control step.
     pub fn step(&mut self, est: &Estimate) -> Output {
         self.reached_this_step = false;
@@ -311,7 +237,6 @@ impl<'a> Guidance<'a> {
     }
 
     fn step_inner(&mut self, est: &Estimate) -> Output {
-        let hover = self.lib.hover;
         if self.leg >= self.legs.len() {
             return self.done_output(est);
         }
@@ -351,6 +276,11 @@ impl<'a> Guidance<'a> {
                 return self.capture_step(est, d, t0, start.prediction(None));
             }
         }
+        // A waypoint that ends in hover: reached once the vehicle hovers inside it, a
+        // maneuver running or not; else hover on inside it, or the nudge just outside.
+        if let Some(out) = self.hover_end(est, (q, d), &start) {
+            return out;
+        }
         // A running maneuver goes on until T_p.
         if let Phase::Maneuver {
             p,
@@ -367,14 +297,6 @@ impl<'a> Guidance<'a> {
         }
         if let Phase::Holding { until_s } = self.phase {
             return self.hold(est, d, until_s);
-        }
-        // Reached: in hover inside the radius.
-        if q == hover && d <= leg.radius_m {
-            if !self.reached_this_step {
-                return self.reach(est, d, t0, start.prediction(None));
-            }
-            // Reached on the next step: hover until then.
-            return self.coast_output(hover, hover, d, 0.0);
         }
         self.decide(est, policy, pass_table.is_some(), q, d)
     }
@@ -487,5 +409,7 @@ impl<'a> Guidance<'a> {
 mod aim_tests;
 #[cfg(test)]
 mod course_step_tests;
+#[cfg(test)]
+mod reach_tests;
 #[cfg(test)]
 mod tests;

@@ -31,6 +31,9 @@ pub enum Activity {
     Wpnav,
     /// The autopilot's position controller captures the waypoint ([`capture`]).
     Capture,
+    /// In hover just outside a waypoint's radius: a slow velocity straight at it
+    /// (`guidance::reach`).
+    Nudge,
     Done,
 }
 
@@ -62,6 +65,7 @@ impl Activity {
             Activity::Pursuit => "pursuit".into(),
             Activity::Wpnav => "waypoint navigation (ArduPilot-like)".into(),
             Activity::Capture => "capture by the autopilot's position controller".into(),
+            Activity::Nudge => "nudging into the waypoint's radius".into(),
             Activity::Done => "done".into(),
         }
     }

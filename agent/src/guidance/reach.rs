@@ -1,0 +1,210 @@
+//! Reaching a waypoint. A pass-through waypoint is reached on entering its radius (see
+//! `Guidance::step_inner`); one that ends in hover (the last, a hold, a heading to turn to)
+//! once the vehicle hovers inside it: slower than [`capture::CAPTURE_SETTLED_M_S`] and
+//! turning slower than [`SETTLED_R_RAD_S`], whatever the table's trim. That is the stop a
+//! user waits for, and how `tests/ardupilot.py::fly_auto` times ArduPilot's AUTO (its last
+//! MISSION_ITEM_REACHED, then under 0.3 m/s). Until stop 44 the table's hover trim inside
+//! the radius counted as reached: on ArduPilot's SITL the vehicle was then still moving at
+//! up to 0.9 m/s (its response lags the library's by a few tenths of a second).
+//!
+//! The last few decimetres: a maneuver to hover that ends just outside the radius (the
+//! SITL's stop from 5 m/s varies by +-0.3 m from run to run; a one-run library's deviation
+//! is 0) left the table a hover-to-creep-to-hover pair, about 1 s for a few centimetres.
+//! Within [`NUDGE_GAP_M`] of the radius, in the table's hover trim, the core instead
+//! commands a slow velocity straight at the waypoint ([`nudge_speed_m_s`]), so that the
+//! vehicle enters the radius already settled; once begun, up to [`NUDGE_KEEP_M`] out.
+//! A nudge that makes no progress is the capture's to end ([`capture`]).
+
+use super::*;
+
+/// A waypoint that ends in hover is reached turning slower than this, rad/s (as
+/// [`Guidance::nearest_trim`] weighs them, 0.1 rad/s counts like 0.3 m/s).
+pub const SETTLED_R_RAD_S: f64 = 0.1;
+/// In the table's hover trim at most this far outside the radius, the core nudges the
+/// vehicle in, m.
+pub const NUDGE_GAP_M: f64 = 0.5;
+/// Once nudging, it goes on up to this far out, m: ArduPilot's velocity loop lags, so a
+/// vehicle still drifting away when the nudge starts first goes on out by a few
+/// centimetres (on the SITL from 0.27 to 0.31 m, where a single bound gave the waypoint
+/// back to the table's creep, 2 s more).
+pub const NUDGE_KEEP_M: f64 = 1.0;
+/// The nudge's speed at the radius, m/s: under the settled speed, so that the vehicle is
+/// reached as it enters.
+pub const NUDGE_MIN_M_S: f64 = 0.2;
+/// The nudge's gain on the gap, 1/s, and its largest speed, m/s.
+pub const NUDGE_KP_1_S: f64 = 0.8;
+pub const NUDGE_MAX_M_S: f64 = 0.5;
+
+/// Whether the vehicle hovers: slower than [`capture::CAPTURE_SETTLED_M_S`] over the
+/// ground and turning slower than [`SETTLED_R_RAD_S`].
+pub fn settled(est: &Estimate) -> bool {
+    est.u_m_s.hypot(est.v_m_s) <= capture::CAPTURE_SETTLED_M_S
+        && est.r_rad_s.abs() <= SETTLED_R_RAD_S
+}
+
+/// The nudge's speed `gap_m` outside the radius, m/s: [`NUDGE_MIN_M_S`] at the radius,
+/// rising by [`NUDGE_KP_1_S`] per metre of gap, at most [`NUDGE_MAX_M_S`]. From a gap g the
+/// radius is entered after about ln(1 + kp g / v_min) / kp: 0.1 s from 2 cm, 1.0 s from
+/// 0.3 m, 1.4 s from 0.5 m, plus the vehicle's lag.
+pub fn nudge_speed_m_s(gap_m: f64) -> f64 {
+    (NUDGE_MIN_M_S + NUDGE_KP_1_S * gap_m.max(0.0)).min(NUDGE_MAX_M_S)
+}
+
+impl<'a> Guidance<'a> {
+    /// The end of a leg that ends in hover, in the table's trim `q` at distance `d` (no
+    /// hold running): reached once the vehicle hovers inside the radius, also under a
+    /// maneuver; coasting in hover trim inside it but still moving, hover on; coasting in
+    /// hover trim just outside, the nudge. None: the table (or the running maneuver) goes on.
+    pub(super) fn hover_end(
+        &mut self,
+        est: &Estimate,
+        (q, d): (usize, f64),
+        start: &LegStart<'a>,
+    ) -> Option<Output> {
+        let hover = self.lib.hover;
+        let leg = self.legs[self.leg];
+        if self.passes() || matches!(self.phase, Phase::Holding { .. }) {
+            return None;
+        }
+        let inside = d <= leg.radius_m;
+        if inside && settled(est) {
+            self.phase = Phase::Coast;
+            self.trim = Some(hover);
+            if self.reached_this_step {
+                // Reached on the next step: hover until then.
+                return Some(self.coast_output(hover, hover, d, 0.0));
+            }
+            return Some(self.reach(est, d, start.t_s, start.prediction(None)));
+        }
+        if !matches!(self.phase, Phase::Coast) || q != hover {
+            return None;
+        }
+        if inside {
+            return Some(self.coast_output(hover, hover, d, 0.0));
+        }
+        let gap = d - leg.radius_m;
+        let bound = if self.nudging {
+            NUDGE_KEEP_M
+        } else {
+            NUDGE_GAP_M
+        };
+        self.nudging = gap <= bound;
+        self.nudging.then(|| self.nudge_output(est, d, gap))
+    }
+
+    /// The nudge: a velocity straight at the waypoint, [`nudge_speed_m_s`] for the gap.
+    fn nudge_output(&self, est: &Estimate, d: f64, gap_m: f64) -> Output {
+        let leg = self.legs[self.leg];
+        let speed = nudge_speed_m_s(gap_m) / d.max(1e-6);
+        let (vn, ve) = (
+            speed * (leg.north_m - est.north_m),
+            speed * (leg.east_m - est.east_m),
+        );
+        let (u, v) = automaton::frame::heading_frame_from_ned(est.heading_rad, vn, ve);
+        Output {
+            setpoint: Setpoint {
+                u_m_s: u,
+                v_m_s: v,
+                alt_m: leg.alt_m,
+                r_rad_s: 0.0,
+            },
+            activity: Activity::Nudge,
+            leg: self.leg,
+            distance_m: d,
+            time_to_go_s: gap_m / nudge_speed_m_s(gap_m),
+            reached: None,
+            position_target: None,
+            course_step_rad: 0.0,
+        }
+    }
+
+    /// The leg is reached: record it, then hold or go on to the next leg.
+    pub(super) fn reach(
+        &mut self,
+        est: &Estimate,
+        d: f64,
+        t0: f64,
+        predicted: (f64, f64),
+    ) -> Output {
+        let leg = self.legs[self.leg];
+        let captured = self.capture.fallen_back();
+        let pass_table = self.passes() && self.pass_table().is_some();
+        self.captures += captured as usize;
+        self.capture = capture::CaptureWatch::default();
+        let result = LegResult {
+            index: self.leg,
+            flown_time_s: est.t_s - t0,
+            predicted_time_s: predicted.0,
+            time_to_go_at_start_s: predicted.1,
+            error_m: d,
+            captured,
+            pass_table,
+            aim_peak_m_s: std::mem::take(&mut self.aim_peak_m_s),
+        };
+        let heading = self.hold_headings.get(self.leg).copied().flatten();
+        if leg.hold_s > 0.0 || heading.is_some() {
+            self.hold_heading = heading.map(|g| {
+                let target = if g.relative {
+                    est.heading_rad + g.angle_rad
+                } else {
+                    g.angle_rad
+                };
+                let fastest = self.lib.trims.iter().map(|t| t.r.abs()).fold(0.0, f64::max);
+                let rate = g.rate_rad_s.unwrap_or(HOLD_TURN_RATE_MAX.min(fastest));
+                (target, if rate > 0.0 { rate } else { HOLD_TURN_RATE_MAX })
+            });
+            self.phase = Phase::Holding {
+                until_s: est.t_s + leg.hold_s,
+            };
+        } else {
+            self.start_leg(self.leg + 1);
+        }
+        self.reached_this_step = true;
+        let mut out = self.step_inner(est);
+        out.reached = Some(result);
+        out
+    }
+
+    /// Under the capture fallback: the position set-point at the waypoint, reached inside
+    /// its radius, once settled ([`capture::CAPTURE_SETTLED_M_S`]) unless it is passed
+    /// through; the table's trim is hover from then on.
+    pub(super) fn capture_step(
+        &mut self,
+        est: &Estimate,
+        d: f64,
+        t0: f64,
+        predicted: (f64, f64),
+    ) -> Output {
+        let leg = self.legs[self.leg];
+        self.phase = Phase::Coast;
+        self.trim = Some(self.lib.hover);
+        if d <= leg.radius_m && (self.passes() || settled(est)) && !self.reached_this_step {
+            return self.reach(est, d, t0, predicted);
+        }
+        let (u, v) = capture::stand_in_velocity(
+            leg.north_m - est.north_m,
+            leg.east_m - est.east_m,
+            est.heading_rad,
+        );
+        Output {
+            setpoint: Setpoint {
+                u_m_s: u,
+                v_m_s: v,
+                alt_m: leg.alt_m,
+                r_rad_s: 0.0,
+            },
+            activity: Activity::Capture,
+            leg: self.leg,
+            distance_m: d,
+            time_to_go_s: f64::NAN,
+            reached: None,
+            course_step_rad: 0.0,
+            position_target: Some(PositionTarget {
+                north_m: leg.north_m,
+                east_m: leg.east_m,
+                alt_m: leg.alt_m,
+                heading_rad: est.heading_rad,
+            }),
+        }
+    }
+}

@@ -1,0 +1,137 @@
+//! Tests of the end of a leg that ends in hover ([`super::reach`]).
+
+use super::*;
+use std::f64::consts::FRAC_PI_2;
+
+fn lib() -> Library {
+    Library::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../cost-tables/library/xcell.toml"
+    ))
+    .unwrap()
+}
+
+fn robust(lib: &Library) -> Policy {
+    let grid = cost_tables::defaults::default_grid(lib, 0.5);
+    let settings = automaton::SolverSettings::default();
+    let spec = automaton::PolicySpec::robust();
+    let t = cost_tables::cache::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
+    Policy::new(t, lib, 0.05).unwrap()
+}
+
+/// The last waypoint of a mission, `north_m`, `east_m` from home, radius 1 m.
+fn last(north_m: f64, east_m: f64) -> Vec<Leg> {
+    vec![Leg {
+        north_m,
+        east_m,
+        alt_m: 10.0,
+        radius_m: 1.0,
+        hold_s: 0.0,
+        pass_through: true,
+    }]
+}
+
+fn moving(t_s: f64, u_m_s: f64, heading_rad: f64) -> Estimate {
+    Estimate {
+        t_s,
+        north_m: 0.0,
+        east_m: 0.0,
+        alt_m: 10.0,
+        heading_rad,
+        u_m_s,
+        v_m_s: 0.0,
+        r_rad_s: 0.0,
+    }
+}
+
+/// Inside the radius with the table in hover, a vehicle still drifting at 0.35 m/s has not
+/// reached the waypoint: it is commanded to hover until it is under 0.3 m/s (as AUTO is
+/// timed), and reached then.
+#[test]
+fn the_last_waypoint_is_reached_once_the_vehicle_hovers_inside_its_radius() {
+    let lib = lib();
+    let policy = robust(&lib);
+    let mut g = Guidance::new(&policy, &lib, last(0.5, 0.0), 0.05);
+    for k in 0..5 {
+        let out = g.step(&moving(0.05 * k as f64, 0.35, 0.0));
+        assert_eq!(out.reached, None, "step {k}: {out:?}");
+        assert_eq!(
+            (out.setpoint.u_m_s, out.setpoint.v_m_s),
+            (0.0, 0.0),
+            "{out:?}"
+        );
+    }
+    let out = g.step(&moving(0.25, 0.25, 0.0));
+    assert_eq!(out.reached.map(|r| r.index), Some(0), "{out:?}");
+    assert_eq!(out.activity, Activity::Done);
+}
+
+/// Turning in place inside the radius is not hovering either.
+#[test]
+fn turning_in_place_inside_the_radius_is_not_reached() {
+    let est = Estimate {
+        r_rad_s: 0.3,
+        ..moving(0.0, 0.0, 0.0)
+    };
+    assert!(!settled(&est));
+    assert!(settled(&Estimate {
+        r_rad_s: 0.05,
+        ..est
+    }));
+}
+
+/// A maneuver to hover need not finish: the waypoint is reached as soon as the vehicle
+/// hovers inside the radius, the maneuver's end trim (hover) held from then on.
+#[test]
+fn a_vehicle_hovering_inside_the_radius_under_a_maneuver_is_reached() {
+    let lib = lib();
+    let policy = robust(&lib);
+    // 0.9 m out at 3 m/s: the table starts a maneuver (it cannot stop at once).
+    let mut g = Guidance::new(&policy, &lib, last(0.9, 0.0), 0.05);
+    let out = g.step(&moving(0.0, 3.0, 0.0));
+    let Activity::Maneuver { until_s, .. } = out.activity else {
+        panic!("expected a maneuver, got {out:?}");
+    };
+    assert!(until_s > 0.2, "{out:?}");
+    let out = g.step(&moving(0.1, 0.2, 0.0));
+    assert_eq!(out.reached.map(|r| r.index), Some(0), "{out:?}");
+}
+
+/// In hover 0.2 m outside the radius, the vehicle is nudged straight at the waypoint at
+/// `nudge_speed_m_s(0.2)`, in the heading frame: sideways when the waypoint is abeam,
+/// forward when it is ahead. Farther out (0.7 m), the table decides as before.
+#[test]
+fn just_outside_the_radius_in_hover_the_vehicle_is_nudged_straight_in() {
+    let lib = lib();
+    let policy = robust(&lib);
+    let speed = nudge_speed_m_s(0.2);
+    assert!((speed - 0.36).abs() < 1e-9, "{speed}");
+    for (heading_rad, (u, v)) in [(0.0, (0.0, speed)), (FRAC_PI_2, (speed, 0.0))] {
+        let mut g = Guidance::new(&policy, &lib, last(0.0, 1.2), 0.05);
+        let out = g.step(&moving(0.0, 0.0, heading_rad));
+        assert_eq!(out.activity, Activity::Nudge, "{out:?}");
+        assert!((out.setpoint.u_m_s - u).abs() < 1e-9, "{out:?}");
+        assert!((out.setpoint.v_m_s - v).abs() < 1e-9, "{out:?}");
+    }
+    let mut g = Guidance::new(&policy, &lib, last(0.0, 1.7), 0.05);
+    let out = g.step(&moving(0.0, 0.0, 0.0));
+    assert_ne!(out.activity, Activity::Nudge, "{out:?}");
+}
+
+/// A nudge begun 0.4 m out goes on while the lagging vehicle drifts out to 0.7 m first (on
+/// ArduPilot's SITL it went on out by a few centimetres before turning in).
+#[test]
+fn a_nudge_goes_on_while_the_vehicle_drifts_out_a_little_first() {
+    let lib = lib();
+    let policy = robust(&lib);
+    let mut g = Guidance::new(&policy, &lib, last(0.0, 1.4), 0.05);
+    assert_eq!(g.step(&moving(0.0, 0.0, 0.0)).activity, Activity::Nudge);
+    let drifted = Estimate {
+        east_m: -0.3,
+        v_m_s: -0.1,
+        ..moving(0.05, 0.0, 0.0)
+    };
+    let out = g.step(&drifted);
+    assert_eq!(out.activity, Activity::Nudge, "{out:?}");
+    assert!(out.setpoint.v_m_s > 0.4, "{out:?}");
+}
