@@ -3,7 +3,8 @@
 use super::course_step_tests::{course_lib, course_policy};
 use super::*;
 
-fn leg(north_m: f64, east_m: f64) -> Leg {
+/// A pass-through leg to (north, east), radius 1 m (the last of a mission ends in hover).
+pub(super) fn leg(north_m: f64, east_m: f64) -> Leg {
     Leg {
         north_m,
         east_m,

@@ -100,18 +100,30 @@ impl<'a> Guidance<'a> {
             speed * (leg.north_m - est.north_m),
             speed * (leg.east_m - est.east_m),
         );
-        let (u, v) = automaton::frame::heading_frame_from_ned(est.heading_rad, vn, ve);
+        let uv = automaton::frame::heading_frame_from_ned(est.heading_rad, vn, ve);
+        let time_to_go_s = gap_m / nudge_speed_m_s(gap_m);
+        self.velocity_output(uv, Activity::Nudge, d, time_to_go_s)
+    }
+
+    /// A velocity set-point (forward, right, m/s) at the active leg's altitude, no turn.
+    fn velocity_output(
+        &self,
+        (u, v): (f64, f64),
+        activity: Activity,
+        d: f64,
+        ttg_s: f64,
+    ) -> Output {
         Output {
             setpoint: Setpoint {
                 u_m_s: u,
                 v_m_s: v,
-                alt_m: leg.alt_m,
+                alt_m: self.legs[self.leg].alt_m,
                 r_rad_s: 0.0,
             },
-            activity: Activity::Nudge,
+            activity,
             leg: self.leg,
             distance_m: d,
-            time_to_go_s: gap_m / nudge_speed_m_s(gap_m),
+            time_to_go_s: ttg_s,
             reached: None,
             position_target: None,
             course_step_rad: 0.0,
@@ -181,30 +193,19 @@ impl<'a> Guidance<'a> {
         if d <= leg.radius_m && (self.passes() || settled(est)) && !self.reached_this_step {
             return self.reach(est, d, t0, predicted);
         }
-        let (u, v) = capture::stand_in_velocity(
+        let uv = capture::stand_in_velocity(
             leg.north_m - est.north_m,
             leg.east_m - est.east_m,
             est.heading_rad,
         );
         Output {
-            setpoint: Setpoint {
-                u_m_s: u,
-                v_m_s: v,
-                alt_m: leg.alt_m,
-                r_rad_s: 0.0,
-            },
-            activity: Activity::Capture,
-            leg: self.leg,
-            distance_m: d,
-            time_to_go_s: f64::NAN,
-            reached: None,
-            course_step_rad: 0.0,
             position_target: Some(PositionTarget {
                 north_m: leg.north_m,
                 east_m: leg.east_m,
                 alt_m: leg.alt_m,
                 heading_rad: est.heading_rad,
             }),
+            ..self.velocity_output(uv, Activity::Capture, d, f64::NAN)
         }
     }
 }

@@ -1,46 +1,21 @@
 //! Tests of the end of a leg that ends in hover ([`super::reach`]).
 
+use super::aim_tests::leg;
+use super::tests::{at, lib, robust};
 use super::*;
 use std::f64::consts::FRAC_PI_2;
 
-fn lib() -> Library {
-    Library::load(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../cost-tables/library/xcell.toml"
-    ))
-    .unwrap()
-}
-
-fn robust(lib: &Library) -> Policy {
-    let grid = cost_tables::defaults::default_grid(lib, 0.5);
-    let settings = automaton::SolverSettings::default();
-    let spec = automaton::PolicySpec::robust();
-    let t = cost_tables::cache::load_or_solve(lib, grid, spec, settings, || {}).unwrap();
-    Policy::new(t, lib, 0.05).unwrap()
-}
-
 /// The last waypoint of a mission, `north_m`, `east_m` from home, radius 1 m.
 fn last(north_m: f64, east_m: f64) -> Vec<Leg> {
-    vec![Leg {
-        north_m,
-        east_m,
-        alt_m: 10.0,
-        radius_m: 1.0,
-        hold_s: 0.0,
-        pass_through: true,
-    }]
+    vec![leg(north_m, east_m)]
 }
 
+/// At home at `t_s`, flying forward at `u_m_s` on `heading_rad`.
 fn moving(t_s: f64, u_m_s: f64, heading_rad: f64) -> Estimate {
     Estimate {
-        t_s,
-        north_m: 0.0,
-        east_m: 0.0,
-        alt_m: 10.0,
         heading_rad,
         u_m_s,
-        v_m_s: 0.0,
-        r_rad_s: 0.0,
+        ..at(t_s, 0.0, 0.0)
     }
 }
 

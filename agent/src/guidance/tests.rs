@@ -2,7 +2,7 @@
 
 use super::*;
 
-fn lib() -> Library {
+pub(super) fn lib() -> Library {
     Library::load(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../cost-tables/library/xcell.toml"
@@ -17,7 +17,7 @@ fn policy(lib: &Library, spec: automaton::PolicySpec) -> Policy {
     Policy::new(t, lib, 0.05).unwrap()
 }
 
-fn robust(lib: &Library) -> Policy {
+pub(super) fn robust(lib: &Library) -> Policy {
     policy(lib, automaton::PolicySpec::robust())
 }
 
@@ -25,7 +25,7 @@ fn nominal(lib: &Library) -> Policy {
     policy(lib, automaton::PolicySpec::nominal())
 }
 
-fn at(t_s: f64, north_m: f64, east_m: f64) -> Estimate {
+pub(super) fn at(t_s: f64, north_m: f64, east_m: f64) -> Estimate {
     Estimate {
         t_s,
         north_m,
