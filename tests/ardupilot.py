@@ -12,6 +12,7 @@ follows it:
 - arming is refused for the first ~20 s of vehicle time ("Arm: Gyros inconsistent"):
   `arm()` retries as a ground station does.
 """
+import contextlib
 import os
 import pathlib
 import shutil
@@ -199,6 +200,20 @@ def ned_from_geo(home_lat, home_lon, lat, lon):
             math.radians(lon - home_lon) * r * math.cos(math.radians(home_lat)))
 
 
+@contextlib.contextmanager
+def positions_at_20_hz(v):
+    """LOCAL_POSITION_NED at 20 Hz on `v`'s link meanwhile (MAV_CMD_SET_MESSAGE_INTERVAL), as
+    the agent's own estimate comes; then the stream rates again (interval 0: ArduPilot's
+    default rate). AUTO timed from the link's 4 Hz came 0.25 s apart, up to 0.25 s late,
+    its closest approaches 1.25 m apart at 5 m/s."""
+    local = M.MAVLINK_MSG_ID_LOCAL_POSITION_NED
+    assert v.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, local, 50_000) == M.MAV_RESULT_ACCEPTED
+    try:
+        yield
+    finally:
+        v.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, local, 0)
+
+
 def fly_auto(v, path, sim_timeout=300.0):
     """ArduPilot's AUTO flies the mission file `path` from a hover (call `takeoff` first),
     as a user would with MAVProxy (`wp load`, `mode auto`). Returns the mission time in
@@ -218,26 +233,21 @@ def fly_auto(v, path, sim_timeout=300.0):
     wps = [(i, (n + home.x, e + home.y)) for i, (n, e) in wps]  # local frame (EKF origin)
     closest = {i: math.inf for i, _ in wps}
     last = wps[-1][0]
-    # The position at 20 Hz while AUTO flies, as the agent's own estimate comes: at the
-    # link's 4 Hz the mission time came 0.25 s apart, up to 0.25 s late, and the closest
-    # approaches 1.25 m apart at 5 m/s.
-    local = M.MAVLINK_MSG_ID_LOCAL_POSITION_NED
-    assert v.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, local, 50_000) == M.MAV_RESULT_ACCEPTED
-    assert v.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
-    t0 = v.now_ms()
-    reached_last_at = None
-    deadline = time.time() + v.wall_timeout(sim_timeout)
-    while time.time() < deadline:
-        msg = v.m.recv_match(type=["LOCAL_POSITION_NED", "MISSION_ITEM_REACHED"], blocking=True, timeout=0.5)
-        if msg is None:
-            continue
-        if msg.get_type() == "MISSION_ITEM_REACHED":
-            if msg.seq == last:
-                reached_last_at = True
-            continue
-        for i, (n, e) in wps:
-            closest[i] = min(closest[i], math.hypot(msg.x - n, msg.y - e))
-        if reached_last_at and math.hypot(msg.vx, msg.vy) <= 0.3:
-            v.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, local, 0)  # 0: back to the stream rates
-            return (msg.time_boot_ms - t0) / 1000.0, [closest[i] for i, _ in wps]
+    with positions_at_20_hz(v):
+        assert v.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
+        t0 = v.now_ms()
+        reached_last_at = None
+        deadline = time.time() + v.wall_timeout(sim_timeout)
+        while time.time() < deadline:
+            msg = v.m.recv_match(type=["LOCAL_POSITION_NED", "MISSION_ITEM_REACHED"], blocking=True, timeout=0.5)
+            if msg is None:
+                continue
+            if msg.get_type() == "MISSION_ITEM_REACHED":
+                if msg.seq == last:
+                    reached_last_at = True
+                continue
+            for i, (n, e) in wps:
+                closest[i] = min(closest[i], math.hypot(msg.x - n, msg.y - e))
+            if reached_last_at and math.hypot(msg.vx, msg.vy) <= 0.3:
+                return (msg.time_boot_ms - t0) / 1000.0, [closest[i] for i, _ in wps]
     raise AssertionError(f"AUTO did not finish within {sim_timeout} s of vehicle time")

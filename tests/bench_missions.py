@@ -83,20 +83,19 @@ def fly_auto(v, items, sim_timeout=600.0):
     else:
         n, e = ardupilot.ned_from_geo(home.latitude / 1e7, home.longitude / 1e7, it["x"] / 1e7, it["y"] / 1e7)
         end = (n + home.x, e + home.y)
-    local = M.MAVLINK_MSG_ID_LOCAL_POSITION_NED  # at 20 Hz while AUTO flies (see ardupilot.fly_auto)
-    assert v.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, local, 50_000) == M.MAV_RESULT_ACCEPTED
-    assert v.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
-    t0, current = v.now_ms(), 0
-    deadline = time.time() + v.wall_timeout(sim_timeout)
-    while time.time() < deadline:
-        msg = v.m.recv_match(type=["LOCAL_POSITION_NED", "MISSION_CURRENT"], blocking=True, timeout=0.5)
-        if msg is None:
-            continue
-        if msg.get_type() == "MISSION_CURRENT":
-            current = msg.seq
-        elif current == last and math.hypot(msg.x - end[0], msg.y - end[1]) <= 1.0 and math.hypot(msg.vx, msg.vy) <= 0.3:
-            v.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, local, 0)  # 0: back to the stream rates
-            return (msg.time_boot_ms - t0) / 1000.0
+    with ardupilot.positions_at_20_hz(v):
+        assert v.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
+        t0, current = v.now_ms(), 0
+        deadline = time.time() + v.wall_timeout(sim_timeout)
+        while time.time() < deadline:
+            msg = v.m.recv_match(type=["LOCAL_POSITION_NED", "MISSION_CURRENT"], blocking=True, timeout=0.5)
+            if msg is None:
+                continue
+            if msg.get_type() == "MISSION_CURRENT":
+                current = msg.seq
+            elif (current == last and math.hypot(msg.x - end[0], msg.y - end[1]) <= 1.0
+                  and math.hypot(msg.vx, msg.vy) <= 0.3):
+                return (msg.time_boot_ms - t0) / 1000.0
     raise AssertionError(f"AUTO did not finish within {sim_timeout} s of vehicle time (current item {current})")
 
 

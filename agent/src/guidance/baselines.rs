@@ -17,8 +17,8 @@ impl<'a> Guidance<'a> {
     /// The conventional baseline the paper's method is compared with: turn toward the goal
     /// (on the spot while it is more than [`PURSUIT_ALIGN_RAD`] off the nose), fly at it at the
     /// fastest forward trim speed, slow down so as to stop at it (deceleration
-    /// [`PURSUIT_DECEL_M_S2`]), hover. Reached inside the radius at 0.3 m/s or less
-    /// ([`capture::CAPTURE_SETTLED_M_S`], as the core and AUTO are timed).
+    /// [`PURSUIT_DECEL_M_S2`]), hover. Reached inside the radius once [`stopped`] (0.3 m/s
+    /// or less, as the core and AUTO are timed).
     pub fn pursuit(lib: &'a Library, legs: Vec<Leg>, dt_s: f64) -> Self {
         Self::with_policy(None, lib, legs, dt_s)
     }
@@ -69,11 +69,10 @@ impl<'a> Guidance<'a> {
             .leg_start
             .get_or_insert(LegStart::baseline(est.t_s, remaining_s));
         let (t0, predicted) = (start.t_s, start.time_to_go_s);
-        let speed = est.u_m_s.hypot(est.v_m_s);
         let reached = if self.passes() {
             done
         } else {
-            d <= leg.radius_m && speed <= capture::CAPTURE_SETTLED_M_S
+            d <= leg.radius_m && stopped(est)
         };
         if reached && !self.reached_this_step {
             return self.reach(est, d, t0, (predicted, predicted));
@@ -100,7 +99,6 @@ impl<'a> Guidance<'a> {
         let leg = self.legs[self.leg];
         let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
         let (d, b) = pose.relative_goal(leg.north_m, leg.east_m);
-        let speed = est.u_m_s.hypot(est.v_m_s);
         let v_max = self.lib.max_speed_m_s().min(3.0);
         let eta = d / v_max + b.abs() / PURSUIT_RATE_RAD_S;
         let start = *self
@@ -110,8 +108,7 @@ impl<'a> Guidance<'a> {
         if let Phase::Holding { until_s } = self.phase {
             return self.hold(est, d, until_s);
         }
-        let settled = speed <= capture::CAPTURE_SETTLED_M_S;
-        if d <= leg.radius_m && (settled || self.passes()) && !self.reached_this_step {
+        if d <= leg.radius_m && (stopped(est) || self.passes()) && !self.reached_this_step {
             return self.reach(est, d, t0, (predicted, predicted));
         }
         let r = (PURSUIT_YAW_GAIN * b).clamp(-PURSUIT_RATE_RAD_S, PURSUIT_RATE_RAD_S);

@@ -35,7 +35,7 @@ pub use hold::{heading_hold, HeadingGoal, HEADING_REACHED_RAD, HOLD_TURN_RATE_MA
 pub use output::{Activity, LegResult, Output, PositionTarget, Setpoint};
 pub use pass::{APPROACH_FREEZE_M, PASS_HORIZON_S, PASS_KEEP, PASS_SWITCH};
 use prediction::LegStart;
-pub use reach::{nudge_speed_m_s, settled, NUDGE_GAP_M, SETTLED_R_RAD_S};
+use reach::stopped;
 use round_trip::RoundTripGuard;
 
 /// A state estimate in vehicle time.

@@ -35,11 +35,15 @@ pub const NUDGE_MIN_M_S: f64 = 0.2;
 pub const NUDGE_KP_1_S: f64 = 0.8;
 pub const NUDGE_MAX_M_S: f64 = 0.5;
 
-/// Whether the vehicle hovers: slower than [`capture::CAPTURE_SETTLED_M_S`] over the
-/// ground and turning slower than [`SETTLED_R_RAD_S`].
-pub fn settled(est: &Estimate) -> bool {
+/// Whether the vehicle has stopped over the ground: [`capture::CAPTURE_SETTLED_M_S`] or
+/// slower (the baselines' stop, which turn on the spot at their waypoints).
+pub fn stopped(est: &Estimate) -> bool {
     est.u_m_s.hypot(est.v_m_s) <= capture::CAPTURE_SETTLED_M_S
-        && est.r_rad_s.abs() <= SETTLED_R_RAD_S
+}
+
+/// Whether the vehicle hovers: [`stopped`] and turning slower than [`SETTLED_R_RAD_S`].
+pub fn settled(est: &Estimate) -> bool {
+    stopped(est) && est.r_rad_s.abs() <= SETTLED_R_RAD_S
 }
 
 /// The nudge's speed `gap_m` outside the radius, m/s: [`NUDGE_MIN_M_S`] at the radius,
@@ -95,14 +99,14 @@ impl<'a> Guidance<'a> {
     /// The nudge: a velocity straight at the waypoint, [`nudge_speed_m_s`] for the gap.
     fn nudge_output(&self, est: &Estimate, d: f64, gap_m: f64) -> Output {
         let leg = self.legs[self.leg];
-        let speed = nudge_speed_m_s(gap_m) / d.max(1e-6);
+        let speed_m_s = nudge_speed_m_s(gap_m);
+        let per_m = speed_m_s / d.max(1e-6);
         let (vn, ve) = (
-            speed * (leg.north_m - est.north_m),
-            speed * (leg.east_m - est.east_m),
+            per_m * (leg.north_m - est.north_m),
+            per_m * (leg.east_m - est.east_m),
         );
         let uv = automaton::frame::heading_frame_from_ned(est.heading_rad, vn, ve);
-        let time_to_go_s = gap_m / nudge_speed_m_s(gap_m);
-        self.velocity_output(uv, Activity::Nudge, d, time_to_go_s)
+        self.velocity_output(uv, Activity::Nudge, d, gap_m / speed_m_s)
     }
 
     /// A velocity set-point (forward, right, m/s) at the active leg's altitude, no turn.

@@ -1,6 +1,7 @@
 //! Tests of the end of a leg that ends in hover ([`super::reach`]).
 
 use super::aim_tests::leg;
+use super::reach::{nudge_speed_m_s, settled};
 use super::tests::{at, lib, robust};
 use super::*;
 use std::f64::consts::FRAC_PI_2;
