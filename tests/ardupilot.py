@@ -214,11 +214,13 @@ def positions_at_20_hz(v):
         v.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, local, 0)
 
 
-def fly_auto(v, path, sim_timeout=300.0):
+def fly_auto(v, path, sim_timeout=300.0, track=None):
     """ArduPilot's AUTO flies the mission file `path` from a hover (call `takeoff` first),
     as a user would with MAVProxy (`wp load`, `mode auto`). Returns the mission time in
     vehicle seconds (AUTO engaged to the last waypoint reached with the vehicle in hover,
-    0.3 m/s or less, as the agent's own stop is timed) and, per waypoint, its closest approach, m."""
+    0.3 m/s or less, as the agent's own stop is timed) and, per waypoint, its closest approach, m.
+    With a list `track`, appends each position sample to it: (t_s from AUTO engaged, north_m,
+    east_m, vn_m_s, ve_m_s, the last MISSION_ITEM_REACHED seq or 0)."""
     import math
     items = wpl_items(path)
     assert v.upload(items) == M.MAV_MISSION_ACCEPTED, "AUTO mission upload refused"
@@ -237,17 +239,21 @@ def fly_auto(v, path, sim_timeout=300.0):
         assert v.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
         t0 = v.now_ms()
         reached_last_at = None
+        reached_seq = 0
         deadline = time.time() + v.wall_timeout(sim_timeout)
         while time.time() < deadline:
             msg = v.m.recv_match(type=["LOCAL_POSITION_NED", "MISSION_ITEM_REACHED"], blocking=True, timeout=0.5)
             if msg is None:
                 continue
             if msg.get_type() == "MISSION_ITEM_REACHED":
+                reached_seq = msg.seq
                 if msg.seq == last:
                     reached_last_at = True
                 continue
             for i, (n, e) in wps:
                 closest[i] = min(closest[i], math.hypot(msg.x - n, msg.y - e))
+            if track is not None:
+                track.append(((msg.time_boot_ms - t0) / 1000.0, msg.x, msg.y, msg.vx, msg.vy, reached_seq))
             if reached_last_at and math.hypot(msg.vx, msg.vy) <= 0.3:
                 return (msg.time_boot_ms - t0) / 1000.0, [closest[i] for i, _ in wps]
     raise AssertionError(f"AUTO did not finish within {sim_timeout} s of vehicle time")

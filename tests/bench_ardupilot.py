@@ -12,7 +12,8 @@ prints one row per mission: both mission times (vehicle seconds, from the first 
 the last waypoint reached in hover), the closest approach to each waypoint, the agent's
 captures and its per-leg abs(predicted - flown), and for random missions the paired mean
 difference with a bootstrap 95 % interval. Random missions: 3-6 waypoints, legs of 5-60 m,
-1 m radii, seeded (`--seed`), written as QGC WPL 110 files."""
+1 m radii, seeded (`--seed`), written as QGC WPL 110 files. Each mission's flights are kept in
+the work directory it names: the agent's `NAME.record/flight.csv`, AUTO's `NAME.auto.csv`."""
 import argparse
 import csv
 import json
@@ -89,6 +90,15 @@ def fly_agent(v, mission, args, record):
     return json.loads(proc.stdout), proc.stderr
 
 
+def write_auto_track(path, track):
+    """AUTO's flight as the agent's record has it (vehicle s from AUTO engaged, local NED m,
+    m/s), beside the agent's `NAME.record/flight.csv`."""
+    with path.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["t_s", "north_m", "east_m", "vn_m_s", "ve_m_s", "reached_seq"])
+        w.writerows(track)
+
+
 def leg_fit(waypoints):
     """Sum over legs of abs(predicted - flown) over the sum flown; a leg's prediction is the
     table's (`predicted_time_s`, made at the leg's first decision: for a pass-through leg
@@ -130,6 +140,7 @@ def main():
     args = ap.parse_args()
     os.environ.setdefault("MA_TABLE_CACHE", str(ROOT / "target" / "cost-tables"))
     work = pathlib.Path(tempfile.mkdtemp(prefix="bench-ardupilot-"))
+    print(f"flights recorded in {work}", flush=True)
     missions = [(name, ROOT / "missions" / f"{name}.waypoints") for name in args.missions]
     rng = random.Random(args.seed)
     for k in range(args.random):
@@ -147,7 +158,9 @@ def main():
         v = ardupilot.Sitl(params=params)
         try:
             v.takeoff(10.0)
-            auto_s, auto_miss = ardupilot.fly_auto(v, path)
+            track = []
+            auto_s, auto_miss = ardupilot.fly_auto(v, path, track=track)
+            write_auto_track(work / f"{name}.auto.csv", track)
             back_over_home(v)
             v.quiet()
             summary, err = fly_agent(v, path, args, work / f"{name}.record")

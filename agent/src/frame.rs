@@ -2,10 +2,12 @@
 //! estimate the guidance sees and the set-points it sends, in the frame the library was
 //! characterized in. `Body`: the estimate as measured, body velocity and yaw rate out.
 //! `Course`: heading, (u, v) and r about the course heading the agent integrates
-//! ([`CourseHeading`]), NED velocity with that heading as yaw target out.
+//! ([`CourseHeading`]), NED velocity with that heading as yaw target out; with the
+//! library's `command_shaping`, that velocity shaped here first ([`VelocityShaper`]).
 
 use crate::guidance::Estimate;
 use crate::link::Link;
+use crate::shaping::VelocityShaper;
 use anyhow::Result;
 use automaton::frame::{
     heading_frame_from_ned, ned_from_heading_frame, wrap_pi, CommandFrame, CourseHeading,
@@ -32,6 +34,9 @@ pub struct Commander {
     course: Option<CourseHeading>,
     last_t_s: f64,
     feedforward: bool,
+    shaper: Option<VelocityShaper>,
+    /// The last estimate's NED velocity, m/s: where shaping starts.
+    last_vel_ned: [f64; 2],
 }
 
 impl Commander {
@@ -41,12 +46,25 @@ impl Commander {
             course: None,
             last_t_s: 0.0,
             feedforward: false,
+            shaper: None,
+            last_vel_ned: [0.0; 2],
         }
     }
 
-    /// The commander a library is flown with: its frame, and its feed-forward.
+    /// The commander a library is flown with: its frame, its feed-forward, its shaping.
     pub fn of_library(meta: &automaton::library::Meta) -> Self {
-        Commander::new(meta.command_frame).with_feedforward(meta.accel_feedforward)
+        Commander::new(meta.command_frame)
+            .with_feedforward(meta.accel_feedforward)
+            .with_shaping(meta.command_shaping)
+    }
+
+    /// Course frame: the commanded velocity is shaped within these limits and sent with
+    /// its acceleration (`Meta::command_shaping`); no effect in the body frame.
+    pub fn with_shaping(mut self, shaping: Option<automaton::library::Shaping>) -> Self {
+        self.shaper = shaping
+            .filter(|_| self.frame == CommandFrame::Course)
+            .map(VelocityShaper::new);
+        self
     }
 
     /// Course frame: each set-point also carries the commanded velocity's acceleration
@@ -64,6 +82,8 @@ impl Commander {
     /// estimate's yaw.
     pub fn estimate(&mut self, e: Estimate) -> Estimate {
         self.last_t_s = e.t_s;
+        let (vn, ve) = ned_from_heading_frame(e.heading_rad, e.u_m_s, e.v_m_s);
+        self.last_vel_ned = [vn, ve];
         match self.frame {
             CommandFrame::Body => e,
             CommandFrame::Course => {
@@ -93,14 +113,29 @@ impl Commander {
                 };
                 let psi = c.at(self.last_t_s);
                 c.command(r);
-                link.velocity_course(psi, [u, v, vz], c.rate(), self.feedforward)
-                    .await
+                let Some(shaper) = self.shaper.as_mut() else {
+                    return link
+                        .velocity_course(psi, [u, v, vz], c.rate(), self.feedforward)
+                        .await;
+                };
+                if !psi.is_finite() {
+                    return link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+                }
+                let [u, v, vz, r] = link.bounded(u, v, vz, c.rate());
+                let (tn, te) = ned_from_heading_frame(psi, u, v);
+                let (an, ae) = crate::link::turn_acceleration_ned(psi, u, v, r);
+                let (vel, accel) =
+                    shaper.step(self.last_t_s, [tn, te], [an, ae], self.last_vel_ned);
+                link.velocity_ned(psi, [vel[0], vel[1], vz], r, accel).await
             }
         }
     }
 
     /// The course (course frame only) starts again at `psi_rad`, not turning.
     pub fn restart_course(&mut self, psi_rad: f64, t_s: f64) {
+        if let Some(s) = self.shaper.as_mut() {
+            s.reset();
+        }
         if self.frame == CommandFrame::Course {
             self.course = Some(CourseHeading::new(psi_rad, t_s));
             self.last_t_s = t_s;
@@ -118,6 +153,9 @@ impl Commander {
 
     /// A set-point other than a velocity (a position target) went out: the course holds.
     pub fn hold_course(&mut self) {
+        if let Some(s) = self.shaper.as_mut() {
+            s.reset();
+        }
         if let Some(c) = self.course.as_mut() {
             c.at(self.last_t_s);
             c.command(0.0);

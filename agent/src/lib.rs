@@ -14,6 +14,7 @@ pub mod link;
 pub mod pass_tables;
 pub mod ready;
 pub mod record;
+pub mod shaping;
 pub mod supervisor;
 pub mod telemetry;
 pub mod wpnav;

@@ -74,9 +74,45 @@ pub struct Meta {
     /// characterized so and must be flown so (absent: velocity only).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub accel_feedforward: bool,
+    /// Course frame only: the agent shapes every change of the commanded velocity itself,
+    /// jerk- and acceleration-limited, and sends the shaped velocity with its acceleration
+    /// (`[meta.command_shaping]`; absent: the autopilot shapes the steps). The library was
+    /// characterized so and must be flown so.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub command_shaping: Option<Shaping>,
     /// Any other keys (generator, seed, notes...) are kept and written back.
     #[serde(flatten)]
     pub extra: BTreeMap<String, toml::Value>,
+}
+
+/// The limits of the agent's own velocity shaping (`Meta::command_shaping`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Shaping {
+    /// Largest acceleration of the shaped velocity, m/s^2.
+    pub accel_m_s2: f64,
+    /// Largest rate of change of that acceleration, m/s^3.
+    pub jerk_m_s3: f64,
+}
+
+/// Upper bound on `Shaping::accel_m_s2`: 1 g, a 45 deg lean.
+pub const MAX_SHAPING_ACCEL_M_S2: f64 = 9.81;
+/// Upper bound on `Shaping::jerk_m_s3`.
+pub const MAX_SHAPING_JERK_M_S3: f64 = 50.0;
+
+impl Shaping {
+    /// Both limits finite, positive and at most their bounds; else the field and why.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        for (f, x, max) in [
+            ("accel_m_s2", self.accel_m_s2, MAX_SHAPING_ACCEL_M_S2),
+            ("jerk_m_s3", self.jerk_m_s3, MAX_SHAPING_JERK_M_S3),
+        ] {
+            if !(x.is_finite() && x > 0.0 && x <= max) {
+                return Err((f, format!("{x} must be above 0 and at most {max}")));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// One trim row (paper Table 1).
@@ -209,6 +245,23 @@ impl Library {
                 entry: "meta".into(),
                 reason: "accel_feedforward needs command_frame = \"course\"".into(),
             });
+        }
+        if let Some(shaping) = &meta.command_shaping {
+            if meta.command_frame != CommandFrame::Course {
+                return Err(LibraryError::Entry {
+                    file: f(),
+                    entry: "meta".into(),
+                    reason: "command_shaping needs command_frame = \"course\"".into(),
+                });
+            }
+            shaping
+                .check()
+                .map_err(|(field, reason)| LibraryError::Field {
+                    file: f(),
+                    entry: "meta.command_shaping".into(),
+                    field,
+                    reason,
+                })?;
         }
         let mut maneuver_pos = HashMap::new();
         let mut from_index = Vec::with_capacity(maneuvers.len());

@@ -227,3 +227,39 @@ fn acceleration_feed_forward_is_a_course_frame_library_s_and_survives_the_writer
     assert!(!plain.meta.accel_feedforward && !plain.to_toml().contains("accel_feedforward"));
     check(&ff("body"), &["meta", "accel_feedforward", "course"]);
 }
+
+#[test]
+fn command_shaping_is_a_course_frame_library_s_checked_and_survives_the_writer() {
+    let shaped = |frame: &str, accel: &str| {
+        GOOD.replacen(
+            "complete = true",
+            &format!(
+                "complete = true\ncommand_frame = \"{frame}\"\n\
+                 command_shaping = {{ accel_m_s2 = {accel}, jerk_m_s3 = 4.5 }}"
+            ),
+            1,
+        )
+    };
+    let lib = Library::parse(&shaped("course", "4.5"), Path::new("s.toml")).unwrap();
+    let want = automaton::library::Shaping {
+        accel_m_s2: 4.5,
+        jerk_m_s3: 4.5,
+    };
+    assert_eq!(lib.meta.command_shaping, Some(want));
+    let again = Library::parse(&lib.to_toml(), Path::new("again.toml")).unwrap();
+    assert_eq!(again.meta.command_shaping, Some(want));
+    let plain = Library::parse(GOOD, Path::new("t.toml")).unwrap();
+    assert!(plain.meta.command_shaping.is_none() && !plain.to_toml().contains("command_shaping"));
+    check(
+        &shaped("body", "4.5"),
+        &["meta", "command_shaping", "course"],
+    );
+    check(
+        &shaped("course", "0.0"),
+        &["meta.command_shaping", "`accel_m_s2`", "above 0"],
+    );
+    check(
+        &shaped("course", "nan"),
+        &["meta.command_shaping", "`accel_m_s2`"],
+    );
+}

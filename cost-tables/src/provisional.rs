@@ -154,6 +154,7 @@ pub fn provisional_library() -> Result<Library, LibraryError> {
     let meta = Meta {
         command_frame: Default::default(),
         accel_feedforward: false,
+        command_shaping: None,
         name: "xcell-provisional".into(),
         vehicle: "X-Cell 60 (provisional kinematic model, not characterized)".into(),
         complete: true,

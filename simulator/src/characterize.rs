@@ -411,6 +411,7 @@ pub fn characterize(
     let meta = Meta {
         command_frame: Default::default(),
         accel_feedforward: false,
+        command_shaping: None,
         name: catalog.name.clone(),
         vehicle: "X-Cell 60 (Gavrilets model, velocity control system, characterized by xcell-sim)"
             .into(),

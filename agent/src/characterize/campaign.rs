@@ -422,6 +422,7 @@ async fn library_meta(
         provisional: false,
         command_frame: frame,
         accel_feedforward: opts.accel_feedforward,
+        command_shaping: opts.shaping,
         extra,
     }
 }

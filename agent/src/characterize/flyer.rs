@@ -98,7 +98,11 @@ impl<'a> Flyer<'a> {
         bx: SafetyBox,
         alt_m: f64,
         stop: tokio::sync::watch::Receiver<bool>,
-        (frame, feedforward): (automaton::frame::CommandFrame, bool),
+        (frame, feedforward, shaping): (
+            automaton::frame::CommandFrame,
+            bool,
+            Option<automaton::library::Shaping>,
+        ),
     ) -> Self {
         Flyer {
             link,
@@ -110,7 +114,9 @@ impl<'a> Flyer<'a> {
             last_yaw: None,
             intervals: (0.0, 0),
             last_t: None,
-            commander: crate::frame::Commander::new(frame).with_feedforward(feedforward),
+            commander: crate::frame::Commander::new(frame)
+                .with_feedforward(feedforward)
+                .with_shaping(shaping),
             rules: LinkRules::default(),
             last_e: None,
             repositions: 0,

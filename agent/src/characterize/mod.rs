@@ -85,6 +85,9 @@ pub struct CharacterizeOptions {
     /// Course frame: the set-points carry the turn's acceleration as feed-forward
     /// (`Meta::accel_feedforward`, written into the library).
     pub accel_feedforward: bool,
+    /// Course frame: the agent's own velocity shaping (`Meta::command_shaping`, written
+    /// into the library).
+    pub shaping: Option<automaton::library::Shaping>,
 }
 
 impl CharacterizeOptions {
@@ -256,7 +259,7 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
 
     let (_sim, link, url) = take_off(&opts, &catalog).await?;
     let alt_m = opts.safety_box.altitude_m();
-    let ff = (frame, opts.accel_feedforward);
+    let ff = (frame, opts.accel_feedforward, opts.shaping);
     let mut fl = Flyer::new(&link, opts.safety_box, alt_m, shutdown_signal(), ff);
     let bar = progress_bar(total, runs_resumed);
     let t_first = estimate(&link).map_or(0.0, |e| e.t_s);

@@ -28,6 +28,12 @@ pub struct CharacterizeArgs {
     /// flies it so (ArduPilot GUIDED's velocity-acceleration input).
     #[arg(long)]
     pub accel_feedforward: bool,
+    /// Course frame: the agent shapes every change of the commanded velocity itself,
+    /// within ACCEL_M_S2 and JERK_M_S3, and sends it with its acceleration; the library
+    /// records it (`[meta.command_shaping]`) and `fly` flies it so. For ArduPilot: a jerk
+    /// under PSC_JERK_XY, an acceleration under the lean angle's (ANGLE_MAX).
+    #[arg(long, value_name = "ACCEL_M_S2,JERK_M_S3", value_parser = shaping_arg)]
+    pub shaping: Option<automaton::library::Shaping>,
     /// Only these trim ids (comma-separated) and the maneuvers between them.
     #[arg(long, value_delimiter = ',', value_name = "IDS")]
     pub only: Vec<u32>,
@@ -161,6 +167,7 @@ impl CharacterizeArgs {
             ready_timeout: super::ready_timeout(self.ready_timeout)?,
             signing: agent::link::SigningArg::from_options(self.signing_key, self.passphrase),
             accel_feedforward: self.accel_feedforward,
+            shaping: self.shaping,
         })
     }
 }
@@ -200,4 +207,21 @@ fn catalog_arg(s: &str) -> Result<String, String> {
             Catalog::NAMES.join(", ")
         ))
     }
+}
+
+/// `--shaping ACCEL_M_S2,JERK_M_S3`.
+fn shaping_arg(s: &str) -> Result<automaton::library::Shaping, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [a, j] = parts[..] else {
+        return Err(format!("`{s}`: want ACCEL_M_S2,JERK_M_S3 (e.g. 4.5,4.5)"));
+    };
+    let num = |x: &str| x.parse::<f64>().map_err(|e| format!("`{x}`: {e}"));
+    let shaping = automaton::library::Shaping {
+        accel_m_s2: num(a)?,
+        jerk_m_s3: num(j)?,
+    };
+    shaping
+        .check()
+        .map_err(|(field, reason)| format!("{field}: {reason}"))?;
+    Ok(shaping)
 }

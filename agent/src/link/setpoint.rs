@@ -100,10 +100,31 @@ impl Link {
         .await
     }
 
+    /// A velocity already in NED (north, east, down), m/s, with its acceleration (north,
+    /// east), m/s^2, and the course heading `course_rad` as the yaw target, `r` its rate:
+    /// the shaped set-point of a `command_shaping` library (`crate::shaping`), whose
+    /// target went through [`Link::bounded`] first.
+    pub async fn velocity_ned(
+        &self,
+        course_rad: f64,
+        v_ned: [f64; 3],
+        r: f64,
+        [an, ae]: [f64; 2],
+    ) -> Result<()> {
+        let yaw = automaton::frame::wrap_pi(course_rad);
+        self.send_velocity(
+            MavFrame::MAV_FRAME_LOCAL_NED,
+            v_ned,
+            (Some(yaw), r),
+            Some((an, ae)),
+        )
+        .await
+    }
+
     /// The velocity set-point through the envelope ([`SetpointLimits::bound`]).
     ///
     /// [`SetpointLimits::bound`]: crate::telemetry::SetpointLimits::bound
-    fn bounded(&self, vx: f64, vy: f64, vz: f64, yaw_rate: f64) -> [f64; 4] {
+    pub(crate) fn bounded(&self, vx: f64, vy: f64, vz: f64, yaw_rate: f64) -> [f64; 4] {
         let (b, replaced) = self.limits.bound(vx, vy, vz, yaw_rate);
         if replaced {
             tracing::warn!("a non-finite set-point was replaced by a hover");
