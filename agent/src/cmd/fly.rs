@@ -116,6 +116,11 @@ pub struct FlyArgs {
     /// +0.89] over 24 missions, and slowed the legs after some pushed entries.
     #[arg(long)]
     pub aim: bool,
+    /// Decide from the position the velocity error is taking the vehicle to: moved by the
+    /// measured velocity less the trim's, times S (at most 1.5 m; `guidance::lead`). 0:
+    /// from the position.
+    #[arg(long, value_name = "S", default_value_t = 0.0)]
+    pub lead: f64,
     /// Fly a mission that has items the agent does not fly (the error lists them by
     /// line; DO_CHANGE_SPEED among them), leaving them out with a warning each.
     #[arg(long)]
@@ -177,6 +182,7 @@ impl FlyArgs {
                 .map_err(|_| anyhow::anyhow!("--pass-wait must be a number of seconds >= 0"))?,
             skip_unsupported: self.skip_unsupported,
             aim: self.aim,
+            lead_s: self.lead,
             max_laps: self.max_laps,
             max_speed_m_s: self.max_speed,
             signing: agent::link::SigningArg::from_options(self.signing_key, self.passphrase),

@@ -78,6 +78,7 @@ pub(super) async fn run(
         max_speed_m_s: opts.max_speed_m_s,
         dt_s: flight.period.as_secs_f64(),
         aim: opts.aim,
+        lead_s: opts.lead_s,
     };
     let active_cap = flight.speed_caps.get(skip).copied().flatten();
     let (guidance, core_lib) = cores.core(active_cap, pass);

@@ -38,6 +38,8 @@ pub(super) struct Cores<'a, 'b> {
     pub dt_s: f64,
     /// Aim into pass-through waypoints' circles (`guidance::aim`).
     pub aim: bool,
+    /// The decisions' lead, s (`guidance::lead`).
+    pub lead_s: f64,
 }
 
 impl<'a> Cores<'a, '_> {
@@ -74,7 +76,8 @@ impl<'a> Cores<'a, '_> {
         };
         (
             g.with_hold_headings(self.headings[self.skip..].to_vec())
-                .with_aim(self.aim),
+                .with_aim(self.aim)
+                .with_lead(self.lead_s),
             lib,
         )
     }

@@ -94,6 +94,8 @@ pub struct FlyOptions {
     /// Aim the last seconds of straight approaches into pass-through waypoints' circles
     /// from the measured track (`guidance::aim`).
     pub aim: bool,
+    /// Decisions led by the velocity error over this long, s (`guidance::lead`).
+    pub lead_s: f64,
     /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
     /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
     pub max_speed_m_s: Option<f64>,

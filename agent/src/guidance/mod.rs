@@ -24,6 +24,7 @@ pub mod aim;
 mod baselines;
 pub mod capture;
 mod hold;
+pub mod lead;
 mod output;
 mod pass;
 mod prediction;
@@ -115,6 +116,8 @@ pub struct Guidance<'a> {
     aim_peak_m_s: f64,
     /// Nudging into the active leg's radius ([`reach`]).
     nudging: bool,
+    /// Decisions from the position led by the velocity error over this long, s ([`lead`]).
+    lead_s: f64,
 }
 
 /// Longest gap between two estimates over which the path is taken as straight, s (20 Hz
@@ -158,6 +161,7 @@ impl<'a> Guidance<'a> {
             aim: false,
             aim_peak_m_s: 0.0,
             nudging: false,
+            lead_s: 0.0,
         }
     }
 
@@ -315,7 +319,8 @@ impl<'a> Guidance<'a> {
     ) -> Output {
         let hover = self.lib.hover;
         let leg = self.legs[self.leg];
-        let pose = Pose::new(est.north_m, est.east_m, est.heading_rad);
+        let (north_m, east_m) = self.decision_position(est, q);
+        let pose = Pose::new(north_m, east_m, est.heading_rad);
         let (_, b) = pose.relative_goal(leg.north_m, leg.east_m);
         let grid = &policy.table.header.grid;
         let pose_now = [est.north_m, est.east_m, est.heading_rad];
