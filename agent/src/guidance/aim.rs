@@ -120,10 +120,17 @@ impl<'a> Guidance<'a> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    fn flying(north_m: f64, east_m: f64, heading_rad: f64, u: f64, v: f64) -> Estimate {
+    /// An estimate at (north, east) with heading and (u, v), not turning (also `lead`'s).
+    pub(in crate::guidance) fn flying(
+        north_m: f64,
+        east_m: f64,
+        heading_rad: f64,
+        u: f64,
+        v: f64,
+    ) -> Estimate {
         Estimate {
             t_s: 0.0,
             north_m,

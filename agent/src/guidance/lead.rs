@@ -55,16 +55,7 @@ mod tests {
     use super::*;
 
     fn est(heading_rad: f64, u: f64, v: f64) -> Estimate {
-        Estimate {
-            t_s: 0.0,
-            north_m: 10.0,
-            east_m: -5.0,
-            alt_m: 10.0,
-            heading_rad,
-            u_m_s: u,
-            v_m_s: v,
-            r_rad_s: 0.0,
-        }
+        crate::guidance::aim::tests::flying(10.0, -5.0, heading_rad, u, v)
     }
 
     #[test]
