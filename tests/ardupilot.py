@@ -214,13 +214,16 @@ def positions_at_20_hz(v):
         v.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, local, 0)
 
 
-def fly_auto(v, path, sim_timeout=300.0, track=None):
+def fly_auto(v, path, sim_timeout=300.0, track=None, closest_at=None):
     """ArduPilot's AUTO flies the mission file `path` from a hover (call `takeoff` first),
     as a user would with MAVProxy (`wp load`, `mode auto`). Returns the mission time in
     vehicle seconds (AUTO engaged to the last waypoint reached with the vehicle in hover,
     0.3 m/s or less, as the agent's own stop is timed) and, per waypoint, its closest approach, m.
     With a list `track`, appends each position sample to it: (t_s from AUTO engaged, north_m,
-    east_m, vn_m_s, ve_m_s, the last MISSION_ITEM_REACHED seq or 0)."""
+    east_m, vn_m_s, ve_m_s, the last MISSION_ITEM_REACHED seq or 0). With a list `closest_at`,
+    fills it with the time of each waypoint's closest approach while AUTO flies to it (once
+    the waypoint before is reached), s from AUTO engaged: AUTO's legs, to set beside the
+    agent's."""
     import math
     items = wpl_items(path)
     assert v.upload(items) == M.MAV_MISSION_ACCEPTED, "AUTO mission upload refused"
@@ -234,6 +237,10 @@ def fly_auto(v, path, sim_timeout=300.0, track=None):
            for i, it in enumerate(items) if i > 0 and it["command"] == M.MAV_CMD_NAV_WAYPOINT]
     wps = [(i, (n + home.x, e + home.y)) for i, (n, e) in wps]  # local frame (EKF origin)
     closest = {i: math.inf for i, _ in wps}
+    # Per waypoint, its closest approach while AUTO flies to it (after the one before is
+    # reached), and when.
+    near = {i: (math.inf, None) for i, _ in wps}
+    before = {i: (wps[k - 1][0] if k else 0) for k, (i, _) in enumerate(wps)}
     last = wps[-1][0]
     with positions_at_20_hz(v):
         assert v.set_mode("AUTO") == M.MAV_RESULT_ACCEPTED
@@ -250,10 +257,16 @@ def fly_auto(v, path, sim_timeout=300.0, track=None):
                 if msg.seq == last:
                     reached_last_at = True
                 continue
+            t = (msg.time_boot_ms - t0) / 1000.0
             for i, (n, e) in wps:
-                closest[i] = min(closest[i], math.hypot(msg.x - n, msg.y - e))
+                dist = math.hypot(msg.x - n, msg.y - e)
+                closest[i] = min(closest[i], dist)
+                if reached_seq >= before[i] and dist < near[i][0]:
+                    near[i] = (dist, t)
             if track is not None:
-                track.append(((msg.time_boot_ms - t0) / 1000.0, msg.x, msg.y, msg.vx, msg.vy, reached_seq))
+                track.append((t, msg.x, msg.y, msg.vx, msg.vy, reached_seq))
             if reached_last_at and math.hypot(msg.vx, msg.vy) <= 0.3:
-                return (msg.time_boot_ms - t0) / 1000.0, [closest[i] for i, _ in wps]
+                if closest_at is not None:
+                    closest_at.extend(near[i][1] for i, _ in wps)
+                return t, [closest[i] for i, _ in wps]
     raise AssertionError(f"AUTO did not finish within {sim_timeout} s of vehicle time")

@@ -158,8 +158,8 @@ def main():
         v = ardupilot.Sitl(params=params)
         try:
             v.takeoff(10.0)
-            track = []
-            auto_s, auto_miss = ardupilot.fly_auto(v, path, track=track)
+            track, auto_at = [], []
+            auto_s, auto_miss = ardupilot.fly_auto(v, path, track=track, closest_at=auto_at)
             write_auto_track(work / f"{name}.auto.csv", track)
             back_over_home(v)
             v.quiet()
@@ -176,7 +176,8 @@ def main():
         row = dict(mission=name, agent_s=summary["flight_time_s"], reached=summary["reached"], auto_s=auto_s, near_final_s=near,
                    table_wait_s=wait,
                    captures=summary["captures"], agent_worst_m=worst, auto_worst_m=max(auto_miss), fit=fit,
-                   waypoints=summary["waypoints"], auto_closest_m=auto_miss)
+                   waypoints=summary["waypoints"], auto_closest_m=auto_miss,
+                   auto_legs_s=[b - a for a, b in zip([0.0] + auto_at[:-1], auto_at)])
         rows.append(row)
         print(f"{name:<18} {row['agent_s']:>8.2f} {auto_s:>8.2f} {row['agent_s'] - auto_s:>+10.2f} "
               f"{row['captures']:>8} {worst:>13.2f} {max(auto_miss):>12.2f} {fit:>18.2f} {near:>20.2f} {wait:>12.1f}"

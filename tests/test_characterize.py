@@ -108,3 +108,15 @@ def test_a_box_too_small_is_refused_before_take_off(tmp_path):
     assert "do not fit the safety box" in proc.stderr and "forward at 10 m/s" in proc.stderr, proc.stderr
     assert "started the bundled simulator" not in proc.stderr and "panicked" not in proc.stderr
     assert not (tmp_path / "x.toml").exists()
+
+
+def test_shaping_outside_the_course_frame_or_out_of_range_is_refused_before_take_off(tmp_path):
+    out = tmp_path / "x.toml"
+    for args, says in [(["--catalog", "paper", "--shaping", "4.5,4.5"], "course frame"),
+                       (["--catalog", "course", "--shaping", "0,4.5"], "accel_m_s2"),
+                       (["--catalog", "course", "--shaping", "4.5"], "ACCEL_M_S2,JERK_M_S3")]:
+        proc = subprocess.run([str(binary("ma-agent")), "characterize", "--out", str(out), *args],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode != 0 and says in proc.stderr, (args, proc.stderr)
+        assert "started the bundled simulator" not in proc.stderr and "panicked" not in proc.stderr
+        assert not out.exists()

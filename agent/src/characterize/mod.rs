@@ -240,6 +240,10 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
     let wall = std::time::Instant::now();
     let catalog = resolve_catalog(&opts.catalog, &opts.only)?;
     let frame = opts.frame.unwrap_or(catalog.frame);
+    if frame != CommandFrame::Course && (opts.accel_feedforward || opts.shaping.is_some()) {
+        // Before any flight: the library would be refused when written.
+        bail!("--accel-feedforward and --shaping are for the course frame (--frame course, or a course catalogue)");
+    }
     check_fits(&catalog, &opts)?;
     let journal = journal_path(&opts.out);
     let mut runs = Runs::default();

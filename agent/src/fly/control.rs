@@ -64,7 +64,6 @@ pub(super) async fn run(
     let laps: Vec<u32> = flight.leg_actions.iter().map(|(_, lap)| *lap).collect();
     // Waypoints an earlier run reached (journal): not flown again.
     let skip = flight.journal.reached();
-    let n_legs = legs.len();
     let mut commander = Commander::of_library(&lib.meta);
     let first_plan = first_plan(&flight, skip, &mut commander);
     let cores = Cores {
@@ -82,8 +81,8 @@ pub(super) async fn run(
     };
     let active_cap = flight.speed_caps.get(skip).copied().flatten();
     let (guidance, core_lib) = cores.core(active_cap, pass);
-    let mut supervisor =
-        Supervisor::new(guidance, core_lib, skip, n_legs, opts.timeout_s).with_laps(laps.clone());
+    let mut supervisor = Supervisor::new(guidance, core_lib, skip, legs.len(), opts.timeout_s)
+        .with_laps(laps.clone());
     // Moved out: the journal, the tables building, the DO commands; the rest is borrowed.
     let (journal, mut pass_later) = (flight.journal, flight.pass_later);
     // The DO commands of the legs still to fly, run at their place (`actions`).
@@ -104,7 +103,7 @@ pub(super) async fn run(
         timings,
         started,
         skip,
-        n_legs,
+        n_legs: legs.len(),
         laps,
         items: (flight.leg_seqs.as_deref()).map(|s| (s, &flight.jump_items[..])),
         speed_caps: &flight.speed_caps,
