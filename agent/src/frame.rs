@@ -35,7 +35,7 @@ pub struct Commander {
     last_t_s: f64,
     feedforward: bool,
     shaper: Option<VelocityShaper>,
-    /// The last estimate's NED velocity, m/s: where shaping starts.
+    /// The last estimate's NED velocity, m/s, kept while shaping: where it starts again.
     last_vel_ned: [f64; 2],
 }
 
@@ -82,8 +82,10 @@ impl Commander {
     /// estimate's yaw.
     pub fn estimate(&mut self, e: Estimate) -> Estimate {
         self.last_t_s = e.t_s;
-        let (vn, ve) = ned_from_heading_frame(e.heading_rad, e.u_m_s, e.v_m_s);
-        self.last_vel_ned = [vn, ve];
+        if self.shaper.is_some() {
+            let (vn, ve) = ned_from_heading_frame(e.heading_rad, e.u_m_s, e.v_m_s);
+            self.last_vel_ned = [vn, ve];
+        }
         match self.frame {
             CommandFrame::Body => e,
             CommandFrame::Course => {
@@ -113,20 +115,22 @@ impl Commander {
                 };
                 let psi = c.at(self.last_t_s);
                 c.command(r);
-                let Some(shaper) = self.shaper.as_mut() else {
-                    return link
-                        .velocity_course(psi, [u, v, vz], c.rate(), self.feedforward)
-                        .await;
-                };
-                if !psi.is_finite() {
-                    return link.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+                match self.shaper.as_mut() {
+                    None => {
+                        link.velocity_course(psi, [u, v, vz], c.rate(), self.feedforward)
+                            .await
+                    }
+                    Some(shaper) => {
+                        let command = (psi, [u, v, vz], c.rate());
+                        link.velocity_course_shaped(
+                            command,
+                            shaper,
+                            self.last_t_s,
+                            self.last_vel_ned,
+                        )
+                        .await
+                    }
                 }
-                let [u, v, vz, r] = link.bounded(u, v, vz, c.rate());
-                let (tn, te) = ned_from_heading_frame(psi, u, v);
-                let (an, ae) = crate::link::turn_acceleration_ned(psi, u, v, r);
-                let (vel, accel) =
-                    shaper.step(self.last_t_s, [tn, te], [an, ae], self.last_vel_ned);
-                link.velocity_ned(psi, [vel[0], vel[1], vz], r, accel).await
             }
         }
     }

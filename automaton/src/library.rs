@@ -107,8 +107,9 @@ impl Shaping {
             ("accel_m_s2", self.accel_m_s2, MAX_SHAPING_ACCEL_M_S2),
             ("jerk_m_s3", self.jerk_m_s3, MAX_SHAPING_JERK_M_S3),
         ] {
-            if !(x.is_finite() && x > 0.0 && x <= max) {
-                return Err((f, format!("{x} must be above 0 and at most {max}")));
+            finite_in(f, x, max)?;
+            if x <= 0.0 {
+                return Err((f, format!("{x} must be above 0")));
             }
         }
         Ok(())

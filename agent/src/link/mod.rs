@@ -21,7 +21,7 @@ mod state;
 mod transport;
 use transport::{send_on, Conn};
 
-pub use setpoint::{position_yaw_mask, turn_acceleration_ned, MAX_POSITION_TARGET_M};
+pub use setpoint::{position_yaw_mask, MAX_POSITION_TARGET_M};
 
 pub use signature::{signing_hint, SigningArg};
 pub use state::{absorb, Signals};

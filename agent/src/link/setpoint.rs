@@ -79,52 +79,71 @@ impl Link {
     pub async fn velocity_course(
         &self,
         course_rad: f64,
-        [u, v, vz]: [f64; 3],
+        uvz: [f64; 3],
         r: f64,
         accel_ff: bool,
     ) -> Result<()> {
-        if !course_rad.is_finite() {
-            tracing::warn!("a non-finite course was replaced by a hover");
+        let Some((v_ned, accel, r)) = self.course_ned(course_rad, uvz, r) else {
             return self.velocity_body(0.0, 0.0, 0.0, 0.0).await;
-        }
-        let [u, v, vz, r] = self.bounded(u, v, vz, r);
-        let (vn, ve) = automaton::frame::ned_from_heading_frame(course_rad, u, v);
-        let yaw = automaton::frame::wrap_pi(course_rad);
-        let accel = accel_ff.then(|| turn_acceleration_ned(course_rad, u, v, r));
-        self.send_velocity(
-            MavFrame::MAV_FRAME_LOCAL_NED,
-            [vn, ve, vz],
-            (Some(yaw), r),
-            accel,
-        )
-        .await
-    }
-
-    /// A velocity already in NED (north, east, down), m/s, with its acceleration (north,
-    /// east), m/s^2, and the course heading `course_rad` as the yaw target, `r` its rate:
-    /// the shaped set-point of a `command_shaping` library (`crate::shaping`), whose
-    /// target went through [`Link::bounded`] first.
-    pub async fn velocity_ned(
-        &self,
-        course_rad: f64,
-        v_ned: [f64; 3],
-        r: f64,
-        [an, ae]: [f64; 2],
-    ) -> Result<()> {
+        };
         let yaw = automaton::frame::wrap_pi(course_rad);
         self.send_velocity(
             MavFrame::MAV_FRAME_LOCAL_NED,
             v_ned,
             (Some(yaw), r),
-            Some((an, ae)),
+            accel_ff.then_some(accel),
         )
         .await
+    }
+
+    /// [`Link::velocity_course`] through the agent's own shaping (a `command_shaping`
+    /// library, `crate::shaping`): the bounded NED command and its turn acceleration are
+    /// `shaper`'s target at vehicle time `t_s` (from `measured`, the NED velocity, when it
+    /// starts again), and the shaped velocity goes out with its acceleration.
+    pub async fn velocity_course_shaped(
+        &self,
+        (course_rad, uvz, r): (f64, [f64; 3], f64),
+        shaper: &mut crate::shaping::VelocityShaper,
+        t_s: f64,
+        measured: [f64; 2],
+    ) -> Result<()> {
+        let Some((v_ned, (an, ae), r)) = self.course_ned(course_rad, uvz, r) else {
+            return self.velocity_body(0.0, 0.0, 0.0, 0.0).await;
+        };
+        let (vel, [sn, se]) = shaper.step(t_s, [v_ned[0], v_ned[1]], [an, ae], measured);
+        let yaw = automaton::frame::wrap_pi(course_rad);
+        let v_ned = [vel[0], vel[1], v_ned[2]];
+        self.send_velocity(
+            MavFrame::MAV_FRAME_LOCAL_NED,
+            v_ned,
+            (Some(yaw), r),
+            Some((sn, se)),
+        )
+        .await
+    }
+
+    /// The course-frame command as NED: the bounded velocity (north, east, down), m/s, its
+    /// turn acceleration (north, east), m/s^2, and the bounded rate; None (said) for a
+    /// non-finite course.
+    fn course_ned(
+        &self,
+        course_rad: f64,
+        [u, v, vz]: [f64; 3],
+        r: f64,
+    ) -> Option<([f64; 3], (f64, f64), f64)> {
+        if !course_rad.is_finite() {
+            tracing::warn!("a non-finite course was replaced by a hover");
+            return None;
+        }
+        let [u, v, vz, r] = self.bounded(u, v, vz, r);
+        let (vn, ve) = automaton::frame::ned_from_heading_frame(course_rad, u, v);
+        Some(([vn, ve, vz], turn_acceleration_ned(course_rad, u, v, r), r))
     }
 
     /// The velocity set-point through the envelope ([`SetpointLimits::bound`]).
     ///
     /// [`SetpointLimits::bound`]: crate::telemetry::SetpointLimits::bound
-    pub(crate) fn bounded(&self, vx: f64, vy: f64, vz: f64, yaw_rate: f64) -> [f64; 4] {
+    fn bounded(&self, vx: f64, vy: f64, vz: f64, yaw_rate: f64) -> [f64; 4] {
         let (b, replaced) = self.limits.bound(vx, vy, vz, yaw_rate);
         if replaced {
             tracing::warn!("a non-finite set-point was replaced by a hover");
