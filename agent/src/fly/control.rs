@@ -46,7 +46,8 @@ struct Control<'f> {
     main_pass: &'f PassTables,
     /// A ground station's change of the vehicle's current item (`current`).
     watch: CurrentWatch,
-    watched_at: Option<Instant>,
+    /// The number of the next MISSION_CURRENT change to read (None: none read yet).
+    watched_from: Option<u64>,
     current_leg: Option<usize>,
     message: String,
 }
@@ -112,7 +113,7 @@ pub(super) async fn run(
         watch: CurrentWatch::starting_at(
             flight.leg_seqs.as_ref().and_then(|s| s.get(skip).copied()),
         ),
-        watched_at: None,
+        watched_from: None,
         current_leg: None,
         message: String::new(),
     };
@@ -235,9 +236,12 @@ impl<'f> Control<'f> {
         let Some(items) = self.items else {
             return;
         };
-        let reported = self.link.read(|s| s.mission_current());
-        if let Some((at, seq)) = reported.filter(|&(at, _)| Some(at) != self.watched_at) {
-            self.watched_at = Some(at);
+        // Every change since the last step, in order (the first step: the newest alone).
+        let (changes, next) = self
+            .link
+            .read(|s| s.current_changes_from(self.watched_from));
+        self.watched_from = Some(next);
+        for seq in changes.into_iter().flatten() {
             let jump = self.watch.reported(seq).and_then(|seq| {
                 current::ground_station_jump(supervisor.guidance_mut(), items, self.skip, seq)
             });

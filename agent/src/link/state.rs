@@ -25,6 +25,8 @@ pub const MAX_PENDING_ACKS: usize = 32;
 const MISSION_BACKLOG: usize = 64;
 /// STATUSTEXTs kept, the newest (a chatty vehicle on a long flight must not grow the state).
 const TEXT_BACKLOG: usize = 256;
+/// MISSION_CURRENT changes kept for the control loop, which reads them once a step.
+pub const CURRENT_CHANGES: usize = 8;
 
 /// What we know of the vehicle, updated by the reader task. Fields are the link's; the
 /// agent reads them with the methods below.
@@ -41,6 +43,13 @@ pub struct VehicleState {
     sys_status: Option<SYS_STATUS_DATA>,
     /// The last MISSION_CURRENT's seq, with when it came.
     mission_current: Option<(Instant, u16)>,
+    /// The MISSION_CURRENT seqs as they changed, oldest first, each with its running number
+    /// (at most [`CURRENT_CHANGES`]), and the number the next change gets. ArduPilot answers
+    /// a ground station's DO_JUMP set current with the jump's seq and broadcasts the jump's
+    /// target at once: two changes within one control step, which the last report alone
+    /// would lose.
+    current_changes: VecDeque<(u64, u16)>,
+    current_changes_next: u64,
     /// COMMAND_ACKs not yet read by a command in flight, oldest first (at most
     /// [`MAX_PENDING_ACKS`]).
     pub(super) acks: Vec<COMMAND_ACK_DATA>,
@@ -240,6 +249,31 @@ impl VehicleState {
         self.mission_current
     }
 
+    /// The MISSION_CURRENT changes numbered `from` and later, oldest first (None: the
+    /// newest alone), and the number the next change will get. In a fixed array: the
+    /// control loop asks every step.
+    pub fn current_changes_from(&self, from: Option<u64>) -> ([Option<u16>; CURRENT_CHANGES], u64) {
+        let mut out = [None; CURRENT_CHANGES];
+        let from = from.unwrap_or(self.current_changes_next.saturating_sub(1));
+        let newer = self.current_changes.iter().filter(|&&(k, _)| k >= from);
+        for (slot, &(_, seq)) in out.iter_mut().zip(newer) {
+            *slot = Some(seq);
+        }
+        (out, self.current_changes_next)
+    }
+
+    fn note_current(&mut self, seq: u16) {
+        self.mission_current = Some((Instant::now(), seq));
+        if self.current_changes.back().map(|&(_, q)| q) != Some(seq) {
+            if self.current_changes.len() >= CURRENT_CHANGES {
+                self.current_changes.pop_front();
+            }
+            self.current_changes
+                .push_back((self.current_changes_next, seq));
+            self.current_changes_next += 1;
+        }
+    }
+
     pub fn rejected(&self) -> Rejected {
         self.rejected
     }
@@ -319,9 +353,7 @@ fn fold(s: &mut VehicleState, tick_tx: &watch::Sender<u64>, h: MavHeader, msg: M
         },
         MavMessage::EXTENDED_SYS_STATE(e) => s.landed = Some(e.landed_state),
         MavMessage::SYS_STATUS(st) => s.sys_status = Some(st),
-        MavMessage::MISSION_CURRENT(mc) => {
-            s.mission_current = Some((Instant::now(), mc.seq));
-        }
+        MavMessage::MISSION_CURRENT(mc) => s.note_current(mc.seq),
         MavMessage::COMMAND_ACK(a) => {
             // Bounded: a vehicle that ACKs what nobody waits for cannot grow it.
             if s.acks.len() >= MAX_PENDING_ACKS {
@@ -371,70 +403,5 @@ fn fold(s: &mut VehicleState, tick_tx: &watch::Sender<u64>, h: MavHeader, msg: M
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn text(s: &mut VehicleState, t: &str) {
-        let (signals, _, _) = Signals::new();
-        let msg = MavMessage::STATUSTEXT(STATUSTEXT_DATA {
-            severity: MavSeverity::MAV_SEVERITY_WARNING,
-            text: t.into(),
-            id: 0,
-            chunk_seq: 0,
-        });
-        fold(s, &signals.ticks, MavHeader::default(), msg);
-    }
-
-    #[test]
-    fn on_the_ground_is_unknown_until_the_vehicle_says() {
-        let (signals, _, _) = Signals::new();
-        let mut s = VehicleState::default();
-        assert_eq!(
-            s.on_ground(),
-            None,
-            "no EXTENDED_SYS_STATE, no GLOBAL_POSITION_INT"
-        );
-        let landed = |state| {
-            MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
-                vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
-                landed_state: state,
-            })
-        };
-        fold(
-            &mut s,
-            &signals.ticks,
-            MavHeader::default(),
-            landed(MavLandedState::MAV_LANDED_STATE_IN_AIR),
-        );
-        assert_eq!(s.on_ground(), Some(false));
-        fold(
-            &mut s,
-            &signals.ticks,
-            MavHeader::default(),
-            landed(MavLandedState::MAV_LANDED_STATE_ON_GROUND),
-        );
-        assert_eq!(s.on_ground(), Some(true));
-    }
-
-    #[test]
-    fn a_reason_given_before_the_mark_is_stale_and_old_texts_are_dropped() {
-        let mut s = VehicleState::default();
-        text(&mut s, "PreArm: Motor Interlock Enabled");
-        let mark = s.text_mark();
-        assert_eq!(s.last_text_since(mark, &["PreArm"]), None);
-        assert_eq!(
-            s.last_text(&["PreArm"]),
-            Some("PreArm: Motor Interlock Enabled")
-        );
-        for i in 0..2 * TEXT_BACKLOG {
-            text(&mut s, &format!("chatter {i}"));
-        }
-        text(&mut s, "PreArm: Throttle below failsafe");
-        assert_eq!(s.texts.len(), TEXT_BACKLOG);
-        assert_eq!(
-            s.last_text_since(mark, &["PreArm"]),
-            Some("PreArm: Throttle below failsafe")
-        );
-        assert_eq!(s.last_text(&["Motor"]), None, "dropped with the oldest");
-    }
-}
+#[path = "state_tests.rs"]
+mod tests;
