@@ -118,8 +118,8 @@ pub struct FlyArgs {
     pub aim: bool,
     /// Decide from the position the velocity error is taking the vehicle to: moved by the
     /// measured velocity less the trim's, times S (at most 1.5 m; `guidance::lead`). 0:
-    /// from the position. On ArduPilot's SITL the default had no capture in 48 missions,
-    /// against 4 with 0 (docs/results.md, stop 46).
+    /// from the position. On ArduPilot's SITL the default had no capture in 60 missions,
+    /// against 5 with 0 (docs/results.md, stop 46).
     #[arg(long, value_name = "S", default_value_t = 1.0)]
     pub lead: f64,
     /// Fly a mission that has items the agent does not fly (the error lists them by
