@@ -2,24 +2,28 @@
 
 use super::*;
 
-fn text(s: &mut VehicleState, t: &str) {
+/// One message from the vehicle into `s`.
+fn heard(s: &mut VehicleState, msg: MavMessage) {
     let (signals, _, _) = Signals::new();
+    fold(s, &signals.ticks, MavHeader::default(), msg);
+}
+
+fn text(s: &mut VehicleState, t: &str) {
     let msg = MavMessage::STATUSTEXT(STATUSTEXT_DATA {
         severity: MavSeverity::MAV_SEVERITY_WARNING,
         text: t.into(),
         id: 0,
         chunk_seq: 0,
     });
-    fold(s, &signals.ticks, MavHeader::default(), msg);
+    heard(s, msg);
 }
 
 fn current(s: &mut VehicleState, seq: u16) {
-    let (signals, _, _) = Signals::new();
     let msg = MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
         seq,
         ..Default::default()
     });
-    fold(s, &signals.ticks, MavHeader::default(), msg);
+    heard(s, msg);
 }
 
 #[test]
@@ -56,7 +60,6 @@ fn a_do_jumps_seq_and_its_target_in_one_step_are_both_read() {
 
 #[test]
 fn on_the_ground_is_unknown_until_the_vehicle_says() {
-    let (signals, _, _) = Signals::new();
     let mut s = VehicleState::default();
     assert_eq!(
         s.on_ground(),
@@ -69,19 +72,9 @@ fn on_the_ground_is_unknown_until_the_vehicle_says() {
             landed_state: state,
         })
     };
-    fold(
-        &mut s,
-        &signals.ticks,
-        MavHeader::default(),
-        landed(MavLandedState::MAV_LANDED_STATE_IN_AIR),
-    );
+    heard(&mut s, landed(MavLandedState::MAV_LANDED_STATE_IN_AIR));
     assert_eq!(s.on_ground(), Some(false));
-    fold(
-        &mut s,
-        &signals.ticks,
-        MavHeader::default(),
-        landed(MavLandedState::MAV_LANDED_STATE_ON_GROUND),
-    );
+    heard(&mut s, landed(MavLandedState::MAV_LANDED_STATE_ON_GROUND));
     assert_eq!(s.on_ground(), Some(true));
 }
 
