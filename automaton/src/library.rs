@@ -95,6 +95,21 @@ pub struct Shaping {
     pub jerk_m_s3: f64,
 }
 
+/// The `Meta` field set that needs the course frame when the library's command frame is
+/// `frame`, given (`accel_feedforward`, whether `command_shaping` is set): both act on the
+/// NED velocity about a course heading. None: neither, or the course frame.
+pub fn needs_course_frame(
+    frame: CommandFrame,
+    (accel_feedforward, shaping): (bool, bool),
+) -> Option<&'static str> {
+    match frame {
+        CommandFrame::Course => None,
+        _ if accel_feedforward => Some("accel_feedforward"),
+        _ if shaping => Some("command_shaping"),
+        _ => None,
+    }
+}
+
 /// Upper bound on `Shaping::accel_m_s2`: 1 g, a 45 deg lean.
 pub const MAX_SHAPING_ACCEL_M_S2: f64 = 9.81;
 /// Upper bound on `Shaping::jerk_m_s3`.
@@ -240,21 +255,15 @@ impl Library {
                 reason,
             })?;
         }
-        if meta.accel_feedforward && meta.command_frame != CommandFrame::Course {
+        let extras = (meta.accel_feedforward, meta.command_shaping.is_some());
+        if let Some(field) = needs_course_frame(meta.command_frame, extras) {
             return Err(LibraryError::Entry {
                 file: f(),
                 entry: "meta".into(),
-                reason: "accel_feedforward needs command_frame = \"course\"".into(),
+                reason: format!("{field} needs command_frame = \"course\""),
             });
         }
         if let Some(shaping) = &meta.command_shaping {
-            if meta.command_frame != CommandFrame::Course {
-                return Err(LibraryError::Entry {
-                    file: f(),
-                    entry: "meta".into(),
-                    reason: "command_shaping needs command_frame = \"course\"".into(),
-                });
-            }
             shaping
                 .check()
                 .map_err(|(field, reason)| LibraryError::Field {

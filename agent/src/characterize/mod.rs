@@ -240,10 +240,7 @@ pub async fn characterize(opts: CharacterizeOptions) -> Result<CharacterizeSumma
     let wall = std::time::Instant::now();
     let catalog = resolve_catalog(&opts.catalog, &opts.only)?;
     let frame = opts.frame.unwrap_or(catalog.frame);
-    if frame != CommandFrame::Course && (opts.accel_feedforward || opts.shaping.is_some()) {
-        // Before any flight: the library would be refused when written.
-        bail!("--accel-feedforward and --shaping are for the course frame (--frame course, or a course catalogue)");
-    }
+    check_frame_extras(frame, &opts)?;
     check_fits(&catalog, &opts)?;
     let journal = journal_path(&opts.out);
     let mut runs = Runs::default();
@@ -372,6 +369,16 @@ async fn take_off(
 }
 
 /// Every run must fit the box: refused before take-off, all misfits listed.
+/// `--accel-feedforward` and `--shaping` outside the course frame are refused before any
+/// flight: the library would be refused when written (`needs_course_frame`).
+fn check_frame_extras(frame: CommandFrame, opts: &CharacterizeOptions) -> Result<()> {
+    let extras = (opts.accel_feedforward, opts.shaping.is_some());
+    if automaton::library::needs_course_frame(frame, extras).is_some() {
+        bail!("--accel-feedforward and --shaping are for the course frame (--frame course, or a course catalogue)");
+    }
+    Ok(())
+}
+
 fn check_fits(catalog: &Catalog, opts: &CharacterizeOptions) -> Result<()> {
     let trim_of = |id: u32| {
         catalog

@@ -43,13 +43,13 @@ pub struct VehicleState {
     sys_status: Option<SYS_STATUS_DATA>,
     /// The last MISSION_CURRENT's seq, with when it came.
     mission_current: Option<(Instant, u16)>,
-    /// The MISSION_CURRENT seqs as they changed, oldest first, each with its running number
-    /// (at most [`CURRENT_CHANGES`]), and the number the next change gets. ArduPilot answers
-    /// a ground station's DO_JUMP set current with the jump's seq and broadcasts the jump's
-    /// target at once: two changes within one control step, which the last report alone
-    /// would lose.
-    current_changes: VecDeque<(u64, u16)>,
-    current_changes_next: u64,
+    /// The MISSION_CURRENT seqs as they changed, oldest first (the newest
+    /// [`CURRENT_CHANGES`]), and how many changes came in all: the newest kept is number
+    /// `total - 1`. ArduPilot answers a ground station's DO_JUMP set current with the jump's
+    /// seq and broadcasts the jump's target at once: two changes within one control step,
+    /// which the last report alone would lose.
+    current_changes: VecDeque<u16>,
+    current_changes_total: u64,
     /// COMMAND_ACKs not yet read by a command in flight, oldest first (at most
     /// [`MAX_PENDING_ACKS`]).
     pub(super) acks: Vec<COMMAND_ACK_DATA>,
@@ -253,24 +253,25 @@ impl VehicleState {
     /// newest alone), and the number the next change will get. In a fixed array: the
     /// control loop asks every step.
     pub fn current_changes_from(&self, from: Option<u64>) -> ([Option<u16>; CURRENT_CHANGES], u64) {
+        let total = self.current_changes_total;
+        let oldest = total - self.current_changes.len() as u64;
+        let from = from.unwrap_or(total.saturating_sub(1)).max(oldest);
         let mut out = [None; CURRENT_CHANGES];
-        let from = from.unwrap_or(self.current_changes_next.saturating_sub(1));
-        let newer = self.current_changes.iter().filter(|&&(k, _)| k >= from);
-        for (slot, &(_, seq)) in out.iter_mut().zip(newer) {
+        let newer = self.current_changes.iter().skip((from - oldest) as usize);
+        for (slot, &seq) in out.iter_mut().zip(newer) {
             *slot = Some(seq);
         }
-        (out, self.current_changes_next)
+        (out, total)
     }
 
     fn note_current(&mut self, seq: u16) {
         self.mission_current = Some((Instant::now(), seq));
-        if self.current_changes.back().map(|&(_, q)| q) != Some(seq) {
+        if self.current_changes.back() != Some(&seq) {
             if self.current_changes.len() >= CURRENT_CHANGES {
                 self.current_changes.pop_front();
             }
-            self.current_changes
-                .push_back((self.current_changes_next, seq));
-            self.current_changes_next += 1;
+            self.current_changes.push_back(seq);
+            self.current_changes_total += 1;
         }
     }
 
