@@ -167,6 +167,11 @@ pub const COURSE_CORNERS_M_S: [(f64, f64); 12] = [
     (2.0, 5.0),
     (3.0, 5.0),
 ];
+/// The finer course steps of [`Catalog::course_fine`], deg: between the 45 and 90 deg ones
+/// of [`COURSE_STEPS_DEG`], so that after a corner of any angle the new course can point at
+/// the next waypoint within 11 deg (a 112 deg corner, the zigzag's, is 90 + 22.5; with 45
+/// deg steps alone it was flown as three or four of them, zig-zagging along the leg).
+pub const COURSE_FINE_STEPS_DEG: [f64; 4] = [22.5, -22.5, 67.5, -67.5];
 /// Lateral acceleration of the course catalogue's coordinated turns, m/s^2: 80 % of
 /// ArduPilot's default WPNAV_ACCEL (2.5 m/s^2), the limit its GUIDED velocity input is
 /// shaped with, so a turn is flown as commanded rather than sliding outwards.
@@ -391,6 +396,26 @@ impl Catalog {
         Catalog::course_with("course-fast", COURSE_FAST_LATERAL_M_S2)
     }
 
+    /// [`Catalog::course`] plus the [`COURSE_FINE_STEPS_DEG`] course steps, appended so the
+    /// course catalogue's ids stay: wherever it steps by 45 or 90 deg (from hover and at
+    /// speed, on its corners too), also by +/-22.5 and +/-67.5 deg.
+    pub fn course_fine() -> Catalog {
+        let mut c = Catalog::course();
+        c.name = "course-fine".into();
+        let steps: Vec<(u32, u32)> = c
+            .maneuvers
+            .iter()
+            .filter(|m| m.course_step_deg == 45.0)
+            .map(|m| (m.from, m.to))
+            .collect();
+        for (from, to) in steps {
+            for &step in &COURSE_FINE_STEPS_DEG {
+                c.link_stepped(from, to, step);
+            }
+        }
+        c
+    }
+
     fn course_with(name: &str, lateral_m_s2: f64) -> Catalog {
         let mut c = Catalog {
             name: name.into(),
@@ -599,16 +624,17 @@ impl Catalog {
     }
 
     /// The names [`Catalog::by_name`] knows.
-    pub const NAMES: [&'static str; 5] = [
+    pub const NAMES: [&'static str; 6] = [
         "paper",
         "envelope",
         "envelope-corners",
         "course",
         "course-fast",
+        "course-fine",
     ];
 
     /// A catalogue by name: `paper`, `envelope`, `envelope-corners` (candidates), `course`
-    /// or `course-fast`.
+    /// `course-fast` or `course-fine`.
     pub fn by_name(name: &str) -> Option<Catalog> {
         match name {
             "paper" => Some(Catalog::paper()),
@@ -616,6 +642,7 @@ impl Catalog {
             "envelope-corners" => Some(Catalog::envelope_corners()),
             "course" => Some(Catalog::course()),
             "course-fast" => Some(Catalog::course_fast()),
+            "course-fine" => Some(Catalog::course_fine()),
             _ => None,
         }
     }
@@ -672,6 +699,28 @@ mod tests {
             base.maneuvers.len(),
             104 + 2 * (10 + 3 + 2 + 4 + 4) - extra.len()
         );
+    }
+
+    #[test]
+    fn the_fine_course_steps_extend_the_course_catalogue_without_renumbering_it() {
+        let (base, c) = (Catalog::course(), Catalog::course_fine());
+        assert_eq!(Catalog::by_name("course-fine"), Some(c.clone()));
+        assert_eq!(c.trims, base.trims);
+        assert_eq!(c.maneuvers[..base.maneuvers.len()], base.maneuvers[..]);
+        let extra = &c.maneuvers[base.maneuvers.len()..];
+        // Every (from, to) pair with a 45 deg step gets the four finer ones: from hover to
+        // 1, 2, 3, 5 m/s, at those speeds, and on the 12 corners.
+        assert_eq!(extra.len(), 4 * (4 + 4 + COURSE_CORNERS_M_S.len()));
+        for (k, m) in extra.iter().enumerate() {
+            assert_eq!(m.id as usize, base.maneuvers.len() + k + 1);
+            assert!(COURSE_FINE_STEPS_DEG.contains(&m.course_step_deg), "{m:?}");
+            assert!(
+                base.maneuvers
+                    .iter()
+                    .any(|b| (b.from, b.to, b.course_step_deg) == (m.from, m.to, 45.0)),
+                "{m:?}"
+            );
+        }
     }
 
     #[test]

@@ -13,8 +13,9 @@ pub struct CharacterizeArgs {
     #[arg(long, value_name = "LIB.toml")]
     pub out: PathBuf,
     /// Which primitives: `paper`, `envelope`, `course` (for a course-frame vehicle such
-    /// as ArduPilot's GUIDED) or a library file (its trims' commands and its maneuvers'
-    /// links).
+    /// as ArduPilot's GUIDED), `course-fast` (its turns at 4 m/s^2), `course-fine` (with
+    /// course steps of 22.5 and 67.5 deg too) or a library file (its trims' commands and
+    /// its maneuvers' links).
     #[arg(long, default_value = "paper", value_parser = catalog_arg)]
     pub catalog: String,
     /// The command frame the primitives are flown and measured in: `body` (body
