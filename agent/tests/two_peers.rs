@@ -135,6 +135,7 @@ fn options(port: u16) -> FlyOptions {
         pass_wait: Duration::from_secs(600),
         skip_unsupported: false,
         aim: false,
+        align_course: true,
         lead_s: 0.0,
         max_laps: 100,
         max_speed_m_s: None,

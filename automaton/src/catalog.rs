@@ -435,17 +435,18 @@ impl Catalog {
     }
 
     /// The names [`Catalog::by_name`] knows.
-    pub const NAMES: [&'static str; 6] = [
+    pub const NAMES: [&'static str; 7] = [
         "paper",
         "envelope",
         "envelope-corners",
         "course",
         "course-fast",
         "course-fine",
+        "course-starts",
     ];
 
     /// A catalogue by name: `paper`, `envelope`, `envelope-corners` (candidates), `course`
-    /// `course-fast` or `course-fine`.
+    /// `course-fast`, `course-fine` or `course-starts`.
     pub fn by_name(name: &str) -> Option<Catalog> {
         match name {
             "paper" => Some(Catalog::paper()),
@@ -454,6 +455,7 @@ impl Catalog {
             "course" => Some(Catalog::course()),
             "course-fast" => Some(Catalog::course_fast()),
             "course-fine" => Some(Catalog::course_fine()),
+            "course-starts" => Some(Catalog::course_starts()),
             _ => None,
         }
     }

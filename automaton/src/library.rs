@@ -386,6 +386,22 @@ impl Library {
         &self.outgoing[q]
     }
 
+    /// The finest course step of a maneuver that starts from a moving trim, rad
+    /// ([`Maneuver::course_step_deg`]): the course lattice flown at speed, from a course
+    /// heading psi the courses psi + k step. None without course steps at speed.
+    pub fn course_lattice_rad(&self) -> Option<f64> {
+        let moving = |id: u32| {
+            self.trim_index(id)
+                .is_some_and(|q| self.trims[q].u.hypot(self.trims[q].v) > 0.3)
+        };
+        self.maneuvers
+            .iter()
+            .filter(|m| m.course_step_deg != 0.0 && moving(m.from))
+            .map(|m| m.course_step_deg.abs())
+            .min_by(f64::total_cmp)
+            .map(f64::to_radians)
+    }
+
     /// The fastest nominal ground speed of any trim, m/s (for the extension beyond
     /// the grid range).
     pub fn max_speed_m_s(&self) -> f64 {

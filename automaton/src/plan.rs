@@ -95,13 +95,43 @@ pub fn time_to_enter(
     goal: Goal,
     max_time_s: f64,
 ) -> Option<f64> {
+    enter(policy, lib, start, trim, goal, max_time_s).map(|e| e.entry_s)
+}
+
+/// Where [`time_to_enter`]'s plan enters the goal's circle and how it goes on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Entry {
+    /// When the plan enters the circle, s of planned time.
+    pub entry_s: f64,
+    /// When the action running at the entry ends (a maneuver finishes first), s, and
+    /// the pose and trim position it ends in: where the next leg starts.
+    pub end_s: f64,
+    pub end: Pose,
+    pub end_trim: usize,
+}
+
+/// [`time_to_enter`] with the state the plan is in once the action running at the entry
+/// has ended (the start of the next leg of a pass-through waypoint).
+pub fn enter(
+    policy: &Policy,
+    lib: &Library,
+    start: Pose,
+    trim: usize,
+    goal: Goal,
+    max_time_s: f64,
+) -> Option<Entry> {
     let centre = (goal.north_m, goal.east_m);
     if (start.north_m - centre.0).hypot(start.east_m - centre.1) <= goal.radius_m {
-        return Some(0.0);
+        return Some(Entry {
+            entry_s: 0.0,
+            end_s: 0.0,
+            end: start,
+            end_trim: trim,
+        });
     }
     let (mut last_t, mut last) = (0.0, (start.north_m, start.east_m));
     let mut entry = None;
-    rollout(
+    let r = rollout(
         policy,
         lib,
         start,
@@ -118,7 +148,12 @@ pub fn time_to_enter(
             true
         },
     );
-    entry
+    entry.map(|entry_s| Entry {
+        entry_s,
+        end_s: r.time_s,
+        end: r.pose,
+        end_trim: r.trim,
+    })
 }
 
 /// The first fraction s in [0, 1] of the segment a-b inside the circle of radius `r`

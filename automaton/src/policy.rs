@@ -90,8 +90,9 @@ pub struct Policy {
     has_actions: bool,
 }
 
-/// Most maneuvers leaving one trim that a query handles (stack arrays).
-pub const MAX_QUERY_MANEUVERS: usize = 64;
+/// Most maneuvers leaving one trim that a query handles (stack arrays): 96, room for the
+/// 71 that leave hover in `course-starts` (starts in 16 directions at 4 speeds).
+pub const MAX_QUERY_MANEUVERS: usize = 96;
 /// Most perturbation points of one trim.
 const MAX_POINTS: usize = 8;
 /// Coast samples per maneuver that a query values exactly: the best by the solver's

@@ -122,6 +122,12 @@ pub struct FlyArgs {
     /// against 5 with 0 (docs/results.md, stop 46).
     #[arg(long, value_name = "S", default_value_t = 1.0)]
     pub lead: f64,
+    /// Course frame: start the course heading at the vehicle's yaw, instead of turning it
+    /// first, in hover and by at most half the library's course step, to the offset whose
+    /// open-loop plan of the mission is quickest (`fly::align`: the legs then lie closer
+    /// to the courses its steps reach).
+    #[arg(long)]
+    pub no_align_course: bool,
     /// Fly a mission that has items the agent does not fly (the error lists them by
     /// line; DO_CHANGE_SPEED among them), leaving them out with a warning each.
     #[arg(long)]
@@ -184,6 +190,7 @@ impl FlyArgs {
             skip_unsupported: self.skip_unsupported,
             aim: self.aim,
             lead_s: self.lead,
+            align_course: !self.no_align_course,
             max_laps: self.max_laps,
             max_speed_m_s: self.max_speed,
             signing: agent::link::SigningArg::from_options(self.signing_key, self.passphrase),

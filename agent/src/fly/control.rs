@@ -66,7 +66,6 @@ pub(super) async fn run(
     // Waypoints an earlier run reached (journal): not flown again.
     let skip = flight.journal.reached();
     let mut commander = Commander::of_library(&lib.meta);
-    let first_plan = first_plan(&flight, skip, &mut commander);
     let cores = Cores {
         lib,
         policy: flight.policy.as_ref(),
@@ -84,6 +83,10 @@ pub(super) async fn run(
     let (guidance, core_lib) = cores.core(active_cap, pass);
     let mut supervisor = Supervisor::new(guidance, core_lib, skip, legs.len(), opts.timeout_s)
         .with_laps(laps.clone());
+    if opts.align_course {
+        super::align::start_course(&mut commander, supervisor.guidance_mut(), lib, link);
+    }
+    let first_plan = first_plan(&flight, skip, &mut commander);
     // Moved out: the journal, the tables building, the DO commands; the rest is borrowed.
     let (journal, mut pass_later) = (flight.journal, flight.pass_later);
     // The DO commands of the legs still to fly, run at their place (`actions`).

@@ -10,6 +10,7 @@ use anyhow::{bail, Result};
 use std::time::Instant;
 
 pub mod actions;
+mod align;
 mod control;
 mod current;
 mod mission_legs;

@@ -96,6 +96,9 @@ pub struct FlyOptions {
     pub aim: bool,
     /// Decisions led by the velocity error over this long, s (`guidance::lead`).
     pub lead_s: f64,
+    /// Course frame: start the course heading, in hover, on the offset of the library's
+    /// course lattice whose plan of the mission is quickest (`fly::align`).
+    pub align_course: bool,
     /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
     /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
     pub max_speed_m_s: Option<f64>,

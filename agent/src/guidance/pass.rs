@@ -82,6 +82,28 @@ impl<'a> Guidance<'a> {
         self.pass_tables[k] = best;
     }
 
+    /// The table leg `k` is flown with from an approach at (north, east): its
+    /// pass-through table for that approach's turn (as [`Guidance::choose_pass_table`]
+    /// picks it), the one built for it, else the hover table; whether it is passed
+    /// through. None without tables or beyond the legs.
+    pub fn leg_table(&self, k: usize, north_m: f64, east_m: f64) -> Option<(&'a Policy, bool)> {
+        let hover = self.policy?;
+        let leg = self.legs.get(k)?;
+        if !self.leg_passes(k) {
+            return Some((hover, false));
+        }
+        let next = self.legs.get(k + 1)?;
+        let turn = turn_rad((north_m, east_m), leg, next);
+        let off = |t: f64| automaton::frame::wrap_pi(t - turn).abs();
+        let chosen = self.pass_choices.get(k).and_then(|c| {
+            c.iter()
+                .min_by(|a, b| off(a.0).total_cmp(&off(b.0)))
+                .map(|&(_, p)| p)
+        });
+        let table = chosen.or_else(|| self.pass_tables.get(k).copied().flatten());
+        Some(table.map_or((hover, false), |t| (t, true)))
+    }
+
     pub(super) fn pass_table(&self) -> Option<&'a Policy> {
         self.pass_tables.get(self.leg).copied().flatten()
     }

@@ -44,6 +44,13 @@ pub const COURSE_CORNERS_M_S: [(f64, f64); 12] = [
 /// the next waypoint within 11 deg (a 112 deg corner, the zigzag's, is 90 + 22.5; with 45
 /// deg steps alone it was flown as three or four of them, zig-zagging along the leg).
 pub const COURSE_FINE_STEPS_DEG: [f64; 4] = [22.5, -22.5, 67.5, -67.5];
+/// The course steps [`Catalog::course_starts`] adds to the starts from hover, deg: with
+/// [`COURSE_STEPS_DEG`] a start from hover points in any of 16 directions (every 22.5 deg),
+/// so a stop at a corner of any angle is left on a course within 11 deg of the next
+/// waypoint (the zigzag's 112.6 deg corners were left at 135 deg and mended by a 45 deg
+/// step at speed).
+pub const COURSE_START_STEPS_DEG: [f64; 8] =
+    [22.5, -22.5, 67.5, -67.5, 112.5, -112.5, 157.5, -157.5];
 /// Lateral acceleration of the course catalogue's coordinated turns, m/s^2: 80 % of
 /// ArduPilot's default WPNAV_ACCEL (2.5 m/s^2), the limit its GUIDED velocity input is
 /// shaped with, so a turn is flown as commanded rather than sliding outwards.
@@ -94,6 +101,28 @@ impl Catalog {
             .collect();
         for (from, to) in steps {
             for &step in &COURSE_FINE_STEPS_DEG {
+                c.link_stepped(from, to, step);
+            }
+        }
+        c
+    }
+
+    /// [`Catalog::course`] plus the starts from hover (to 1, 2, 3, 5 m/s) with the
+    /// [`COURSE_START_STEPS_DEG`] course steps, appended so the course catalogue's ids
+    /// stay: a start from hover in any of 16 directions. The steps at speed are the
+    /// course catalogue's.
+    pub fn course_starts() -> Catalog {
+        let mut c = Catalog::course();
+        c.name = "course-starts".into();
+        let hover = c.trims[0].id;
+        let starts: Vec<(u32, u32)> = c
+            .maneuvers
+            .iter()
+            .filter(|m| m.from == hover && m.course_step_deg == 45.0)
+            .map(|m| (m.from, m.to))
+            .collect();
+        for (from, to) in starts {
+            for &step in &COURSE_START_STEPS_DEG {
                 c.link_stepped(from, to, step);
             }
         }
@@ -224,6 +253,41 @@ mod tests {
                 "{m:?}"
             );
         }
+    }
+
+    #[test]
+    fn the_course_starts_leave_hover_in_sixteen_directions_without_renumbering() {
+        let (base, c) = (Catalog::course(), Catalog::course_starts());
+        assert_eq!(Catalog::by_name("course-starts"), Some(c.clone()));
+        assert_eq!(c.trims, base.trims);
+        assert_eq!(c.maneuvers[..base.maneuvers.len()], base.maneuvers[..]);
+        let hover = c.trims[0].id;
+        for to in COURSE_STEP_SPEEDS_M_S.map(|u| {
+            let t = c
+                .trims
+                .iter()
+                .find(|t| t.u_cmd == u && t.r_cmd == 0.0 && t.v_cmd == 0.0);
+            t.expect("a forward trim").id
+        }) {
+            let mut steps: Vec<f64> = c
+                .maneuvers
+                .iter()
+                .filter(|m| (m.from, m.to) == (hover, to) && m.course_step_deg != 0.0)
+                .map(|m| m.course_step_deg)
+                .collect();
+            steps.sort_by(f64::total_cmp);
+            let every: Vec<f64> = (-7..=8)
+                .filter(|&k| k != 0)
+                .map(|k| 22.5 * f64::from(k))
+                .collect();
+            assert_eq!(steps, every, "hover to trim {to}");
+        }
+        let extra = &c.maneuvers[base.maneuvers.len()..];
+        assert_eq!(
+            extra.len(),
+            COURSE_START_STEPS_DEG.len() * COURSE_STEP_SPEEDS_M_S.len()
+        );
+        assert!(extra.iter().all(|m| m.from == hover));
     }
 
     #[test]

@@ -73,8 +73,9 @@ use coast::{Best, Scratch};
 use m_tables::{row_term, MTables};
 use sectors::{Sectors, SECTORS};
 
-/// Most maneuvers that may leave one trim (stack arrays in the inner loop).
-pub const MAX_MANEUVERS_PER_TRIM: usize = 64;
+/// Most maneuvers that may leave one trim (stack arrays in the inner loop): as many as the
+/// online policy handles, so every table built can be flown.
+pub const MAX_MANEUVERS_PER_TRIM: usize = automaton::policy::MAX_QUERY_MANEUVERS;
 /// Most perturbation points of one trim (7 for the `axes` expectation).
 const MAX_TRIM_POINTS: usize = 8;
 /// Policy evaluations after each full sweep, at most (fewer once they stop changing J).

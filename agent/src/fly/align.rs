@@ -1,0 +1,162 @@
+//! The course heading a mission starts on (course frame). In hover the course heading is
+//! the agent's to choose: there is no velocity to turn, and the yaw target follows it.
+//! From a course heading psi the library reaches the courses psi + k step without a turn
+//! (`Library::course_lattice_rad`: 45 deg for `ardupilot-heli`), so a leg whose line falls
+//! between two of them is flown off its line and mended by further steps. Before the first
+//! set-point the course is turned by the offset, within half a step of the yaw, whose
+//! open-loop plan of the whole mission (each leg with the table it is flown with, from
+//! where the plan of the last one left it: `automaton::plan`) is quickest. The candidates
+//! are the yaw and the offsets that put one leg's line exactly on the lattice.
+
+use super::estimate;
+use crate::frame::Commander;
+use crate::guidance::Guidance;
+use crate::legs::Leg;
+use crate::link::Link;
+use automaton::frame::Pose;
+use automaton::plan::{self, Goal};
+use automaton::Library;
+
+/// Smallest gain, s, for which the course is turned off the yaw.
+const MIN_GAIN_S: f64 = 0.05;
+/// Longest plan of one leg, s.
+const PLAN_LIMIT_S: f64 = 120.0;
+/// Fastest the vehicle may be moving for the course to be chosen, m/s.
+const HOVER_MAX_M_S: f64 = 0.5;
+
+/// Turns the commander's course heading to the offset whose plan of the legs still to fly
+/// is quickest (course frame, hovering, with tables); says so on stderr. Returns the
+/// offset, rad, if it turned it.
+pub(super) fn start_course(
+    commander: &mut Commander,
+    guidance: &Guidance,
+    lib: &Library,
+    link: &Link,
+) -> Option<f64> {
+    let e = estimate(link)?;
+    let hovering = e.u_m_s.hypot(e.v_m_s) <= HOVER_MAX_M_S;
+    let step = lib
+        .course_lattice_rad()
+        .filter(|_| hovering && commander.frame() == automaton::frame::CommandFrame::Course)?;
+    let yaw = e.heading_rad;
+    let plan =
+        |offset: f64| mission_time_s(guidance, lib, Pose::new(e.north_m, e.east_m, yaw + offset));
+    let at_yaw = plan(0.0)?;
+    let legs = &guidance.legs()[guidance.leg()..];
+    let (offset, best) = leg_offsets(legs, (e.north_m, e.east_m), yaw, step)
+        .into_iter()
+        .filter_map(|o| plan(o).map(|t| (o, t)))
+        .fold((0.0, at_yaw), |b, c| if c.1 < b.1 { c } else { b });
+    if at_yaw - best < MIN_GAIN_S {
+        return None;
+    }
+    commander.restart_course(yaw + offset, e.t_s);
+    eprintln!(
+        "ma-agent: course heading started {:+.1} deg off the yaw: the mission planned in {:.2} s, {:.2} s quicker",
+        offset.to_degrees(),
+        best,
+        at_yaw - best
+    );
+    Some(offset)
+}
+
+/// The offsets from `yaw`, in [-step/2, step/2), that put one leg's line (from `from`,
+/// then waypoint to waypoint; legs under 1 m left out) on the course lattice.
+fn leg_offsets(legs: &[Leg], from: (f64, f64), yaw: f64, step: f64) -> Vec<f64> {
+    let mut at = from;
+    let mut out = Vec::new();
+    for l in legs {
+        let (dn, de) = (l.north_m - at.0, l.east_m - at.1);
+        if dn.hypot(de) > 1.0 {
+            let a = (de.atan2(dn) - yaw).rem_euclid(step);
+            out.push(if a >= step / 2.0 { a - step } else { a });
+        }
+        at = (l.north_m, l.east_m);
+    }
+    out
+}
+
+/// The open-loop plan of the legs still to fly from `start` in hover, s: each leg with the
+/// table it is flown with (`Guidance::leg_table`), a pass-through one to the entry into its
+/// radius and on to the end of the maneuver running there, the others to hover inside it.
+/// None if a leg's plan does not get there.
+fn mission_time_s(guidance: &Guidance, lib: &Library, start: Pose) -> Option<f64> {
+    let (mut pose, mut trim, mut total) = (start, lib.hover, 0.0);
+    for (k, leg) in guidance.legs().iter().enumerate().skip(guidance.leg()) {
+        let (policy, passes) = guidance.leg_table(k, pose.north_m, pose.east_m)?;
+        let goal = Goal {
+            north_m: leg.north_m,
+            east_m: leg.east_m,
+            radius_m: leg.radius_m,
+        };
+        if passes {
+            let entry = plan::enter(policy, lib, pose, trim, goal, PLAN_LIMIT_S)?;
+            (pose, trim, total) = (entry.end, entry.end_trim, total + entry.end_s);
+        } else {
+            let p = plan::plan(policy, lib, pose, trim, goal, PLAN_LIMIT_S);
+            if !p.reached {
+                return None;
+            }
+            (pose, trim, total) = (p.final_pose, p.final_trim, total + p.predicted_time_s);
+        }
+    }
+    Some(total)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn leg(north_m: f64, east_m: f64) -> Leg {
+        Leg {
+            north_m,
+            east_m,
+            alt_m: 10.0,
+            radius_m: 1.0,
+            hold_s: 0.0,
+            pass_through: true,
+        }
+    }
+
+    #[test]
+    fn each_leg_offers_the_offset_that_puts_its_line_on_the_lattice() {
+        // The zigzag (missions/zigzag.waypoints): legs at 36.9, -56.3, +56.3, -56.3 deg.
+        let legs = [
+            leg(8.0, 6.0),
+            leg(16.0, -6.0),
+            leg(24.0, 6.0),
+            leg(32.0, -6.0),
+        ];
+        let deg = |v: Vec<f64>| v.iter().map(|o| o.to_degrees()).collect::<Vec<_>>();
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 0.05);
+        // 45 deg steps from a yaw of 0: +45 is 8.1 deg off the first, 45 + 11.3 = 56.3.
+        let o = deg(leg_offsets(&legs, (0.0, 0.0), 0.0, 45f64.to_radians()));
+        assert!(close(&o, &[-8.13, -11.31, 11.31, -11.31]), "{o:?}");
+        // 22.5 deg steps: the three last legs' offsets agree within 0.12 deg (their turns
+        // of 112.6 deg are five steps), so one start puts them all on the lattice.
+        let o = deg(leg_offsets(&legs, (0.0, 0.0), 0.0, 22.5f64.to_radians()));
+        assert!(close(&o, &[-8.13, 11.19, -11.19, 11.19]), "{o:?}");
+        // From a yaw of 30 deg, relative to it; a leg under 1 m is left out.
+        let o = deg(leg_offsets(
+            &legs[..2],
+            (7.5, 5.8),
+            30f64.to_radians(),
+            45f64.to_radians(),
+        ));
+        assert_eq!(o.len(), 1);
+        assert!((o[0] - (-56.31 - 30.0 + 90.0)).abs() < 0.05, "{o:?}");
+    }
+
+    #[test]
+    fn the_course_lattice_is_the_finest_course_step_at_speed() {
+        use cost_tables::defaults::Builtin;
+        let lattice = |b: Builtin| b.load().unwrap().course_lattice_rad().map(f64::to_degrees);
+        assert_eq!(lattice(Builtin::ArduPilotHeli), Some(ARDUPILOT_LATTICE_DEG));
+        // The bundled simulator's libraries are flown in the body frame: no course steps.
+        assert_eq!(lattice(Builtin::Envelope), None);
+        assert_eq!(lattice(Builtin::Paper), None);
+    }
+
+    /// The built-in `ardupilot-heli`'s finest course step at speed, deg.
+    const ARDUPILOT_LATTICE_DEG: f64 = 22.5;
+}
