@@ -9,6 +9,7 @@
 //! are the yaw and the offsets that put one leg's line exactly on the lattice.
 
 use super::estimate;
+use super::summary::FlyOptions;
 use crate::frame::Commander;
 use crate::guidance::Guidance;
 use crate::legs::Leg;
@@ -25,15 +26,16 @@ const PLAN_LIMIT_S: f64 = 120.0;
 const HOVER_MAX_M_S: f64 = 0.5;
 
 /// Turns the commander's course heading to the offset whose plan of the legs still to fly
-/// is quickest (course frame, hovering, with tables); says so on stderr. Returns the
-/// offset, rad, if it turned it.
+/// is quickest (course frame, hovering, with tables; unless `--no-align-course`); says so
+/// on stderr. Returns the offset, rad, if it turned it.
 pub(super) fn start_course(
+    opts: &FlyOptions,
     commander: &mut Commander,
     guidance: &Guidance,
     lib: &Library,
     link: &Link,
 ) -> Option<f64> {
-    let e = estimate(link)?;
+    let e = estimate(link).filter(|_| opts.align_course)?;
     let hovering = e.u_m_s.hypot(e.v_m_s) <= HOVER_MAX_M_S;
     let step = lib
         .course_lattice_rad()

@@ -63,8 +63,7 @@ pub(super) async fn run(
 ) -> Result<FlightSummary> {
     let (lib, legs, link, pass) = (&flight.lib, &flight.legs, &flight.link, &flight.pass);
     let laps: Vec<u32> = flight.leg_actions.iter().map(|(_, lap)| *lap).collect();
-    // Waypoints an earlier run reached (journal): not flown again.
-    let skip = flight.journal.reached();
+    let skip = flight.journal.reached(); // waypoints an earlier run reached: not flown again
     let mut commander = Commander::of_library(&lib.meta);
     let cores = Cores {
         lib,
@@ -83,9 +82,7 @@ pub(super) async fn run(
     let (guidance, core_lib) = cores.core(active_cap, pass);
     let mut supervisor = Supervisor::new(guidance, core_lib, skip, legs.len(), opts.timeout_s)
         .with_laps(laps.clone());
-    if opts.align_course {
-        super::align::start_course(&mut commander, supervisor.guidance_mut(), lib, link);
-    }
+    super::align::start_course(opts, &mut commander, supervisor.guidance_mut(), lib, link);
     let first_plan = first_plan(&flight, skip, &mut commander);
     // Moved out: the journal, the tables building, the DO commands; the rest is borrowed.
     let (journal, mut pass_later) = (flight.journal, flight.pass_later);
