@@ -70,12 +70,7 @@ impl<'a> Guidance<'a> {
         if (leg.north_m - north_m).hypot(leg.east_m - east_m) <= APPROACH_FREEZE_M {
             return;
         }
-        let turn = turn_rad((north_m, east_m), leg, next);
-        let off = |t: f64| automaton::frame::wrap_pi(t - turn).abs();
-        let best = choices
-            .iter()
-            .min_by(|a, b| off(a.0).total_cmp(&off(b.0)))
-            .map(|&(_, p)| p);
+        let best = closest_turn(choices, turn_rad((north_m, east_m), leg, next));
         if self.pass_tables.len() < legs.len() {
             self.pass_tables.resize(legs.len(), None);
         }
@@ -94,12 +89,7 @@ impl<'a> Guidance<'a> {
         }
         let next = self.legs.get(k + 1)?;
         let turn = turn_rad((north_m, east_m), leg, next);
-        let off = |t: f64| automaton::frame::wrap_pi(t - turn).abs();
-        let chosen = self.pass_choices.get(k).and_then(|c| {
-            c.iter()
-                .min_by(|a, b| off(a.0).total_cmp(&off(b.0)))
-                .map(|&(_, p)| p)
-        });
+        let chosen = self.pass_choices.get(k).and_then(|c| closest_turn(c, turn));
         let table = chosen.or_else(|| self.pass_tables.get(k).copied().flatten());
         Some(table.map_or((hover, false), |t| (t, true)))
     }
@@ -154,4 +144,13 @@ impl<'a> Guidance<'a> {
             && self.hold_headings.get(k).is_none_or(Option::is_none)
             && k + 1 < self.legs.len()
     }
+}
+
+/// The table of `choices` (by turn, rad) whose turn is nearest `turn`.
+fn closest_turn<'a>(choices: &[(f64, &'a Policy)], turn: f64) -> Option<&'a Policy> {
+    let off = |t: f64| automaton::frame::wrap_pi(t - turn).abs();
+    choices
+        .iter()
+        .min_by(|a, b| off(a.0).total_cmp(&off(b.0)))
+        .map(|&(_, p)| p)
 }
