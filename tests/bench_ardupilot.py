@@ -2,7 +2,7 @@
 same vehicle, same run, same start (hovering 10 m above home).
 
     tests/.venv/bin/python tests/bench_ardupilot.py [--missions rectangle zigzag] [--random 20]
-        [--policy robust] [--no-pass-tables] [--wind SPEED] [--seed 1] [--json FILE] [--agent BIN]
+        [--repeat 1] [--policy robust] [--no-pass-tables] [--wind SPEED] [--seed 1] [--json FILE] [--agent BIN]
 
 For each mission: a fresh SITL (`run-sitl --speedup 4 --wipe`), take-off in GUIDED, AUTO flies
 the mission (pymavlink, as MAVProxy's `wp load` + `mode auto` would), GUIDED brings the
@@ -127,6 +127,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--missions", nargs="*", default=["rectangle", "zigzag"])
     ap.add_argument("--random", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="fly each named mission this many times (NAME, NAME-2, ...): the spread of one mission")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--policy", default="robust")
     ap.add_argument("--no-pass-tables", action="store_true")
@@ -141,7 +143,8 @@ def main():
     os.environ.setdefault("MA_TABLE_CACHE", str(ROOT / "target" / "cost-tables"))
     work = pathlib.Path(tempfile.mkdtemp(prefix="bench-ardupilot-"))
     print(f"flights recorded in {work}", flush=True)
-    missions = [(name, ROOT / "missions" / f"{name}.waypoints") for name in args.missions]
+    missions = [(name if k == 0 else f"{name}-{k + 1}", ROOT / "missions" / f"{name}.waypoints")
+                for name in args.missions for k in range(args.repeat)]
     rng = random.Random(args.seed)
     for k in range(args.random):
         p = work / f"random-{args.seed}-{k + 1}.waypoints"

@@ -51,7 +51,19 @@ pub async fn run(samples: usize, dt_s: f64) -> Result<()> {
         pass_through: false,
     }];
 
-    let mut core = core_step_us(&policy, &lib, &legs, samples, dt_s);
+    let mut core = core_step_us(&policy, &lib, &legs, samples, dt_s, false);
+    // The rollout (`guidance::rollout`) plans the next legs at near-ties: a four-stop
+    // mission, the same sweep, without and with it.
+    let stops: Vec<Leg> = [(5.1, 24.9), (30.0, 10.0), (10.0, -20.0), (-15.0, 5.0)]
+        .iter()
+        .map(|&(north_m, east_m)| Leg {
+            north_m,
+            east_m,
+            ..legs[0]
+        })
+        .collect();
+    let mut plain = core_step_us(&policy, &lib, &stops, samples, dt_s, false);
+    let mut rolled = core_step_us(&policy, &lib, &stops, samples, dt_s, true);
 
     // 2. Loopback latency.
     let latencies: Arc<Mutex<Vec<f64>>> = Arc::default();
@@ -75,6 +87,14 @@ pub async fn run(samples: usize, dt_s: f64) -> Result<()> {
         percentile(&mut core2, 0.5),
         percentile(&mut core, 0.99)
     );
+    let (mut p2, mut r2) = (plain.clone(), rolled.clone());
+    println!(
+        "  four stops: core step p50 {:.2} us, p99 {:.2} us; with the rollout p50 {:.2} us, p99 {:.2} us",
+        percentile(&mut p2, 0.5),
+        percentile(&mut plain, 0.99),
+        percentile(&mut r2, 0.5),
+        percentile(&mut rolled, 0.99)
+    );
     if lat.is_empty() {
         anyhow::bail!("no set-point came back");
     }
@@ -85,17 +105,18 @@ pub async fn run(samples: usize, dt_s: f64) -> Result<()> {
 }
 
 /// The guidance core's per-step cost, us, on `samples` estimates sweeping distance and
-/// bearing (each from a fresh core built for the period `dt_s`).
+/// bearing (each from a fresh core built for the period `dt_s`, `rollout` on or off).
 fn core_step_us(
     policy: &automaton::Policy,
     lib: &automaton::Library,
     legs: &[Leg],
     samples: usize,
     dt_s: f64,
+    rollout: bool,
 ) -> Vec<f64> {
     let mut core = Vec::with_capacity(samples);
     for i in 0..samples {
-        let mut g = Guidance::new(policy, lib, legs.to_vec(), dt_s);
+        let mut g = Guidance::new(policy, lib, legs.to_vec(), dt_s).with_rollout(rollout);
         let a = i as f64 * 0.37;
         let est = Estimate {
             t_s: 0.0,

@@ -136,6 +136,7 @@ fn options(port: u16) -> FlyOptions {
         skip_unsupported: false,
         aim: false,
         align_course: true,
+        rollout: true,
         lead_s: 0.0,
         max_laps: 100,
         max_speed_m_s: None,

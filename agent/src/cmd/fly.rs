@@ -128,6 +128,11 @@ pub struct FlyArgs {
     /// to the courses its steps reach).
     #[arg(long)]
     pub no_align_course: bool,
+    /// Break near-ties between the table's best action and its runner-up (within 0.5 s)
+    /// by the open-loop plan of this leg and the next three, each with its own table
+    /// (`guidance::rollout`).
+    #[arg(long)]
+    pub rollout: bool,
     /// Fly a mission that has items the agent does not fly (the error lists them by
     /// line; DO_CHANGE_SPEED among them), leaving them out with a warning each.
     #[arg(long)]
@@ -191,6 +196,7 @@ impl FlyArgs {
             aim: self.aim,
             lead_s: self.lead,
             align_course: !self.no_align_course,
+            rollout: self.rollout,
             max_laps: self.max_laps,
             max_speed_m_s: self.max_speed,
             signing: agent::link::SigningArg::from_options(self.signing_key, self.passphrase),

@@ -1,11 +1,11 @@
 //! The course heading a mission starts on (course frame). In hover the course heading is
 //! the agent's to choose: there is no velocity to turn, and the yaw target follows it.
 //! From a course heading psi the library reaches the courses psi + k step without a turn
-//! (`Library::course_lattice_rad`: 45 deg for `ardupilot-heli`), so a leg whose line falls
+//! (`Library::course_lattice_rad`: 22.5 deg for `ardupilot-heli`), so a leg whose line falls
 //! between two of them is flown off its line and mended by further steps. Before the first
 //! set-point the course is turned by the offset, within half a step of the yaw, whose
 //! open-loop plan of the whole mission (each leg with the table it is flown with, from
-//! where the plan of the last one left it: `automaton::plan`) is quickest. The candidates
+//! where the plan of the last one left it: `Guidance::plan_legs_s`) is quickest. The candidates
 //! are the yaw and the offsets that put one leg's line exactly on the lattice.
 
 use super::estimate;
@@ -15,13 +15,14 @@ use crate::guidance::Guidance;
 use crate::legs::Leg;
 use crate::link::Link;
 use automaton::frame::Pose;
-use automaton::plan::{self, Goal};
 use automaton::Library;
 
 /// Smallest gain, s, for which the course is turned off the yaw.
 const MIN_GAIN_S: f64 = 0.05;
-/// Longest plan of one leg, s.
-const PLAN_LIMIT_S: f64 = 120.0;
+/// The share of each waypoint's radius the mission plan has to enter: the whole circle. With
+/// the pass-through members' 0.8 (`guidance::rollout`'s) the SITL flew 14 missions 0.89 s
+/// slower a mission [-0.30, +2.10], with 3 captures against 1 (`docs/results.md`, stop 49).
+const ALIGN_CIRCLE_OF_RADIUS: f64 = 1.0;
 /// Fastest the vehicle may be moving for the course to be chosen, m/s.
 const HOVER_MAX_M_S: f64 = 0.5;
 
@@ -41,8 +42,11 @@ pub(super) fn start_course(
         .course_lattice_rad()
         .filter(|_| hovering && commander.frame() == automaton::frame::CommandFrame::Course)?;
     let yaw = e.heading_rad;
-    let plan =
-        |offset: f64| mission_time_s(guidance, lib, Pose::new(e.north_m, e.east_m, yaw + offset));
+    let all = guidance.leg()..guidance.legs().len();
+    let plan = |offset: f64| {
+        let start = Pose::new(e.north_m, e.east_m, yaw + offset);
+        guidance.plan_legs_s(all.clone(), start, lib.hover, ALIGN_CIRCLE_OF_RADIUS)
+    };
     let at_yaw = plan(0.0)?;
     let legs = &guidance.legs()[guidance.leg()..];
     let (offset, best) = leg_offsets(legs, (e.north_m, e.east_m), yaw, step)
@@ -76,33 +80,6 @@ fn leg_offsets(legs: &[Leg], from: (f64, f64), yaw: f64, step: f64) -> Vec<f64> 
         at = (l.north_m, l.east_m);
     }
     out
-}
-
-/// The open-loop plan of the legs still to fly from `start` in hover, s: each leg with the
-/// table it is flown with (`Guidance::leg_table`), a pass-through one to the entry into its
-/// radius and on to the end of the maneuver running there, the others to hover inside it.
-/// None if a leg's plan does not get there.
-fn mission_time_s(guidance: &Guidance, lib: &Library, start: Pose) -> Option<f64> {
-    let (mut pose, mut trim, mut total) = (start, lib.hover, 0.0);
-    for (k, leg) in guidance.legs().iter().enumerate().skip(guidance.leg()) {
-        let (policy, passes) = guidance.leg_table(k, pose.north_m, pose.east_m)?;
-        let goal = Goal {
-            north_m: leg.north_m,
-            east_m: leg.east_m,
-            radius_m: leg.radius_m,
-        };
-        if passes {
-            let entry = plan::enter(policy, lib, pose, trim, goal, PLAN_LIMIT_S)?;
-            (pose, trim, total) = (entry.end, entry.end_trim, total + entry.end_s);
-        } else {
-            let p = plan::plan(policy, lib, pose, trim, goal, PLAN_LIMIT_S);
-            if !p.reached {
-                return None;
-            }
-            (pose, trim, total) = (p.final_pose, p.final_trim, total + p.predicted_time_s);
-        }
-    }
-    Some(total)
 }
 
 #[cfg(test)]

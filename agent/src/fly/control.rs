@@ -75,8 +75,7 @@ pub(super) async fn run(
         policy_name: opts.policy,
         max_speed_m_s: opts.max_speed_m_s,
         dt_s: flight.period.as_secs_f64(),
-        aim: opts.aim,
-        lead_s: opts.lead_s,
+        tuning: super::speed::Tuning::of(opts),
     };
     let active_cap = flight.speed_caps.get(skip).copied().flatten();
     let (guidance, core_lib) = cores.core(active_cap, pass);

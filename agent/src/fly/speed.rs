@@ -36,10 +36,28 @@ pub(super) struct Cores<'a, 'b> {
     pub policy_name: super::summary::FlyPolicy,
     pub max_speed_m_s: Option<f64>,
     pub dt_s: f64,
+    pub tuning: Tuning,
+}
+
+/// How the cores decide, from `fly`'s options.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Tuning {
     /// Aim into pass-through waypoints' circles (`guidance::aim`).
     pub aim: bool,
     /// The decisions' lead, s (`guidance::lead`).
     pub lead_s: f64,
+    /// Near-ties broken by the rest of the mission (`guidance::rollout`).
+    pub rollout: bool,
+}
+
+impl Tuning {
+    pub fn of(opts: &super::FlyOptions) -> Self {
+        Tuning {
+            aim: opts.aim,
+            lead_s: opts.lead_s,
+            rollout: opts.rollout,
+        }
+    }
 }
 
 impl<'a> Cores<'a, '_> {
@@ -76,8 +94,9 @@ impl<'a> Cores<'a, '_> {
         };
         (
             g.with_hold_headings(self.headings[self.skip..].to_vec())
-                .with_aim(self.aim)
-                .with_lead(self.lead_s),
+                .with_aim(self.tuning.aim)
+                .with_lead(self.tuning.lead_s)
+                .with_rollout(self.tuning.rollout),
             lib,
         )
     }

@@ -99,6 +99,9 @@ pub struct FlyOptions {
     /// Course frame: start the course heading, in hover, on the offset of the library's
     /// course lattice whose plan of the mission is quickest (`fly::align`).
     pub align_course: bool,
+    /// Break near-ties between the table's two best actions by the open-loop plan of the
+    /// next legs (`guidance::rollout`).
+    pub rollout: bool,
     /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
     /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
     pub max_speed_m_s: Option<f64>,

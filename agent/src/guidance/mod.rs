@@ -29,6 +29,7 @@ mod output;
 mod pass;
 mod prediction;
 mod reach;
+pub mod rollout;
 mod round_trip;
 pub use crate::legs::Leg;
 pub use baselines::{PURSUIT_ALIGN_RAD, PURSUIT_DECEL_M_S2, PURSUIT_RATE_RAD_S, PURSUIT_YAW_GAIN};
@@ -118,6 +119,8 @@ pub struct Guidance<'a> {
     nudging: bool,
     /// Decisions from the position led by the velocity error over this long, s ([`lead`]).
     lead_s: f64,
+    /// Near-ties broken by the rest of the mission ([`rollout`]).
+    rollout: bool,
 }
 
 /// Longest gap between two estimates over which the path is taken as straight, s (20 Hz
@@ -162,6 +165,7 @@ impl<'a> Guidance<'a> {
             aim_peak_m_s: 0.0,
             nudging: false,
             lead_s: 0.0,
+            rollout: false,
         }
     }
 
@@ -334,7 +338,13 @@ impl<'a> Guidance<'a> {
             (d, b)
         };
         let decision = policy.decide_avoiding(dg, bg, q, &self.guard.banned);
-        let best = decision.best;
+        // The rollout plans a leg with the table that flies it: not the hover table's
+        // look-ahead through a pass-through waypoint.
+        let best = if self.aiming_next || (!with_pass_table && self.passes()) {
+            decision.best
+        } else {
+            self.rollout_choice(policy, with_pass_table, pose, q, &decision)
+        };
         if !best.time_to_go_s.is_finite() {
             // Nothing in the table reaches the goal from here: hover and say so upstream.
             return self.coast_output(hover, q, d, f64::INFINITY);
