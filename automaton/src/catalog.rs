@@ -435,7 +435,7 @@ impl Catalog {
     }
 
     /// The names [`Catalog::by_name`] knows.
-    pub const NAMES: [&'static str; 7] = [
+    pub const NAMES: [&'static str; 8] = [
         "paper",
         "envelope",
         "envelope-corners",
@@ -443,10 +443,11 @@ impl Catalog {
         "course-fast",
         "course-fine",
         "course-starts",
+        "course-wide",
     ];
 
     /// A catalogue by name: `paper`, `envelope`, `envelope-corners` (candidates), `course`
-    /// `course-fast`, `course-fine` or `course-starts`.
+    /// `course-fast`, `course-fine`, `course-starts` or `course-wide`.
     pub fn by_name(name: &str) -> Option<Catalog> {
         match name {
             "paper" => Some(Catalog::paper()),
@@ -456,6 +457,7 @@ impl Catalog {
             "course-fast" => Some(Catalog::course_fast()),
             "course-fine" => Some(Catalog::course_fine()),
             "course-starts" => Some(Catalog::course_starts()),
+            "course-wide" => Some(Catalog::course_wide()),
             _ => None,
         }
     }

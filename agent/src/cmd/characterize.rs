@@ -14,9 +14,9 @@ pub struct CharacterizeArgs {
     pub out: PathBuf,
     /// Which primitives: `paper`, `envelope`, `course` (for a course-frame vehicle such
     /// as ArduPilot's GUIDED), `course-fast` (its turns at 4 m/s^2), `course-fine` (with
-    /// course steps of 22.5 and 67.5 deg too), `course-starts` (starts from hover in 16
-    /// directions) or a library file (its trims' commands and
-    /// its maneuvers' links).
+    /// course steps of 22.5 and 67.5 deg too), `course-wide` (course-fine with steps of
+    /// 112.5 and 135 deg at 1-3 m/s), `course-starts` (starts from hover in 16
+    /// directions) or a library file (its trims' commands and its maneuvers' links).
     #[arg(long, default_value = "paper", value_parser = catalog_arg)]
     pub catalog: String,
     /// The command frame the primitives are flown and measured in: `body` (body

@@ -1,7 +1,8 @@
 //! The course-frame catalogues ([`crate::frame::CommandFrame::Course`]: NED velocity about a
 //! course heading, for ArduPilot's GUIDED velocity input): [`Catalog::course`], its variants
-//! with faster turns ([`Catalog::course_fast`]) and finer course steps
-//! ([`Catalog::course_fine`]), and the speeds, steps and accelerations they are built from.
+//! with faster turns ([`Catalog::course_fast`]), finer course steps
+//! ([`Catalog::course_fine`]), wider ones ([`Catalog::course_wide`]) and more starts
+//! ([`Catalog::course_starts`]), and the speeds, steps and accelerations they are built from.
 
 use super::{Catalog, CatalogTrim};
 
@@ -51,6 +52,13 @@ pub const COURSE_FINE_STEPS_DEG: [f64; 4] = [22.5, -22.5, 67.5, -67.5];
 /// step at speed).
 pub const COURSE_START_STEPS_DEG: [f64; 8] =
     [22.5, -22.5, 67.5, -67.5, 112.5, -112.5, 157.5, -157.5];
+/// The wide course steps of [`Catalog::course_wide`], deg: at speed, past the 90 deg ones of
+/// [`COURSE_STEPS_DEG`], for corners sharper than a right angle (the zigzag's 112.6 deg ones
+/// were flown as a stop to hover and a start at -135 deg, or two steps of 67.5 and 90 deg).
+pub const COURSE_WIDE_STEPS_DEG: [f64; 4] = [112.5, -112.5, 135.0, -135.0];
+/// Fastest trim, from or to, of [`Catalog::course_wide`]'s wide steps, m/s: such a step
+/// reverses most of the velocity, so it is a corner flown slowly.
+pub const COURSE_WIDE_MAX_M_S: f64 = 3.0;
 /// Lateral acceleration of the course catalogue's coordinated turns, m/s^2: 80 % of
 /// ArduPilot's default WPNAV_ACCEL (2.5 m/s^2), the limit its GUIDED velocity input is
 /// shaped with, so a turn is flown as commanded rather than sliding outwards.
@@ -123,6 +131,33 @@ impl Catalog {
             .collect();
         for (from, to) in starts {
             for &step in &COURSE_START_STEPS_DEG {
+                c.link_stepped(from, to, step);
+            }
+        }
+        c
+    }
+
+    /// [`Catalog::course_fine`] plus the [`COURSE_WIDE_STEPS_DEG`] course steps, appended
+    /// so its ids stay: wherever it steps by 90 deg at speed between forward trims of at
+    /// most [`COURSE_WIDE_MAX_M_S`] (1-3 m/s, the same speed or a corner), also by
+    /// +/-112.5 and +/-135 deg.
+    pub fn course_wide() -> Catalog {
+        let mut c = Catalog::course_fine();
+        c.name = "course-wide".into();
+        let hover = c.trims[0].id;
+        let slow = |c: &Catalog, id: u32| {
+            c.trim(id)
+                .is_some_and(|t| t.u_cmd > 0.0 && t.u_cmd <= COURSE_WIDE_MAX_M_S)
+        };
+        let steps: Vec<(u32, u32)> = c
+            .maneuvers
+            .iter()
+            .filter(|m| m.course_step_deg == 90.0 && m.from != hover)
+            .filter(|m| slow(&c, m.from) && slow(&c, m.to))
+            .map(|m| (m.from, m.to))
+            .collect();
+        for (from, to) in steps {
+            for &step in &COURSE_WIDE_STEPS_DEG {
                 c.link_stepped(from, to, step);
             }
         }
@@ -252,6 +287,23 @@ mod tests {
                     .any(|b| (b.from, b.to, b.course_step_deg) == (m.from, m.to, 45.0)),
                 "{m:?}"
             );
+        }
+    }
+
+    #[test]
+    fn the_wide_steps_turn_slow_corners_past_a_right_angle_without_renumbering() {
+        let (base, c) = (Catalog::course_fine(), Catalog::course_wide());
+        assert_eq!(Catalog::by_name("course-wide"), Some(c.clone()));
+        assert_eq!(c.maneuvers[..base.maneuvers.len()], base.maneuvers[..]);
+        let extra = &c.maneuvers[base.maneuvers.len()..];
+        // 1, 2, 3 m/s to the same speed, and the six corners among them.
+        assert_eq!(extra.len(), 4 * (3 + 6));
+        for m in extra {
+            assert!(COURSE_WIDE_STEPS_DEG.contains(&m.course_step_deg), "{m:?}");
+            for id in [m.from, m.to] {
+                let u = c.trim(id).unwrap().u_cmd;
+                assert!((1.0..=COURSE_WIDE_MAX_M_S).contains(&u), "{m:?}");
+            }
         }
     }
 
