@@ -14,13 +14,6 @@
 //! commands a slow velocity straight at the waypoint ([`nudge_speed_m_s`]), so that the
 //! vehicle enters the radius already settled; once begun, up to [`NUDGE_KEEP_M`] out.
 //! A nudge that makes no progress is the capture's to end ([`capture`]).
-//!
-//! Inside the radius, in the table's hover trim but not yet settled, the core does not
-//! command a plain hover: ArduPilot's velocity loop lets a sideways drift left by the stop
-//! run on for half a second (on the SITL 0.37 m/s, from 0.8 m out to the radius and
-//! beyond, and a nudge back: 2 s more in 3 of 30 flights). It commands a slow velocity at
-//! the waypoint instead ([`centre_speed_m_s`]), under the settled speed, so a drift is
-//! turned back before it leaves the circle and the hover is reached moving in.
 
 use super::*;
 
@@ -41,15 +34,6 @@ pub const NUDGE_MIN_M_S: f64 = 0.2;
 /// The nudge's gain on the gap, 1/s, and its largest speed, m/s.
 pub const NUDGE_KP_1_S: f64 = 0.8;
 pub const NUDGE_MAX_M_S: f64 = 0.5;
-
-/// Inside the radius the pull at the waypoint rises by this per metre from the centre,
-/// 1/s, up to [`NUDGE_MIN_M_S`].
-pub const CENTRE_KP_1_S: f64 = 0.5;
-
-/// The pull at the waypoint `d_m` from it, inside the radius, m/s (see the module doc).
-pub fn centre_speed_m_s(d_m: f64) -> f64 {
-    (CENTRE_KP_1_S * d_m.max(0.0)).min(NUDGE_MIN_M_S)
-}
 
 /// Whether the vehicle has stopped over the ground: [`capture::CAPTURE_SETTLED_M_S`] or
 /// slower (the baselines' stop, which turn on the spot at their waypoints).
@@ -100,14 +84,7 @@ impl<'a> Guidance<'a> {
             return None;
         }
         if inside {
-            return Some(self.toward_waypoint(
-                est,
-                d,
-                centre_speed_m_s(d),
-                Activity::Coast {
-                    trim_id: self.lib.trims[hover].id,
-                },
-            ));
+            return Some(self.coast_output(hover, hover, d, 0.0));
         }
         let gap = d - leg.radius_m;
         let bound = if self.nudging {
@@ -121,30 +98,15 @@ impl<'a> Guidance<'a> {
 
     /// The nudge: a velocity straight at the waypoint, [`nudge_speed_m_s`] for the gap.
     fn nudge_output(&self, est: &Estimate, d: f64, gap_m: f64) -> Output {
-        let speed_m_s = nudge_speed_m_s(gap_m);
-        Output {
-            time_to_go_s: gap_m / speed_m_s,
-            ..self.toward_waypoint(est, d, speed_m_s, Activity::Nudge)
-        }
-    }
-
-    /// A velocity of `speed_m_s` straight at the active leg's waypoint, `d` away, shown as
-    /// `activity` (time to go 0).
-    fn toward_waypoint(
-        &self,
-        est: &Estimate,
-        d: f64,
-        speed_m_s: f64,
-        activity: Activity,
-    ) -> Output {
         let leg = self.legs[self.leg];
+        let speed_m_s = nudge_speed_m_s(gap_m);
         let per_m = speed_m_s / d.max(1e-6);
         let (vn, ve) = (
             per_m * (leg.north_m - est.north_m),
             per_m * (leg.east_m - est.east_m),
         );
         let uv = automaton::frame::heading_frame_from_ned(est.heading_rad, vn, ve);
-        self.velocity_output(uv, activity, d, 0.0)
+        self.velocity_output(uv, Activity::Nudge, d, gap_m / speed_m_s)
     }
 
     /// A velocity set-point (forward, right, m/s) at the active leg's altitude, no turn.

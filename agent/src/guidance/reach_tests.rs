@@ -1,7 +1,7 @@
 //! Tests of the end of a leg that ends in hover ([`super::reach`]).
 
 use super::aim_tests::leg;
-use super::reach::{centre_speed_m_s, nudge_speed_m_s, settled, NUDGE_MIN_M_S};
+use super::reach::{nudge_speed_m_s, settled};
 use super::tests::{at, lib, robust};
 use super::*;
 use std::f64::consts::FRAC_PI_2;
@@ -21,9 +21,8 @@ fn moving(t_s: f64, u_m_s: f64, heading_rad: f64) -> Estimate {
 }
 
 /// Inside the radius with the table in hover, a vehicle still drifting at 0.35 m/s has not
-/// reached the waypoint: it is held there (the table's maneuver to hover, or in hover
-/// pulled gently at the waypoint 0.5 m ahead, at most `centre_speed_m_s(0.5)` forward),
-/// until it is under 0.3 m/s (as AUTO is timed), and reached then.
+/// reached the waypoint: it is commanded to hover until it is under 0.3 m/s (as AUTO is
+/// timed), and reached then.
 #[test]
 fn the_last_waypoint_is_reached_once_the_vehicle_hovers_inside_its_radius() {
     let lib = lib();
@@ -32,33 +31,15 @@ fn the_last_waypoint_is_reached_once_the_vehicle_hovers_inside_its_radius() {
     for k in 0..5 {
         let out = g.step(&moving(0.05 * k as f64, 0.35, 0.0));
         assert_eq!(out.reached, None, "step {k}: {out:?}");
-        let (u, v) = (out.setpoint.u_m_s, out.setpoint.v_m_s);
-        assert!(u >= 0.0 && u <= centre_speed_m_s(0.5) + 1e-9, "{out:?}");
-        assert!(v.abs() < 1e-9, "{out:?}");
+        assert_eq!(
+            (out.setpoint.u_m_s, out.setpoint.v_m_s),
+            (0.0, 0.0),
+            "{out:?}"
+        );
     }
     let out = g.step(&moving(0.25, 0.25, 0.0));
     assert_eq!(out.reached.map(|r| r.index), Some(0), "{out:?}");
     assert_eq!(out.activity, Activity::Done);
-}
-
-/// Drifting out sideways inside the radius, the vehicle is pulled back at the waypoint:
-/// the set-point points at it, slower than the settled speed, and slower nearer it.
-#[test]
-fn a_drift_inside_the_radius_is_pulled_back_at_the_waypoint() {
-    let lib = lib();
-    let policy = robust(&lib);
-    // The waypoint 0.8 m to the left (west), the vehicle drifting right at 0.37 m/s.
-    let mut g = Guidance::new(&policy, &lib, last(0.0, -0.8), 0.05);
-    let drifting = Estimate {
-        v_m_s: 0.37,
-        ..moving(0.0, 0.0, 0.0)
-    };
-    let out = g.step(&drifting);
-    assert_eq!(out.reached, None, "{out:?}");
-    assert!(out.setpoint.u_m_s.abs() < 1e-9, "{out:?}");
-    assert!((out.setpoint.v_m_s + NUDGE_MIN_M_S).abs() < 1e-9, "{out:?}");
-    assert!(centre_speed_m_s(0.1) < centre_speed_m_s(0.3));
-    assert!(centre_speed_m_s(0.3) < NUDGE_MIN_M_S && NUDGE_MIN_M_S < capture::CAPTURE_SETTLED_M_S);
 }
 
 /// Turning in place inside the radius is not hovering either.
