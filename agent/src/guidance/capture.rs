@@ -8,6 +8,10 @@
 //! controller (a GUIDED position set-point at the waypoint, which ArduPilot flies with its
 //! own acceleration and jerk limits): a pass-through waypoint is reached on entering its
 //! radius, one that ends in hover once the vehicle is inside the radius and settled.
+//! Entering the radius counts as progress: a stop that overshoots through the centre at
+//! speed leaves a best distance the way back cannot beat, and on the SITL the fallback then
+//! took a vehicle already back inside the circle and closing at 0.4 m/s (its position
+//! controller then pushed to 0.5 m/s and settled 1.5 s later).
 
 /// Distance from the waypoint inside which progress is watched, m.
 pub const CAPTURE_NEAR_M: f64 = 3.0;
@@ -28,13 +32,22 @@ pub const CAPTURE_MAX_M_S: f64 = 1.5;
 pub struct CaptureWatch {
     /// The best distance inside [`CAPTURE_NEAR_M`] so far and when it was reached.
     best: Option<(f64, f64)>,
+    /// Inside the waypoint's radius at the last update.
+    inside: bool,
     fallen_back: bool,
 }
 
 impl CaptureWatch {
-    /// Feeds the distance at vehicle time `t_s`; true on the step the fallback starts.
-    pub fn update(&mut self, t_s: f64, distance_m: f64) -> bool {
+    /// Feeds the distance at vehicle time `t_s` to a waypoint of radius `radius_m`; true on
+    /// the step the fallback starts.
+    pub fn update(&mut self, t_s: f64, distance_m: f64, radius_m: f64) -> bool {
+        let entered = distance_m <= radius_m && !self.inside;
+        self.inside = distance_m <= radius_m;
         if self.fallen_back || distance_m > CAPTURE_NEAR_M {
+            return false;
+        }
+        if entered {
+            self.best = Some((distance_m, t_s));
             return false;
         }
         match self.best {
@@ -82,7 +95,7 @@ mod tests {
         for k in 0..200 {
             let t = k as f64 * 0.05;
             let d = 1.55 + 0.25 * (t * 2.0).sin();
-            if w.update(t, d) {
+            if w.update(t, d, 1.0) {
                 started = Some(t);
                 break;
             }
@@ -94,14 +107,41 @@ mod tests {
         for k in 0..120 {
             let t = k as f64 * 0.05;
             assert!(
-                !w.update(t, (3.0 - 0.5 * t).max(0.2)) || t > 5.5,
+                !w.update(t, (3.0 - 0.5 * t).max(0.2), 1.0) || t > 5.5,
                 "fell back at {t} s on an approach"
             );
         }
         // Far away, nothing is watched.
         let mut w = CaptureWatch::default();
-        assert!((0..400).all(|k| !w.update(k as f64 * 0.05, 10.0)));
+        assert!((0..400).all(|k| !w.update(k as f64 * 0.05, 10.0, 1.0)));
         assert!(!w.fallen_back());
+    }
+
+    #[test]
+    fn coming_back_into_the_radius_after_an_overshoot_is_progress() {
+        // Through the centre at 2.3 m/s (0.31 m at its closest), out to 1.32 m, back in
+        // at 0.4 m/s (the SITL's random-8-3): back inside at 1.8 s, 0.2 m out from 3.8 s.
+        let d = |t: f64| {
+            if t < 1.0 {
+                0.31 + t
+            } else {
+                (1.31 - 0.4 * (t - 1.0)).max(0.2)
+            }
+        };
+        let mut w = CaptureWatch::default();
+        for k in 0..=108 {
+            let t = k as f64 * 0.05;
+            assert!(
+                !w.update(t, d(t), 1.0),
+                "fell back at {t} s, {} m out",
+                d(t)
+            );
+        }
+        // Staying outside the radius after the overshoot is no progress.
+        let mut w = CaptureWatch::default();
+        let fell =
+            (0..=120).find(|&k| w.update(k as f64 * 0.05, d((k as f64 * 0.05).min(1.5)), 1.0));
+        assert!(fell.is_some());
     }
 
     #[test]

@@ -279,7 +279,7 @@ impl<'a> Guidance<'a> {
         // No progress near a waypoint gives it to the autopilot (pass-through ones too: on
         // ArduPilot's SITL the envelope table circled one 1.7-2.2 m away for minutes).
         if !matches!(self.phase, Phase::Holding { .. }) {
-            self.capture.update(est.t_s, d);
+            self.capture.update(est.t_s, d, leg.radius_m);
             if self.capture.fallen_back() {
                 return self.capture_step(est, d, t0, start.prediction(None));
             }
