@@ -190,8 +190,9 @@ pub fn segment_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
     (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
 }
 
-/// Plans from `start` in trim position `trim` to hover within the goal's radius.
-/// Gives up (reached = false) after `max_time_s` of planned time.
+/// Plans from `start` in trim position `trim` to hover within the goal's radius (or the
+/// table's own goal, where its radius is the wider: the policy stops there). Gives up
+/// (reached = false) after `max_time_s` of planned time.
 pub fn plan(
     policy: &Policy,
     lib: &Library,
@@ -268,6 +269,12 @@ fn rollout(
             break;
         }
         let decision = policy.decide_excluding(d, b, q, &tabu);
+        if decision.at_goal {
+            // The table's own goal (its radius may be wider than the one asked for): the
+            // policy has nothing more to do here.
+            reached = true;
+            break;
+        }
         if !decision.best.time_to_go_s.is_finite() {
             break;
         }

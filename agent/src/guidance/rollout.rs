@@ -153,6 +153,28 @@ mod tests {
     use super::*;
     use crate::legs::Leg;
 
+    /// A plan asked for a circle smaller than its table's goal (0.5 m here, the plan's 1 cm)
+    /// stops at the table's goal: `ma-agent bench`'s 0.5 m stops, planned into 0.8 of them,
+    /// indexed the at-goal decision's maneuver and panicked (so would a mission of 0.3 m
+    /// radii, whose hover table's goal is at least 0.5 m, in `fly::align`).
+    #[test]
+    fn a_plan_into_a_circle_inside_the_tables_goal_stops_at_the_tables_goal() {
+        let lib = lib();
+        let policy = robust(&lib);
+        let stop = Leg {
+            north_m: 10.0,
+            east_m: 0.0,
+            alt_m: 10.0,
+            radius_m: 0.5,
+            hold_s: 0.0,
+            pass_through: false,
+        };
+        let g = Guidance::new(&policy, &lib, vec![stop], 0.05);
+        let start = Pose::new(0.0, 0.0, 0.0);
+        let t = g.plan_legs_s(0..1, start, lib.hover, 0.02).expect("a plan");
+        assert!(t > 0.0 && t < 30.0, "{t}");
+    }
+
     /// Over a scan of states at the start of a two-stop mission, the rollout keeps the
     /// table's best action unless the runner-up is within the margin and its rollout is
     /// quicker, and it does change some near-ties (else it would do nothing).
