@@ -10,7 +10,9 @@
 //! then this leg and the next [`ROLLOUT_LEGS`] - 1 with the tables they are flown with
 //! (`automaton::plan`, as `fly::align` plans the whole mission), and the quicker is taken.
 //! Nothing is changed when the values are farther apart, so the policy is still the
-//! table's (Eq. 7 or 15) wherever the table tells its actions apart.
+//! table's (Eq. 7 or 15) wherever the table tells its actions apart. Off by default (`fly
+//! --rollout`): on ArduPilot's SITL it changed the mean of 14 missions by -0.01 s [-1.84,
+//! +1.76] and did not make the zigzag quicker (`docs/results.md`, stop 49).
 
 use super::Guidance;
 use automaton::frame::Pose;
