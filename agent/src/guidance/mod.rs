@@ -123,6 +123,10 @@ pub struct Guidance<'a> {
     rollout: bool,
 }
 
+/// Longest open-loop plan of one leg, s of planned time: a leg's prediction, the rollout's
+/// and `fly::align`'s mission plans, the first plan drawn before a flight.
+pub const PLAN_LIMIT_S: f64 = 120.0;
+
 /// Longest gap between two estimates over which the path is taken as straight, s (20 Hz
 /// telemetry is 0.05 s apart; a longer gap, a dropped link, is not interpolated).
 const PASS_SEGMENT_MAX_S: f64 = 0.25;

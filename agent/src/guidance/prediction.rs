@@ -81,12 +81,9 @@ impl<'a> Guidance<'a> {
     }
 }
 
-/// Longest plan a pass-through leg's prediction rolls out, s of planned time.
-const PLAN_HORIZON_S: f64 = 120.0;
-
 /// A pass-through table's prediction of its leg from `pose` in trim `q` (coasting, at a
 /// decision): when its open-loop plan enters the table's circle around the leg's waypoint
-/// (None: it does not within [`PLAN_HORIZON_S`]). The table's value at the start also holds the rest of the
+/// (None: it does not within [`super::PLAN_LIMIT_S`]). The table's value at the start also holds the rest of the
 /// mission (its terminal cost at the entry), so it is not the leg's time.
 fn planned_entry_s(table: &Policy, lib: &Library, pose: Pose, q: usize, leg: &Leg) -> Option<f64> {
     let goal = automaton::plan::Goal {
@@ -94,5 +91,5 @@ fn planned_entry_s(table: &Policy, lib: &Library, pose: Pose, q: usize, leg: &Le
         east_m: leg.east_m,
         radius_m: table.table.header.grid.radius_m,
     };
-    automaton::plan::time_to_enter(table, lib, pose, q, goal, PLAN_HORIZON_S)
+    automaton::plan::time_to_enter(table, lib, pose, q, goal, super::PLAN_LIMIT_S)
 }

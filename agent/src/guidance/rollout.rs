@@ -25,8 +25,7 @@ use automaton::Policy;
 pub const ROLLOUT_MARGIN_S: f64 = 0.5;
 /// Legs a rollout plans: the active one and those after it, at most.
 pub const ROLLOUT_LEGS: usize = 4;
-/// Longest plan of one leg, s.
-const PLAN_LIMIT_S: f64 = 120.0;
+use super::PLAN_LIMIT_S;
 
 /// The share of a waypoint's radius a rollout's plan has to enter: the pass-through
 /// members' own circle (`pass_tables::PASS_CIRCLE_OF_RADIUS`). With the whole radius the
