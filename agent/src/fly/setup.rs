@@ -495,12 +495,6 @@ pub(super) fn first_plan(
         radius_m: leg.radius_m,
     };
     let pose = automaton::Pose::new(e.north_m, e.east_m, e.heading_rad);
-    Some(automaton::plan::plan(
-        p,
-        lib,
-        pose,
-        q,
-        goal,
-        crate::guidance::PLAN_LIMIT_S,
-    ))
+    let limit_s = crate::guidance::PLAN_LIMIT_S;
+    Some(automaton::plan::plan(p, lib, pose, q, goal, limit_s))
 }
