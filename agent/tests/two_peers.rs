@@ -137,6 +137,7 @@ fn options(port: u16) -> FlyOptions {
         aim: false,
         align_course: true,
         rollout: true,
+        stop_handover: true,
         lead_s: 0.0,
         max_laps: 100,
         max_speed_m_s: None,

@@ -133,6 +133,11 @@ pub struct FlyArgs {
     /// (`guidance::rollout`).
     #[arg(long)]
     pub rollout: bool,
+    /// Hand the stop at each waypoint that ends in hover (the last, holds) to the
+    /// autopilot's position controller: its position target at the waypoint from when the
+    /// table starts the maneuver into hover within 3 m (`guidance::reach`).
+    #[arg(long)]
+    pub stop_handover: bool,
     /// Fly a mission that has items the agent does not fly (the error lists them by
     /// line; DO_CHANGE_SPEED among them), leaving them out with a warning each.
     #[arg(long)]
@@ -197,6 +202,7 @@ impl FlyArgs {
             lead_s: self.lead,
             align_course: !self.no_align_course,
             rollout: self.rollout,
+            stop_handover: self.stop_handover,
             max_laps: self.max_laps,
             max_speed_m_s: self.max_speed,
             signing: agent::link::SigningArg::from_options(self.signing_key, self.passphrase),

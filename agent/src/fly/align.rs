@@ -9,7 +9,7 @@
 //! are the yaw and the offsets that put one leg's line exactly on the lattice.
 
 use super::estimate;
-use super::summary::FlyOptions;
+use super::summary::{FlyOptions, StartPlan};
 use crate::frame::Commander;
 use crate::guidance::Guidance;
 use crate::legs::Leg;
@@ -28,14 +28,15 @@ const HOVER_MAX_M_S: f64 = 0.5;
 
 /// Turns the commander's course heading to the offset whose plan of the legs still to fly
 /// is quickest (course frame, hovering, with tables; unless `--no-align-course`); says so
-/// on stderr. Returns the offset, rad, if it turned it.
+/// on stderr. Returns what it chose (the yaw itself if no offset gains
+/// [`MIN_GAIN_S`]), for the summary.
 pub(super) fn start_course(
     opts: &FlyOptions,
     commander: &mut Commander,
     guidance: &Guidance,
     lib: &Library,
     link: &Link,
-) -> Option<f64> {
+) -> Option<StartPlan> {
     let e = estimate(link).filter(|_| opts.align_course)?;
     let hovering = e.u_m_s.hypot(e.v_m_s) <= HOVER_MAX_M_S;
     let step = lib
@@ -53,17 +54,23 @@ pub(super) fn start_course(
         .into_iter()
         .filter_map(|o| plan(o).map(|t| (o, t)))
         .fold((0.0, at_yaw), |b, c| if c.1 < b.1 { c } else { b });
-    if at_yaw - best < MIN_GAIN_S {
-        return None;
+    let gain_s = at_yaw - best;
+    let (offset, planned_s) = if gain_s < MIN_GAIN_S {
+        (0.0, at_yaw)
+    } else {
+        (offset, best)
+    };
+    if offset != 0.0 {
+        commander.restart_course(yaw + offset, e.t_s);
+        eprintln!(
+            "ma-agent: course heading started {:+.1} deg off the yaw: the mission planned in {planned_s:.2} s, {gain_s:.2} s quicker",
+            offset.to_degrees(),
+        );
     }
-    commander.restart_course(yaw + offset, e.t_s);
-    eprintln!(
-        "ma-agent: course heading started {:+.1} deg off the yaw: the mission planned in {:.2} s, {:.2} s quicker",
-        offset.to_degrees(),
-        best,
-        at_yaw - best
-    );
-    Some(offset)
+    Some(StartPlan {
+        course_offset_deg: offset.to_degrees(),
+        planned_mission_s: planned_s,
+    })
 }
 
 /// The offsets from `yaw`, in [-step/2, step/2), that put one leg's line (from `from`,

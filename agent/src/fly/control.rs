@@ -7,7 +7,7 @@ use super::current::{self, CurrentWatch};
 use super::setup::first_plan;
 use super::setup::Flight;
 use super::speed::Cores;
-use super::summary::{FlightSummary, FlyOptions, SetupTimings, WaypointSummary};
+use super::summary::{FlightSummary, FlyOptions, SetupTimings, StartPlan, WaypointSummary};
 use super::tables::{finish_building, PassLater, PassUpdate};
 use super::{estimate, since};
 use crate::frame::Commander;
@@ -50,6 +50,8 @@ struct Control<'f> {
     watched_from: Option<u64>,
     current_leg: Option<usize>,
     message: String,
+    /// The start `fly::align` chose, for the summary.
+    start_plan: Option<StartPlan>,
 }
 
 /// Flies the set-up flight until the supervisor ends it; returns the summary.
@@ -81,7 +83,8 @@ pub(super) async fn run(
     let (guidance, core_lib) = cores.core(active_cap, pass);
     let mut supervisor = Supervisor::new(guidance, core_lib, skip, legs.len(), opts.timeout_s)
         .with_laps(laps.clone());
-    super::align::start_course(opts, &mut commander, supervisor.guidance_mut(), lib, link);
+    let start_plan =
+        super::align::start_course(opts, &mut commander, supervisor.guidance_mut(), lib, link);
     let first_plan = first_plan(&flight, skip, &mut commander);
     // Moved out: the journal, the tables building, the DO commands; the rest is borrowed.
     let (journal, mut pass_later) = (flight.journal, flight.pass_later);
@@ -115,14 +118,13 @@ pub(super) async fn run(
         watched_from: None,
         current_leg: None,
         message: String::new(),
+        start_plan,
     };
     let t_start = estimate(link).map_or(0.0, |e| e.t_s);
     supervisor.start_at(t_start);
     c.fly_until_done(&mut supervisor, &mut pass_later, stop, flight.period)
         .await?;
     let reached = supervisor.all_reached();
-    let results = std::mem::take(&mut supervisor.results);
-    let skipped = std::mem::take(&mut supervisor.skipped);
     let t_end = estimate(link).map_or(t_start, |e| e.t_s);
     c.end(reached, t_end, flight.land_at_end, first_plan.as_ref())
         .await?;
@@ -130,7 +132,7 @@ pub(super) async fn run(
     // next flight.
     finish_building(pass_later, stop).await;
     link.shutdown();
-    Ok(c.summary(results, &skipped, reached, t_end - t_start))
+    Ok(c.summary(&mut supervisor, reached, t_end - t_start))
 }
 
 impl<'f> Control<'f> {
@@ -427,11 +429,12 @@ impl<'f> Control<'f> {
     /// waypoint flown twice (a jump back) shows its last flight.
     fn summary(
         mut self,
-        results: Vec<LegResult>,
-        skipped: &[usize],
+        supervisor: &mut Supervisor<'_>,
         reached: bool,
         flight_time_s: f64,
     ) -> FlightSummary {
+        let results: Vec<LegResult> = std::mem::take(&mut supervisor.results);
+        let skipped = std::mem::take(&mut supervisor.skipped);
         let (skip, n_legs) = (self.skip, self.n_legs);
         let rejected_samples = self.link.read(|s| s.rejected());
         if rejected_samples.total() > 0 {
@@ -482,6 +485,7 @@ impl<'f> Control<'f> {
             actions: action_reports,
             laps: results.last().map_or(0, |r| self.lap_of(r.index)),
             goal_radius_m: self.cores.policy.map(|p| p.table.header.grid.radius_m),
+            start_plan: self.start_plan,
         }
     }
 }

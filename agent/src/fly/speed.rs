@@ -48,6 +48,8 @@ pub(super) struct Tuning {
     pub lead_s: f64,
     /// Near-ties broken by the rest of the mission (`guidance::rollout`).
     pub rollout: bool,
+    /// Stops handed to the autopilot (`guidance::reach`).
+    pub stop_handover: bool,
 }
 
 impl Tuning {
@@ -56,6 +58,7 @@ impl Tuning {
             aim: opts.aim,
             lead_s: opts.lead_s,
             rollout: opts.rollout,
+            stop_handover: opts.stop_handover,
         }
     }
 }
@@ -96,7 +99,8 @@ impl<'a> Cores<'a, '_> {
             g.with_hold_headings(self.headings[self.skip..].to_vec())
                 .with_aim(self.tuning.aim)
                 .with_lead(self.tuning.lead_s)
-                .with_rollout(self.tuning.rollout),
+                .with_rollout(self.tuning.rollout)
+                .with_stop_handover(self.tuning.stop_handover),
             lib,
         )
     }

@@ -102,6 +102,9 @@ pub struct FlyOptions {
     /// Break near-ties between the table's two best actions by the open-loop plan of the
     /// next legs (`guidance::rollout`).
     pub rollout: bool,
+    /// Stops at waypoints that end in hover by the autopilot's position controller
+    /// (`guidance::reach`).
+    pub stop_handover: bool,
     /// The vehicle's speed limit, m/s: the library's faster trims are left out (their own
     /// tables, cached apart), wpnav flies at most this. None: the library's envelope.
     pub max_speed_m_s: Option<f64>,
@@ -161,6 +164,18 @@ pub struct FlightSummary {
     /// The hover table's goal radius, m (the last waypoint and holds are flown into it;
     /// None: a baseline flew, without a table).
     pub goal_radius_m: Option<f64>,
+    /// How the mission started (`fly::align`; None: not planned, e.g. a body-frame
+    /// library, `--no-align-course`, or a vehicle not hovering).
+    pub start_plan: Option<StartPlan>,
+}
+
+/// The start `fly::align` chose: the course heading's offset from the yaw, deg (0: the
+/// yaw itself), and the open-loop plan of the mission from there, s (`Guidance::
+/// plan_legs_s`: each leg with the table it is flown with).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct StartPlan {
+    pub course_offset_deg: f64,
+    pub planned_mission_s: f64,
 }
 
 /// Wall-clock seconds from the start of `fly` (None: not reached): when the vehicle was
@@ -201,6 +216,7 @@ impl FlightSummary {
             actions: Vec::new(),
             laps: 0,
             goal_radius_m: None,
+            start_plan: None,
         }
     }
 }

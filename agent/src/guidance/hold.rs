@@ -79,6 +79,7 @@ impl Guidance<'_> {
         self.capture = super::capture::CaptureWatch::default();
         self.aim_peak_m_s = 0.0;
         self.nudging = false;
+        self.stopping = false;
     }
 
     /// The flight goes on at leg `k` (0-based over this core's legs) from where the

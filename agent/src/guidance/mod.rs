@@ -121,6 +121,10 @@ pub struct Guidance<'a> {
     lead_s: f64,
     /// Near-ties broken by the rest of the mission ([`rollout`]).
     rollout: bool,
+    /// Stops handed to the autopilot's position controller ([`reach`]), and whether the
+    /// active leg's is.
+    stop_handover: bool,
+    stopping: bool,
 }
 
 /// Longest open-loop plan of one leg, s of planned time: a leg's prediction, the rollout's
@@ -170,6 +174,8 @@ impl<'a> Guidance<'a> {
             nudging: false,
             lead_s: 0.0,
             rollout: false,
+            stop_handover: false,
+            stopping: false,
         }
     }
 

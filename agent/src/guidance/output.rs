@@ -34,6 +34,9 @@ pub enum Activity {
     /// In hover just outside a waypoint's radius: a slow velocity straight at it
     /// (`guidance::reach`).
     Nudge,
+    /// The stop at a waypoint that ends in hover, handed to the autopilot's position
+    /// controller (`fly --stop-handover`, `guidance::reach`).
+    Stop,
     Done,
 }
 
@@ -66,6 +69,9 @@ impl Activity {
             Activity::Wpnav => "waypoint navigation (ArduPilot-like)".into(),
             Activity::Capture => "capture by the autopilot's position controller".into(),
             Activity::Nudge => "nudging into the waypoint's radius".into(),
+            Activity::Stop => {
+                "stopping at the waypoint by the autopilot's position controller".into()
+            }
             Activity::Done => "done".into(),
         }
     }

@@ -14,6 +14,16 @@
 //! commands a slow velocity straight at the waypoint ([`nudge_speed_m_s`]), so that the
 //! vehicle enters the radius already settled; once begun, up to [`NUDGE_KEEP_M`] out.
 //! A nudge that makes no progress is the capture's to end ([`capture`]).
+//!
+//! `fly --stop-handover` (off by default) hands the stop itself to the autopilot: once the
+//! table starts a maneuver into hover within [`HANDOVER_NEAR_M`] of a waypoint that ends in
+//! hover, or the vehicle coasts in hover there, or is inside the radius, the core sends the
+//! autopilot's position target at the waypoint (a GUIDED position set-point, which
+//! ArduPilot flies with its own acceleration and jerk limits, as AUTO stops) until the
+//! vehicle hovers inside the radius. On ArduPilot's SITL the table's stop from 3 m/s
+//! (maneuver 18) sometimes ended 0.5 m past where the library puts it, still moving 0.3-0.4
+//! m/s outward: the vehicle left the 1 m circle and the nudge brought it back 1.5-2.5 s
+//! later (15 of 259 recorded flights; `docs/results.md`, stop 50).
 
 use super::*;
 
@@ -34,6 +44,9 @@ pub const NUDGE_MIN_M_S: f64 = 0.2;
 /// The nudge's gain on the gap, 1/s, and its largest speed, m/s.
 pub const NUDGE_KP_1_S: f64 = 0.8;
 pub const NUDGE_MAX_M_S: f64 = 0.5;
+/// With `--stop-handover`, a maneuver into hover (or coasting in hover) this near a waypoint
+/// that ends in hover hands the stop to the autopilot, m.
+pub const HANDOVER_NEAR_M: f64 = 3.0;
 
 /// Whether the vehicle has stopped over the ground: [`capture::CAPTURE_SETTLED_M_S`] or
 /// slower (the baselines' stop, which turn on the spot at their waypoints).
@@ -80,6 +93,17 @@ impl<'a> Guidance<'a> {
             }
             return Some(self.reach(est, d, start.t_s, start.prediction(None)));
         }
+        if self.stop_handover {
+            let near = d <= HANDOVER_NEAR_M;
+            let into_hover = match self.phase {
+                Phase::Maneuver { p, .. } => self.lib.to_of(p) == hover,
+                _ => q == hover,
+            };
+            self.stopping |= inside || (near && into_hover);
+            if self.stopping {
+                return Some(self.stop_output(est, d));
+            }
+        }
         if !matches!(self.phase, Phase::Coast) || q != hover {
             return None;
         }
@@ -94,6 +118,33 @@ impl<'a> Guidance<'a> {
         };
         self.nudging = gap <= bound;
         self.nudging.then(|| self.nudge_output(est, d, gap))
+    }
+
+    /// Hands the stop at waypoints that end in hover to the autopilot's position
+    /// controller (`fly --stop-handover`; module doc).
+    pub fn with_stop_handover(mut self, on: bool) -> Self {
+        self.stop_handover = on;
+        self
+    }
+
+    /// The stop handed over: the position target at the active waypoint, at its
+    /// altitude, heading held (with the capture's stand-in velocity).
+    fn stop_output(&self, est: &Estimate, d: f64) -> Output {
+        let leg = self.legs[self.leg];
+        let uv = capture::stand_in_velocity(
+            leg.north_m - est.north_m,
+            leg.east_m - est.east_m,
+            est.heading_rad,
+        );
+        Output {
+            position_target: Some(PositionTarget {
+                north_m: leg.north_m,
+                east_m: leg.east_m,
+                alt_m: leg.alt_m,
+                heading_rad: est.heading_rad,
+            }),
+            ..self.velocity_output(uv, Activity::Stop, d, f64::NAN)
+        }
     }
 
     /// The nudge: a velocity straight at the waypoint, [`nudge_speed_m_s`] for the gap.

@@ -111,3 +111,52 @@ fn a_nudge_goes_on_while_the_vehicle_drifts_out_a_little_first() {
     assert_eq!(out.activity, Activity::Nudge, "{out:?}");
     assert!(out.setpoint.v_m_s > 0.4, "{out:?}");
 }
+
+/// With the stop handed over (`--stop-handover`): a maneuver into hover started 1.8 m out
+/// gives the autopilot the position target at the waypoint from the next step on, also
+/// once the vehicle has left the radius again; the waypoint is reached once the vehicle
+/// hovers inside it. Without it, the table's maneuver is flown as set-points.
+#[test]
+fn a_stop_handed_over_is_the_autopilots_position_target_until_the_vehicle_hovers_inside() {
+    let lib = lib();
+    let policy = robust(&lib);
+    let fly = |handover: bool| {
+        let mut g = Guidance::new(&policy, &lib, last(1.8, 0.0), 0.05).with_stop_handover(handover);
+        let first = g.step(&moving(0.0, 3.0, 0.0));
+        let Activity::Maneuver { maneuver_id, .. } = first.activity else {
+            panic!("expected a maneuver, got {first:?}");
+        };
+        let p = lib.maneuver_index(maneuver_id).unwrap();
+        assert_eq!(lib.to_of(p), lib.hover, "a stop: {first:?}");
+        let later =
+            [(0.05, 0.1, 2.5), (0.5, 1.5, 1.5), (1.0, 3.0, 0.5)].map(|(t, north_m, u_m_s)| {
+                g.step(&Estimate {
+                    north_m,
+                    ..moving(t, u_m_s, 0.0)
+                })
+            });
+        (g, later)
+    };
+    let (mut g, steps) = fly(true);
+    for o in &steps {
+        assert_eq!(o.activity, Activity::Stop, "{o:?}");
+        let t = o.position_target.expect("a position target");
+        assert_eq!((t.north_m, t.east_m, t.alt_m), (1.8, 0.0, 10.0), "{o:?}");
+        assert!(o.reached.is_none(), "{o:?}");
+    }
+    let settled_inside = Estimate {
+        north_m: 1.6,
+        ..moving(1.5, 0.1, 0.0)
+    };
+    let out = g.step(&settled_inside);
+    assert_eq!(
+        out.reached.map(|r| (r.index, r.captured)),
+        Some((0, false)),
+        "{out:?}"
+    );
+    assert_eq!(g.captures(), 0);
+    let (_, steps) = fly(false);
+    assert!(steps
+        .iter()
+        .all(|o| o.position_target.is_none() && o.activity != Activity::Stop));
+}

@@ -221,7 +221,7 @@ impl<'a> Supervisor<'a> {
         t_start: f64,
         out: &mut Vec<Action>,
     ) {
-        let capturing = o.position_target.is_some();
+        let capturing = o.activity == crate::guidance::Activity::Capture;
         if capturing && !self.capturing {
             out.push(Action::Say(format!(
                     "no progress within {:.0} m of {} for {:.0} s: the autopilot's position controller captures it",

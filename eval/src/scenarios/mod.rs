@@ -291,6 +291,7 @@ impl Trace {
             Activity::Pursuit => "pursuit".into(),
             Activity::Wpnav => format!("wpnav {:.0}", est.t_s.floor()),
             Activity::Capture => "capture (autopilot position)".into(),
+            Activity::Stop => "stop (autopilot position)".into(),
             Activity::Nudge => "nudge into the radius".into(),
             Activity::Done => "done".into(),
         };
