@@ -72,6 +72,11 @@ def test_the_agent_takes_off_from_the_ground_and_flies_a_mission_file_on_ardupil
     assert_flown(summary, err, 4)
     assert "taking off" in err, err[-3000:]
     assert "flying the built-in library `ardupilot-heli`" in err, err[-3000:]
+    # The course-frame start fly::align chose is in the summary: an offset within half the
+    # library's 22.5 deg course step of the yaw, and the mission's plan from there.
+    start = summary["start_plan"]
+    assert start is not None and abs(start["course_offset_deg"]) <= 11.25 + 1e-6, start
+    assert 0.0 < start["planned_mission_s"] < 120.0, start
     # It ends in hover at the last waypoint, still in GUIDED.
     lp = sitl.recv("LOCAL_POSITION_NED", 5.0)
     assert lp is not None and math.hypot(lp.vx, lp.vy) < 0.5, lp
