@@ -23,7 +23,10 @@
 //! vehicle hovers inside the radius. On ArduPilot's SITL the table's stop from 3 m/s
 //! (maneuver 18) sometimes ended 0.5 m past where the library puts it, still moving 0.3-0.4
 //! m/s outward: the vehicle left the 1 m circle and the nudge brought it back 1.5-2.5 s
-//! later (15 of 259 recorded flights; `docs/results.md`, stop 50).
+//! later (15 of 259 recorded flights). Handed over, the zigzag took 20.45-20.60 s in 6
+//! flights, all under AUTO's 21.25 s; but handed a target while still at 3.3-3.6 m/s,
+//! ArduPilot at times stopped short, backed away to 1.7 m and came back, and 24 seeded
+//! missions had 7 captures against 3 (`docs/results.md`, stop 50): hence off by default.
 
 use super::*;
 
@@ -127,9 +130,15 @@ impl<'a> Guidance<'a> {
         self
     }
 
-    /// The stop handed over: the position target at the active waypoint, at its
-    /// altitude, heading held (with the capture's stand-in velocity).
+    /// The stop handed over: the position target at the active waypoint.
     fn stop_output(&self, est: &Estimate, d: f64) -> Output {
+        self.position_target_output(est, d, Activity::Stop)
+    }
+
+    /// The autopilot's position target at the active waypoint, at its altitude, heading
+    /// held (the capture and the stop handed over), with the in-process stand-in velocity
+    /// for vehicles that take velocity only ([`capture::stand_in_velocity`]).
+    fn position_target_output(&self, est: &Estimate, d: f64, activity: Activity) -> Output {
         let leg = self.legs[self.leg];
         let uv = capture::stand_in_velocity(
             leg.north_m - est.north_m,
@@ -143,7 +152,7 @@ impl<'a> Guidance<'a> {
                 alt_m: leg.alt_m,
                 heading_rad: est.heading_rad,
             }),
-            ..self.velocity_output(uv, Activity::Stop, d, f64::NAN)
+            ..self.velocity_output(uv, activity, d, f64::NAN)
         }
     }
 
@@ -248,19 +257,6 @@ impl<'a> Guidance<'a> {
         if d <= leg.radius_m && (self.passes() || settled(est)) && !self.reached_this_step {
             return self.reach(est, d, t0, predicted);
         }
-        let uv = capture::stand_in_velocity(
-            leg.north_m - est.north_m,
-            leg.east_m - est.east_m,
-            est.heading_rad,
-        );
-        Output {
-            position_target: Some(PositionTarget {
-                north_m: leg.north_m,
-                east_m: leg.east_m,
-                alt_m: leg.alt_m,
-                heading_rad: est.heading_rad,
-            }),
-            ..self.velocity_output(uv, Activity::Capture, d, f64::NAN)
-        }
+        self.position_target_output(est, d, Activity::Capture)
     }
 }
