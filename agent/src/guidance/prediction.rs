@@ -83,8 +83,9 @@ impl<'a> Guidance<'a> {
 
 /// A pass-through table's prediction of its leg from `pose` in trim `q` (coasting, at a
 /// decision): when its open-loop plan enters the table's circle around the leg's waypoint
-/// (None: it does not within [`super::PLAN_LIMIT_S`]). The table's value at the start also holds the rest of the
-/// mission (its terminal cost at the entry), so it is not the leg's time.
+/// (None: it does not within [`super::PLAN_LIMIT_S`]). The table's value at the start also
+/// holds the rest of the mission (its terminal cost at the entry), so it is not the leg's
+/// time.
 fn planned_entry_s(table: &Policy, lib: &Library, pose: Pose, q: usize, leg: &Leg) -> Option<f64> {
     let goal = automaton::plan::Goal {
         north_m: leg.north_m,

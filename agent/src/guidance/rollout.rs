@@ -14,7 +14,7 @@
 //! --rollout`): on ArduPilot's SITL it changed the mean of 14 missions by -0.01 s [-1.84,
 //! +1.76] and did not make the zigzag quicker (`docs/results.md`, stop 49).
 
-use super::Guidance;
+use super::{Guidance, PLAN_LIMIT_S};
 use automaton::frame::Pose;
 use automaton::plan::{self, Goal};
 use automaton::policy::{Choice, Decision};
@@ -25,7 +25,6 @@ use automaton::Policy;
 pub const ROLLOUT_MARGIN_S: f64 = 0.5;
 /// Legs a rollout plans: the active one and those after it, at most.
 pub const ROLLOUT_LEGS: usize = 4;
-use super::PLAN_LIMIT_S;
 
 /// The share of a waypoint's radius a rollout's plan has to enter: the pass-through
 /// members' own circle (`pass_tables::PASS_CIRCLE_OF_RADIUS`). With the whole radius the

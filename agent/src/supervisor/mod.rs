@@ -212,8 +212,8 @@ impl<'a> Supervisor<'a> {
     }
 
     /// A step's outputs: the capture said when it begins, the set-point (the autopilot's
-    /// position target under the capture, else velocity with the climb rate to the leg's
-    /// altitude), and once a second the progress.
+    /// position target under the capture or a stop handed over, else velocity with the
+    /// climb rate to the leg's altitude), and once a second the progress.
     fn step_actions(
         &mut self,
         est: &Estimate,
