@@ -51,19 +51,29 @@ pub async fn run(samples: usize, dt_s: f64) -> Result<()> {
         pass_through: false,
     }];
 
-    let mut core = core_step_us(&policy, &lib, &legs, samples, dt_s, false);
-    // The rollout (`guidance::rollout`) plans the next legs at near-ties: a four-stop
-    // mission, the same sweep, without and with it.
-    let stops: Vec<Leg> = [(5.1, 24.9), (30.0, 10.0), (10.0, -20.0), (-15.0, 5.0)]
+    let mut core = core_step_us(samples, 3.0, || {
+        Guidance::new(&policy, &lib, legs.clone(), dt_s)
+    });
+    // The rollout (`guidance::rollout`) plans near-ties in hover on a pass-through leg:
+    // four waypoints passed through (the robust table standing in for their pass-through
+    // members), from hover, the same sweep, without and with it.
+    let passes: Vec<Leg> = [(5.1, 24.9), (30.0, 10.0), (10.0, -20.0), (-15.0, 5.0)]
         .iter()
         .map(|&(north_m, east_m)| Leg {
             north_m,
             east_m,
+            pass_through: true,
             ..legs[0]
         })
         .collect();
-    let mut plain = core_step_us(&policy, &lib, &stops, samples, dt_s, false);
-    let mut rolled = core_step_us(&policy, &lib, &stops, samples, dt_s, true);
+    let members = vec![Some(&policy), Some(&policy), Some(&policy), None];
+    let passing = |rollout: bool| {
+        Guidance::new(&policy, &lib, passes.clone(), dt_s)
+            .with_pass_tables(members.clone())
+            .with_rollout(rollout)
+    };
+    let mut plain = core_step_us(samples, 0.0, || passing(false));
+    let mut rolled = core_step_us(samples, 0.0, || passing(true));
 
     // 2. Loopback latency.
     let latencies: Arc<Mutex<Vec<f64>>> = Arc::default();
@@ -89,7 +99,7 @@ pub async fn run(samples: usize, dt_s: f64) -> Result<()> {
     );
     let (mut p2, mut r2) = (plain.clone(), rolled.clone());
     println!(
-        "  four stops: core step p50 {:.2} us, p99 {:.2} us; with the rollout p50 {:.2} us, p99 {:.2} us",
+        "  four pass-through waypoints, from hover: core step p50 {:.2} us, p99 {:.2} us; with the rollout p50 {:.2} us, p99 {:.2} us",
         percentile(&mut p2, 0.5),
         percentile(&mut plain, 0.99),
         percentile(&mut r2, 0.5),
@@ -105,18 +115,11 @@ pub async fn run(samples: usize, dt_s: f64) -> Result<()> {
 }
 
 /// The guidance core's per-step cost, us, on `samples` estimates sweeping distance and
-/// bearing (each from a fresh core built for the period `dt_s`, `rollout` on or off).
-fn core_step_us(
-    policy: &automaton::Policy,
-    lib: &automaton::Library,
-    legs: &[Leg],
-    samples: usize,
-    dt_s: f64,
-    rollout: bool,
-) -> Vec<f64> {
+/// bearing at `u_m_s` forward, each from a fresh core `make` builds.
+fn core_step_us<'a>(samples: usize, u_m_s: f64, make: impl Fn() -> Guidance<'a>) -> Vec<f64> {
     let mut core = Vec::with_capacity(samples);
     for i in 0..samples {
-        let mut g = Guidance::new(policy, lib, legs.to_vec(), dt_s).with_rollout(rollout);
+        let mut g = make();
         let a = i as f64 * 0.37;
         let est = Estimate {
             t_s: 0.0,
@@ -124,7 +127,7 @@ fn core_step_us(
             east_m: 20.0 * a.sin(),
             alt_m: 10.0,
             heading_rad: (a * 1.7) % 3.1,
-            u_m_s: 3.0,
+            u_m_s,
             v_m_s: 0.0,
             r_rad_s: 0.0,
         };

@@ -129,13 +129,13 @@ pub struct FlyArgs {
     #[arg(long)]
     pub no_align_course: bool,
     /// Break near-ties between the table's best action and its runner-up (within 0.5 s)
-    /// by the open-loop plan of this leg and the next three, each with its own table
-    /// (`guidance::rollout`).
+    /// by the open-loop plan of the rest of this leg, valued through a pass-through
+    /// waypoint by the next leg's table from the plan's entry (`guidance::rollout`).
     #[arg(long)]
     pub rollout: bool,
     /// Hand the stop at each waypoint that ends in hover (the last, holds) to the
-    /// autopilot's position controller: its position target at the waypoint from when the
-    /// table starts the maneuver into hover within 3 m (`guidance::reach`).
+    /// autopilot's position controller: its position target at the waypoint where the
+    /// table would start the maneuver into hover within 8 m (`guidance::reach`).
     #[arg(long)]
     pub stop_handover: bool,
     /// Fly a mission that has items the agent does not fly (the error lists them by

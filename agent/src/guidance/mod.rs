@@ -364,6 +364,10 @@ impl<'a> Guidance<'a> {
             return self.coast_output(q, q, d, best.time_to_go_s);
         }
         let p = best.maneuver;
+        if self.hands_over_stop(p, d) {
+            self.stopping = true;
+            return self.stop_output(est, d);
+        }
         self.guard.started(self.lib, p, pose_now, grid.dd_m);
         let duration = self.lib.maneuvers[p].duration;
         let until_s = est.t_s + duration;

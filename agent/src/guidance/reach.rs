@@ -15,18 +15,23 @@
 //! vehicle enters the radius already settled; once begun, up to [`NUDGE_KEEP_M`] out.
 //! A nudge that makes no progress is the capture's to end ([`capture`]).
 //!
-//! `fly --stop-handover` (off by default) hands the stop itself to the autopilot: once the
-//! table starts a maneuver into hover within [`HANDOVER_NEAR_M`] of a waypoint that ends in
-//! hover, or the vehicle coasts in hover there, or is inside the radius, the core sends the
-//! autopilot's position target at the waypoint (a GUIDED position set-point, which
-//! ArduPilot flies with its own acceleration and jerk limits, as AUTO stops) until the
-//! vehicle hovers inside the radius. On ArduPilot's SITL the table's stop from 3 m/s
-//! (maneuver 18) sometimes ended 0.5 m past where the library puts it, still moving 0.3-0.4
-//! m/s outward: the vehicle left the 1 m circle and the nudge brought it back 1.5-2.5 s
-//! later (15 of 259 recorded flights). Handed over, the zigzag took 20.45-20.60 s in 6
-//! flights, all under AUTO's 21.25 s; but handed a target while still at 3.3-3.6 m/s,
-//! ArduPilot at times stopped short, backed away to 1.7 m and came back, and 24 seeded
-//! missions had 7 captures against 3 (`docs/results.md`, stop 50): hence off by default.
+//! `fly --stop-handover` (off by default) hands the stop itself to the autopilot: where the
+//! table would start a maneuver into hover within [`HANDOVER_NEAR_M`] of a waypoint that
+//! ends in hover, or once the vehicle coasts in hover trim there, or coasts inside the
+//! radius, the core sends the autopilot's position target at the waypoint (a GUIDED
+//! position set-point, which ArduPilot flies with its own acceleration and jerk limits, as
+//! AUTO stops) until the vehicle hovers inside the radius. On ArduPilot's SITL the table's
+//! stop from 3 m/s (maneuver 18) sometimes ended 0.5 m past where the library puts it,
+//! still moving 0.3-0.4 m/s outward: the vehicle left the 1 m circle and the nudge brought
+//! it back 1.5-2.5 s later (15 of 259 recorded flights).
+//!
+//! Never half-way through a maneuver: ArduCopter's switch from velocity to position
+//! control (`ModeGuided::pos_control_start`, `AC_PosControl::init_NE_controller`) seeds
+//! the velocity loop's integrator with the acceleration it is commanding at that moment.
+//! Handed over 3 m out in the middle of the table's braking (stop 50), the vehicle went on
+//! braking through zero, backed away to 1.7 m and came back over 4-6 s, until the capture
+//! took it (7 captures in 24 seeded missions, against 3). Handed over before the braking
+//! starts, the integrator holds only the steady lean.
 
 use super::*;
 
@@ -47,9 +52,9 @@ pub const NUDGE_MIN_M_S: f64 = 0.2;
 /// The nudge's gain on the gap, 1/s, and its largest speed, m/s.
 pub const NUDGE_KP_1_S: f64 = 0.8;
 pub const NUDGE_MAX_M_S: f64 = 0.5;
-/// With `--stop-handover`, a maneuver into hover (or coasting in hover) this near a waypoint
-/// that ends in hover hands the stop to the autopilot, m.
-pub const HANDOVER_NEAR_M: f64 = 3.0;
+/// With `--stop-handover`, a maneuver into hover about to start (or coasting in hover) this
+/// near a waypoint that ends in hover hands the stop to the autopilot, m.
+pub const HANDOVER_NEAR_M: f64 = 8.0;
 
 /// Whether the vehicle has stopped over the ground: [`capture::CAPTURE_SETTLED_M_S`] or
 /// slower (the baselines' stop, which turn on the spot at their waypoints).
@@ -97,12 +102,11 @@ impl<'a> Guidance<'a> {
             return Some(self.reach(est, d, start.t_s, start.prediction(None)));
         }
         if self.stop_handover {
-            let near = d <= HANDOVER_NEAR_M;
-            let into_hover = match self.phase {
-                Phase::Maneuver { p, .. } => self.lib.to_of(p) == hover,
-                _ => q == hover,
-            };
-            self.stopping |= inside || (near && into_hover);
+            // Never in the middle of a maneuver: ArduPilot's switch to its position
+            // controller seeds the velocity loop's integrator with the acceleration it is
+            // flying then (module doc).
+            let coasting = matches!(self.phase, Phase::Coast);
+            self.stopping |= coasting && (inside || (d <= HANDOVER_NEAR_M && q == hover));
             if self.stopping {
                 return Some(self.stop_output(est, d));
             }
@@ -130,8 +134,19 @@ impl<'a> Guidance<'a> {
         self
     }
 
+    /// Whether the table's next maneuver `p`, `d` from the waypoint, is a stop to hand over
+    /// (`fly --stop-handover`): into hover, at a waypoint that ends in hover, within
+    /// [`HANDOVER_NEAR_M`]. Handed over as it would start, before ArduPilot's velocity
+    /// shaping has begun to brake.
+    pub(super) fn hands_over_stop(&self, p: usize, d: f64) -> bool {
+        self.stop_handover
+            && !self.passes()
+            && self.lib.to_of(p) == self.lib.hover
+            && d <= HANDOVER_NEAR_M
+    }
+
     /// The stop handed over: the position target at the active waypoint.
-    fn stop_output(&self, est: &Estimate, d: f64) -> Output {
+    pub(super) fn stop_output(&self, est: &Estimate, d: f64) -> Output {
         self.position_target_output(est, d, Activity::Stop)
     }
 

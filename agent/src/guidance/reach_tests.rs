@@ -112,30 +112,30 @@ fn a_nudge_goes_on_while_the_vehicle_drifts_out_a_little_first() {
     assert!(out.setpoint.v_m_s > 0.4, "{out:?}");
 }
 
-/// With the stop handed over (`--stop-handover`): a maneuver into hover started 1.8 m out
-/// gives the autopilot the position target at the waypoint from the next step on, also
-/// once the vehicle has left the radius again; the waypoint is reached once the vehicle
-/// hovers inside it. Without it, the table's maneuver is flown as set-points.
+/// With the stop handed over (`--stop-handover`): where the table would start a maneuver
+/// into hover 1.8 m out, the autopilot is given the position target at the waypoint
+/// instead, from that step on, also once the vehicle has left the radius again; the
+/// waypoint is reached once the vehicle hovers inside it. Without it, the table's maneuver
+/// is flown as set-points.
 #[test]
 fn a_stop_handed_over_is_the_autopilots_position_target_until_the_vehicle_hovers_inside() {
     let lib = lib();
     let policy = robust(&lib);
     let fly = |handover: bool| {
         let mut g = Guidance::new(&policy, &lib, last(1.8, 0.0), 0.05).with_stop_handover(handover);
-        let first = g.step(&moving(0.0, 3.0, 0.0));
-        let Activity::Maneuver { maneuver_id, .. } = first.activity else {
-            panic!("expected a maneuver, got {first:?}");
-        };
-        let p = lib.maneuver_index(maneuver_id).unwrap();
-        assert_eq!(lib.to_of(p), lib.hover, "a stop: {first:?}");
-        let later =
-            [(0.05, 0.1, 2.5), (0.5, 1.5, 1.5), (1.0, 3.0, 0.5)].map(|(t, north_m, u_m_s)| {
-                g.step(&Estimate {
-                    north_m,
-                    ..moving(t, u_m_s, 0.0)
-                })
-            });
-        (g, later)
+        let steps = [
+            (0.0, 0.0, 3.0),
+            (0.05, 0.1, 2.5),
+            (0.5, 1.5, 1.5),
+            (1.0, 3.0, 0.5),
+        ]
+        .map(|(t, north_m, u_m_s)| {
+            g.step(&Estimate {
+                north_m,
+                ..moving(t, u_m_s, 0.0)
+            })
+        });
+        (g, steps)
     };
     let (mut g, steps) = fly(true);
     for o in &steps {
@@ -156,7 +156,42 @@ fn a_stop_handed_over_is_the_autopilots_position_target_until_the_vehicle_hovers
     );
     assert_eq!(g.captures(), 0);
     let (_, steps) = fly(false);
+    let Activity::Maneuver { maneuver_id, .. } = steps[0].activity else {
+        panic!("expected a maneuver, got {:?}", steps[0]);
+    };
+    let p = lib.maneuver_index(maneuver_id).unwrap();
+    assert_eq!(lib.to_of(p), lib.hover, "a stop: {:?}", steps[0]);
     assert!(steps
         .iter()
         .all(|o| o.position_target.is_none() && o.activity != Activity::Stop));
+}
+
+/// A maneuver into hover already running near the waypoint is not handed over half-way
+/// (ArduPilot would seed its velocity loop's integrator with the braking then, and back
+/// away: `reach`'s doc): the stop is handed over once it has ended.
+#[test]
+fn a_running_maneuver_is_not_handed_over_until_it_ends() {
+    let lib = lib();
+    let policy = robust(&lib);
+    let mut g = Guidance::new(&policy, &lib, last(2.5, 0.0), 0.05).with_stop_handover(true);
+    let p = (0..lib.maneuvers.len())
+        .find(|&p| lib.to_of(p) == lib.hover && lib.from_of(p) != lib.hover)
+        .expect("a maneuver into hover");
+    g.trim = Some(lib.from_of(p));
+    g.phase = Phase::Maneuver {
+        p,
+        until_s: 1.0,
+        after_s: 0.0,
+    };
+    let mid = g.step(&moving(0.5, 1.5, 0.0));
+    assert!(
+        matches!(mid.activity, Activity::Maneuver { .. }) && mid.position_target.is_none(),
+        "{mid:?}"
+    );
+    let after = g.step(&Estimate {
+        north_m: 0.5,
+        ..moving(1.05, 0.6, 0.0)
+    });
+    assert_eq!(after.activity, Activity::Stop, "{after:?}");
+    assert!(after.position_target.is_some(), "{after:?}");
 }
