@@ -10,8 +10,12 @@
 //! own action, then the rest of the active leg with its table (`automaton::plan`) into its
 //! circle and to the end of the maneuver running there; through a pass-through waypoint the
 //! next leg's table values the rest from that pose, its true heading included. The quicker
-//! is taken. Nothing is changed when the values are farther apart, so the policy is still
-//! the table's (Eq. 7 or 15) wherever the table tells its actions apart.
+//! is taken, only in hover on a pass-through leg and where the two plans leave the circle
+//! headed [`ROLLOUT_ENTRY_APART_RAD`] or more apart: at speed, or between entries alike, the
+//! nominal plan beat the robust table's margin into near misses on the SITL (2 captures in
+//! 12 missions each way, `docs/results.md`, stop 51). Nothing is changed when the values are
+//! farther apart, so the policy is still the table's (Eq. 7 or 15) wherever the table tells
+//! its actions apart.
 //!
 //! The zigzag's first decision on `ardupilot-heli` (course +11.3 deg, hover): maneuver 209
 //! (table 10.91 s) enters the first circle at 3.63 s heading 56 deg, turned away from the
@@ -100,7 +104,7 @@ impl<'a> Guidance<'a> {
     /// [`ROLLOUT_MARGIN_S`], the two plans leave the active leg's pass-through circle
     /// headed at least [`ROLLOUT_ENTRY_APART_RAD`] apart, and the runner-up's rollout is
     /// quicker. `policy` flies the active leg (`passes`: to the entry into its radius)
-    /// from `pose` in trim `q`. A stop is the table's to decide.
+    /// from `pose` in trim `q`. A stop, or a decision out of hover, is the table's.
     pub(super) fn rollout_choice(
         &self,
         policy: &Policy,
