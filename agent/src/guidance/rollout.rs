@@ -182,6 +182,7 @@ impl<'a> Guidance<'a> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::aim_tests::leg;
     use super::super::tests::{lib, robust};
     use super::*;
     use crate::legs::Leg;
@@ -219,12 +220,8 @@ mod tests {
         let pass_table = robust(&lib);
         for pass_through in [false, true] {
             let wp = |north_m, east_m| Leg {
-                north_m,
-                east_m,
-                alt_m: 10.0,
-                radius_m: 1.0,
-                hold_s: 0.0,
                 pass_through,
+                ..leg(north_m, east_m)
             };
             let legs = vec![wp(20.0, 0.0), wp(20.0, 20.0)];
             let core = |rollout: bool| {
