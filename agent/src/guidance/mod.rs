@@ -364,7 +364,7 @@ impl<'a> Guidance<'a> {
             return self.coast_output(q, q, d, best.time_to_go_s);
         }
         let p = best.maneuver;
-        if self.hands_over_stop(p, d) {
+        if self.hands_over_stop(est, p, d) {
             self.stopping = true;
             return self.stop_output(est, d);
         }

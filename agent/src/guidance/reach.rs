@@ -31,7 +31,8 @@
 //! Handed over 3 m out in the middle of the table's braking (stop 50), the vehicle went on
 //! braking through zero, backed away to 1.7 m and came back over 4-6 s, until the capture
 //! took it (7 captures in 24 seeded missions, against 3). Handed over before the braking
-//! starts, the integrator holds only the steady lean.
+//! starts, and only once the vehicle flies its trim as characterized (ArduPilot done
+//! shaping the last change of velocity), the integrator holds only the steady lean.
 
 use super::*;
 
@@ -105,7 +106,7 @@ impl<'a> Guidance<'a> {
             // Never in the middle of a maneuver: ArduPilot's switch to its position
             // controller seeds the velocity loop's integrator with the acceleration it is
             // flying then (module doc).
-            let coasting = matches!(self.phase, Phase::Coast);
+            let coasting = matches!(self.phase, Phase::Coast) && self.on_trim(est, q);
             self.stopping |= coasting && (inside || (d <= HANDOVER_NEAR_M && q == hover));
             if self.stopping {
                 return Some(self.stop_output(est, d));
@@ -136,13 +137,25 @@ impl<'a> Guidance<'a> {
 
     /// Whether the table's next maneuver `p`, `d` from the waypoint, is a stop to hand over
     /// (`fly --stop-handover`): into hover, at a waypoint that ends in hover, within
-    /// [`HANDOVER_NEAR_M`]. Handed over as it would start, before ArduPilot's velocity
-    /// shaping has begun to brake.
-    pub(super) fn hands_over_stop(&self, p: usize, d: f64) -> bool {
+    /// [`HANDOVER_NEAR_M`], the vehicle on the maneuver's start trim. Handed over as it
+    /// would start, before ArduPilot's velocity shaping has begun to brake.
+    pub(super) fn hands_over_stop(&self, est: &Estimate, p: usize, d: f64) -> bool {
         self.stop_handover
             && !self.passes()
             && self.lib.to_of(p) == self.lib.hover
             && d <= HANDOVER_NEAR_M
+            && self.on_trim(est, self.lib.from_of(p))
+    }
+
+    /// Whether the vehicle flies trim `q` as characterized, within
+    /// [`capture::CAPTURE_SETTLED_M_S`]: ArduPilot has finished shaping the last change of
+    /// velocity, so its commanded acceleration (what a switch to position control seeds
+    /// its integrator with) is the trim's own. After a course step the vehicle can still be
+    /// turning its velocity for a second while the automaton coasts (on the SITL, random
+    /// seed 9 mission 17: 0.55 to 1.18 m/s sideways, handed over, 1.5 m past and back).
+    fn on_trim(&self, est: &Estimate, q: usize) -> bool {
+        let t = &self.lib.trims[q];
+        (est.u_m_s - t.u).hypot(est.v_m_s - t.v) <= capture::CAPTURE_SETTLED_M_S
     }
 
     /// The stop handed over: the position target at the active waypoint.

@@ -168,30 +168,40 @@ fn a_stop_handed_over_is_the_autopilots_position_target_until_the_vehicle_hovers
 
 /// A maneuver into hover already running near the waypoint is not handed over half-way
 /// (ArduPilot would seed its velocity loop's integrator with the braking then, and back
-/// away: `reach`'s doc): the stop is handed over once it has ended.
+/// away: `reach`'s doc): the stop is handed over once it has ended and the vehicle flies
+/// the hover trim, not while it is still braking off it.
 #[test]
 fn a_running_maneuver_is_not_handed_over_until_it_ends() {
     let lib = lib();
     let policy = robust(&lib);
-    let mut g = Guidance::new(&policy, &lib, last(2.5, 0.0), 0.05).with_stop_handover(true);
     let p = (0..lib.maneuvers.len())
         .find(|&p| lib.to_of(p) == lib.hover && lib.from_of(p) != lib.hover)
         .expect("a maneuver into hover");
-    g.trim = Some(lib.from_of(p));
-    g.phase = Phase::Maneuver {
-        p,
-        until_s: 1.0,
-        after_s: 0.0,
+    let running = || {
+        let mut g = Guidance::new(&policy, &lib, last(2.5, 0.0), 0.05).with_stop_handover(true);
+        g.trim = Some(lib.from_of(p));
+        g.phase = Phase::Maneuver {
+            p,
+            until_s: 1.0,
+            after_s: 0.0,
+        };
+        g
     };
+    let mut g = running();
     let mid = g.step(&moving(0.5, 1.5, 0.0));
     assert!(
         matches!(mid.activity, Activity::Maneuver { .. }) && mid.position_target.is_none(),
         "{mid:?}"
     );
-    let after = g.step(&Estimate {
-        north_m: 0.5,
-        ..moving(1.05, 0.6, 0.0)
-    });
-    assert_eq!(after.activity, Activity::Stop, "{after:?}");
-    assert!(after.position_target.is_some(), "{after:?}");
+    let after = |u_m_s| {
+        running().step(&Estimate {
+            north_m: 0.5,
+            ..moving(1.05, u_m_s, 0.0)
+        })
+    };
+    let braking = after(0.6);
+    assert!(braking.position_target.is_none(), "{braking:?}");
+    let hovering = after(0.2);
+    assert_eq!(hovering.activity, Activity::Stop, "{hovering:?}");
+    assert!(hovering.position_target.is_some(), "{hovering:?}");
 }
