@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod characterize;
+pub mod flown;
 pub mod fly;
 pub mod frame;
 pub mod guidance;

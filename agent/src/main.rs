@@ -34,6 +34,10 @@ enum Command {
     /// from telemetry with the rules of `xcell-sim characterize`; writes LIB.toml, LIB.md
     /// and a journal (LIB.toml.journal) that --resume continues from.
     Characterize(cmd::characterize::CharacterizeArgs),
+    /// Refine a library by the flights that flew it: every maneuver a `fly --record`
+    /// flight ran to its end is one more run (`automaton::refine`): the mean displacement
+    /// and its maximal deviation (Eq. 15's eps) from them; writes LIB.toml and LIB.md.
+    Refine(cmd::refine::RefineArgs),
     /// Guidance-core step cost and state-to-set-point latency over loopback.
     Bench {
         #[arg(long, default_value_t = 1000)]
@@ -93,6 +97,7 @@ fn real_main() -> Result<()> {
     match Cli::parse().command {
         Command::Fly(args) => cmd::fly::run(args),
         Command::Characterize(args) => cmd::characterize::run(args),
+        Command::Refine(args) => cmd::refine::run(args),
         Command::Eval { args } => run_eval(&args),
         Command::Identity { connect } => cmd::runtime()?.block_on(identity(&connect)),
         Command::Cache { action } => cmd::cache::run(&action),

@@ -14,6 +14,7 @@ pub mod model;
 pub mod perturbation;
 pub mod plan;
 pub mod policy;
+pub mod refine;
 pub mod steady;
 pub mod table;
 

@@ -42,7 +42,8 @@ pub enum Builtin {
     /// The full envelope up to 10 m/s (`xcell-envelope.toml`).
     Envelope,
     /// The course catalogue (with course steps) characterized on ArduPilot's trad-heli
-    /// SITL over MAVLink (`ardupilot-heli.toml`, `ma-agent characterize --connect`).
+    /// SITL over MAVLink (`ardupilot-heli-characterized.toml`, `ma-agent characterize
+    /// --connect`), refined by 144 flights of it (`ardupilot-heli.toml`, `ma-agent refine`).
     ArduPilotHeli,
 }
 

@@ -15,7 +15,7 @@ use automaton::catalog::CatalogTrim;
 
 /// The acceleration the box check lets the velocity slew towards each command at, m/s^2:
 /// a little below the slowest measured (ArduPilot trad-heli GUIDED, hover to 10 m/s in
-/// 4.32 s, 2.3 m/s^2; `cost-tables/library/ardupilot-heli.md`), so that braking distances
+/// 4.32 s, 2.3 m/s^2; `cost-tables/library/ardupilot-heli-characterized.md`), so that braking distances
 /// are over- rather than under-estimated.
 pub(super) const SLEW_M_S2: f64 = 2.0;
 

@@ -5,6 +5,7 @@
 pub mod cache;
 pub mod characterize;
 pub mod fly;
+pub mod refine;
 
 /// The agent's runtime: two worker threads (the machines it runs on have few cores; the
 /// table builds run on their own threads).
