@@ -55,3 +55,9 @@ def test_bad_records_are_refused_naming_the_file_and_line(tmp_path):
     assert "panicked" not in proc.stderr and not (tmp_path / "x.toml").exists()
     proc = agent("refine", "--library", "envelope", "--out", str(tmp_path / "x.toml"), str(tmp_path / "none"))
     assert proc.returncode == 1 and "no such file" in proc.stderr, proc.stderr
+    # The library refined is never overwritten.
+    lib = tmp_path / "mine.toml"
+    lib.write_text((ROOT / "cost-tables" / "library" / "xcell.toml").read_text())
+    proc = agent("refine", "--library", str(lib), "--out", str(lib), str(bad))
+    assert proc.returncode == 1 and "is the library refined" in proc.stderr, proc.stderr
+    assert lib.read_text() == (ROOT / "cost-tables" / "library" / "xcell.toml").read_text()

@@ -180,62 +180,24 @@ fn round_mm(x: f64) -> f64 {
 mod tests {
     use super::*;
 
+    /// The paper's sample rows (Tables 1-2), their maximal deviations set to 0: a library
+    /// of one run each, as `ardupilot-heli-characterized` is.
     fn lib() -> Library {
-        Library::parse(
-            r#"
-[meta]
-name = "t"
-complete = true
-[[trim]]
-id = 1
-u_cmd = 0.0
-v_cmd = 0.0
-r_cmd = 0.0
-u = 0.0
-v = 0.0
-r = 0.0
-eps_u = 0.0
-eps_v = 0.0
-eps_r = 0.0
-[[trim]]
-id = 2
-u_cmd = 3.0
-v_cmd = 0.0
-r_cmd = 0.0
-u = 3.0
-v = 0.0
-r = 0.0
-eps_u = 0.0
-eps_v = 0.0
-eps_r = 0.0
-[[maneuver]]
-id = 7
-from = 2
-to = 1
-duration = 1.6
-dx = 2.8
-dy = 0.0
-dpsi_deg = 0.0
-eps_duration = 0.0
-eps_dx = 0.0
-eps_dy = 0.0
-eps_dpsi_deg = 0.0
-[[maneuver]]
-id = 8
-from = 1
-to = 2
-duration = 1.4
-dx = 2.0
-dy = 0.0
-dpsi_deg = 0.0
-eps_duration = 0.0
-eps_dx = 0.0
-eps_dy = 0.0
-eps_dpsi_deg = 0.0
-"#,
-            Path::new("t.toml"),
-        )
-        .unwrap()
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/fixtures/paper-samples.toml"
+        );
+        let paper = Library::load(path).unwrap();
+        let one_run = paper
+            .maneuvers
+            .iter()
+            .map(|m| Maneuver {
+                eps_dx: 0.0,
+                eps_dy: 0.0,
+                ..m.clone()
+            })
+            .collect();
+        Library::from_parts(paper.meta, paper.trims, one_run, Path::new(path)).unwrap()
     }
 
     fn run(id: u32, dx_m: f64, dy_m: f64) -> FlownRun {
@@ -248,25 +210,33 @@ eps_dpsi_deg = 0.0
 
     #[test]
     fn a_stop_that_runs_long_in_flight_is_refined_to_what_was_flown() {
-        let runs: Vec<FlownRun> = [3.0, 3.2, 3.1, 3.3, 3.0]
+        // Maneuver 15, forward to hover: (1.24, -0.23) m in Table 2; flown 0.2-0.5 m longer.
+        let lib = lib();
+        let runs: Vec<FlownRun> = [1.5, 1.7, 1.6, 1.8, 1.5]
             .iter()
-            .zip([0.1, 0.3, 0.2, 0.4, 0.1])
-            .map(|(&x, y)| run(7, x, y))
+            .zip([-0.13, 0.07, -0.03, 0.17, -0.13])
+            .map(|(&x, y)| run(15, x, y))
             .collect();
-        let (out, what) = refine(&lib(), &runs, "test", Path::new("t.toml")).unwrap();
-        let m = &out.maneuvers[0];
-        // The library's 2.8 m and the five runs: mean 3.067 m.
-        assert!((m.dx - 3.067).abs() < 1e-3, "{m:?}");
-        assert!(m.eps_dx > 0.1 && m.eps_dx <= 0.267, "{m:?}");
+        let (out, what) = refine(&lib, &runs, "test", Path::new("t.toml")).unwrap();
+        let p = lib.maneuver_index(15).unwrap();
+        let (m, row) = (&out.maneuvers[p], &lib.maneuvers[p]);
+        // The row's 1.24 m and the five runs: mean 1.557 m.
+        assert!((m.dx - 1.557).abs() < 1e-3, "{m:?}");
+        assert!(m.eps_dx > 0.1 && m.eps_dx <= 0.317, "{m:?}");
         // dx and dy grew together: the perturbed points go the same way in both.
         assert!(m.eps_dy > 0.0, "{m:?}");
-        assert_eq!((m.duration, m.dpsi_deg), (1.6, 0.0));
-        assert_eq!((what.refined, what.kept, what.runs), (1, 1, 5));
-        assert_eq!(out.meta.name, "t-flown");
-        // The maneuver no flight ran keeps its mean, with the refined spread as its
+        assert_eq!((m.duration, m.dpsi_deg), (row.duration, row.dpsi_deg));
+        assert_eq!(
+            (m.eps_duration, m.eps_dpsi_deg),
+            (row.eps_duration, row.eps_dpsi_deg)
+        );
+        assert_eq!(what.refined, 1);
+        assert_eq!((what.kept, what.runs), (lib.maneuvers.len() - 1, 5));
+        assert_eq!(out.meta.name, "paper-samples-flown");
+        // A maneuver no flight ran keeps its mean, with the refined spread as its
         // deviation instead of a certainty.
-        let kept = &out.maneuvers[1];
-        assert_eq!((kept.dx, kept.dy), (2.0, 0.0));
+        let kept = &out.maneuvers[lib.maneuver_index(3).unwrap()];
+        assert_eq!((kept.dx, kept.dy), (3.78, -0.30));
         assert_eq!((kept.eps_dx, kept.eps_dy), (m.eps_dx, m.eps_dy.abs()));
         // The refined library is a library: it round-trips through its file format.
         let again = Library::parse(&out.to_toml(), Path::new("t-flown.toml")).unwrap();
@@ -289,7 +259,14 @@ eps_dpsi_deg = 0.0
     #[test]
     fn anticorrelated_runs_give_a_negative_eps_dy() {
         let m = &lib().maneuvers[0];
-        let r = refined_row(m, &[(3.0, -0.2), (2.6, 0.2), (3.0, -0.2), (2.6, 0.2)]).unwrap();
+        let (x, y) = (m.dx, m.dy);
+        let runs = [
+            (x, y - 0.2),
+            (x - 0.4, y + 0.2),
+            (x, y - 0.2),
+            (x - 0.4, y + 0.2),
+        ];
+        let r = refined_row(m, &runs).unwrap();
         assert!(r.eps_dx > 0.0 && r.eps_dy < 0.0, "{r:?}");
     }
 }

@@ -64,6 +64,19 @@ fn flight_files(records: &[PathBuf]) -> Result<Vec<PathBuf>> {
 }
 
 pub fn run(args: RefineArgs) -> Result<()> {
+    if let cost_tables::defaults::LibraryArg::File(p) = &args.library {
+        let same = |a: &Path, b: &Path| {
+            a.canonicalize()
+                .ok()
+                .is_some_and(|a| b.canonicalize().ok() == Some(a))
+        };
+        if same(p, &args.out) {
+            bail!(
+                "--out {} is the library refined: write the refined one to another file",
+                args.out.display()
+            );
+        }
+    }
     let lib = args.library.load()?;
     let files = flight_files(&args.records)?;
     let (mut runs, mut sources, mut cut) = (Vec::new(), Vec::new(), 0);
