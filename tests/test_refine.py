@@ -53,6 +53,13 @@ def test_bad_records_are_refused_naming_the_file_and_line(tmp_path):
     proc = agent("refine", "--library", "envelope", "--out", str(tmp_path / "x.toml"), str(bad))
     assert proc.returncode == 1 and f"{bad}" in proc.stderr and "line 2" in proc.stderr, proc.stderr
     assert "panicked" not in proc.stderr and not (tmp_path / "x.toml").exists()
+    # A record with no maneuver that ran to its end: nothing to refine by, and nothing written.
+    idle = tmp_path / "idle" / "flight.csv"
+    idle.parent.mkdir()
+    idle.write_text(bad.read_text().splitlines()[0] + "\n1.0,0.0,0.0,10,0,0,0,0,0,0,10,0,1,5,3,\"Done\"\n")
+    proc = agent("refine", "--library", "envelope", "--out", str(tmp_path / "x.toml"), str(idle.parent))
+    assert proc.returncode == 1 and "nothing to refine" in proc.stderr, proc.stderr
+    assert not (tmp_path / "x.toml").exists()
     proc = agent("refine", "--library", "envelope", "--out", str(tmp_path / "x.toml"), str(tmp_path / "none"))
     assert proc.returncode == 1 and "no such file" in proc.stderr, proc.stderr
     # The library refined is never overwritten.

@@ -86,6 +86,13 @@ pub fn run(args: RefineArgs) -> Result<()> {
         runs.extend(r);
         cut += c;
     }
+    if runs.is_empty() {
+        bail!(
+            "no maneuver ran to its end in {} record file(s): nothing to refine {} by",
+            files.len(),
+            lib.meta.name
+        );
+    }
     if let Some(p) = &args.runs_out {
         std::fs::write(p, agent::flown::runs_file(&sources))
             .with_context(|| format!("writing {}", p.display()))?;
