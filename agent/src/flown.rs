@@ -1,8 +1,8 @@
 //! The maneuvers flights flew, read back from `fly --record` files (`flight.csv`), for
 //! `ma-agent refine` (`automaton::refine`).
 //!
-//! A maneuver's rows carry the activity `Maneuver { maneuver_id: ID; until_s: T }` (the
-//! record's `{:?}` of `guidance::Activity`, commas as semicolons), from the row it was
+//! A maneuver's rows carry the activity `Maneuver { maneuver_id: ID; until_s: T }`
+//! (`record::activity_field`), from the row it was
 //! decided at, whose time is its start, to its last control step before T. A maneuver
 //! that ran to its end is followed by a row at T or later; one cut short (the waypoint
 //! reached in hover, a capture, the end of the record) is not, and is left out. Its run
@@ -14,6 +14,7 @@
 //! it came from), which `ma-agent refine` reads as it reads a record: the shipped
 //! `ardupilot-heli` library is its characterization refined by such a file.
 
+use crate::record::Record;
 use anyhow::{bail, Context, Result};
 use automaton::refine::FlownRun;
 use automaton::Library;
@@ -148,8 +149,9 @@ fn maneuver_of(activity: &str) -> Option<(u32, f64)> {
     Some((id.parse().ok()?, until.parse().ok()?))
 }
 
-/// The rows of a `flight.csv` (`record::Record`'s header), checked column by column.
+/// The rows of a `flight.csv` ([`Record::HEADER`]), checked column by column.
 fn parse(text: &str) -> Result<Vec<Row>> {
+    let columns = Record::HEADER.split(',').count();
     let mut lines = text.lines();
     let header = lines.next().unwrap_or_default();
     if !header.starts_with("t_s,north_m,east_m,alt_m,heading_deg,")
@@ -161,9 +163,9 @@ fn parse(text: &str) -> Result<Vec<Row>> {
     for (k, line) in lines.enumerate() {
         let n = k + 2;
         // The activity is the last column, quoted; it has no comma.
-        let fields: Vec<&str> = line.splitn(16, ',').collect();
-        if fields.len() != 16 {
-            bail!("line {n}: {} columns, expected 16", fields.len());
+        let fields: Vec<&str> = line.splitn(columns, ',').collect();
+        if fields.len() != columns {
+            bail!("line {n}: {} columns, expected {columns}", fields.len());
         }
         let num = |c: usize, name: &str| -> Result<f64> {
             fields[c]
@@ -179,7 +181,7 @@ fn parse(text: &str) -> Result<Vec<Row>> {
             north_m: num(1, "north_m")?,
             east_m: num(2, "east_m")?,
             heading_rad: num(4, "heading_deg")?.to_radians(),
-            activity: fields[15].trim_matches('"').to_owned(),
+            activity: fields[columns - 1].trim_matches('"').to_owned(),
         });
     }
     Ok(rows)
@@ -190,13 +192,13 @@ mod tests {
     use super::*;
     use crate::guidance::Activity;
 
-    const HEADER: &str = "t_s,north_m,east_m,alt_m,heading_deg,u_m_s,v_m_s,r_rad_s,cmd_u_m_s,cmd_v_m_s,cmd_alt_m,cmd_r_rad_s,waypoint,distance_m,time_to_go_s,activity";
+    const HEADER: &str = Record::HEADER.trim_ascii_end();
 
-    /// A row as `fly::control` writes it.
+    /// A row as `fly::control` writes it (the other columns' values do not matter here).
     fn row(t_s: f64, north_m: f64, east_m: f64, heading_deg: f64, activity: &Activity) -> String {
         format!(
             "{t_s:.3},{north_m:.3},{east_m:.3},10.000,{heading_deg:.2},0,0,0,0,0,10,0,1,5.000,3.000,{:?}",
-            format!("{activity:?}").replace(',', ";")
+            crate::record::activity_field(activity)
         )
     }
 

@@ -13,8 +13,15 @@ pub struct Record {
     flown: Vec<(f64, f64)>,
 }
 
+/// A guidance activity as the record's last column: its `{:?}`, commas as semicolons (the
+/// column is quoted, but a reader splitting on commas needs none); `flown` parses it back.
+pub fn activity_field(activity: &crate::guidance::Activity) -> String {
+    format!("{activity:?}").replace(',', ";")
+}
+
 impl Record {
-    const HEADER: &'static str = "t_s,north_m,east_m,alt_m,heading_deg,u_m_s,v_m_s,r_rad_s,cmd_u_m_s,cmd_v_m_s,cmd_alt_m,cmd_r_rad_s,waypoint,distance_m,time_to_go_s,activity\n";
+    /// The CSV header; `flown` reads the columns back by it.
+    pub const HEADER: &'static str = "t_s,north_m,east_m,alt_m,heading_deg,u_m_s,v_m_s,r_rad_s,cmd_u_m_s,cmd_v_m_s,cmd_alt_m,cmd_r_rad_s,waypoint,distance_m,time_to_go_s,activity\n";
 
     pub fn create(dir: &Path) -> Result<Record> {
         use std::io::Write;

@@ -22,6 +22,7 @@
 //! not prefer the maneuvers no flight tried.
 
 use crate::library::{Library, LibraryError, Maneuver};
+use crate::steady::round;
 use std::path::Path;
 
 /// Flown runs a maneuver needs for its row to be refined.
@@ -74,10 +75,10 @@ pub fn refined_row(m: &Maneuver, flown: &[(f64, f64)]) -> Option<Maneuver> {
     let eps = |var: f64, largest: f64| (2.0 * var / (n - 1.0)).sqrt().min(largest);
     let eps_dy = eps(vy, ay);
     Some(Maneuver {
-        dx: round_mm(mx),
-        dy: round_mm(my),
-        eps_dx: round_mm(eps(vx, ax)),
-        eps_dy: round_mm(if cxy < 0.0 { -eps_dy } else { eps_dy }),
+        dx: round(mx, 3),
+        dy: round(my, 3),
+        eps_dx: round(eps(vx, ax), 3),
+        eps_dy: round(if cxy < 0.0 { -eps_dy } else { eps_dy }, 3),
         ..m.clone()
     })
 }
@@ -112,8 +113,8 @@ pub fn refine(
     let refined = || rows.iter().flatten();
     let n_refined = refined().count();
     let prior_eps_m = (
-        round_mm(median(refined().map(|m| m.eps_dx.abs()).collect())),
-        round_mm(median(refined().map(|m| m.eps_dy.abs()).collect())),
+        round(median(refined().map(|m| m.eps_dx.abs()).collect()), 3),
+        round(median(refined().map(|m| m.eps_dy.abs()).collect()), 3),
     );
     let mut shift = 0.0;
     let mut maneuvers = Vec::with_capacity(lib.maneuvers.len());
@@ -170,10 +171,6 @@ fn median(mut xs: Vec<f64>) -> f64 {
     } else {
         0.5 * (xs[k - 1] + xs[k])
     }
-}
-
-fn round_mm(x: f64) -> f64 {
-    (x * 1e3).round() / 1e3
 }
 
 #[cfg(test)]

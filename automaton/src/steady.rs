@@ -221,7 +221,8 @@ pub fn mean_and_max_dev<const N: usize>(rows: &[[f64; N]]) -> ([f64; N], [f64; N
     (mean, dev)
 }
 
-fn round(x: f64, digits: i32) -> f64 {
+/// `x` rounded to `digits` decimals (the library files' precision).
+pub(crate) fn round(x: f64, digits: i32) -> f64 {
     let k = 10f64.powi(digits);
     (x * k).round() / k
 }

@@ -79,13 +79,14 @@ pub fn run(args: RefineArgs) -> Result<()> {
     }
     let lib = args.library.load()?;
     let files = flight_files(&args.records)?;
-    let (mut runs, mut sources, mut cut) = (Vec::new(), Vec::new(), 0);
+    let (mut sources, mut cut) = (Vec::new(), 0);
     for f in &files {
         let (r, c) = agent::flown::runs_in(f, &lib)?;
-        sources.extend(r.iter().map(|&run| (run, f.display().to_string())));
-        runs.extend(r);
+        let from = f.display().to_string();
+        sources.extend(r.into_iter().map(|run| (run, from.clone())));
         cut += c;
     }
+    let runs: Vec<_> = sources.iter().map(|&(run, _)| run).collect();
     if runs.is_empty() {
         bail!(
             "no maneuver ran to its end in {} record file(s): nothing to refine {} by",

@@ -377,7 +377,7 @@ impl<'f> Control<'f> {
                 "{:.3},{:.3},{:.3},{:.3},{:.2},{:.3},{:.3},{:.4},{:.3},{:.3},{:.3},{:.4},{},{:.3},{:.3},{:?}",
                 est.t_s, est.north_m, est.east_m, est.alt_m, est.heading_rad.to_degrees(), est.u_m_s, est.v_m_s,
                 est.r_rad_s, sp.u_m_s, sp.v_m_s, sp.alt_m, sp.r_rad_s, out.leg + 1, out.distance_m,
-                out.time_to_go_s, format!("{:?}", out.activity).replace(',', ";")
+                out.time_to_go_s, crate::record::activity_field(&out.activity)
             ))?;
         }
         Ok(())
