@@ -12,6 +12,13 @@
 //! speed leaves a best distance the way back cannot beat, and on the SITL the fallback then
 //! took a vehicle already back inside the circle and closing at 0.4 m/s (its position
 //! controller then pushed to 0.5 m/s and settled 1.5 s later).
+//!
+//! Small progress alone can still circle: on the SITL (random-9-12, stop 52) a vehicle
+//! stayed 1.03-1.37 m from a waypoint at 1 m/s for 6.8 s, each 0.1 m gained restarting the
+//! 3 s. So the time spent just outside the radius, within [`CAPTURE_DWELL_BAND_M`] of its
+//! edge, is also bounded, by [`CAPTURE_DWELL_S`] from the last entry into the radius. Over
+//! 2571 waypoint legs of 568 SITL flights (stops 48-52) only that one spent more than 4 s
+//! within 1 m outside a 1 m radius; the next longest, 3.90 s, were all captured anyway.
 
 /// Distance from the waypoint inside which progress is watched, m.
 pub const CAPTURE_NEAR_M: f64 = 3.0;
@@ -19,6 +26,10 @@ pub const CAPTURE_NEAR_M: f64 = 3.0;
 pub const CAPTURE_NO_PROGRESS_S: f64 = 3.0;
 /// What counts as progress: the distance shrinking below the best so far by this, m.
 pub const CAPTURE_PROGRESS_M: f64 = 0.1;
+/// The band just outside the radius where time is bounded whatever the progress, m.
+pub const CAPTURE_DWELL_BAND_M: f64 = 1.0;
+/// Longest time in that band (counted from the last entry into the radius), s.
+pub const CAPTURE_DWELL_S: f64 = 4.0;
 /// Under the fallback, the waypoint is reached inside its radius below this speed, m/s.
 pub const CAPTURE_SETTLED_M_S: f64 = 0.3;
 /// The in-process stand-in for the autopilot's position loop (the evaluation's vehicles,
@@ -34,6 +45,10 @@ pub struct CaptureWatch {
     best: Option<(f64, f64)>,
     /// Inside the waypoint's radius at the last update.
     inside: bool,
+    /// Vehicle time of the last update, s.
+    last_t_s: Option<f64>,
+    /// Time in the dwell band since the last entry into the radius, s.
+    dwell_s: f64,
     fallen_back: bool,
 }
 
@@ -43,12 +58,23 @@ impl CaptureWatch {
     pub fn update(&mut self, t_s: f64, distance_m: f64, radius_m: f64) -> bool {
         let entered = distance_m <= radius_m && !self.inside;
         self.inside = distance_m <= radius_m;
+        let dt_s = self.last_t_s.map_or(0.0, |t| (t_s - t).max(0.0));
+        self.last_t_s = Some(t_s);
         if self.fallen_back || distance_m > CAPTURE_NEAR_M {
             return false;
         }
         if entered {
             self.best = Some((distance_m, t_s));
+            self.dwell_s = 0.0;
             return false;
+        }
+        let band_m = (radius_m + CAPTURE_DWELL_BAND_M).min(CAPTURE_NEAR_M);
+        if distance_m > radius_m && distance_m <= band_m {
+            self.dwell_s += dt_s;
+            if self.dwell_s > CAPTURE_DWELL_S {
+                self.fallen_back = true;
+                return true;
+            }
         }
         match self.best {
             Some((d, _)) if distance_m < d - CAPTURE_PROGRESS_M => {
@@ -142,6 +168,25 @@ mod tests {
         let fell =
             (0..=120).find(|&k| w.update(k as f64 * 0.05, d((k as f64 * 0.05).min(1.5)), 1.0));
         assert!(fell.is_some());
+    }
+
+    #[test]
+    fn creeping_in_just_outside_the_radius_falls_back_after_the_dwell() {
+        // random-9-12 on the SITL: 1.37 m out, 0.1 m closer every 2.5 s (each a progress
+        // that restarted the 3 s): the dwell ends it after 4 s.
+        let mut w = CaptureWatch::default();
+        let fell = (0..400).find(|&k| {
+            let t = k as f64 * 0.05;
+            w.update(t, 1.37 - 0.041 * t, 1.0)
+        });
+        let t = fell.expect("a creep must fall back") as f64 * 0.05;
+        assert!((4.0..4.2).contains(&t), "fell back at {t} s");
+        // Crossing the band into the radius at 0.3 m/s (3.3 s in it) does not.
+        let mut w = CaptureWatch::default();
+        assert!((0..100).all(|k| {
+            let t = k as f64 * 0.05;
+            !w.update(t, (2.0 - 0.3 * t).max(0.5), 1.0)
+        }));
     }
 
     #[test]

@@ -223,12 +223,15 @@ impl<'a> Supervisor<'a> {
     ) {
         let capturing = o.activity == crate::guidance::Activity::Capture;
         if capturing && !self.capturing {
+            use crate::guidance::capture::{
+                CAPTURE_DWELL_BAND_M, CAPTURE_DWELL_S, CAPTURE_NEAR_M, CAPTURE_NO_PROGRESS_S,
+            };
             out.push(Action::Say(format!(
-                    "no progress within {:.0} m of {} for {:.0} s: the autopilot's position controller captures it",
-                    crate::guidance::capture::CAPTURE_NEAR_M,
-                    self.waypoint(o.leg + self.skip),
-                    crate::guidance::capture::CAPTURE_NO_PROGRESS_S
-                )));
+                "no progress within {CAPTURE_NEAR_M:.0} m of {} for {CAPTURE_NO_PROGRESS_S:.0} s, \
+                 or {CAPTURE_DWELL_S:.0} s within {CAPTURE_DWELL_BAND_M:.0} m outside its radius: \
+                 the autopilot's position controller captures it",
+                self.waypoint(o.leg + self.skip),
+            )));
         }
         self.capturing = capturing;
         match o.position_target {
