@@ -58,7 +58,8 @@ impl CaptureWatch {
     pub fn update(&mut self, t_s: f64, distance_m: f64, radius_m: f64) -> bool {
         let entered = distance_m <= radius_m && !self.inside;
         self.inside = distance_m <= radius_m;
-        let dt_s = self.last_t_s.map_or(0.0, |t| (t_s - t).max(0.0));
+        // A gap in the estimates (a pause, a link loss) counts as at most 1 s of dwell.
+        let dt_s = self.last_t_s.map_or(0.0, |t| (t_s - t).clamp(0.0, 1.0));
         self.last_t_s = Some(t_s);
         if self.fallen_back || distance_m > CAPTURE_NEAR_M {
             return false;
