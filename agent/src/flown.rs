@@ -89,9 +89,11 @@ fn run_of(start: &Row, last: &Row, next: &Row, until_s: f64) -> (f64, f64) {
     };
     let north = last.north_m + f * (next.north_m - last.north_m);
     let east = last.east_m + f * (next.east_m - last.east_m);
-    let (dn, de) = (north - start.north_m, east - start.east_m);
-    let (s, c) = start.heading_rad.sin_cos();
-    (c * dn + s * de, -s * dn + c * de)
+    automaton::frame::heading_frame_from_ned(
+        start.heading_rad,
+        north - start.north_m,
+        east - start.east_m,
+    )
 }
 
 /// A runs file's text: [`RUNS_HEADER`], then one line a run (`record` names where it came

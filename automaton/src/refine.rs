@@ -85,7 +85,9 @@ pub fn refined_row(m: &Maneuver, flown: &[(f64, f64)]) -> Option<Maneuver> {
 
 /// `lib` with every maneuver refined by `runs` ([`refined_row`]), and what changed. The
 /// library's name gains `-flown`; `note` (how the runs were gathered) goes to its
-/// `[meta] refined` key. Errors name a run whose maneuver the library does not have.
+/// `[meta] refined` key. `file` is where the refined library goes, named in its errors:
+/// a run whose maneuver the library does not have, a refined library that fails its
+/// checks.
 pub fn refine(
     lib: &Library,
     runs: &[FlownRun],
@@ -124,19 +126,14 @@ pub fn refine(
                 shift += (r.dx - m.dx).hypot(r.dy - m.dy);
                 r
             }
-            None => Maneuver {
-                eps_dx: if m.eps_dx == 0.0 {
-                    prior_eps_m.0
-                } else {
-                    m.eps_dx
-                },
-                eps_dy: if m.eps_dy == 0.0 {
-                    prior_eps_m.1
-                } else {
-                    m.eps_dy
-                },
-                ..m.clone()
-            },
+            None => {
+                let or_prior = |eps: f64, prior: f64| if eps == 0.0 { prior } else { eps };
+                Maneuver {
+                    eps_dx: or_prior(m.eps_dx, prior_eps_m.0),
+                    eps_dy: or_prior(m.eps_dy, prior_eps_m.1),
+                    ..m.clone()
+                }
+            }
         });
     }
     let mut meta = lib.meta.clone();
@@ -149,7 +146,7 @@ pub fn refine(
         Refinement {
             refined: n_refined,
             kept: lib.maneuvers.len() - n_refined,
-            runs: by_maneuver.iter().map(Vec::len).sum(),
+            runs: runs.len(),
             prior_eps_m,
             mean_shift_m: if n_refined > 0 {
                 shift / n_refined as f64
